@@ -1,0 +1,31 @@
+"""rob1a simulator: the lab robots (Rob1A, Pioneer P3-DX) in a 2D world of walls.
+
+The core (everything but :mod:`rob1a_sim.node`) never imports rclpy.
+"""
+
+from rob1a_sim.config_errors import ConfigError
+from rob1a_sim.engine import NS_PER_S, Pose2D, Simulation, SimulationError, TickReadings
+from rob1a_sim.heading import compass_to_yaw, wrap_degrees, wrap_pi, yaw_to_compass
+from rob1a_sim.robot import RobotSpec, SonarSpec, load_robot
+from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
+
+__all__ = [
+    "ConfigError",
+    "NS_PER_S",
+    "Pose2D",
+    "RobotSpec",
+    "Scene",
+    "Simulation",
+    "SimulationError",
+    "SonarSpec",
+    "TickReadings",
+    "Wall",
+    "Waypoint",
+    "compass_to_yaw",
+    "load_robot",
+    "load_scene",
+    "parse_scene",
+    "wrap_degrees",
+    "wrap_pi",
+    "yaw_to_compass",
+]
