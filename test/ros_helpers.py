@@ -21,3 +21,61 @@ def spin_for(executor, seconds: float, step: float = 0.01) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=step)
+
+
+class LockstepDriver:
+    """A test participant in the sim's lockstep: on each tick it publishes the command
+    ``command(tick_index)`` returns (a (linear, angular) pair, or None to send nothing),
+    then its ack. It records ground truth and ticks as they arrive."""
+
+    def __init__(self, context, command, participant: str = "control", node_name: str = "test_driver"):
+        from geometry_msgs.msg import PoseStamped, Twist
+        from rclpy.node import Node
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Header
+
+        from rob1a_interfaces import topics
+        from rob1a_interfaces.lockstep import format_ack, parse_manifest
+        from rob1a_interfaces.ros import qos
+
+        self._Twist = Twist
+        self._Header = Header
+        self._format_ack = format_ack
+        self._parse_manifest = parse_manifest
+        self.node = Node(node_name, context=context)
+        self.command = command
+        self.participant = participant
+        self.sent = 0
+        self.ticks: list[int] = []
+        self.truth: dict[int, tuple[float, float]] = {}
+        self.wheel_ticks: dict[int, tuple[float, float]] = {}
+        self._cmd_pub = self.node.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self._ack_pub = self.node.create_publisher(Header, topics.LOCKSTEP_ACK, qos.LOCKSTEP)
+        self.node.create_subscription(Header, topics.LOCKSTEP_TICK, self._on_tick, qos.LOCKSTEP)
+        self.node.create_subscription(PoseStamped, topics.GROUND_TRUTH, self._on_truth, qos.SENSOR)
+        self.node.create_subscription(JointState, topics.WHEEL_TICKS, self._on_ticks, qos.SENSOR)
+        self._acked: set[int] = set()
+
+    def _on_truth(self, msg) -> None:
+        ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self.truth[ns] = (msg.pose.position.x, msg.pose.position.y)
+
+    def _on_ticks(self, msg) -> None:
+        ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self.wheel_ticks[ns] = (msg.position[0], msg.position[1])
+
+    def _on_tick(self, msg) -> None:
+        index = self._parse_manifest(msg.frame_id).index
+        if index not in self._acked:
+            self._acked.add(index)
+            self.ticks.append(index)
+            cmd = self.command(index)
+            if cmd is not None:
+                twist = self._Twist()
+                twist.linear.x, twist.angular.z = float(cmd[0]), float(cmd[1])
+                self._cmd_pub.publish(twist)
+                self.sent += 1
+        ack = self._Header()
+        ack.stamp = msg.stamp
+        ack.frame_id = self._format_ack(self.participant, self.sent)
+        self._ack_pub.publish(ack)

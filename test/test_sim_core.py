@@ -257,7 +257,7 @@ def test_bad_scene_file_names_file_key_and_value(tmp_path, text, key, message):
 def test_unknown_scene_name_lists_known_scenes():
     with pytest.raises(ConfigError) as info:
         load_scene("no_such_track")
-    assert "unknown scene 'no_such_track'" in str(info.value)
+    assert str(info.value).startswith("unknown scene 'no_such_track' (looked in ")
     assert "basic" in str(info.value)
 
 

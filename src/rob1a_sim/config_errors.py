@@ -18,7 +18,8 @@ class ConfigError(ValueError):
         self.file = str(file)
         self.key = key
         self.detail = message
-        where = f"{self.file}: {key}: " if key else f"{self.file}: "
+        where = f"{self.file}: " if self.file else ""
+        where += f"{key}: " if key else ""
         super().__init__(where + message)
 
 

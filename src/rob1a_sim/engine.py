@@ -232,6 +232,11 @@ class Simulation:
             left, right = left * scale, right * scale
         return self.command_wheels(left, right)
 
+    @property
+    def wheel_command(self) -> tuple[float, float]:
+        """The commanded wheel joint speeds (rad/s), before the battery scales them."""
+        return self._wheel_cmd
+
     def stop(self) -> None:
         """Both wheels to zero."""
         self._wheel_cmd = (0.0, 0.0)

@@ -111,7 +111,7 @@ def load_robot(name_or_path: str | Path) -> RobotSpec:
     try:
         path = resolve_config("robots", name_or_path)
     except ConfigNotFound as exc:
-        raise ConfigError(str(name_or_path), "", str(exc)) from None
+        raise ConfigError("", "", str(exc)) from None
     top = Fields(load_yaml_mapping(path), path)
     name = top.text("name")
     top.raw("reference_point", None)

@@ -82,7 +82,7 @@ def load_scene(name_or_path: str | Path) -> Scene:
     try:
         path = resolve_config("scenes", name_or_path)
     except ConfigNotFound as exc:
-        raise ConfigError(str(name_or_path), "", str(exc)) from None
+        raise ConfigError("", "", str(exc)) from None
     return parse_scene(load_yaml_mapping(path), path)
 
 

@@ -1,0 +1,184 @@
+"""SimNode in-process with real rclpy and DDS: topics, commands, watchdog, lockstep, errors."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ros_helpers import LockstepDriver, spin_until
+from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.params import ParameterError
+from rob1a_sim.node import SimNode
+
+pytestmark = pytest.mark.ros
+
+
+def params(**values):
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def make_sim(ctx, **values):
+    return SimNode(context=ctx, parameter_overrides=params(**values))
+
+
+def run_lockstep(ctx, command, ticks, **values):
+    """Run the sim in fast lockstep with a LockstepDriver for ``ticks`` ticks."""
+    values.setdefault("mode", "fast")
+    values.setdefault("lockstep", True)
+    sim = make_sim(ctx, **values)
+    driver = LockstepDriver(ctx, command)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(sim)
+    executor.add_node(driver.node)
+    try:
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= ticks, timeout=30.0)
+        spin_until(executor, lambda: len(driver.truth) > ticks, timeout=2.0)
+        return sim, driver
+    finally:
+        executor.remove_node(sim)
+        executor.remove_node(driver.node)
+        executor.shutdown()
+
+
+def test_every_topic_appears_with_its_type_and_frame(ros_context):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState, Range
+    from std_msgs.msg import Header
+
+    sim = make_sim(ros_context, mode="fast", duration=2.0)
+    probe = Node("probe", context=ros_context)
+    got: dict[str, object] = {}
+    expected = {
+        "/sonar/front": Range, "/sonar/back": Range, "/sonar/left": Range, "/sonar/right": Range,
+        "/heading": Imu, "/wheel_ticks": JointState, "/odom": Odometry, "/ground_truth": PoseStamped,
+        "/clock": Clock, "/lockstep/tick": Header,
+    }
+    for topic, kind in expected.items():
+        probe.create_subscription(kind, topic, lambda m, t=topic: got.setdefault(t, m), qos.SENSOR)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(probe)
+    try:
+        assert spin_until(executor, lambda: len(got) == len(expected), timeout=10.0), sorted(set(expected) - set(got))
+        types = dict(probe.get_topic_names_and_types())
+    finally:
+        executor.shutdown()
+    type_names = {
+        Range: "sensor_msgs/msg/Range", Imu: "sensor_msgs/msg/Imu", JointState: "sensor_msgs/msg/JointState",
+        Odometry: "nav_msgs/msg/Odometry", PoseStamped: "geometry_msgs/msg/PoseStamped",
+        Clock: "rosgraph_msgs/msg/Clock", Header: "std_msgs/msg/Header",
+    }
+    for topic, kind in expected.items():
+        assert types[topic] == [type_names[kind]], topic
+    assert "/cmd_vel" in types and types["/cmd_vel"] == ["geometry_msgs/msg/Twist"]
+    front = got["/sonar/front"]
+    assert front.header.frame_id == "sonar_front"
+    assert front.radiation_type == Range.ULTRASOUND
+    assert front.max_range == pytest.approx(1.5) and front.min_range == pytest.approx(0.02)
+    assert front.field_of_view == pytest.approx(0.35)
+    assert got["/sonar/left"].header.frame_id == "sonar_left"
+    imu = got["/heading"]
+    assert imu.header.frame_id == "base_link"
+    assert imu.angular_velocity_covariance[0] == -1.0 and imu.linear_acceleration_covariance[0] == -1.0
+    assert imu.orientation_covariance[8] == pytest.approx(math.radians(2.0) ** 2)
+    odom = got["/odom"]
+    assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
+    assert got["/ground_truth"].header.frame_id == "map"
+    assert list(got["/wheel_ticks"].name) == ["left_wheel", "right_wheel"]
+
+
+def test_cmd_vel_moves_the_robot_in_lockstep(ros_context):
+    sim, driver = run_lockstep(ros_context, lambda i: (0.2, 0.0), 40, seed=3)
+    battery = sim.sim.battery
+    # 40 ticks of 50 ms at 0.2 m/s x battery; the basic scene starts at (0, 0) facing East.
+    x, y = driver.truth[40 * 50_000_000]
+    assert x == pytest.approx(0.2 * battery * 2.0, rel=1e-6)
+    assert abs(y) < 1e-9
+    assert driver.ticks[:41] == list(range(41))
+
+
+def test_nan_command_is_ignored(ros_context):
+    def command(i):
+        return (0.2, 0.0) if i < 20 else (math.nan, 0.3)
+
+    sim, driver = run_lockstep(ros_context, command, 40, seed=3)
+    x, y = driver.truth[40 * 50_000_000]
+    # The NaN commands changed nothing: the robot went on straight at 0.2 m/s.
+    assert x == pytest.approx(0.2 * sim.sim.battery * 2.0, rel=1e-6)
+    assert abs(y) < 1e-9
+
+
+def test_watchdog_stops_the_robot_when_commands_stop(ros_context):
+    # Commands for ticks 0..9 (0.5 s), then acks without commands; cmd_timeout 1 s.
+    sim, driver = run_lockstep(ros_context, lambda i: (0.2, 0.0) if i < 10 else None, 80, seed=3)
+    speed = 0.2 * sim.sim.battery
+    x_end = driver.truth[80 * 50_000_000][0]
+    x_stop = driver.truth[40 * 50_000_000][0]
+    # Moving from t = 0 until the last command (t = 0.45 s) + timeout (1 s) + one tick.
+    assert x_end == pytest.approx(speed * (0.45 + 1.0 + 0.05), abs=speed * 0.051)
+    assert x_stop == x_end  # long stopped by t = 2 s
+
+
+def test_same_seed_same_trajectory_in_lockstep(ros_context):
+    def command(i):
+        return (0.25, 0.8 * math.sin(i / 10.0))
+
+    _, a = run_lockstep(ros_context, command, 60, seed=9, scene="basic")
+    _, b = run_lockstep(ros_context, command, 60, seed=9, scene="basic")
+    assert a.truth == b.truth and a.wheel_ticks == b.wheel_ticks
+
+
+def test_lockstep_waits_for_the_participant(ros_context):
+    sim = make_sim(ros_context, mode="fast", lockstep=True, lockstep_resend=0.05)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    try:
+        spin_until(executor, lambda: False, timeout=0.5)
+        assert sim.sim.readings.tick == 0  # nobody acked: time stands still
+        driver = LockstepDriver(ros_context, lambda i: (0.1, 0.0))  # joins late
+        executor.add_node(driver.node)
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= 10, timeout=10.0)
+        assert driver.ticks[:10] == list(range(10))  # the re-sent tick 0 reached it
+    finally:
+        executor.shutdown()
+
+
+def test_bad_parameter_raises_a_clear_error(ros_context):
+    with pytest.raises(ParameterError, match=r"parameter 'real_time_factor': must be a number in \(0, 1000\], got 0\.0"):
+        make_sim(ros_context, real_time_factor=0.0)
+    with pytest.raises(ParameterError, match=r"parameter 'mode': must be one of realtime, fast, got 'warp'"):
+        make_sim(ros_context, mode="warp")
+
+
+def test_runtime_parameter_change_is_validated(ros_context):
+    sim = make_sim(ros_context, mode="fast", lockstep=True)
+    result = sim.set_parameters([Parameter("lockstep_resend", value=-1.0)])[0]
+    assert not result.successful and "lockstep_resend" in result.reason
+    result = sim.set_parameters([Parameter("seed", value=4)])[0]
+    assert not result.successful  # read-only: structural
+
+
+@pytest.mark.parametrize(
+    "ros_args, message",
+    [
+        (["-p", "seed:=-3"], "rob1a-sim: error: parameter 'seed': must be an integer in [0, 2147483647], got -3"),
+        (["-p", "scene:=atlantis"], "rob1a-sim: error: unknown scene 'atlantis'"),
+        (["-p", "mode:=warp"], "rob1a-sim: error: parameter 'mode': must be one of realtime, fast, got 'warp'"),
+        (["-p", "tick_period:=0.07"], "must be a whole multiple of physics_step"),
+    ],
+)
+def test_bad_parameter_on_the_command_line_exits_2_without_traceback(ros_args, message):
+    proc = subprocess.run([sys.executable, "-m", "rob1a_sim.node", "--ros-args", *ros_args],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
