@@ -13,6 +13,8 @@ WHEEL_TICKS = "wheel_ticks"       # sensor_msgs/JointState, position = cumulativ
 ODOM = "odom"                     # nav_msgs/Odometry from wheel ticks
 GROUND_TRUTH = "ground_truth"     # geometry_msgs/PoseStamped, frame "map"
 SIM_STATUS = "sim/status"         # diagnostic_msgs/DiagnosticStatus: collisions, battery...
+SIM_MARKS = "sim/marks"           # diagnostic_msgs/DiagnosticStatus: waypoint marks, total, score
+SIM_EVENTS = "sim/events"         # std_msgs/String: run-log lines ("entered waypoint 3, mark 0.82")
 
 # Simulator input.
 CMD_VEL = "cmd_vel"               # geometry_msgs/Twist

@@ -21,6 +21,7 @@ import pymunk
 from pymunk._chipmunk_cffi import lib as _cp
 
 from rob1a_sim.heading import compass_to_yaw, wrap_pi, yaw_to_compass
+from rob1a_sim.marks import MarkEvent, WaypointMarks
 from rob1a_sim.noise import CompassNoise, SonarNoise
 from rob1a_sim.robot import RobotSpec, SonarSpec
 from rob1a_sim.scene import Scene
@@ -135,7 +136,10 @@ class Simulation:
         self._contacts = 0
         self._sonar_values: dict[str, float] = {s.name: math.inf for s in self._sonars}
         self._heading_value: float | None = None
+        self.marks = WaypointMarks(scene.waypoints, scene.points)
+        self._new_mark_events: list[MarkEvent] = []
         self._readings = self._sense()
+        self._update_marks()
 
     # -- construction -----------------------------------------------------------------
 
@@ -289,7 +293,23 @@ class Simulation:
         self._wheel_angle[1] += right * dt * self._substeps
         self._tick += 1
         self._readings = self._sense()
+        if self.marks.waypoints:
+            self._update_marks()
         return self._readings
+
+    def _update_marks(self) -> None:
+        pose = self._readings.pose
+        self._new_mark_events.extend(self.marks.update(self.time, pose.x, pose.y, pose.yaw))
+
+    def finish_marks(self) -> None:
+        """End of the run: mark the stop waypoints where the robot is now and freeze the marks."""
+        pose = self._readings.pose
+        self._new_mark_events.extend(self.marks.finalize(self.time, pose.x, pose.y))
+
+    def take_mark_events(self) -> list[MarkEvent]:
+        """Mark events since the last call (entered / improved / reset / final)."""
+        events, self._new_mark_events = self._new_mark_events, []
+        return events
 
     def _apply_drive(self, body: pymunk.Body) -> None:
         v, omega = self._drive

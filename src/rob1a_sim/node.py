@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Range
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 
 from rob1a_interfaces import topics
 from rob1a_interfaces.lockstep import ProtocolError, format_manifest, parse_ack
@@ -112,6 +112,10 @@ class SimNode(Node):
                            if p["publish_ground_truth"] else None)
         self._tick_pub = self.create_publisher(Header, topics.LOCKSTEP_TICK, qos.LOCKSTEP)
         self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATUS)
+        self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATUS)
+        self._events_pub = self.create_publisher(String, topics.SIM_EVENTS, qos.EVENTS)
+        # The end of a run (the controller's result) freezes the marks.
+        self.create_subscription(String, topics.CONTROL_RESULT, self._on_control_result, qos.STATUS)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND)
         self.create_subscription(Header, topics.LOCKSTEP_ACK, self._on_ack, qos.LOCKSTEP)
 
@@ -129,6 +133,7 @@ class SimNode(Node):
         self._last_messages: list[tuple[object, object]] = []
         self._published_at = time.monotonic()
         self.stalls = 0
+        self._marks_published = False
 
         self._publish_tick(self.sim.readings)
         if self._mode == "realtime":
@@ -159,6 +164,16 @@ class SimNode(Node):
                 self.get_logger().info("cmd_vel is back: watchdog released")
         if self._lockstep and self._mode == "fast":
             self._advance_if_acked()
+
+    def _on_control_result(self, msg: String) -> None:
+        self.finish_marks("the controller published its result")
+
+    def finish_marks(self, why: str) -> None:
+        """Freeze the marks (stop waypoints marked where the robot is now) and publish them."""
+        if self.sim.marks.finalized:
+            return
+        self.sim.finish_marks()
+        self._publish_marks(why)
 
     def _on_ack(self, msg: Header) -> None:
         try:
@@ -202,6 +217,7 @@ class SimNode(Node):
         sim = self.sim
         if self._duration_ns and sim.time_ns >= self._duration_ns:
             self._finished = True
+            self.finish_marks("duration reached")
             self._publish_status(sim.readings, force=True)
             self.get_logger().info(f"duration reached at t = {sim.time:.3f} s: stopped stepping")
             return
@@ -285,6 +301,31 @@ class SimNode(Node):
         self._last_messages = out
         self._published_at = time.monotonic()
         self._publish_status(r)
+        if self.sim.marks.waypoints and (r.tick == 0 or self.sim.marks.events):
+            self._publish_marks()
+
+    def _publish_marks(self, why: str = "") -> None:
+        events = self.sim.take_mark_events()
+        if not events and not why and self._marks_published:
+            return
+        self._marks_published = True
+        for event in events:
+            self._events_pub.publish(String(data=f"t={event.time:.2f} s: {event.text}"))
+        if why:
+            self._events_pub.publish(String(data=f"t={self.sim.time:.2f} s: marks final ({why})"))
+        marks = self.sim.marks
+        msg = DiagnosticStatus()
+        msg.name = "rob1a_marks"
+        msg.hardware_id = self.sim.scene.name
+        msg.message = "final" if marks.finalized else "running"
+        values = [KeyValue(key=f"wp{i + 1}", value=f"{m:.4f}") for i, m in enumerate(marks.marks)]
+        values += [KeyValue(key="total", value=f"{marks.total:.4f}"),
+                   KeyValue(key="waypoints", value=str(len(marks.waypoints))),
+                   KeyValue(key="points", value=f"{marks.points:g}"),
+                   KeyValue(key="score", value=f"{marks.score:.4f}"),
+                   KeyValue(key="challenge", value=self.sim.scene.challenge)]
+        msg.values = values
+        self._marks_pub.publish(msg)
 
     def _imu(self, stamp: Time, heading_deg: float) -> Imu:
         msg = Imu()

@@ -51,6 +51,7 @@ class Waypoint:
     green_radius: float
     red_radius: float
     name: str = ""
+    kind: str = "pass"  # "pass": best approach counts; "stop": marked where the robot ends
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,8 @@ class Scene:
     waypoints: tuple[Waypoint, ...] = ()
     noise: NoiseOverrides = field(default_factory=NoiseOverrides)
     description: str = ""
+    challenge: str = ""   # basic, qualify1, qualify2, lite, advanced
+    points: float = 0.0   # the challenge's points (Q1 2, Q2 2, lite 8, advanced 6)
 
 
 def load_scene(name_or_path: str | Path) -> Scene:
@@ -105,12 +108,16 @@ def parse_scene(data: dict, file: str | Path = "<scene>") -> Scene:
         if red <= green:
             raise w.error("red_radius", f"must be larger than green_radius ({green}), got {red}")
         waypoints.append(Waypoint(x=w.number("x"), y=w.number("y"), green_radius=green, red_radius=red,
-                                  name=str(w.raw("name", f"wp{i + 1}"))))
+                                  name=str(w.raw("name", f"wp{i + 1}")),
+                                  kind=w.text("kind", "pass", choices=("pass", "stop"))))
         w.finish()
     noise = _noise(top.sub("noise", required=False))
+    challenge = top.text("challenge", "basic", choices=("basic", "qualify1", "qualify2", "lite", "advanced"))
+    points = top.number("points", 0.0, minimum=0)
+    top.raw("generator", None)  # how a generated track was made (seed, parameters): information only
     top.finish()
     return Scene(name=name, file=str(file), walls=tuple(walls), start=start, waypoints=tuple(waypoints),
-                 noise=noise, description=str(description))
+                 noise=noise, description=str(description), challenge=challenge, points=points)
 
 
 def _walls(w: Fields) -> list[Wall]:

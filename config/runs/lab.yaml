@@ -1,0 +1,28 @@
+# The lab run: simulator, filters and control, wired like a launch file.
+# ${name} is replaced by the run's settings (rob1a run --scene/--robot/--scenario/--seed/
+# --mode/--rtf/--max-time); a value that is exactly "${name}" keeps its type.
+# Nodes are found from `entry` (module:Class, constructed in-process, or `python -m module`
+# in its own process with --processes); their parameters go in as ROS parameters.
+name: lab
+nodes:
+  - name: sim
+    entry: rob1a_sim.node:SimNode
+    parameters:
+      scene: ${scene}
+      robot: ${robot}
+      seed: ${seed}
+      mode: ${mode}
+      real_time_factor: ${real_time_factor}
+      lockstep: true
+      lockstep_participants: [control]
+      duration: ${max_sim_time}
+  - name: filters
+    entry: rob1a_filters.node:FilterNode
+    parameters:
+      use_sim_time: true
+  - name: control
+    entry: rob1a_control.node:ControlNode
+    parameters:
+      use_sim_time: true
+      scenario: ${scenario}
+      robot: ${robot}
