@@ -1,0 +1,31 @@
+"""Tasks: the states of a scenario's state machine (turn, move, stop, wall follow, ...)."""
+
+from rob1a_control.tasks.base import StillnessDetector, Task, TaskResult, TaskStep
+from rob1a_control.tasks.explore import FreeDirection, TurnSide, Wander, choose_free_direction
+from rob1a_control.tasks.move import Move
+from rob1a_control.tasks.stop import Stop
+from rob1a_control.tasks.turn import Turn
+from rob1a_control.tasks.wall_follow import ErrorStats, WallFollow, WallMeasurement
+
+TASK_TYPES: dict[str, type[Task]] = {
+    cls.kind: cls for cls in (Turn, Move, Stop, WallFollow, FreeDirection, TurnSide, Wander)
+}
+"""Task classes by their scenario name."""
+
+__all__ = [
+    "ErrorStats",
+    "FreeDirection",
+    "Move",
+    "StillnessDetector",
+    "Stop",
+    "TASK_TYPES",
+    "Task",
+    "TaskResult",
+    "TaskStep",
+    "Turn",
+    "TurnSide",
+    "Wander",
+    "WallFollow",
+    "WallMeasurement",
+    "choose_free_direction",
+]

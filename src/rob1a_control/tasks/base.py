@@ -1,0 +1,161 @@
+"""The task interface: a task is one state of the scenario's state machine.
+
+Each control tick the runner hands the current task an :class:`Observation`; the task
+returns a :class:`TaskStep`: the wheel command (%), its result (RUNNING, SUCCEEDED or
+FAILED, as nav2_simple_commander's ``TaskResult``), its internal state name and, once
+finished, the reason. Every task has a timeout in sim seconds; a task still running at
+its timeout fails with a reason saying where it was stuck.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from enum import Enum
+from typing import Any, ClassVar
+
+from rob1a_control.kinematics import DiffDrive
+from rob1a_control.observation import STOP, Observation, WheelCommand
+from rob1a_control.odometry import OdometryTracker
+from rob1a_control.robot_data import RobotData
+
+__all__ = ["StillnessDetector", "Task", "TaskResult", "TaskStep", "is_obstacle", "ramp_speed"]
+
+
+class TaskResult(Enum):
+    """Outcome of a task (or of a whole scenario)."""
+
+    RUNNING = "running"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+
+    @property
+    def finished(self) -> bool:
+        return self is not TaskResult.RUNNING
+
+
+@dataclass(frozen=True)
+class TaskStep:
+    """A task's answer to one observation."""
+
+    command: WheelCommand
+    result: TaskResult = TaskResult.RUNNING
+    state: str = ""
+    reason: str = ""
+
+
+class StillnessDetector:
+    """True once the wheel ticks have not changed for ``hold`` seconds (the robot stopped)."""
+
+    def __init__(self, hold: float = 0.15) -> None:
+        self.hold = hold
+        self._ticks: tuple[int, int] | None = None
+        self._since: float = 0.0
+
+    def reset(self) -> None:
+        self._ticks = None
+
+    def update(self, obs: Observation) -> bool:
+        if self.hold <= 0:
+            return True
+        ticks = (obs.ticks_left, obs.ticks_right)
+        if ticks != self._ticks:
+            self._ticks = ticks
+            self._since = obs.time
+            return False
+        return obs.time - self._since >= self.hold - 1e-9
+
+
+class Task(ABC):
+    """Base class of all tasks.
+
+    Subclasses implement :meth:`on_start` (first observation) and :meth:`update`
+    (every observation, including the first, while running). The base class keeps the
+    odometry since the task started, the timeout and the final step.
+    """
+
+    kind: ClassVar[str] = "task"
+    default_timeout: ClassVar[float] = 60.0
+
+    def __init__(self, robot: RobotData, *, timeout: float | None = None, name: str | None = None) -> None:
+        self.robot = robot
+        self.drive = DiffDrive.from_robot(robot)
+        self.timeout = self.default_timeout if timeout is None else float(timeout)
+        self.name = name or self.kind
+        self.odometry = OdometryTracker(self.drive)
+        self.state = "pending"
+        self.start_time: float | None = None
+        self.end_time: float | None = None
+        self.last_time: float | None = None
+        self.final: TaskStep | None = None
+
+    # --- runner side -----------------------------------------------------------------
+    def step(self, obs: Observation) -> TaskStep:
+        """Advance the task with one observation."""
+        if self.final is not None:
+            return self.final
+        if self.start_time is None:
+            self.start_time = obs.time
+            self.odometry.reset(obs.ticks_left, obs.ticks_right)
+            self.on_start(obs)
+        else:
+            self.odometry.update(obs.ticks_left, obs.ticks_right)
+        step = self.update(obs)
+        self.last_time = obs.time
+        if step.result is TaskResult.RUNNING and self.elapsed(obs) >= self.timeout - 1e-9:
+            step = TaskStep(STOP, TaskResult.FAILED, self.state,
+                            f"timeout after {self.timeout:g} s in state '{self.state}'")
+        if step.result.finished:
+            self.end_time = obs.time
+            self.final = TaskStep(STOP, step.result, step.state or self.state, step.reason)
+            return TaskStep(STOP, step.result, step.state or self.state, step.reason)
+        return step
+
+    @property
+    def result(self) -> TaskResult:
+        return TaskResult.RUNNING if self.final is None else self.final.result
+
+    def elapsed(self, obs: Observation) -> float:
+        return 0.0 if self.start_time is None else obs.time - self.start_time
+
+    def metrics(self) -> dict[str, Any]:
+        """Figures worth reporting about the run of this task (distance, errors...)."""
+        return {"distance_m": round(self.odometry.path_length, 4)}
+
+    # --- helpers for subclasses --------------------------------------------------------
+    def running(self, command: WheelCommand, state: str | None = None) -> TaskStep:
+        if state is not None:
+            self.state = state
+        return TaskStep(command, TaskResult.RUNNING, self.state)
+
+    def succeed(self, reason: str) -> TaskStep:
+        return TaskStep(STOP, TaskResult.SUCCEEDED, self.state, reason)
+
+    def fail(self, reason: str) -> TaskStep:
+        return TaskStep(STOP, TaskResult.FAILED, self.state, reason)
+
+    # --- subclass interface ----------------------------------------------------------
+    def on_start(self, obs: Observation) -> None:
+        """Called once with the first observation, before :meth:`update`."""
+
+    @abstractmethod
+    def update(self, obs: Observation) -> TaskStep:
+        """One control iteration: exit tests, then the command."""
+
+    def describe(self) -> str:
+        return self.name
+
+
+def ramp_speed(remaining: float, cruise: float, minimum: float, slow_zone: float) -> float:
+    """Speed magnitude for a remaining error: ``cruise`` far away, down to ``minimum``
+    linearly over the last ``slow_zone`` (a P law with a floor, so the robot keeps moving)."""
+    remaining = abs(remaining)
+    if slow_zone <= 0 or remaining >= slow_zone:
+        return cruise
+    return max(minimum, min(cruise, cruise * remaining / slow_zone))
+
+
+def is_obstacle(range_m: float | None, limit: float) -> bool:
+    """True for a reading closer than ``limit`` (``-inf`` = closer than the sonar's minimum)."""
+    return range_m is not None and not math.isnan(range_m) and range_m < limit

@@ -1,0 +1,47 @@
+"""Stop the wheels, optionally for a duration.
+
+State machine::
+
+    stopping --duration elapsed and (robot still or not wait_still)--> SUCCEEDED
+"""
+
+from __future__ import annotations
+
+from rob1a_control.observation import STOP, Observation
+from rob1a_control.robot_data import RobotData
+from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep
+
+__all__ = ["Stop"]
+
+
+class Stop(Task):
+    """Command zero speed for ``duration`` seconds (0 = until the robot stands still)."""
+
+    kind = "stop"
+    default_timeout = 30.0
+
+    def __init__(
+        self,
+        robot: RobotData,
+        *,
+        duration: float = 0.0,
+        wait_still: bool = True,
+        settle_time: float = 0.1,
+        timeout: float | None = None,
+        name: str | None = None,
+    ) -> None:
+        if timeout is None:
+            timeout = max(self.default_timeout, duration + 10.0)
+        super().__init__(robot, timeout=timeout, name=name)
+        self.duration = duration
+        self.wait_still = wait_still
+        self._still = StillnessDetector(settle_time)
+
+    def on_start(self, obs: Observation) -> None:
+        self.state = "stopping"
+
+    def update(self, obs: Observation) -> TaskStep:
+        still = self._still.update(obs)
+        if self.elapsed(obs) >= self.duration - 1e-9 and (still or not self.wait_still):
+            return self.succeed(f"stopped for {self.elapsed(obs):.2f} s")
+        return self.running(STOP)

@@ -1,0 +1,238 @@
+"""In-place turns, measured by the odometers or by the compass.
+
+Sign convention: positive degrees turn clockwise (to the right), as the compass counts;
+the left wheel goes forward and the right wheel backward.
+
+State machine (odometry)::
+
+    turning --|remaining| <= tolerance or overshoot--> settling
+    settling --robot still, |remaining| <= tolerance--> SUCCEEDED
+    settling --robot still, |remaining| > tolerance--> turning   (small correction)
+
+State machine (compass)::
+
+    sampling_start --N headings averaged--> turning       (by_deg only)
+    turning --|heading error| <= tolerance--> sampling_end
+    sampling_end --N headings averaged, |error| <= tolerance--> SUCCEEDED
+    sampling_end --|error| > tolerance--> correcting      (turn the measured error by odometry)
+    correcting --done--> sampling_end   (at most ``max_corrections`` times, then FAILED)
+
+Compass readings are noisy: while turning the live reading is used, but the decision to
+finish is taken on the mean of ``samples`` readings with the robot standing still, and
+the remaining error is then turned by the (perfect) odometers.
+"""
+
+from __future__ import annotations
+
+import math
+
+from rob1a_control.angles import circular_mean_deg, heading_error_deg, wrap_180, wrap_360
+from rob1a_control.observation import STOP, Observation, WheelCommand
+from rob1a_control.robot_data import RobotData
+from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, ramp_speed
+
+__all__ = ["Turn", "spin_command"]
+
+MAX_CORRECTIONS = 4
+
+
+def spin_command(speed_pct: float, clockwise_positive: float) -> WheelCommand:
+    """In-place rotation at ``speed_pct``, clockwise if ``clockwise_positive`` > 0."""
+    s = abs(speed_pct) if clockwise_positive > 0 else -abs(speed_pct)
+    return WheelCommand(s, -s)
+
+
+class _OdometryTurn:
+    """Turn a relative angle with the odometers (used alone and inside other tasks)."""
+
+    def __init__(self, task: Task, speed: float, min_speed: float, slow_down_deg: float, tolerance_deg: float) -> None:
+        self.task = task
+        self.speed = speed
+        self.min_speed = min_speed
+        self.slow_down = slow_down_deg
+        self.tolerance = tolerance_deg
+        self.goal = 0.0
+        self._direction = 0.0
+
+    def aim(self, by_deg: float) -> None:
+        """Set the goal ``by_deg`` (cw) from the current odometry heading."""
+        self.goal = self.task.odometry.heading_change_deg + by_deg
+        self._direction = 0.0
+
+    @property
+    def remaining(self) -> float:
+        return self.goal - self.task.odometry.heading_change_deg
+
+    def command(self) -> WheelCommand | None:
+        """The spin command, or None when the goal is reached (or just overshot)."""
+        remaining = self.remaining
+        if abs(remaining) <= self.tolerance:
+            return None
+        direction = 1.0 if remaining > 0 else -1.0
+        if self._direction and direction != self._direction:
+            self._direction = 0.0
+            return None  # overshot: stop and let the settle check decide
+        self._direction = direction
+        return spin_command(ramp_speed(remaining, self.speed, self.min_speed, self.slow_down), direction)
+
+
+class Turn(Task):
+    """Turn in place ``by_deg`` (odometry or compass) or ``to_heading`` (compass, shortest way)."""
+
+    kind = "turn"
+    default_timeout = 30.0
+
+    def __init__(
+        self,
+        robot: RobotData,
+        *,
+        by_deg: float | None = None,
+        to_heading: float | None = None,
+        using: str = "odometry",
+        speed: float = 40.0,
+        min_speed: float = 8.0,
+        slow_down_deg: float = 30.0,
+        tolerance_deg: float | None = None,
+        samples: int = 20,
+        settle_time: float = 0.15,
+        timeout: float | None = None,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(robot, timeout=timeout, name=name)
+        if (by_deg is None) == (to_heading is None):
+            raise ValueError("give exactly one of by_deg and to_heading")
+        if using not in ("odometry", "compass"):
+            raise ValueError(f"using must be 'odometry' or 'compass', got {using!r}")
+        if to_heading is not None and using != "compass":
+            raise ValueError("to_heading needs using: compass")
+        self.by_deg = by_deg
+        self.to_heading = None if to_heading is None else wrap_360(to_heading)
+        self.using = using
+        self.tolerance = tolerance_deg if tolerance_deg is not None else 1.0
+        self.samples = max(1, int(samples))
+        self._odo = _OdometryTurn(self, speed, min_speed, slow_down_deg, min(self.tolerance, 1.0))
+        self.speed = speed
+        self.min_speed = min_speed
+        self.slow_down = slow_down_deg
+        self._still = StillnessDetector(settle_time)
+        self._readings: list[float] = []
+        self._goal_unwrapped = 0.0
+        self._unwrapped: float | None = None
+        self._last_heading: float | None = None
+        self._corrections = 0
+        self._is_still = False
+        self._goal_set = by_deg is not None
+        self.final_error_deg: float | None = None
+
+    # --- shared ----------------------------------------------------------------------
+    def on_start(self, obs: Observation) -> None:
+        if self.using == "odometry":
+            self._odo.aim(float(self.by_deg or 0.0))
+            self.state = "turning"
+        elif self.by_deg is not None:
+            self.state = "sampling_start"
+        else:
+            self.state = "turning"
+
+    def update(self, obs: Observation) -> TaskStep:
+        self._is_still = self._still.update(obs)
+        if self.using == "odometry":
+            return self._update_odometry(obs)
+        return self._update_compass(obs)
+
+    def metrics(self) -> dict[str, object]:
+        data = super().metrics()
+        data["turned_deg"] = round(self.odometry.heading_change_deg, 3)
+        if self.final_error_deg is not None:
+            data["final_error_deg"] = round(self.final_error_deg, 3)
+        return data
+
+    # --- odometry --------------------------------------------------------------------
+    def _update_odometry(self, obs: Observation) -> TaskStep:
+        if self.state == "turning":
+            command = self._odo.command()
+            if command is not None:
+                return self.running(command)
+            self.state = "settling"
+        # settling
+        if not self._is_still:
+            return self.running(STOP)
+        remaining = self._odo.remaining
+        if abs(remaining) <= self.tolerance:
+            self.final_error_deg = -remaining + 0.0
+            return self.succeed(
+                f"turned {self.odometry.heading_change_deg:.1f} deg by odometry "
+                f"(error {self.final_error_deg:+.2f} deg)"
+            )
+        self._odo._direction = 0.0
+        command = self._odo.command()
+        return self.running(command or STOP, "turning")
+
+    # --- compass ---------------------------------------------------------------------
+    def _track_heading(self, heading: float) -> None:
+        if self._unwrapped is None or self._last_heading is None:
+            self._unwrapped = heading
+        else:
+            self._unwrapped += wrap_180(heading - self._last_heading)
+        self._last_heading = heading
+
+    def _update_compass(self, obs: Observation) -> TaskStep:
+        heading = obs.heading
+        if heading is None or math.isnan(heading):
+            return self.running(STOP)  # no reading yet: wait (the timeout ends a lost compass)
+        self._track_heading(heading)
+        assert self._unwrapped is not None
+
+        if self.state == "sampling_start":
+            if not self._collect(obs, heading):
+                return self.running(STOP)
+            start = circular_mean_deg(self._readings)
+            # goal in the unwrapped frame: the mean start plus the requested turn
+            self._goal_unwrapped = self._unwrapped + wrap_180(start - heading) + float(self.by_deg or 0.0)
+            self.state = "turning"
+
+        if self.state == "turning":
+            if self.to_heading is not None and not self._goal_set:
+                self._goal_unwrapped = self._unwrapped + heading_error_deg(self.to_heading, heading)
+                self._goal_set = True
+            error = self._goal_unwrapped - self._unwrapped
+            if abs(error) > self.tolerance:
+                speed = ramp_speed(error, self.speed, self.min_speed, self.slow_down)
+                return self.running(spin_command(speed, error))
+            self._readings = []
+            self.state = "sampling_end"
+
+        if self.state == "sampling_end":
+            if not self._collect(obs, heading):
+                return self.running(STOP)
+            mean = circular_mean_deg(self._readings)
+            error = wrap_180(self._goal_unwrapped - self._unwrapped - wrap_180(mean - heading))
+            if abs(error) <= self.tolerance:
+                self.final_error_deg = -error
+                return self.succeed(
+                    f"heading {mean:.1f} deg by compass (error {-error:+.2f} deg, "
+                    f"{self._corrections} correction(s))"
+                )
+            if self._corrections >= MAX_CORRECTIONS:
+                return self.fail(
+                    f"heading error {-error:+.2f} deg still above {self.tolerance:g} deg after "
+                    f"{self._corrections} corrections"
+                )
+            self._corrections += 1
+            self._odo.aim(error)
+            self.state = "correcting"
+
+        # correcting: turn the measured error with the odometers, then measure again
+        command = self._odo.command()
+        if command is not None:
+            return self.running(command)
+        self._readings = []
+        self.state = "sampling_end"
+        return self.running(STOP)
+
+    def _collect(self, obs: Observation, heading: float) -> bool:
+        """Stand still, then gather ``samples`` readings; True once enough are in."""
+        if not self._readings and not self._is_still:
+            return False
+        self._readings.append(heading)
+        return len(self._readings) >= self.samples

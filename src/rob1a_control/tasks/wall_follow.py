@@ -1,0 +1,270 @@
+"""Wall following on one side with a bang-bang, P, PD or PID controller.
+
+Measurement (``sensing``):
+
+* ``min``: the smallest reading of the chosen sonars (a single side sonar on Rob1A), so
+  the set point is what the side sonar reads, as in the handout.
+* ``weighted``: every detecting sonar's reading is projected onto the robot's lateral axis
+  (mount offset + range x |sin(angle)|, the angle of the cone ray nearest to a parallel
+  wall: axis + half the cone, at most 90 degrees) and expressed as what the side-most sonar would
+  read for a wall parallel to the robot; the estimates are averaged with the given
+  weights. Forward-looking sonars see a wall coming ahead (inside corners) earlier.
+
+A sonar with no detection counts as ``max_range`` in ``min`` mode and is left out in
+``weighted`` mode; with no detection at all the wall is *lost* and the measurement is the
+sonar maximum range, so the controller steers back toward the wall (limited by
+``delta_max``).
+
+Control error = set point - measurement (positive = too close). The correction turns
+away from the wall when too close: left wall ``(nominal + delta, nominal - delta)``,
+right wall ``(nominal - delta, nominal + delta)``. The controller is updated when a new
+measurement arrives (sonars refresh slower than the control loop), with the time since
+the previous measurement as ``dt``.
+
+With ``side: auto`` the side is chosen on the first tick: the side whose sonars read the
+nearer wall (ties: right); the given sonars are then restricted to that side's
+front-half sonars (so one weight table can serve both sides).
+
+State machine::
+
+    following <--> wall_lost        (no detection on the chosen sonars)
+    following --front < corner_turn--> corner (spin away from the wall until the front clears)
+    any --front < until.front_below--> SUCCEEDED (obstacle ahead)
+    any --path length >= until.distance--> SUCCEEDED
+    any --elapsed >= until.duration--> SUCCEEDED
+    any --elapsed >= until.back_at_start.after and odometry within radius of the start--> SUCCEEDED
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+from rob1a_control.controllers import Controller, ControllerSpec, make_controller
+from rob1a_control.observation import Observation, WheelCommand, nearest_range
+from rob1a_control.robot_data import RobotData, SonarMount
+from rob1a_control.tasks.base import Task, TaskStep, is_obstacle
+from rob1a_control.tasks.turn import spin_command
+
+__all__ = ["ErrorStats", "WallFollow", "WallMeasurement"]
+
+
+@dataclass
+class ErrorStats:
+    """Control error statistics over a run (metres)."""
+
+    count: int = 0
+    sum_abs: float = 0.0
+    sum_sq: float = 0.0
+    max_abs: float = 0.0
+
+    def add(self, error: float) -> None:
+        self.count += 1
+        self.sum_abs += abs(error)
+        self.sum_sq += error * error
+        self.max_abs = max(self.max_abs, abs(error))
+
+    def as_dict(self) -> dict[str, float | int]:
+        n = max(self.count, 1)
+        return {
+            "samples": self.count,
+            "mean_abs_error_m": round(self.sum_abs / n, 5),
+            "rms_error_m": round(math.sqrt(self.sum_sq / n), 5),
+            "max_abs_error_m": round(self.max_abs, 5),
+            "sum_abs_error_m": round(self.sum_abs, 4),
+        }
+
+
+def _nearest_ray_sine(mount: SonarMount) -> float:
+    """|sin| of the cone ray nearest to a wall parallel to the robot.
+
+    A cone reports its nearest hit: for a wall beside the robot that is the ray closest
+    to the wall normal, half a cone angle beyond the axis (up to 90 degrees).
+    """
+    angle = min(abs(math.radians(mount.angle_deg)) + mount.fov / 2.0, math.pi / 2.0)
+    if abs(math.radians(mount.angle_deg)) > math.pi / 2.0:  # rear-facing: mirror
+        angle = min(math.pi - abs(math.radians(mount.angle_deg)) + mount.fov / 2.0, math.pi / 2.0)
+    return abs(math.sin(angle))
+
+
+class WallMeasurement:
+    """Turns sonar readings into one wall distance (see the module docstring)."""
+
+    def __init__(self, robot: RobotData, mode: str, weights: Mapping[str, float]) -> None:
+        if mode not in ("min", "weighted"):
+            raise ValueError(f"sensing mode must be 'min' or 'weighted', got {mode!r}")
+        if not weights:
+            raise ValueError("wall following needs at least one sonar")
+        self.mode = mode
+        self.weights = dict(weights)
+        self.max_range = robot.sonar_max_range
+        mounts = [robot.sonar(name) for name in self.weights]
+        self._geometry = {m.name: (abs(m.y), _nearest_ray_sine(m)) for m in mounts}
+        side_most = max(mounts, key=lambda m: self._geometry[m.name][1])
+        self._reference_offset = abs(side_most.y)
+
+    def measure(self, sonars: Mapping[str, float]) -> float | None:
+        """Wall distance (m), or None if the wall is lost (no detection)."""
+        if self.mode == "min":
+            nearest = nearest_range(sonars, self.weights)
+            if nearest is None or nearest == math.inf:
+                return None
+            return max(nearest, 0.0)
+        total = weight_sum = 0.0
+        for name, weight in self.weights.items():
+            value = sonars.get(name)
+            if value is None or math.isnan(value) or value == math.inf:
+                continue
+            value = max(value, 0.0)
+            offset, sine = self._geometry[name]
+            total += weight * (offset + value * sine - self._reference_offset)
+            weight_sum += weight
+        if weight_sum <= 0.0:
+            return None
+        return total / weight_sum
+
+
+class WallFollow(Task):
+    """Follow the wall on ``side`` at ``set_point`` metres; ends on the ``until`` conditions."""
+
+    kind = "wall_follow"
+    default_timeout = 300.0
+
+    def __init__(
+        self,
+        robot: RobotData,
+        *,
+        side: str,
+        set_point: float,
+        speed: float = 40.0,
+        controller: ControllerSpec | Controller | Mapping[str, object] | None = None,
+        mode: str = "min",
+        sonars: Sequence[str] | Mapping[str, float] | None = None,
+        corner_turn: float | None = None,
+        turn_speed: float = 30.0,
+        front_below: float | None = None,
+        distance: float | None = None,
+        duration: float | None = None,
+        back_at_start_radius: float | None = None,
+        back_at_start_after: float = 10.0,
+        timeout: float | None = None,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(robot, timeout=timeout, name=name)
+        if side not in ("left", "right", "auto"):
+            raise ValueError(f"side must be 'left', 'right' or 'auto', got {side!r}")
+        self.side = side
+        self.sign = 1.0 if side == "left" else -1.0
+        self.set_point = set_point
+        self.speed = speed
+        if controller is None:
+            controller = ControllerSpec(type="p", kp=100.0, delta_max=20.0)
+        if isinstance(controller, Controller):
+            self.controller = controller
+        else:
+            self.controller = make_controller(controller)
+        self._mode = mode
+        self._sonars = sonars
+        self.measurement: WallMeasurement | None = None
+        if side != "auto":
+            self._choose_side(side)
+        self.front = robot.direction_group("front")
+        self.corner_turn = corner_turn
+        self.turn_speed = turn_speed
+        self.front_below = front_below
+        self.distance = distance
+        self.duration = duration
+        self.back_radius = back_at_start_radius
+        self.back_after = back_at_start_after
+        self.errors = ErrorStats()
+        self._last_measure: float | None = None
+        self._last_update_time: float | None = None
+        self._delta = 0.0
+        self.lost_count = 0
+
+    def _choose_side(self, side: str, *, restrict: bool = False) -> None:
+        self.side = side
+        self.sign = 1.0 if side == "left" else -1.0
+        sonars = self._sonars if self._sonars is not None else self.robot.side_sonars(side)
+        weights = dict(sonars) if isinstance(sonars, Mapping) else {name: 1.0 for name in sonars}
+        if restrict:
+            on_side = set(self.robot.side_sonars(side))
+            weights = {name: w for name, w in weights.items() if name in on_side} or weights
+        self.measurement = WallMeasurement(self.robot, self._mode, weights)
+
+    def on_start(self, obs: Observation) -> None:
+        self.state = "following"
+        self.controller.reset()
+        if self.side == "auto":
+            # The wall to follow is on the side whose sonars read nearer (ties: right).
+            left = nearest_range(obs.sonars, self.robot.side_sonars("left"))
+            right = nearest_range(obs.sonars, self.robot.side_sonars("right"))
+            left = math.inf if left is None else left
+            right = math.inf if right is None else right
+            self._choose_side("left" if left < right else "right", restrict=True)
+
+    def metrics(self) -> dict[str, object]:
+        data = super().metrics()
+        data["side"] = self.side
+        data.update(self.errors.as_dict())
+        elapsed = (self.last_time or 0.0) - (self.start_time or 0.0)
+        data["average_speed_m_s"] = round(self.odometry.path_length / elapsed, 4) if elapsed > 0 else 0.0
+        data["wall_lost_ticks"] = self.lost_count
+        return data
+
+    def _exit(self, obs: Observation, front: float | None) -> TaskStep | None:
+        if self.front_below is not None and is_obstacle(front, self.front_below):
+            shown = "closer than the sonar minimum" if front == -math.inf else f"{front:.3f} m"
+            return self.succeed(f"obstacle ahead at {shown}")
+        if self.distance is not None and self.odometry.path_length >= self.distance:
+            return self.succeed(f"travelled {self.odometry.path_length:.2f} m")
+        elapsed = self.elapsed(obs)
+        if self.duration is not None and elapsed >= self.duration - 1e-9:
+            return self.succeed(f"followed the wall for {elapsed:.1f} s")
+        if (
+            self.back_radius is not None
+            and elapsed >= self.back_after
+            and self.odometry.path_length > 2.0 * self.back_radius
+            and self.odometry.distance_from_start <= self.back_radius
+        ):
+            return self.succeed(
+                f"back at the start ({self.odometry.distance_from_start:.3f} m away by odometry) "
+                f"after {elapsed:.1f} s and {self.odometry.path_length:.2f} m"
+            )
+        return None
+
+    def update(self, obs: Observation) -> TaskStep:
+        front = nearest_range(obs.sonars, self.front)
+        finished = self._exit(obs, front)
+        if finished is not None:
+            return finished
+
+        if self.corner_turn is not None:
+            if self.state == "corner":
+                clear = front is None or front == math.inf or front > self.corner_turn + 0.05
+                if not clear:
+                    return self.running(spin_command(self.turn_speed, self.sign))
+                self.controller.reset()
+                self._last_measure = None
+                self.state = "following"
+            elif is_obstacle(front, self.corner_turn):
+                return self.running(spin_command(self.turn_speed, self.sign), "corner")
+
+        assert self.measurement is not None
+        measured = self.measurement.measure(obs.sonars)
+        if measured is None:
+            self.lost_count += 1
+            self.state = "wall_lost"
+            measured = self.measurement.max_range
+        else:
+            self.state = "following"
+        error = self.set_point - measured
+        if measured != self._last_measure:
+            dt = 0.0 if self._last_update_time is None else obs.time - self._last_update_time
+            self._delta = self.controller.update(error, dt)
+            self._last_measure = measured
+            self._last_update_time = obs.time
+            self.errors.add(error)
+        delta = self.sign * self._delta
+        return self.running(WheelCommand.capped(self.speed + delta, self.speed - delta))
