@@ -5,7 +5,16 @@ from __future__ import annotations
 import math
 from typing import Iterable
 
-__all__ = ["circular_mean_deg", "compass_from_yaw", "heading_error_deg", "wrap_180", "wrap_360", "yaw_from_compass"]
+__all__ = [
+    "circular_mean_deg",
+    "compass_from_quaternion",
+    "compass_from_yaw",
+    "heading_error_deg",
+    "wrap_180",
+    "wrap_360",
+    "yaw_from_compass",
+    "yaw_from_quaternion",
+]
 
 
 def wrap_360(angle_deg: float) -> float:
@@ -46,3 +55,14 @@ def compass_from_yaw(yaw_rad: float) -> float:
 def yaw_from_compass(compass_deg: float) -> float:
     """Compass degrees (0 = North, clockwise) -> ROS yaw in radians, in [-pi, pi)."""
     return math.radians(wrap_180(90.0 - compass_deg))
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rotation about z, radians, counter-clockwise) of a quaternion."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def compass_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Compass heading (degrees, 0 = North, clockwise) of an ENU orientation quaternion,
+    e.g. the ``orientation`` of the ``heading`` ``sensor_msgs/Imu``."""
+    return compass_from_yaw(yaw_from_quaternion(x, y, z, w))

@@ -4,7 +4,7 @@ Format (YAML, see docs/control.md for every task and field)::
 
     name: square                 # optional, one word
     robot: rob1a                 # optional: a name under config/robots, or a path (relative to this file)
-    period: 0.05                 # optional, control period in seconds (default 0.05)
+    period: 0.05                 # optional, control period in seconds, (0, 1] (default 0.05)
     tasks:                       # required, at least one
       - move: {distance: 1.0, speed: 50}
       - turn: {by_deg: 90, using: odometry}
@@ -372,7 +372,7 @@ def parse_scenario(data: Any, *, source: str = "<memory>") -> Scenario:
         if not isinstance(robot_value, str) or not robot_value.strip():
             raise root.child("robot").error(f"must be a robot name or a path, got {robot_value!r}")
         robot = robot_value.strip()
-    period = number(above=0.0, maximum=10.0)(data["period"], root.child("period")) if "period" in data else DEFAULT_PERIOD
+    period = number(above=0.0, maximum=1.0)(data["period"], root.child("period")) if "period" in data else DEFAULT_PERIOD
     raw_tasks = data.get("tasks")
     if not isinstance(raw_tasks, list) or not raw_tasks:
         raise root.child("tasks").error(f"must be a non-empty list of tasks, got {raw_tasks!r}")

@@ -159,7 +159,7 @@ class WallFollow(Task):
         self.set_point = set_point
         self.speed = speed
         if controller is None:
-            controller = ControllerSpec(type="p", kp=100.0, delta_max=20.0)
+            controller = ControllerSpec(type="pd", kp=100.0, kd=80.0, delta_max=20.0)
         if isinstance(controller, Controller):
             self.controller = controller
         else:

@@ -1,0 +1,315 @@
+"""ControlNode: runs a scenario's task list on ROS 2 topics. Thin: messages and parameters only.
+
+Inputs: ``filtered/sonar/<name>`` (or ``sonar/<name>`` with ``use_filtered:=false``),
+``filtered/heading`` (or ``heading``), ``wheel_ticks``. Outputs: ``cmd_vel``,
+``control/state`` ("<index> <task> <state>", on change), ``control/result`` (JSON, once),
+and in lockstep ``lockstep/ack``. Everything else happens in the pure core
+(:class:`~rob1a_control.runner.ScenarioRunner`, :class:`~rob1a_control.timed_loop.TimedLoop`).
+
+Lockstep (docs/lockstep.md): the node waits for tick T from ``lockstep/tick`` (and
+``filters/tick`` when it reads filtered data) and for every announced input stamped T,
+then runs one loop iteration on the latest data, publishes ``cmd_vel`` and then its ack.
+When the control period is longer than the sim tick, ticks between two iterations are
+acknowledged without a command. Without lockstep a timer runs the loop at the period (on
+the node's clock: sim time with ``use_sim_time:=true``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import Any
+
+from geometry_msgs.msg import Twist
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState, Range
+from std_msgs.msg import Header, String
+
+from rob1a_interfaces import topics
+from rob1a_interfaces.config_files import resolve_config
+from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_ack, parse_manifest
+from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.entry import run_node
+from rob1a_interfaces.ros.params import ParameterError, ParamSpec, declare_parameters
+
+from rob1a_control.angles import compass_from_quaternion
+from rob1a_control.kinematics import DiffDrive
+from rob1a_control.observation import Observation
+from rob1a_control.robot_data import RobotData, load_robot_data, resolve_robot_path
+from rob1a_control.runner import RunnerStep, ScenarioRunner
+from rob1a_control.scenario import Scenario, load_scenario
+from rob1a_control.tasks import TaskResult
+from rob1a_control.timed_loop import IterationReport, TimedLoop
+
+__all__ = ["ControlNode", "PARAMETERS", "main"]
+
+NS_PER_S = 1_000_000_000
+
+
+def _one_word(value: Any) -> str | None:
+    if not value or any(c.isspace() for c in str(value)):
+        return f"must be one word (no spaces), got {value!r}"
+    return None
+
+
+PARAMETERS = (
+    ParamSpec("scenario", "", "Scenario name (config/scenarios/<name>.yaml) or path to a scenario file "
+              "(required)", read_only=True),
+    ParamSpec("robot", "", "Robot name (config/robots/<name>.yaml) or path; empty = the scenario's robot",
+              read_only=True),
+    ParamSpec("period", 0.0, "Control period in sim seconds; 0 = the scenario's period", read_only=True,
+              minimum=0.0, maximum=1.0),
+    ParamSpec("participant", "control", "Name in the lockstep acks (one of the sim's lockstep_participants)",
+              read_only=True, validator=_one_word),
+    ParamSpec("lockstep", True, "Run one iteration per completed sim tick and acknowledge it (otherwise "
+              "a timer at the period)", read_only=True),
+    ParamSpec("use_filtered", True, "Read filtered/sonar/* and filtered/heading (and wait for filters/tick "
+              "in lockstep) instead of the raw sonar/* and heading", read_only=True),
+)
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+class ControlNode(Node):
+    """Runs a scenario: one :class:`ScenarioRunner` step per control tick."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        name = kwargs.pop("node_name", "control")
+        super().__init__(name, **kwargs)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    # --- set-up ------------------------------------------------------------------------
+    def _setup(self) -> None:
+        p = declare_parameters(self, PARAMETERS)
+        if not p["scenario"]:
+            raise ParameterError("parameter 'scenario': required: a scenario name under config/scenarios "
+                                 "or a path to a scenario file")
+        scenario = load_scenario(resolve_config("scenarios", p["scenario"]))
+        robot_path = resolve_robot_path(p["robot"]) if p["robot"] else (scenario.robot_path()
+                                                                        or resolve_robot_path("rob1a"))
+        robot = load_robot_data(robot_path)
+        if scenario.robot is not None and p["robot"]:
+            scenario_robot = load_robot_data(scenario.robot_path())
+            if scenario_robot.name != robot.name:
+                self.get_logger().warning(
+                    f"scenario {scenario.source} is written for robot {scenario_robot.name!r}, "
+                    f"running it on {robot.name!r}")
+        self.scenario: Scenario = scenario
+        self.robot: RobotData = robot
+        self.runner = ScenarioRunner(scenario, robot)
+        self.drive = DiffDrive.from_robot(robot)
+        self.period = p["period"] or scenario.period
+        self._period_ns = round(self.period * NS_PER_S)
+        self.participant: str = p["participant"]
+        self.lockstep: bool = p["lockstep"]
+        self.use_filtered: bool = p["use_filtered"]
+        self.loop = TimedLoop(self.period, clock=time.perf_counter, pace=False, on_overrun=self._on_overrun)
+
+        def source(raw: str) -> str:
+            return topics.filtered(raw) if self.use_filtered else raw
+
+        self._sonars: dict[str, float] = {}
+        self._sonar_stamp: dict[str, int] = {}
+        self._heading: float | None = None
+        self._heading_stamp = -1
+        self._ticks: tuple[int, int] | None = None
+        self._ticks_stamp = -1
+        inputs: list[str] = []
+        self._input_subs = []
+        for mount in robot.sonars:
+            sub = self.create_subscription(
+                Range, source(topics.sonar(mount.name)),
+                lambda msg, n=mount.name: self._on_sonar(n, msg), qos.SENSOR)
+            self._input_subs.append(sub)
+            inputs.append(sub.topic_name)
+        self._sonar_topic = {m.name: s.topic_name for m, s in zip(robot.sonars, self._input_subs)}
+        if robot.has_compass:
+            sub = self.create_subscription(Imu, source(topics.HEADING), self._on_heading, qos.SENSOR)
+            self._input_subs.append(sub)
+            self._heading_topic = sub.topic_name
+            inputs.append(sub.topic_name)
+        sub = self.create_subscription(JointState, topics.WHEEL_TICKS, self._on_ticks, qos.SENSOR)
+        self._input_subs.append(sub)
+        self._ticks_topic = sub.topic_name
+        inputs.append(sub.topic_name)
+
+        self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self._state_pub = self.create_publisher(String, topics.CONTROL_STATE, qos.STATUS)
+        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self.commands_sent = 0
+        self.iterations = 0
+        self.result_json: str | None = None
+        self.last_step: RunnerStep | None = None
+        self._last_state = ""
+        self._last_task_index = -1
+        self._logged_tasks: set[int] = set()
+
+        self._barrier: TickBarrier | None = None
+        self._last_ack: Header | None = None
+        self._next_due_ns: int | None = None
+        if self.lockstep:
+            self._ack_pub = self.create_publisher(Header, topics.LOCKSTEP_ACK, qos.LOCKSTEP)
+            tick_topics = [topics.LOCKSTEP_TICK] + ([topics.FILTERS_TICK] if self.use_filtered else [])
+            self._tick_sources: list[str] = []
+            for i, topic in enumerate(tick_topics):
+                sub = self.create_subscription(
+                    Header, topic, lambda msg, i=i: self._on_tick(msg, self._tick_sources[i]), qos.LOCKSTEP)
+                self._tick_sources.append(sub.topic_name)
+            self._barrier = TickBarrier(sources=self._tick_sources, inputs=inputs)
+        else:
+            self._loop_timer = self.create_timer(self.period, self._on_timer)
+        self._publish_state(f"0 {self.runner.tasks[0].name} waiting")
+        self.get_logger().info(
+            f"scenario {scenario.name!r} ({len(self.runner.tasks)} tasks) on robot {robot.name!r}, period "
+            f"{self.period:g} s, {'filtered' if self.use_filtered else 'raw'} inputs, "
+            + (f"lockstep as {self.participant!r}" if self.lockstep else "timer-driven"))
+
+    # --- inputs ------------------------------------------------------------------------
+    def _on_sonar(self, name: str, msg: Range) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        if stamp >= self._sonar_stamp.get(name, -1):
+            self._sonar_stamp[name] = stamp
+            self._sonars[name] = float(msg.range)
+        if self._barrier is not None:
+            self._barrier.add_message(self._sonar_topic[name], stamp)
+            self._run_complete_ticks()
+
+    def _on_heading(self, msg: Imu) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        if stamp >= self._heading_stamp:
+            q = msg.orientation
+            self._heading_stamp = stamp
+            self._heading = compass_from_quaternion(q.x, q.y, q.z, q.w)
+        if self._barrier is not None:
+            self._barrier.add_message(self._heading_topic, stamp)
+            self._run_complete_ticks()
+
+    def _on_ticks(self, msg: JointState) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            left = msg.position[list(msg.name).index("left_wheel")] if msg.name else msg.position[0]
+            right = msg.position[list(msg.name).index("right_wheel")] if msg.name else msg.position[1]
+        except (ValueError, IndexError):
+            self.get_logger().warning(f"ignored wheel_ticks without left_wheel/right_wheel: names {list(msg.name)}",
+                                      throttle_duration_sec=5.0)
+            return
+        if stamp >= self._ticks_stamp and math.isfinite(left) and math.isfinite(right):
+            self._ticks_stamp = stamp
+            self._ticks = (round(left), round(right))
+        if self._barrier is not None:
+            self._barrier.add_message(self._ticks_topic, stamp)
+            self._run_complete_ticks()
+
+    def _on_tick(self, msg: Header, topic: str) -> None:
+        assert self._barrier is not None
+        stamp = stamp_to_ns(msg.stamp)
+        if self._barrier.is_stale(stamp):
+            if self._last_ack is not None and stamp == stamp_to_ns(self._last_ack.stamp):
+                self._ack_pub.publish(self._last_ack)  # the tick was re-sent: answer again
+            return
+        try:
+            manifest = parse_manifest(msg.frame_id)
+        except ProtocolError as exc:
+            self.get_logger().warning(f"ignored malformed tick on {topic}: {exc}", throttle_duration_sec=5.0)
+            return
+        self._barrier.add_tick(topic, stamp, manifest.topics)
+        self._run_complete_ticks()
+
+    # --- the loop ----------------------------------------------------------------------
+    def _run_complete_ticks(self) -> None:
+        assert self._barrier is not None
+        while (stamp := self._barrier.pop_complete()) is not None:
+            due = self._next_due_ns is None or stamp >= self._next_due_ns - self._period_ns // 100
+            if due:
+                self._iterate(stamp / NS_PER_S)
+                if self._next_due_ns is None:
+                    self._next_due_ns = stamp
+                while self._next_due_ns <= stamp:
+                    self._next_due_ns += self._period_ns
+            ack = Header()
+            ack.stamp.sec, ack.stamp.nanosec = divmod(stamp, NS_PER_S)
+            ack.frame_id = format_ack(self.participant, self.commands_sent)
+            self._ack_pub.publish(ack)
+            self._last_ack = ack
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds / NS_PER_S
+        self._iterate(now)
+
+    def observation(self, time_s: float) -> Observation | None:
+        """The latest data as an Observation, or None before the first wheel ticks."""
+        if self._ticks is None:
+            return None
+        return Observation(time=time_s, sonars=dict(self._sonars), heading=self._heading,
+                           ticks_left=self._ticks[0], ticks_right=self._ticks[1])
+
+    def _iterate(self, time_s: float) -> None:
+        obs = self.observation(time_s)
+        self.loop.begin()
+        twist = Twist()
+        if obs is not None:
+            step = self.runner.step(obs)
+            self.last_step = step
+            v, omega = self.drive.percent_to_twist(step.command.left, step.command.right)
+            twist.linear.x, twist.angular.z = float(v), float(omega)
+        self._cmd_pub.publish(twist)
+        self.commands_sent += 1
+        self.loop.end()
+        self.iterations += 1
+        if obs is not None:
+            self._report(step)
+
+    def _report(self, step: RunnerStep) -> None:
+        if step.index != self._last_task_index and step.result is TaskResult.RUNNING:
+            self._log_finished_before(step.index)
+            self._last_task_index = step.index
+            self.get_logger().info(f"task {step.index} ({step.task}) started")
+        self._publish_state(step.state_text)
+        if self.runner.done and self.result_json is None:
+            self._log_finished_before(len(self.runner.tasks))
+            result = self.runner.result
+            assert result is not None
+            data = result.as_dict()
+            data["robot"] = self.robot.name
+            data["loop"] = self.loop.stats.as_dict()
+            data["loop"]["period_s"] = self.period
+            self.result_json = json.dumps(data)
+            self._result_pub.publish(String(data=self.result_json))
+            log = self.get_logger().info if result.result is TaskResult.SUCCEEDED else self.get_logger().error
+            log(f"scenario {result.result.value}: {result.reason} ({result.time_taken:.2f} s sim time, "
+                f"{result.distance_m:.2f} m)")
+
+    def _log_finished_before(self, index: int) -> None:
+        """Log the end of every task before ``index`` not logged yet (the run log)."""
+        for i in range(min(index, len(self.runner.tasks))):
+            task = self.runner.tasks[i]
+            if task.final is not None and i not in self._logged_tasks:
+                self._logged_tasks.add(i)
+                self.get_logger().info(f"task {i} ({task.name}) {task.final.result.value}: {task.final.reason}")
+
+    def _publish_state(self, text: str) -> None:
+        if text != self._last_state:
+            self._last_state = text
+            self._state_pub.publish(String(data=text))
+
+    def _on_overrun(self, report: IterationReport) -> None:
+        self.get_logger().warning(
+            f"control iteration {report.index} took {report.exec_time * 1000:.1f} ms, "
+            f"{report.overrun * 1000:.1f} ms over the {self.period * 1000:.0f} ms period",
+            throttle_duration_sec=5.0)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``rob1a-control``: init, construct, spin, clean shutdown."""
+    return run_node("rob1a-control", ControlNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
