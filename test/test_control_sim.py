@@ -192,3 +192,16 @@ def test_shipped_scenarios_succeed_on_the_basic_scene(name):
         assert math.hypot(sim.pose.x, sim.pose.y) < 0.05         # back at the start corner
     if name == "wall_follow_basic":
         assert math.hypot(sim.pose.x - 2.6, sim.pose.y) < 0.3    # where the following began
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("name", ["qualify1", "qualify2"])
+def test_qualify_scenarios_stop_inside_the_green_disk_of_the_finish(name, seed):
+    scene = REPO / "config" / "scenes" / f"{name}.yaml"
+    if not scene.exists():
+        pytest.skip(f"no {name} track")
+    sim, runner, _ = run(REPO / "config" / "scenarios" / f"{name}.yaml", scene=scene, seed=seed)
+    assert runner.result.result is TaskResult.SUCCEEDED, runner.result.reason
+    finish = sim.scene.waypoints[-1]
+    assert math.hypot(sim.pose.x - finish.x, sim.pose.y - finish.y) < finish.green_radius
+    assert sim.collisions == 0
