@@ -1,0 +1,405 @@
+"""RecorderNode: ``ros2 bag record`` for rob1a, as a node you can spin in-process.
+
+Discovers topics every ``discovery_period`` wall seconds (``get_topic_names_and_types``, as
+``ros2 bag record -a`` does) or waits for the listed ``topics``, subscribes with
+``raw=True`` (the callback receives the CDR bytes as published, which are stored as they
+are) and a QoS from :mod:`rob1a_interfaces.ros.qos` adapted to the publishers (transient
+local when every publisher is, best effort when one is). Log time of a message = its
+receive time: in sim time (``use_sim_time``, the default here) the latest ``/clock``
+value received, else the wall clock. Messages are written in the order received.
+
+The bag is written by :class:`~rob1a_bringup.recording.bag_writer.BagWriter`: a killed
+recorder loses at most ``flush_period`` wall seconds; ``close()`` (also called by
+``destroy_node()``) finishes it. Standalone: ``rob1a record --output DIR`` or
+``python -m rob1a_bringup.recording.recorder_node --ros-args -p output:=DIR``; Ctrl-C and
+SIGTERM close the bag cleanly.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import signal
+import struct
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from rob1a_bringup.recording.bag_writer import COMPRESSIONS, RUN_METADATA, BagWriter
+from rob1a_bringup.recording.errors import RecordingError
+from rob1a_bringup.recording.msgdefs import message_definition
+from rob1a_interfaces import topics as topic_names
+from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters
+
+__all__ = ["LIST_PARAMETERS", "PARAMETERS", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
+
+RECORDER_DEPTH = 1000
+"""History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
+that falls behind a burst (fast mode, busy executor) loses nothing."""
+
+
+def _string_list(what: str):
+    def check(value: Any) -> str | None:
+        if value is None or (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+            return None
+        return f"must be a list of {what}, got {value!r}"
+    return check
+
+
+def _metadata_list(value: Any) -> str | None:
+    reason = _string_list("key=value strings")(value)
+    if reason:
+        return reason
+    for item in value or []:
+        if "=" not in item or not item.split("=", 1)[0].strip():
+            return f"entries must be key=value, got {item!r}"
+    return None
+
+
+PARAMETERS = (
+    ParamSpec("output", "", "Bag folder to create (as ros2 bag record -o); empty: rob1a_<date>-<time> in the "
+              "working folder", read_only=True),
+    ParamSpec("all", True, "Record every topic, as ros2 bag record -a (false when topics are given)",
+              read_only=True),
+    ParamSpec("flush_period", 0.5, "Wall seconds between chunk flushes: a killed recorder loses at most this",
+              read_only=True, minimum=0.01, maximum=1.0),
+    ParamSpec("discovery_period", 0.25, "Wall seconds between looks for new topics", minimum=0.01,
+              maximum=60.0, read_only=True),
+    ParamSpec("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSIONS), read_only=True),
+)
+
+LIST_PARAMETERS = (
+    ParamSpec("topics", [], "Topics to record; unset or empty: every topic", read_only=True,
+              validator=_string_list("topic names")),
+    ParamSpec("run_metadata", [], "key=value pairs stored in the bag (scene, robot, seed, scenario...)",
+              read_only=True, validator=_metadata_list),
+)
+"""String-list parameters without a default: declared statically typed (an empty list
+default would make rclpy type them as byte arrays)."""
+
+
+def declare_string_lists(node: Node, specs: Sequence[ParamSpec]) -> dict[str, list[str]]:
+    """Declare string-array parameters that may stay unset; unset reads as []."""
+    from rcl_interfaces.msg import ParameterType
+
+    values = {}
+    for spec in specs:
+        given = node._parameter_overrides.get(spec.name)  # as declare_parameters reads them
+        if given is not None and given.type_ != Parameter.Type.NOT_SET:
+            _, reason = check_value(spec, given.value)
+            if reason:
+                raise ParameterError(f"parameter '{spec.name}': {reason}")
+        descriptor = spec.descriptor()
+        descriptor.type = ParameterType.PARAMETER_STRING_ARRAY
+        node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor)
+        param = node.get_parameter_or(spec.name)  # NOT_SET (value None) when not given
+        values[spec.name] = list(param.value or [])
+    return values
+
+
+def default_output(now: _dt.datetime | None = None) -> str:
+    """``rob1a_YYYY_MM_DD-HH_MM_SS``, as rosbag2 names an unnamed bag."""
+    return (now or _dt.datetime.now()).strftime("rob1a_%Y_%m_%d-%H_%M_%S")
+
+
+def clock_stamp_ns(data: bytes) -> int | None:
+    """Time in a serialized ``rosgraph_msgs/Clock`` (CDR: encapsulation, int32 sec, uint32 nsec)."""
+    if len(data) < 12:
+        return None
+    fmt = "<iI" if data[1] == 1 else ">iI"
+    sec, nsec = struct.unpack_from(fmt, data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def qos_dict(profile: QoSProfile) -> dict[str, Any]:
+    """An offered QoS profile as rosbag2 (metadata version 9) writes it."""
+    def t(d) -> dict[str, int]:
+        ns = d.nanoseconds
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+    return {
+        "history": profile.history.name.lower(),
+        "depth": int(profile.depth),
+        "reliability": profile.reliability.name.lower(),
+        "durability": profile.durability.name.lower(),
+        "deadline": t(profile.deadline),
+        "lifespan": t(profile.lifespan),
+        "liveliness": profile.liveliness.name.lower(),
+        "liveliness_lease_duration": t(profile.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
+    """The stack's QoS (reliable, volatile) adapted to what the publishers offer."""
+    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    base = qos.STATUS if latched else qos.SENSOR
+    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(base.depth, RECORDER_DEPTH),
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else base.reliability,
+        durability=base.durability,
+    )
+
+
+def _is_hidden(topic: str) -> bool:
+    return any(part.startswith("_") for part in topic.split("/") if part)
+
+
+def _message_class(msgtype: str):
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    """Records topics into a rosbag2 MCAP bag.
+
+    Keyword options (each is also a parameter, see :data:`PARAMETERS`): ``output`` (bag
+    folder), ``topics`` (list; default: all), ``run_metadata`` (mapping stored in the bag:
+    give ``scene`` so ``rob1a plot`` can draw the walls), ``flush_period``,
+    ``compression``. Other keyword arguments go to :class:`rclpy.node.Node`
+    (``context``, ``parameter_overrides``, ``namespace``...).
+    """
+
+    def __init__(
+        self,
+        *,
+        output: str | Path | None = None,
+        topics: Sequence[str] | None = None,
+        record_all: bool | None = None,
+        run_metadata: Mapping[str, Any] | None = None,
+        flush_period: float | None = None,
+        compression: str | None = None,
+        use_sim_time: bool | None = None,
+        node_name: str = "recorder",
+        **kwargs: Any,
+    ) -> None:
+        overrides = list(kwargs.pop("parameter_overrides", None) or [])
+        given = {p.name for p in overrides}
+        extra = {"output": None if output is None else str(output),
+                 "topics": None if topics is None else [str(t) for t in topics],
+                 "all": record_all,
+                 "run_metadata": None if run_metadata is None else [f"{k}={v}" for k, v in run_metadata.items()],
+                 "flush_period": None if flush_period is None else float(flush_period),
+                 "compression": compression,
+                 "use_sim_time": use_sim_time}
+        for name, value in extra.items():
+            if value is not None and name not in given:
+                overrides.append(Parameter(name, value=value))
+                given.add(name)
+        super().__init__(node_name, parameter_overrides=overrides, **kwargs)
+        if "use_sim_time" not in given:
+            # Every node of the stack runs on the sim's /clock; so does the recorder's log time.
+            self.set_parameters([Parameter("use_sim_time", value=True)])
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        p = declare_parameters(self, PARAMETERS)
+        p.update(declare_string_lists(self, LIST_PARAMETERS))
+        selected = [t for t in (p["topics"] or []) if t]
+        record_all = p["all"]
+        if selected and "all" not in given:
+            record_all = False
+        if selected and record_all:
+            raise ParameterError("parameters 'all' and 'topics': all:=true records every topic; drop one of them")
+        if not selected and not record_all:
+            raise ParameterError("parameter 'topics': all:=false needs the list of topics to record")
+        self._selected = None if record_all else {self.resolve_topic_name(t) for t in selected}
+        meta = {"recorded_by": "rob1a recorder",
+                "recording_started": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+                "time_source": "sim (/clock)" if self._sim_time else "wall clock"}
+        for item in p["run_metadata"] or []:
+            key, value = item.split("=", 1)
+            meta[key.strip()] = value.strip()
+        self.bag_path = Path(p["output"] or default_output())
+        self._bag = BagWriter(self.bag_path, flush_period=p["flush_period"], compression=p["compression"],
+                              run_metadata=meta)
+        self._clock_ns = 0
+        self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
+        self._subscriptions_by_topic: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        self._closed = False
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
+        self._flush_timer = self.create_timer(p["flush_period"] / 2, self._bag.flush_if_due, clock=steady)
+        self.get_logger().info(
+            f"recording {'every topic' if record_all else ', '.join(sorted(self._selected))} to {self.bag_path} "
+            f"({'sim' if self._sim_time else 'wall'} time)")
+        self.discover()
+
+    # -- discovery ------------------------------------------------------------------------
+
+    def _wanted(self, topic: str) -> bool:
+        if self._selected is not None:
+            return topic in self._selected
+        return not _is_hidden(topic)
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher and no subscription yet."""
+        if self._closed:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscriptions_by_topic or topic in self._skipped:
+                continue
+            record = self._wanted(topic)
+            timekeeping = self._sim_time and topic == self._clock_topic
+            if not (record or timekeeping):
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue  # only subscribers so far: wait for a publisher to learn its QoS
+            self._subscribe(topic, types, infos, record)
+
+    def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
+        msgtype = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(f"{topic} has several types {types}: recording {msgtype}")
+        try:
+            cls = _message_class(msgtype)
+            msgdef, store_hash = message_definition(msgtype, cls)
+        except Exception as exc:  # unknown package, no definition
+            self.get_logger().warning(f"not recording {topic}: type {msgtype} unavailable ({exc})")
+            self._skipped.add(topic)
+            return
+        offered = [i.qos_profile for i in infos]
+        endpoint_hash = str(infos[0].topic_type_hash)
+        type_hash = endpoint_hash if endpoint_hash.startswith("RIHS01_") else store_hash
+        channel = None
+        if record:
+            channel = self._bag.add_topic(topic, msgtype, msgdef=msgdef, type_hash=type_hash,
+                                          offered_qos_profiles=[qos_dict(q) for q in offered])
+        if topic == self._clock_topic and self._sim_time:
+            callback = self._clock_callback(channel)
+        else:
+            callback = self._callback(channel)
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, callback, subscription_qos(offered), raw=True)
+        if record:
+            self.get_logger().debug(f"recording {topic} ({msgtype})")
+
+    def _callback(self, channel: int):
+        write = self._bag.write
+        if self._sim_time:
+            def on_message(data: bytes) -> None:
+                write(channel, self._clock_ns, data)
+        else:
+            def on_message(data: bytes) -> None:
+                write(channel, time.time_ns(), data)
+        return on_message
+
+    def _clock_callback(self, channel: int | None):
+        write = self._bag.write
+
+        def on_clock(data: bytes) -> None:
+            stamp = clock_stamp_ns(data)
+            if stamp is not None:
+                self._clock_ns = stamp
+            if channel is not None:
+                write(channel, self._clock_ns, data)
+        return on_clock
+
+    # -- state and shutdown --------------------------------------------------------------
+
+    @property
+    def recorded_topics(self) -> list[str]:
+        """Topics being recorded (in the order they were found)."""
+        return [t.name for t in self._bag.topics]
+
+    def counts(self) -> dict[str, int]:
+        """Messages recorded so far, per topic."""
+        return self._bag.counts()
+
+    @property
+    def message_count(self) -> int:
+        return self._bag.message_count
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def set_run_metadata(self, **values: Any) -> None:
+        """Add run metadata (scene, seed...) now: written at once, kept even by a killed bag."""
+        self._bag.add_metadata(RUN_METADATA, values)
+
+    def close(self) -> dict[str, Any] | None:
+        """Stop recording and finish the bag (summary, footer, metadata.yaml); idempotent.
+
+        Returns the rosbag2 bagfile information, None if it was closed already."""
+        if self._closed:
+            return None
+        self._closed = True
+        for timer in (self._discovery_timer, self._flush_timer):
+            timer.cancel()
+        for sub in self._subscriptions_by_topic.values():
+            self.destroy_subscription(sub)
+        self._subscriptions_by_topic.clear()
+        return self._bag.close()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> int:
+    """Init rclpy, record until SIGINT or SIGTERM, close the bag; returns the exit code.
+
+    ``options`` are RecorderNode keyword options; ``args`` the command line (``--ros-args``)."""
+    from rclpy.exceptions import ParameterException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    try:
+        rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:
+        print(f"{prog}: error: bad --ros-args: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+
+    def on_signal(signum, frame) -> None:  # SIGTERM is handled like Ctrl-C
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    executor = None
+    try:
+        try:
+            node = RecorderNode(**options)
+        except (RecordingError, ValueError, ParameterException) as exc:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 2
+        executor = EventsExecutor()
+        executor.add_node(node)
+        print(f"{prog}: recording to {node.bag_path} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        return 0
+    finally:
+        if node is not None:
+            info = node.close()
+            if info is not None:
+                print(f"{prog}: wrote {node.bag_path}: {info['message_count']} messages on "
+                      f"{len(info['topics_with_message_count'])} topics, "
+                      f"{info['duration']['nanoseconds'] / 1e9:.2f} s", file=sys.stderr, flush=True)
+            if executor is not None:
+                executor.remove_node(node)
+                executor.shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def main(args: list[str] | None = None) -> int:
+    """``python -m rob1a_bringup.recording.recorder_node --ros-args -p output:=DIR``."""
+    return run_recorder("rob1a-record", args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,119 @@
+"""rosbag2's ``metadata.yaml`` (version 9, as rosbags and ROS 2 Jazzy write it) and the
+per-channel QoS text of rosbag2's MCAP storage plugin.
+
+Shared by the writer and by ``bag repair``; plain data in, YAML out, no rclpy.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+__all__ = [
+    "METADATA_FILE", "ROSBAG2_VERSION", "ROS_DISTRO", "TopicRecord", "bagfile_information",
+    "dump_qos_profiles", "load_qos_profiles", "write_metadata_yaml",
+]
+
+METADATA_FILE = "metadata.yaml"
+ROSBAG2_VERSION = 9
+ROS_DISTRO = "jazzy"
+
+
+@dataclass
+class TopicRecord:
+    """One topic of a bag: what ``topics_with_message_count`` lists."""
+
+    name: str
+    type: str
+    type_description_hash: str = ""
+    offered_qos_profiles: list[dict[str, Any]] = field(default_factory=list)
+    serialization_format: str = "cdr"
+    message_count: int = 0
+
+
+def dump_qos_profiles(profiles: Iterable[Mapping[str, Any]]) -> str:
+    """The ``offered_qos_profiles`` channel metadata text (a YAML list, block style)."""
+    items = [dict(p) for p in profiles]
+    if not items:
+        return ""
+    return yaml.safe_dump(items, default_flow_style=False, sort_keys=False).strip()
+
+
+def load_qos_profiles(text: str) -> list[dict[str, Any]]:
+    """Inverse of :func:`dump_qos_profiles`; bad or empty text gives an empty list."""
+    if not text:
+        return []
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return []
+    return [dict(d) for d in data if isinstance(d, dict)] if isinstance(data, list) else []
+
+
+def bagfile_information(
+    *,
+    relative_file: str,
+    topics: Iterable[TopicRecord],
+    start_ns: int,
+    end_ns: int,
+    custom_data: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of a single-file MCAP bag."""
+    topics = list(topics)
+    count = sum(t.message_count for t in topics)
+    if count == 0:
+        start_ns = end_ns = 0
+    duration = max(0, end_ns - start_ns)
+    return {
+        "version": ROSBAG2_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start_ns},
+        "message_count": count,
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": t.serialization_format,
+                    "offered_qos_profiles": [dict(p) for p in t.offered_qos_profiles],
+                    "type_description_hash": t.type_description_hash,
+                },
+                "message_count": t.message_count,
+            }
+            for t in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [relative_file],
+        "files": [
+            {
+                "path": relative_file,
+                "starting_time": {"nanoseconds_since_epoch": start_ns},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }
+        ],
+        "custom_data": {str(k): str(v) for k, v in (custom_data or {}).items()},
+        "ros_distro": ROS_DISTRO,
+    }
+
+
+def dump_information(info: Mapping[str, Any]) -> str:
+    """YAML text of the bagfile information alone (the MCAP ``rosbag2`` metadata record)."""
+    return yaml.safe_dump(dict(info), default_flow_style=False, sort_keys=False)
+
+
+def write_metadata_yaml(bag_dir: str | os.PathLike[str], info: Mapping[str, Any]) -> Path:
+    """Write ``metadata.yaml`` atomically (temporary file, then rename)."""
+    path = Path(bag_dir) / METADATA_FILE
+    tmp = path.with_name(METADATA_FILE + ".tmp")
+    text = yaml.safe_dump({"rosbag2_bagfile_information": dict(info)}, default_flow_style=False,
+                          sort_keys=False)
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,283 @@
+"""What a recorded run did, rebuilt from its bag alone: trajectory, summary, run log.
+
+Reads only the topics it needs, through :mod:`rob1a_bringup.recording.bag_reader`
+(``mcap`` + ``mcap_ros2`` decoding, independent of the writer). Times are sim seconds:
+header stamps for ``ground_truth`` / ``odom``, log (receive) time for the rest.
+"""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import json
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rob1a_bringup.recording.bag_reader import read_bag_info, read_messages
+from rob1a_bringup.recording.errors import BagError
+from rob1a_interfaces import topics as T
+
+__all__ = [
+    "ControlState", "Pose", "RunData", "load_run", "summarize_bag", "summarize_run", "trajectory_rows",
+    "write_trajectory_csv",
+]
+
+CSV_COLUMNS = ("t", "x", "y", "yaw", "odom_x", "odom_y", "odom_yaw", "task_index", "task", "state")
+
+_SCENE_IN_LOG = re.compile(r" in scene '([^']+)'")
+
+
+@dataclass(frozen=True)
+class Pose:
+    t: float  # sim seconds (header stamp)
+    x: float
+    y: float
+    yaw: float  # rad, ROS convention (0 = +x East, counter-clockwise)
+
+
+@dataclass(frozen=True)
+class ControlState:
+    t: float  # log time, sim seconds
+    index: int | None
+    task: str
+    state: str
+
+
+@dataclass
+class RunData:
+    """The parts of a bag a run summary needs, decoded."""
+
+    bag: Path
+    complete: bool
+    run_metadata: dict[str, str]
+    counts: dict[str, int]
+    truth: list[Pose] = field(default_factory=list)
+    odom: list[Pose] = field(default_factory=list)
+    states: list[ControlState] = field(default_factory=list)
+    status: list[tuple[float, dict[str, str], str]] = field(default_factory=list)  # t, values, hardware_id
+    marks: dict[str, str] = field(default_factory=dict)
+    marks_scene: str = ""
+    events: list[str] = field(default_factory=list)
+    result: dict[str, Any] | None = None
+    result_text: str = ""
+    log_scene: str = ""
+    clock_end: float | None = None
+
+    @property
+    def scene_name(self) -> str:
+        """The scene of the run: run metadata, else the sim's marks or its start-up log line."""
+        return self.run_metadata.get("scene") or self.marks_scene or self.log_scene
+
+    def task_at(self, t: float) -> ControlState | None:
+        """The control state in force at sim time ``t`` (latest published at or before t)."""
+        if not self.states:
+            return None
+        i = bisect.bisect_right([s.t for s in self.states], t + 1e-9) - 1
+        return self.states[i] if i >= 0 else None
+
+
+def _yaw(q) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _stamp(header) -> float:
+    return header.stamp.sec + header.stamp.nanosec * 1e-9
+
+
+def _topic(namespace: str, name: str) -> str:
+    ns = namespace.strip("/")
+    return f"/{ns}/{name}" if ns else f"/{name}"
+
+
+def parse_state(text: str, t: float) -> ControlState:
+    """``"<index> <task> <state>"`` (docs/control.md); lenient with other text."""
+    parts = text.split(maxsplit=2)
+    if len(parts) == 3 and parts[0].lstrip("-").isdigit():
+        return ControlState(t, int(parts[0]), parts[1], parts[2])
+    return ControlState(t, None, text.strip(), "")
+
+
+def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
+    """Decode the run topics of ``bag`` (ground truth, odom, control state/result, sim
+    status/marks/events, /rosout). Raises BagError for a missing or unreadable bag."""
+    info = read_bag_info(bag)
+    names = {key: _topic(namespace, name) for key, name in {
+        "truth": T.GROUND_TRUTH, "odom": T.ODOM, "state": T.CONTROL_STATE, "result": T.CONTROL_RESULT,
+        "status": T.SIM_STATUS, "marks": getattr(T, "SIM_MARKS", "sim/marks"),
+        "events": getattr(T, "SIM_EVENTS", "sim/events")}.items()}
+    names["clock"] = T.CLOCK
+    names["rosout"] = "/rosout"
+    present = {t.name for t in info.topics}
+    run = RunData(bag=info.location.folder, complete=info.complete, run_metadata=dict(info.run_metadata),
+                  counts={t.name: t.message_count for t in info.topics})
+    wanted = [n for n in names.values() if n in present]
+    by_topic = {v: k for k, v in names.items()}
+    try:
+        for m in read_messages(bag, wanted):
+            kind = by_topic[m.topic]
+            msg = m.message
+            t_log = m.log_time * 1e-9
+            if kind == "truth":
+                run.truth.append(Pose(_stamp(msg.header), msg.pose.position.x, msg.pose.position.y,
+                                      _yaw(msg.pose.orientation)))
+            elif kind == "odom":
+                p = msg.pose.pose
+                run.odom.append(Pose(_stamp(msg.header), p.position.x, p.position.y, _yaw(p.orientation)))
+            elif kind == "state":
+                run.states.append(parse_state(msg.data, t_log))
+            elif kind == "result":
+                run.result_text = msg.data
+                try:
+                    parsed = json.loads(msg.data)
+                    run.result = parsed if isinstance(parsed, dict) else {"result": parsed}
+                except json.JSONDecodeError:
+                    run.result = {"result": msg.data}
+            elif kind == "status":
+                values = {kv.key: kv.value for kv in msg.values}
+                run.status.append((t_log, values, msg.hardware_id))
+            elif kind == "marks":
+                run.marks = {kv.key: kv.value for kv in msg.values}
+                run.marks_scene = msg.hardware_id
+            elif kind == "events":
+                run.events.append(msg.data)
+            elif kind == "clock":
+                run.clock_end = msg.clock.sec + msg.clock.nanosec * 1e-9
+            elif kind == "rosout" and not run.log_scene:
+                found = _SCENE_IN_LOG.search(msg.msg)
+                if found and msg.name.split(".")[-1].endswith("sim"):
+                    run.log_scene = found.group(1)
+    except BagError:
+        raise
+    except Exception as exc:  # a schema mcap_ros2 cannot parse, a corrupt message
+        raise BagError(f"{info.location.mcap}: cannot decode messages ({exc})") from None
+    return run
+
+
+def _float(values: dict[str, str], key: str) -> float | None:
+    try:
+        return float(values[key])
+    except (KeyError, ValueError):
+        return None
+
+
+def collision_events(run: RunData) -> list[tuple[float, int]]:
+    """(sim time, collision count) where ``sim/status`` ``collisions`` increased."""
+    out = []
+    previous = None
+    for t_log, values, _ in run.status:
+        n = _float(values, "collisions")
+        if n is None:
+            continue
+        if previous is not None and n > previous:
+            t = _float(values, "sim_time")
+            out.append((t_log if t is None else t, int(n)))
+        previous = n
+    return out
+
+
+def pose_at(run: RunData, t: float) -> Pose | None:
+    """Ground-truth pose at sim time ``t`` (the latest at or before it, else the first)."""
+    if not run.truth:
+        return None
+    i = bisect.bisect_right([p.t for p in run.truth], t + 1e-9) - 1
+    return run.truth[max(i, 0)]
+
+
+def odom_in_map(run: RunData) -> list[tuple[float, float]]:
+    """Odometry positions drawn in the map frame: the odom frame starts at the first ground
+    truth pose (docs/topics.md), so rotate by its yaw and shift by its position."""
+    if not run.truth or not run.odom:
+        return []
+    start = run.truth[0]
+    c, s = math.cos(start.yaw), math.sin(start.yaw)
+    return [(start.x + c * p.x - s * p.y, start.y + s * p.x + c * p.y) for p in run.odom]
+
+
+def summarize_run(run: RunData) -> dict[str, Any]:
+    """The run in numbers (see docs/recording.md for every key)."""
+    truth = run.truth
+    distance = sum(math.hypot(b.x - a.x, b.y - a.y) for a, b in zip(truth, truth[1:]))
+    if truth:
+        duration = truth[-1].t - truth[0].t
+    elif run.clock_end is not None:
+        duration = run.clock_end
+    else:
+        duration = 0.0
+    last_status = run.status[-1][1] if run.status else {}
+    collisions = _float(last_status, "collisions")
+    hits = collision_events(run)
+    state = run.states[-1] if run.states else None
+    seen_tasks: list[str] = []
+    for s in run.states:
+        label = f"{s.index} {s.task}" if s.index is not None else s.task
+        if label not in seen_tasks:
+            seen_tasks.append(label)
+
+    def pose(p: Pose | None) -> dict[str, float] | None:
+        return None if p is None else {"t": round(p.t, 6), "x": round(p.x, 6), "y": round(p.y, 6),
+                                       "yaw": round(p.yaw, 6)}
+
+    return {
+        "bag": str(run.bag),
+        "complete": run.complete,
+        "scene": run.scene_name or None,
+        "robot": run.run_metadata.get("robot") or (run.status[-1][2] if run.status else None),
+        "seed": run.run_metadata.get("seed") or last_status.get("seed"),
+        "sim_duration_s": round(duration, 6),
+        "distance_m": round(distance, 6),
+        "average_speed_m_s": round(distance / duration, 6) if duration > 0 else 0.0,
+        "collisions": None if collisions is None else int(collisions),
+        "collision_times_s": [round(t, 3) for t, _ in hits],
+        "start": pose(truth[0] if truth else None),
+        "end": pose(truth[-1] if truth else None),
+        "control_result": run.result,
+        "control_state": None if state is None else {"index": state.index, "task": state.task,
+                                                     "state": state.state},
+        "tasks": seen_tasks,
+        "marks": dict(run.marks) or None,
+        "events": list(run.events),
+        "message_counts": dict(run.counts),
+        "run_metadata": dict(run.run_metadata),
+    }
+
+
+def summarize_bag(bag: str | os.PathLike[str], *, namespace: str = "") -> dict[str, Any]:
+    """:func:`summarize_run` of :func:`load_run`."""
+    return summarize_run(load_run(bag, namespace=namespace))
+
+
+def trajectory_rows(run: RunData) -> list[dict[str, Any]]:
+    """One row per ground-truth sample: CSV_COLUMNS (odometry in the odom frame, matched by
+    stamp; task = the control state in force at that time)."""
+    odom = {round(p.t, 6): p for p in run.odom}
+    rows = []
+    for p in run.truth:
+        o = odom.get(round(p.t, 6))
+        s = run.task_at(p.t)
+        rows.append({
+            "t": f"{p.t:.6f}", "x": f"{p.x:.6f}", "y": f"{p.y:.6f}", "yaw": f"{p.yaw:.6f}",
+            "odom_x": "" if o is None else f"{o.x:.6f}", "odom_y": "" if o is None else f"{o.y:.6f}",
+            "odom_yaw": "" if o is None else f"{o.yaw:.6f}",
+            "task_index": "" if s is None or s.index is None else s.index,
+            "task": "" if s is None else s.task, "state": "" if s is None else s.state,
+        })
+    return rows
+
+
+def write_trajectory_csv(bag: str | os.PathLike[str] | RunData, path: str | os.PathLike[str], *,
+                         namespace: str = "") -> Path:
+    """Write the trajectory CSV (columns :data:`CSV_COLUMNS`) of a bag or loaded run."""
+    run = bag if isinstance(bag, RunData) else load_run(bag, namespace=namespace)
+    if not run.truth:
+        raise BagError(f"{run.bag}: no ground_truth messages, no trajectory to write")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        writer.writeheader()
+        writer.writerows(trajectory_rows(run))
+    return out

@@ -1,0 +1,184 @@
+"""RecorderNode in process with a real SimNode: what is published is what is in the bag.
+
+The bag is read back with the ``mcap`` package and the ``mcap_ros2`` decoder only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ros_helpers import LockstepDriver, spin_until
+from rob1a_bringup.recording.bag_reader import locate_bag
+from rob1a_bringup.recording.recorder_node import RecorderNode, subscription_qos
+from rob1a_bringup.recording.run_summary import load_run, summarize_run, write_trajectory_csv
+from rob1a_interfaces.ros.params import ParameterError
+from rob1a_sim.node import SimNode
+
+pytestmark = pytest.mark.ros
+
+PER_TICK = ("/clock", "/wheel_ticks", "/odom", "/ground_truth", "/heading", "/lockstep/tick")
+
+
+def params(**values):
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def wait_matched(recorder: RecorderNode, timeout: float = 5.0) -> None:
+    """Block (without spinning, so the sim does not step) until every subscription matched."""
+    deadline = time.monotonic() + timeout
+    subs = list(recorder._subscriptions_by_topic.values())
+    while time.monotonic() < deadline and any(s.get_publisher_count() == 0 for s in subs):
+        time.sleep(0.005)
+
+
+class RawProbe:
+    """An independent subscriber that keeps the raw bytes of every message per topic."""
+
+    def __init__(self, ctx, topics_and_types, qos_for) -> None:
+        self.node = Node("probe", context=ctx)
+        self.got: dict[str, list[bytes]] = {t: [] for t, _ in topics_and_types}
+        for topic, cls in topics_and_types:
+            self.node.create_subscription(cls, topic, self.got[topic].append, qos_for(topic), raw=True)
+
+
+def read_back(folder):
+    """(schemas by topic, [(topic, log_time, data, decoded)]) through mcap + mcap_ros2 only."""
+    with open(locate_bag(folder).mcap, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        schemas = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
+        messages = [(c.topic, m.log_time, m.data, d)
+                    for _, c, m, d in reader.iter_decoded_messages(log_time_order=False)]
+    return schemas, messages
+
+
+def test_round_trip_every_published_message_is_in_the_bag_as_published(ros_context, tmp_path):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState, Range
+    from std_msgs.msg import Header
+
+    sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", duration=5.0))
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "run", run_metadata={"scene": "basic"})
+    # Constructed after the sim in the same context, the recorder found its topics at once.
+    assert {"/clock", "/wheel_ticks", "/sonar/front", "/sim/status"} <= set(recorder.recorded_topics)
+    kinds = {"/clock": Clock, "/wheel_ticks": JointState, "/odom": Odometry, "/ground_truth": PoseStamped,
+             "/heading": Imu, "/lockstep/tick": Header, "/sonar/front": Range, "/sonar/left": Range}
+    probe = RawProbe(ros_context, kinds.items(),
+                     lambda t: subscription_qos([p.qos_profile for p in sim.get_publishers_info_by_topic(t)]))
+    wait_matched(recorder)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (sim, recorder, probe.node):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: sim.finished, timeout=30.0)
+        spin_until(executor, lambda: all(recorder.counts()[t] >= 100 for t in PER_TICK)
+                   and all(len(probe.got[t]) >= recorder.counts()[t] for t in kinds), timeout=5.0)
+        ticks = sim.sim.readings.tick
+        assert ticks == 100
+        counts = recorder.counts()
+        info = recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+    assert info["message_count"] == sum(counts.values())
+
+    schemas, messages = read_back(tmp_path / "run")
+    by_topic: dict[str, list] = {}
+    for topic, log_time, data, decoded in messages:
+        by_topic.setdefault(topic, []).append((log_time, data, decoded))
+    # Tick 0 was published in the sim's constructor, before the recorder existed: ticks 1..100.
+    for topic in PER_TICK:
+        assert len(by_topic[topic]) == ticks, topic
+    for topic in kinds:
+        assert [d for _, d, _ in by_topic[topic]] == probe.got[topic], topic  # the CDR bytes as published
+    assert len(by_topic["/sonar/front"]) == 50  # a reading every 100 ms
+    # Types, full definitions, and decoding.
+    assert schemas["/odom"].name == "nav_msgs/msg/Odometry" and schemas["/odom"].encoding == "ros2msg"
+    assert b"MSG: geometry_msgs/PoseWithCovariance" in schemas["/odom"].data
+    assert schemas["/clock"].name == "rosgraph_msgs/msg/Clock"
+    stamps = [d.clock.sec * 10**9 + d.clock.nanosec for _, _, d in by_topic["/clock"]]
+    assert stamps == [i * 50_000_000 for i in range(1, 101)]
+    # Log time = the latest /clock received: /clock itself at its own value, and never decreasing.
+    assert [t for t, _, _ in by_topic["/clock"]] == stamps
+    log_times = [t for _, t, _, _ in messages]
+    assert log_times == sorted(log_times)
+    truth = by_topic["/ground_truth"][-1][2]
+    assert math.isclose(truth.header.stamp.sec + truth.header.stamp.nanosec * 1e-9, 5.0)
+    # The latched sim/status (transient local) came with its history: tick 0's status too.
+    status = [d for _, _, d in by_topic["/sim/status"]]
+    assert {kv.key: kv.value for kv in status[0].values}["tick"] == "0"
+
+
+def test_recorded_run_summary_csv_and_plot_with_a_collision(ros_context, tmp_path):
+    """Drive east into the basic scene's wall: the summary, CSV and plot show the contact."""
+    sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", lockstep=True, seed=1))
+    driver = LockstepDriver(ros_context, lambda i: (0.35, 0.0) if i < 240 else (0.0, 0.0))
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "crash",
+                            run_metadata={"scene": "basic", "robot": "rob1a", "seed": 1})
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (sim, driver.node, recorder):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= 260, timeout=40.0)
+        assert sim.sim.readings.collisions >= 1
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+    run = load_run(tmp_path / "crash")
+    summary = summarize_run(run)
+    assert summary["complete"] and summary["scene"] == "basic" and summary["seed"] == "1"
+    assert summary["collisions"] == sim.sim.readings.collisions
+    assert len(summary["collision_times_s"]) >= 1
+    assert summary["distance_m"] > 2.5 and summary["end"]["x"] > 2.8  # at the wall at x = 3 m
+    assert 12.0 < summary["sim_duration_s"] <= 13.05
+    csv_path = write_trajectory_csv(run, tmp_path / "crash.csv")
+    lines = csv_path.read_text().splitlines()
+    assert lines[0] == "t,x,y,yaw,odom_x,odom_y,odom_yaw,task_index,task,state"
+    assert len(lines) - 1 == len(run.truth)
+    from rob1a_bringup.recording.plot import plot_run
+
+    png = plot_run(run, tmp_path / "crash.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def test_records_only_the_given_topics(ros_context, tmp_path):
+    sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", duration=1.0))
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "some", topics=["wheel_ticks", "/clock"])
+    wait_matched(recorder)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(recorder)
+    try:
+        assert spin_until(executor, lambda: sim.finished, timeout=20.0)
+        spin_until(executor, lambda: recorder.counts().get("/wheel_ticks", 0) >= 20, timeout=5.0)
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+    _, messages = read_back(tmp_path / "some")
+    assert {t for t, _, _, _ in messages} == {"/wheel_ticks", "/clock"}
+    assert sum(t == "/wheel_ticks" for t, _, _, _ in messages) == 20
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"flush_period": 5.0}, "parameter 'flush_period': must be a number in [0.01, 1], got 5.0"),
+    ({"compression": "gzip"}, "parameter 'compression': must be one of zstd, lz4, none, got 'gzip'"),
+    ({"topics": ["/a"], "all": True}, "parameters 'all' and 'topics'"),
+    ({"all": False}, "all:=false needs the list of topics"),
+    ({"run_metadata": ["scene"]}, "parameter 'run_metadata': entries must be key=value, got 'scene'"),
+])
+def test_bad_parameters_are_one_clear_error(ros_context, tmp_path, values, message):
+    with pytest.raises(ParameterError) as err:
+        RecorderNode(context=ros_context, parameter_overrides=params(output=str(tmp_path / "x"), **values))
+    assert message in str(err.value)
