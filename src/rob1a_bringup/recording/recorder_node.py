@@ -40,11 +40,15 @@ from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters
 
-__all__ = ["LIST_PARAMETERS", "PARAMETERS", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
+__all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
 
 RECORDER_DEPTH = 1000
 """History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
 that falls behind a burst (fast mode, busy executor) loses nothing."""
+
+
+PRE_CLOCK_WAIT = 0.5
+"""Wall seconds messages wait for the first /clock (sim time) before being logged at 0."""
 
 
 def _string_list(what: str):
@@ -221,14 +225,19 @@ class RecorderNode(Node):
         self.bag_path = Path(p["output"] or default_output())
         self._bag = BagWriter(self.bag_path, flush_period=p["flush_period"], compression=p["compression"],
                               run_metadata=meta)
-        self._clock_ns = 0
+        # Sim time: messages that arrive before the first /clock (latched history, a sim
+        # running already) wait for it and take its time, so the bag starts at the first
+        # clock, not at 0. Without a clock for PRE_CLOCK_WAIT wall seconds they go out at 0.
+        self._clock_ns: int | None = None if self._sim_time else 0
+        self._pending: list[tuple[int, bytes]] = []
+        self._pending_since = 0.0
         self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
         self._subscriptions_by_topic: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._closed = False
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
-        self._flush_timer = self.create_timer(p["flush_period"] / 2, self._bag.flush_if_due, clock=steady)
+        self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
         self.get_logger().info(
             f"recording {'every topic' if record_all else ', '.join(sorted(self._selected))} to {self.bag_path} "
             f"({'sim' if self._sim_time else 'wall'} time)")
@@ -288,7 +297,11 @@ class RecorderNode(Node):
         write = self._bag.write
         if self._sim_time:
             def on_message(data: bytes) -> None:
-                write(channel, self._clock_ns, data)
+                now = self._clock_ns
+                if now is None:
+                    self._hold(channel, data)
+                else:
+                    write(channel, now, data)
         else:
             def on_message(data: bytes) -> None:
                 write(channel, time.time_ns(), data)
@@ -301,9 +314,34 @@ class RecorderNode(Node):
             stamp = clock_stamp_ns(data)
             if stamp is not None:
                 self._clock_ns = stamp
+                if self._pending:
+                    self._release_pending(stamp)
+            elif self._clock_ns is None:
+                self._hold(channel, data)
+                return
             if channel is not None:
                 write(channel, self._clock_ns, data)
         return on_clock
+
+    def _hold(self, channel: int | None, data: bytes) -> None:
+        if channel is None:
+            return
+        if not self._pending:
+            self._pending_since = time.monotonic()
+        self._pending.append((channel, data))
+
+    def _release_pending(self, log_time_ns: int) -> None:
+        pending, self._pending = self._pending, []
+        for channel, data in pending:
+            self._bag.write(channel, log_time_ns, data)
+
+    def _on_flush_timer(self) -> None:
+        if self._pending and time.monotonic() - self._pending_since >= PRE_CLOCK_WAIT:
+            self.get_logger().warning(f"no /clock after {PRE_CLOCK_WAIT:g} s: logging at time 0 until one comes "
+                                      "(record with use_sim_time:=false for wall-clock times)")
+            self._clock_ns = 0
+            self._release_pending(0)
+        self._bag.flush_if_due()
 
     # -- state and shutdown --------------------------------------------------------------
 
@@ -340,6 +378,8 @@ class RecorderNode(Node):
         for sub in self._subscriptions_by_topic.values():
             self.destroy_subscription(sub)
         self._subscriptions_by_topic.clear()
+        if self._pending:
+            self._release_pending(self._clock_ns or 0)
         return self._bag.close()
 
     def destroy_node(self) -> None:
