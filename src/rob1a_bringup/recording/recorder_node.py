@@ -40,7 +40,7 @@ from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters
 
-__all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
+__all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "PRE_CLOCK_WAIT_SUBSCRIBED", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
 
 RECORDER_DEPTH = 1000
 """History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
@@ -48,7 +48,11 @@ that falls behind a burst (fast mode, busy executor) loses nothing."""
 
 
 PRE_CLOCK_WAIT = 0.5
-"""Wall seconds messages wait for the first /clock (sim time) before being logged at 0."""
+"""Wall seconds messages wait for the first /clock (sim time) before being logged at 0..."""
+
+PRE_CLOCK_WAIT_SUBSCRIBED = 5.0
+"""...or this long once a /clock publisher was found (its subscription may match later
+than the others' on a busy machine)."""
 
 
 def _string_list(what: str):
@@ -336,8 +340,9 @@ class RecorderNode(Node):
             self._bag.write(channel, log_time_ns, data)
 
     def _on_flush_timer(self) -> None:
-        if self._pending and time.monotonic() - self._pending_since >= PRE_CLOCK_WAIT:
-            self.get_logger().warning(f"no /clock after {PRE_CLOCK_WAIT:g} s: logging at time 0 until one comes "
+        wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
+        if self._pending and time.monotonic() - self._pending_since >= wait:
+            self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
                                       "(record with use_sim_time:=false for wall-clock times)")
             self._clock_ns = 0
             self._release_pending(0)
