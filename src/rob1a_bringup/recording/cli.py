@@ -25,6 +25,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _stdout_closed() -> int:
+    """``rob1a bag info x | head``: the reader went away; stop quietly, as other tools do."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return 0
+
+
 def _fail(prog: str, exc: BaseException) -> int:
     print(f"{prog}: error: {exc}", file=sys.stderr)
     return 2
@@ -91,6 +100,9 @@ def main_bag(argv: Sequence[str] | None = None) -> int:
             print(format_bag_info(read_bag_info(args.bag)))
         else:
             print(repair_bag(args.bag).describe())
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _stdout_closed()
     except (RecordingError, OSError) as exc:
         return _fail(f"{prog} {args.action}", exc)
     return 0
@@ -124,10 +136,11 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         summary = summarize_run(run)
     except (ValueError, OSError) as exc:  # BagError, ConfigError (bad --scene), unwritable output
         return _fail(prog, exc)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(_summary_text(summary))
+    try:
+        print(json.dumps(summary, indent=2) if args.json else _summary_text(summary))
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _stdout_closed()
     print(f"wrote {png}" + (f" and {csv_path}" if csv_path else ""), file=sys.stderr)
     return 0
 
