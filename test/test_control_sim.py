@@ -205,3 +205,17 @@ def test_qualify_scenarios_stop_inside_the_green_disk_of_the_finish(name, seed):
     finish = sim.scene.waypoints[-1]
     assert math.hypot(sim.pose.x - finish.x, sim.pose.y - finish.y) < finish.green_radius
     assert sim.collisions == 0
+
+
+@pytest.mark.parametrize("task, check", [
+    ({"move": {"distance": 1.0, "speed": 40}}, lambda sim: abs(sim.pose.x - 1.0) < 0.005),
+    ({"move": {"distance": 0.013}}, lambda sim: abs(sim.pose.x - 0.013) < 0.003),
+    ({"turn": {"by_deg": -90}}, lambda sim: abs(turned_deg(sim) + 90) < 2.0),
+])
+def test_p3dx_final_approach_does_not_hunt(task, check):
+    """The P3-DX's minimum speed covers more than the tolerance in one period; the last
+    steps are capped to the remaining error, so the task ends instead of hunting."""
+    sim, runner, _ = run({"tasks": [task]}, robot="p3dx", max_time=20.0)
+    assert runner.result.result is TaskResult.SUCCEEDED, runner.result.reason
+    assert runner.result.time_taken < 5.0
+    assert check(sim)

@@ -8,7 +8,7 @@ from typing import Iterable, Mapping
 
 from rob1a_control.kinematics import cap_pair
 
-__all__ = ["Observation", "WheelCommand", "nearest_range"]
+__all__ = ["STOP", "Observation", "WheelCommand", "nearest_range"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,7 @@ class WheelCommand:
 
 
 STOP = WheelCommand(0.0, 0.0)
+"""Both wheels at zero."""
 
 
 def nearest_range(sonars: Mapping[str, float], names: Iterable[str]) -> float | None:

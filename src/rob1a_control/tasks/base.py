@@ -116,6 +116,12 @@ class Task(ABC):
     def result(self) -> TaskResult:
         return TaskResult.RUNNING if self.final is None else self.final.result
 
+    def period_estimate(self, obs: Observation) -> float | None:
+        """Seconds since the previous observation (None on the first)."""
+        if self.last_time is None or obs.time <= self.last_time:
+            return None
+        return obs.time - self.last_time
+
     def elapsed(self, obs: Observation) -> float:
         return 0.0 if self.start_time is None else obs.time - self.start_time
 
@@ -147,13 +153,23 @@ class Task(ABC):
         return self.name
 
 
-def ramp_speed(remaining: float, cruise: float, minimum: float, slow_zone: float) -> float:
+def ramp_speed(remaining: float, cruise: float, minimum: float, slow_zone: float,
+               one_step: float | None = None) -> float:
     """Speed magnitude for a remaining error: ``cruise`` far away, down to ``minimum``
-    linearly over the last ``slow_zone`` (a P law with a floor, so the robot keeps moving)."""
+    linearly over the last ``slow_zone`` (a P law with a floor, so the robot keeps moving).
+
+    ``one_step`` is the speed that would cover ``remaining`` in exactly one control period
+    at full battery; the result never exceeds it, so the last steps cannot jump over the
+    goal (a floor larger than the tolerance would otherwise hunt back and forth).
+    """
     remaining = abs(remaining)
     if slow_zone <= 0 or remaining >= slow_zone:
-        return cruise
-    return max(minimum, min(cruise, cruise * remaining / slow_zone))
+        speed = cruise
+    else:
+        speed = max(minimum, min(cruise, cruise * remaining / slow_zone))
+    if one_step is not None and one_step > 0:
+        speed = min(speed, one_step)
+    return speed
 
 
 def is_obstacle(range_m: float | None, limit: float) -> bool:

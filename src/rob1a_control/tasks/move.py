@@ -88,6 +88,7 @@ class Move(Task):
         self._direction = 0.0
         self._readings: list[float] = []
         self._is_still = False
+        self._dt: float | None = None
         self.final_error: float | None = None
 
     def on_start(self, obs: Observation) -> None:
@@ -120,11 +121,13 @@ class Move(Task):
         if self._direction and direction != self._direction:
             return None
         self._direction = direction
-        speed = direction * ramp_speed(error, self.speed, self.min_speed, self.slow_down)
+        one_step = None if self._dt is None else abs(error) / (self.drive.max_linear_speed * self._dt) * 100.0
+        speed = direction * ramp_speed(error, self.speed, self.min_speed, self.slow_down, one_step)
         return straight_command(speed, self.odometry.heading_change_deg, self.gain)
 
     def update(self, obs: Observation) -> TaskStep:
         self._is_still = self._still.update(obs)
+        self._dt = self.period_estimate(obs)
         moving_dir = self._direction if self.state in ("moving", "approaching") else 0.0
         stop = self._safety(obs, moving_dir)
         if stop is not None:

@@ -53,6 +53,8 @@ class _OdometryTurn:
         self.tolerance = tolerance_deg
         self.goal = 0.0
         self._direction = 0.0
+        drive = task.drive
+        self.full_rate_deg_s = math.degrees(2.0 * drive.max_linear_speed / drive.track)  # at 100 %
 
     def aim(self, by_deg: float) -> None:
         """Set the goal ``by_deg`` (cw) from the current odometry heading."""
@@ -63,8 +65,10 @@ class _OdometryTurn:
     def remaining(self) -> float:
         return self.goal - self.task.odometry.heading_change_deg
 
-    def command(self) -> WheelCommand | None:
-        """The spin command, or None when the goal is reached (or just overshot)."""
+    def command(self, dt: float | None = None) -> WheelCommand | None:
+        """The spin command, or None when the goal is reached (or just overshot).
+
+        ``dt``: the control period, to keep the last step from jumping over the goal."""
         remaining = self.remaining
         if abs(remaining) <= self.tolerance:
             return None
@@ -73,7 +77,8 @@ class _OdometryTurn:
             self._direction = 0.0
             return None  # overshot: stop and let the settle check decide
         self._direction = direction
-        return spin_command(ramp_speed(remaining, self.speed, self.min_speed, self.slow_down), direction)
+        one_step = None if dt is None else abs(remaining) / (self.full_rate_deg_s * dt) * 100.0
+        return spin_command(ramp_speed(remaining, self.speed, self.min_speed, self.slow_down, one_step), direction)
 
 
 class Turn(Task):
@@ -121,6 +126,7 @@ class Turn(Task):
         self._last_heading: float | None = None
         self._corrections = 0
         self._is_still = False
+        self._dt: float | None = None
         self._goal_set = by_deg is not None
         self.final_error_deg: float | None = None
 
@@ -136,6 +142,7 @@ class Turn(Task):
 
     def update(self, obs: Observation) -> TaskStep:
         self._is_still = self._still.update(obs)
+        self._dt = self.period_estimate(obs)
         if self.using == "odometry":
             return self._update_odometry(obs)
         return self._update_compass(obs)
@@ -150,7 +157,7 @@ class Turn(Task):
     # --- odometry --------------------------------------------------------------------
     def _update_odometry(self, obs: Observation) -> TaskStep:
         if self.state == "turning":
-            command = self._odo.command()
+            command = self._odo.command(self._dt)
             if command is not None:
                 return self.running(command)
             self.state = "settling"
@@ -165,7 +172,7 @@ class Turn(Task):
                 f"(error {self.final_error_deg:+.2f} deg)"
             )
         self._odo._direction = 0.0
-        command = self._odo.command()
+        command = self._odo.command(self._dt)
         return self.running(command or STOP, "turning")
 
     # --- compass ---------------------------------------------------------------------
@@ -223,7 +230,7 @@ class Turn(Task):
             self.state = "correcting"
 
         # correcting: turn the measured error with the odometers, then measure again
-        command = self._odo.command()
+        command = self._odo.command(self._dt)
         if command is not None:
             return self.running(command)
         self._readings = []
