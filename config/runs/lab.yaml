@@ -16,6 +16,7 @@ nodes:
       lockstep: true
       lockstep_participants: [control]
       duration: ${max_sim_time}
+      stop_on_result: true
   - name: filters
     entry: rob1a_filters.node:FilterNode
     parameters:

@@ -57,6 +57,8 @@ PARAMETERS = (
     ParamSpec("duration", 0.0, "Sim seconds after which the simulation stops stepping (0 = never)",
               minimum=0.0, maximum=1e7),
     ParamSpec("publish_ground_truth", True, "Publish the true pose on ground_truth", read_only=True),
+    ParamSpec("stop_on_result", False, "Stop stepping once a controller publishes control/result (the end "
+              "of a run)", read_only=True),
 )
 
 
@@ -100,6 +102,7 @@ class SimNode(Node):
         self._duration_ns = round(p["duration"] * NS_PER_S)
         self._mode = p["mode"]
         self._rtf = p["real_time_factor"]
+        self._stop_on_result = p["stop_on_result"]
 
         self._clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
         self._sonar_pubs = {s.name: self.create_publisher(Range, topics.sonar(s.name), qos.SENSOR)
@@ -167,6 +170,10 @@ class SimNode(Node):
 
     def _on_control_result(self, msg: String) -> None:
         self.finish_marks("the controller published its result")
+        if self._stop_on_result and not self._finished:
+            self._finished = True
+            self._publish_status(self.sim.readings, force=True)
+            self.get_logger().info(f"control result at t = {self.sim.time:.3f} s: stopped stepping")
 
     def finish_marks(self, why: str) -> None:
         """Freeze the marks (stop waypoints marked where the robot is now) and publish them."""

@@ -83,7 +83,13 @@ PARAMETERS = (
     ParamSpec("discovery_period", 0.25, "Wall seconds between looks for new topics", minimum=0.01,
               maximum=60.0, read_only=True),
     ParamSpec("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSIONS), read_only=True),
+    ParamSpec("lockstep_participant", "", "Take part in the sim's lockstep under this name (add it to the "
+              "sim's lockstep_participants): the run does not start before every topic is subscribed, so "
+              "nothing is missed even across processes; empty: not a participant", read_only=True),
 )
+
+SETTLE_TIME = 0.3
+"""Wall seconds without a new topic before a lockstep recorder acknowledges the first tick."""
 
 LIST_PARAMETERS = (
     ParamSpec("topics", [], "Topics to record; unset or empty: every topic", read_only=True,
@@ -187,6 +193,7 @@ class RecorderNode(Node):
         run_metadata: Mapping[str, Any] | None = None,
         flush_period: float | None = None,
         compression: str | None = None,
+        lockstep_participant: str | None = None,
         use_sim_time: bool | None = None,
         node_name: str = "recorder",
         **kwargs: Any,
@@ -199,6 +206,7 @@ class RecorderNode(Node):
                  "run_metadata": None if run_metadata is None else [f"{k}={v}" for k, v in run_metadata.items()],
                  "flush_period": None if flush_period is None else float(flush_period),
                  "compression": compression,
+                 "lockstep_participant": lockstep_participant,
                  "use_sim_time": use_sim_time}
         for name, value in extra.items():
             if value is not None and name not in given:
@@ -242,9 +250,20 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
         self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
+        self._participant = p["lockstep_participant"]
+        self._started = False
+        self._last_new_topic = time.monotonic()
+        if self._participant:
+            from std_msgs.msg import Header
+
+            self._Header = Header
+            self._ack_pub = self.create_publisher(Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP)
+            self._tick_sub = self.create_subscription(Header, topic_names.LOCKSTEP_TICK, self._on_lockstep_tick,
+                                                      qos.LOCKSTEP)
         self.get_logger().info(
             f"recording {'every topic' if record_all else ', '.join(sorted(self._selected))} to {self.bag_path} "
-            f"({'sim' if self._sim_time else 'wall'} time)")
+            f"({'sim' if self._sim_time else 'wall'} time)"
+            + (f", lockstep participant {self._participant!r}" if self._participant else ""))
         self.discover()
 
     # -- discovery ------------------------------------------------------------------------
@@ -269,6 +288,38 @@ class RecorderNode(Node):
             if not infos:
                 continue  # only subscribers so far: wait for a publisher to learn its QoS
             self._subscribe(topic, types, infos, record)
+
+    def _on_lockstep_tick(self, msg) -> None:
+        """Acknowledge a sim tick; the first one only once every topic is subscribed and matched.
+
+        Until then the sim keeps re-sending tick 0, so whatever the start-up order of the
+        processes, the bag holds the run from its first tick."""
+        if self._closed:
+            return
+        if not self._started:
+            from rob1a_interfaces.lockstep import ProtocolError, parse_manifest
+
+            before = len(self._subscriptions_by_topic)
+            self.discover()
+            now = time.monotonic()
+            if len(self._subscriptions_by_topic) != before:
+                self._last_new_topic = now
+            try:
+                announced = parse_manifest(msg.frame_id).topics
+            except ProtocolError:
+                return
+            wanted = [t for t in announced if self._wanted(t)]
+            subs = self._subscriptions_by_topic
+            ready = (all(t in subs for t in wanted)
+                     and all(sub.get_publisher_count() > 0 for sub in subs.values())
+                     and now - self._last_new_topic >= SETTLE_TIME)
+            if not ready:
+                return
+            self._started = True
+        ack = self._Header()
+        ack.stamp = msg.stamp
+        ack.frame_id = f"{self._participant} 0"  # the recorder sends no cmd_vel
+        self._ack_pub.publish(ack)
 
     def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
         msgtype = types[0]

@@ -3,6 +3,10 @@
 init, construct, spin (EventsExecutor: several times the message rate of the
 single-threaded executor), and on the way out ``destroy_node()`` and ``try_shutdown()``.
 Errors the user can fix (bad parameter, bad file) print one line and exit 2.
+
+The executor is spun in short ``spin_once`` slices rather than with ``spin()``: with the
+rclpy 7.1.6 wheels, ``EventsExecutor.spin()`` never fires timers and does not return on
+SIGINT or SIGTERM, while ``spin_once`` does both.
 """
 
 from __future__ import annotations
@@ -35,7 +39,8 @@ def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = No
         node = factory()
         executor = EventsExecutor()
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0

@@ -1,0 +1,231 @@
+"""``rob1a run``: check the inputs, run the lab, leave a run folder, print the summary.
+
+The run folder holds ``bag/`` (rosbag2, MCAP), ``run.log`` (what the robot did, in the
+spirit of the lab's log file), ``trajectory.csv``, ``summary.json`` and ``plot.png``; the
+CSV, the plot and the distance figures are rebuilt from the bag, the same way
+``rob1a plot`` and ``rob1a bag info`` do on any recorded bag.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from rob1a_bringup.run_description import load_run_description, parse_override
+from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
+
+__all__ = ["LabRunError", "run_lab", "summarize_run", "format_summary"]
+
+
+class LabRunError(ValueError):
+    """Bad input to a run: unknown or malformed scene, robot, scenario or override."""
+
+
+def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
+    """Load scene, robot and scenario once, so a bad one is reported before anything starts."""
+    from rob1a_control.errors import ControlError
+    from rob1a_control.scenario import load_scenario
+    from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
+    from rob1a_sim.config_errors import ConfigError
+    from rob1a_sim.robot import load_robot
+    from rob1a_sim.scene import load_scene
+
+    try:
+        scene_obj = load_scene(scene)
+        robot_obj = load_robot(robot)
+        scenario_path = resolve_config("scenarios", scenario)
+        scenario_obj = load_scenario(scenario_path)
+    except (ConfigError, ControlError, ConfigNotFound) as exc:
+        raise LabRunError(str(exc)) from None
+    return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
+
+
+def run_lab(args) -> int:
+    """The ``rob1a run`` command; returns the exit code (0 = scenario succeeded)."""
+    if not math.isfinite(args.rtf) or args.rtf <= 0 or args.rtf > 1000:
+        raise LabRunError(f"--rtf must be a number in (0, 1000], got {args.rtf}")
+    if not math.isfinite(args.max_time) or args.max_time <= 0:
+        raise LabRunError(f"--max-time must be a positive number of sim seconds, got {args.max_time}")
+    if args.seed < 0 or args.seed > 2**31 - 1:
+        raise LabRunError(f"--seed must be an integer in [0, 2147483647], got {args.seed}")
+    inputs = check_inputs(args.scene, args.robot, args.scenario)
+    overrides: dict[str, dict[str, Any]] = {}
+    for text in args.param:
+        try:
+            node, param, value = parse_override(text)
+        except ValueError as exc:
+            raise LabRunError(str(exc)) from None
+        overrides.setdefault(node, {})[param] = value
+    variables = {
+        "scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
+        "scenario": str(inputs["scenario_path"]), "seed": int(args.seed), "mode": args.mode,
+        "real_time_factor": float(args.rtf), "max_sim_time": float(args.max_time),
+    }
+    from rob1a_sim.config_errors import ConfigError
+
+    try:
+        description = load_run_description(args.run, variables, overrides)
+    except ConfigError as exc:
+        raise LabRunError(str(exc)) from None
+    out = Path(args.out) if args.out else Path("runs") / (
+        f"{inputs['scene'].name}-{inputs['scenario'].name}-seed{args.seed}-{datetime.now():%Y%m%d-%H%M%S}")
+    if out.exists() and any(out.iterdir()):
+        raise LabRunError(f"run folder {out} exists and is not empty: choose another with --out")
+    status = None if args.quiet or not sys.stderr.isatty() else _status_printer()
+    metadata = {"scene": str(inputs["scene"].file), "robot": inputs["robot"].name,
+                "scenario": str(inputs["scenario_path"]), "seed": str(args.seed),
+                "layout": "processes" if args.processes else "one process", "mode": args.mode}
+    settings = RunSettings(description=description, out_dir=out, processes=args.processes, run_metadata=metadata,
+                           max_wall=max(60.0, args.max_time / (args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
+                           status=status, verbose=args.verbose)
+    outcome = execute_run(settings)
+    if status:
+        sys.stderr.write("\r" + " " * 100 + "\r")
+    if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
+        # A node refused its parameters: that is bad input too.
+        raise LabRunError(outcome.reason)
+    summary = summarize_run(outcome, inputs, args)
+    write_run_folder(out, outcome, summary)
+    print(format_summary(summary))
+    print(f"run folder: {out}")
+    return 0 if summary["result"] == "succeeded" else 1
+
+
+def _status_printer():
+    def show(line: str) -> None:
+        sys.stderr.write("\r" + line[:110])
+        sys.stderr.flush()
+    return show
+
+
+def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str, Any]:
+    """Everything the summary table and summary.json show."""
+    from rob1a_bringup.recording import summarize_bag
+
+    bag: dict[str, Any] = {}
+    if outcome.bag is not None and outcome.bag.exists():
+        try:
+            bag = summarize_bag(outcome.bag)
+        except Exception as exc:  # the run's own figures still stand
+            bag = {"error": f"bag could not be summarised: {exc}"}
+    control = outcome.control_result or {}
+    scene = inputs["scene"]
+    sim_time = float(control.get("sim_time_s", outcome.sim_time)) if control else outcome.sim_time
+    distance = bag.get("distance_m")
+    end = bag.get("end")
+    nav_error = None
+    nav_error_kind = ""
+    if scene.waypoints and end:
+        finish = scene.waypoints[-1]
+        nav_error = math.hypot(end["x"] - finish.x, end["y"] - finish.y)
+        nav_error_kind = "distance from the end position to the finish waypoint"
+    else:
+        errors = [t.get("metrics", {}).get("mean_abs_error_m") for t in control.get("tasks", [])]
+        errors = [e for e in errors if e is not None]
+        if errors:
+            nav_error = sum(errors) / len(errors)
+            nav_error_kind = "mean |set point - wall distance| while wall following"
+    loop = control.get("loop", {})
+    marks = outcome.marks
+    result = outcome.result
+    if result == "succeeded" and not control:
+        result = "failed"
+    summary = {
+        "result": result,
+        "reason": outcome.reason,
+        "scene": scene.name,
+        "robot": inputs["robot"].name,
+        "scenario": inputs["scenario"].name,
+        "seed": args.seed,
+        "layout": "processes" if args.processes else "one process",
+        "mode": args.mode,
+        "sim_time_s": round(sim_time, 3),
+        "run_sim_time_s": round(outcome.sim_time, 3),
+        "wall_time_s": round(outcome.wall_time, 3),
+        "real_time_factor": round(outcome.sim_time / outcome.wall_time, 2) if outcome.wall_time > 0 else None,
+        "distance_m": None if distance is None else round(distance, 3),
+        "average_speed_m_s": (round(distance / sim_time, 4) if distance is not None and sim_time > 0 else None),
+        "navigation_error_m": None if nav_error is None else round(nav_error, 4),
+        "navigation_error_is": nav_error_kind,
+        "collisions": int(outcome.status.get("collisions", bag.get("collisions", 0)) or 0),
+        "control_overruns": loop.get("overruns"),
+        "battery": _float(outcome.status.get("battery")),
+        "compass_bias_deg": _float(outcome.status.get("compass_bias_deg")),
+        "marks": {k: float(v) for k, v in marks.items() if k.startswith("wp")} if marks else {},
+        "marks_total": _float(marks.get("total")) if marks else None,
+        "score": _float(marks.get("score")) if marks else None,
+        "points": _float(marks.get("points")) if marks else None,
+        "marks_final": outcome.marks_final,
+        "tasks": control.get("tasks", []),
+        "bag": bag,
+    }
+    return summary
+
+
+def _float(text: Any) -> float | None:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """The summary table printed at the end of a run."""
+    def fmt(value, unit="", digits=2):
+        if value is None:
+            return "n/a"
+        return f"{value:.{digits}f}{unit}" if isinstance(value, float) else f"{value}{unit}"
+
+    rows = [
+        ("result", s["result"] + (f" ({s['reason']})" if s["reason"] else "")),
+        ("run", f"{s['scenario']} on {s['scene']}, {s['robot']}, seed {s['seed']}, {s['layout']}, {s['mode']}"),
+        ("sim time", fmt(s["sim_time_s"], " s")),
+        ("wall time", fmt(s["wall_time_s"], " s")),
+        ("real-time factor", fmt(s["real_time_factor"], "x", 1)),
+        ("distance", fmt(s["distance_m"], " m", 3)),
+        ("average speed", fmt(s["average_speed_m_s"], " m/s", 3)),
+        ("navigation error", fmt(s["navigation_error_m"], " m", 3)
+         + (f"  ({s['navigation_error_is']})" if s["navigation_error_is"] else "")),
+        ("collisions", fmt(s["collisions"])),
+        ("control overruns", fmt(s["control_overruns"])),
+        ("battery / compass bias", f"{fmt(s['battery'], '', 3)} / {fmt(s['compass_bias_deg'], ' deg', 2)}"),
+    ]
+    if s["marks"]:
+        per = "  ".join(f"{k} {v:.2f}" for k, v in s["marks"].items())
+        rows.append(("marks", f"{s['score']:.2f} / {s['points']:g}   ({per})"))
+    width = max(len(k) for k, _ in rows)
+    lines = ["", "Run summary", "-" * 60]
+    lines += [f"{k:<{width}}  {v}" for k, v in rows]
+    if s["tasks"]:
+        lines.append("-" * 60)
+        for i, t in enumerate(s["tasks"]):
+            lines.append(f"task {i:<2} {t.get('name', t.get('kind', '?')):<20} {t.get('result', '?'):<10} "
+                         f"{t.get('duration_s', 0) or 0:7.2f} s  {t.get('reason', '')}")
+    return "\n".join(lines)
+
+
+def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> None:
+    """run.log, summary.json, trajectory.csv and plot.png next to the bag."""
+    from rob1a_bringup.recording import plot_bag, write_trajectory_csv
+
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"# rob1a run log, written {datetime.now().isoformat(timespec='seconds')}",
+             f"# {summary['scenario']} on {summary['scene']} with {summary['robot']}, seed {summary['seed']}, "
+             f"{summary['layout']}, {summary['mode']}",
+             f"# battery {summary['battery']}, compass bias {summary['compass_bias_deg']} deg"]
+    lines += [f"{line.sim_time:9.2f} s  {line.text}" for line in outcome.log]
+    lines.append(f"{outcome.sim_time:9.2f} s  end of run: {summary['result']}"
+                 + (f" ({summary['reason']})" if summary["reason"] else ""))
+    if summary["marks"]:
+        lines.append(f"{outcome.sim_time:9.2f} s  marks: {summary['score']:.2f} / {summary['points']:g}")
+    (out / "run.log").write_text("\n".join(lines) + "\n")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if outcome.bag is not None and outcome.bag.exists():
+        write_trajectory_csv(outcome.bag, out / "trajectory.csv")
+        plot_bag(outcome.bag, out / "plot.png", title=f"{summary['scenario']} on {summary['scene']}, "
+                 f"seed {summary['seed']}: {summary['result']}")

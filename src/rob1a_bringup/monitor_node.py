@@ -1,0 +1,88 @@
+"""RunMonitorNode: watches a run from the outside (clock, control state and result,
+simulator status, marks and events) for the live status line, the run log and the end."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from rob1a_interfaces import topics
+from rob1a_interfaces.ros import qos
+
+__all__ = ["LogLine", "RunMonitorNode"]
+
+
+@dataclass(frozen=True)
+class LogLine:
+    """One line of the run log, at a sim time."""
+
+    sim_time: float
+    text: str
+
+
+@dataclass
+class _Marks:
+    values: dict[str, str] = field(default_factory=dict)
+    final: bool = False
+
+
+class RunMonitorNode(Node):
+    """Subscribes what a run reports and keeps the latest of each, plus the run log."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("run_monitor", **kwargs)
+        self.sim_time = 0.0
+        self.state_text = ""
+        self.result: dict | None = None
+        self.status: dict[str, str] = {}
+        self.marks = _Marks()
+        self.log: list[LogLine] = []
+        self.started = time.monotonic()
+        self._last_state = ""
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
+        self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
+        self.create_subscription(String, topics.CONTROL_RESULT, self._on_result, qos.STATUS)
+        self.create_subscription(DiagnosticStatus, topics.SIM_STATUS, self._on_status, qos.STATUS)
+        self.create_subscription(DiagnosticStatus, topics.SIM_MARKS, self._on_marks, qos.STATUS)
+        self.create_subscription(String, topics.SIM_EVENTS, self._on_event, qos.EVENTS)
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_state(self, msg: String) -> None:
+        self.state_text = msg.data
+        if msg.data != self._last_state:
+            self._last_state = msg.data
+            self.log.append(LogLine(self.sim_time, f"control: {msg.data}"))
+
+    def _on_result(self, msg: String) -> None:
+        if self.result is not None:
+            return
+        try:
+            self.result = json.loads(msg.data)
+        except json.JSONDecodeError:
+            self.result = {"result": "failed", "reason": f"unreadable control result {msg.data[:80]!r}"}
+        self.log.append(LogLine(self.sim_time, f"result: {self.result.get('result')}"
+                                + (f" ({self.result['reason']})" if self.result.get("reason") else "")))
+
+    def _on_status(self, msg: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in msg.values}
+        before = int(self.status.get("collisions", "0"))
+        after = int(values.get("collisions", "0"))
+        if after > before:
+            self.log.append(LogLine(self.sim_time, f"sim: wall contact ({after} so far)"))
+        if values.get("watchdog_stopped") == "true" and self.status.get("watchdog_stopped") != "true":
+            self.log.append(LogLine(self.sim_time, "sim: no cmd_vel any more, robot stopped by the watchdog"))
+        self.status = values
+
+    def _on_marks(self, msg: DiagnosticStatus) -> None:
+        self.marks = _Marks(values={kv.key: kv.value for kv in msg.values}, final=msg.message == "final")
+
+    def _on_event(self, msg: String) -> None:
+        self.log.append(LogLine(self.sim_time, f"marks: {msg.data}"))

@@ -1,0 +1,248 @@
+"""Runs a whole lab run: the nodes of a run description, recorded, watched, summarised.
+
+Two layouts give the same run for the same seed (the lockstep sees to it):
+- in-process (default): every node in this process on one EventsExecutor;
+- ``processes``: each node in its own ``python -m <module>`` process over DDS, as a
+  learner starts them in three terminals; the recorder and the monitor stay here.
+
+Each run gets its own ROS domain id and localhost-only discovery, so parallel runs
+(a batch grader, parallel tests) never hear each other.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from rob1a_bringup.run_description import RunDescription
+
+__all__ = ["RunOutcome", "RunSettings", "execute_run", "pick_domain_id"]
+
+
+@dataclass
+class RunSettings:
+    """What to run and how."""
+
+    description: RunDescription
+    out_dir: Path
+    processes: bool = False
+    domain_id: int | None = None
+    max_wall: float = 600.0          # wall seconds before the run is abandoned
+    status: Callable[[str], None] | None = None   # live one-line status sink
+    record: bool = True
+    verbose: bool = False            # show the nodes' INFO log lines (in-process)
+    run_metadata: dict[str, str] = field(default_factory=dict)   # stored in the bag
+
+
+@dataclass
+class RunOutcome:
+    """How a run ended and what the monitor saw."""
+
+    result: str                       # succeeded | failed | interrupted | crashed | timeout
+    reason: str
+    sim_time: float
+    wall_time: float
+    control_result: dict | None
+    marks: dict[str, str]
+    marks_final: bool
+    status: dict[str, str]
+    log: list = field(default_factory=list)
+    bag: Path | None = None
+    exit_problem: str = ""
+
+
+def pick_domain_id() -> int:
+    """A domain id for one run: ROS_DOMAIN_ID when set, else a random one in 1..100."""
+    env = os.environ.get("ROS_DOMAIN_ID")
+    if env and env.isdigit():
+        return int(env)
+    return random.SystemRandom().randint(1, 100)
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def execute_run(settings: RunSettings) -> RunOutcome:
+    """Run to the controller's result (or a timeout, crash or Ctrl-C); record the bag."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from rob1a_bringup.monitor_node import RunMonitorNode
+    from rob1a_bringup.recording.recorder_node import RecorderNode
+
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    domain_id = settings.domain_id if settings.domain_id is not None else pick_domain_id()
+    settings.out_dir.mkdir(parents=True, exist_ok=True)
+    context = Context()
+    # Without --verbose only warnings and errors: the run log and the summary say the rest.
+    ros_args = [] if settings.verbose else ["--ros-args", "--log-level", "warn"]
+    rclpy.init(args=ros_args, context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    previous_term = signal.signal(signal.SIGTERM, _raise_interrupt)
+    nodes: list[Any] = []
+    children: list[tuple[str, subprocess.Popen, Path]] = []
+    recorder = None
+    executor = EventsExecutor(context=context)
+    started = time.monotonic()
+    outcome_result, reason = "timeout", f"no result within {settings.max_wall:g} wall seconds"
+    monitor = None
+    try:
+        monitor = RunMonitorNode(context=context)
+        executor.add_node(monitor)
+        description = settings.description
+        if settings.record:
+            # The recorder takes part in the lockstep: the sim does not start before every
+            # topic is subscribed, so the bag holds the whole run in either layout.
+            recorder = RecorderNode(context=context, output=settings.out_dir / "bag",
+                                    run_metadata=settings.run_metadata, lockstep_participant="recorder")
+            executor.add_node(recorder)
+            description = _with_participant(description, "recorder")
+        if settings.processes:
+            children = _start_children(description, settings.out_dir, domain_id, settings.verbose)
+        else:
+            for node in description.nodes:
+                cls = node.load_class()
+                instance = cls(context=context,
+                               parameter_overrides=[Parameter(k, value=v) for k, v in node.parameters.items()])
+                nodes.append(instance)
+                executor.add_node(instance)
+        last_status = 0.0
+        while True:
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            if monitor.result is not None:
+                outcome_result = str(monitor.result.get("result", "failed"))
+                reason = str(monitor.result.get("reason", ""))
+                break
+            if now - started > settings.max_wall:
+                break
+            dead = [(name, proc, log) for name, proc, log in children if proc.poll() is not None]
+            if dead:
+                name, proc, log = dead[0]
+                outcome_result = "crashed"
+                reason = f"node {name} exited with code {proc.returncode}: {_last_line(log)}"
+                break
+            if settings.status and now - last_status > 0.2:
+                last_status = now
+                settings.status(_status_line(monitor, now - started))
+        # Let the final marks and the last messages in flight arrive.
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline and not (monitor.marks.final or not monitor.marks.values):
+            executor.spin_once(timeout_sec=0.02)
+        _spin_for(executor, 0.1)
+    except (KeyboardInterrupt, _Interrupted):
+        outcome_result, reason = "interrupted", "stopped by the user (Ctrl-C or SIGTERM)"
+    finally:
+        signal.signal(signal.SIGTERM, previous_term)
+        _stop_children(children)
+        if recorder is not None:
+            try:
+                _spin_for(executor, 0.05)
+            except Exception:
+                pass
+            recorder.close()
+        wall = time.monotonic() - started
+        for node in [*nodes, recorder, monitor]:
+            if node is not None:
+                try:
+                    executor.remove_node(node)
+                except Exception:
+                    pass
+                node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+    return RunOutcome(
+        result=outcome_result, reason=reason, sim_time=monitor.sim_time if monitor else 0.0,
+        wall_time=wall, control_result=monitor.result if monitor else None,
+        marks=dict(monitor.marks.values) if monitor else {}, marks_final=bool(monitor and monitor.marks.final),
+        status=dict(monitor.status) if monitor else {}, log=list(monitor.log) if monitor else [],
+        bag=(settings.out_dir / "bag") if settings.record else None,
+    )
+
+
+def _with_participant(description: RunDescription, name: str) -> RunDescription:
+    """The description with ``name`` added to the lockstep participants of its sim node(s)."""
+    from rob1a_bringup.run_description import NodeDescription
+
+    nodes = []
+    for node in description.nodes:
+        params = dict(node.parameters)
+        if params.get("lockstep") and "lockstep_participants" in params:
+            params["lockstep_participants"] = [*params["lockstep_participants"], name]
+        nodes.append(NodeDescription(node.name, node.entry, params))
+    return RunDescription(description.name, description.file, tuple(nodes))
+
+
+def _raise_interrupt(signum, frame):
+    raise _Interrupted()
+
+
+def _spin_for(executor, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+
+
+def _status_line(monitor, wall: float) -> str:
+    rtf = monitor.sim_time / wall if wall > 0 else 0.0
+    marks = ""
+    if monitor.marks.values:
+        marks = f" | marks {float(monitor.marks.values.get('score', 0)):.2f}/{monitor.marks.values.get('points', '0')}"
+    state = monitor.state_text or "starting"
+    return f"t={monitor.sim_time:7.2f} s | {state[:48]:48s} | {rtf:6.1f}x{marks}"
+
+
+def _start_children(description: RunDescription, out_dir: Path, domain_id: int, verbose: bool):
+    params_dir = out_dir / "params"
+    logs_dir = out_dir / "logs"
+    params_dir.mkdir(parents=True, exist_ok=True)
+    logs_dir.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    children = []
+    for node in description.nodes:
+        log_args = [] if verbose else ["--log-level", "warn"]
+        params_file = params_dir / f"{node.name}.yaml"
+        params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(node.parameters)}}, sort_keys=False))
+        log = logs_dir / f"{node.name}.log"
+        with open(log, "w") as handle:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", node.module, "--ros-args", "--params-file", str(params_file), *log_args],
+                stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                start_new_session=True,  # Ctrl-C reaches the runner, which stops them in order
+            )
+        children.append((node.name, proc, log))
+    return children
+
+
+def _stop_children(children) -> None:
+    for _, proc, _ in children:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + 5.0
+    for _, proc, _ in children:
+        try:
+            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _last_line(log: Path) -> str:
+    try:
+        lines = [l for l in log.read_text(errors="replace").splitlines() if l.strip()]
+    except OSError:
+        return "(no output)"
+    return lines[-1] if lines else "(no output)"
