@@ -118,6 +118,19 @@ def _run(args: argparse.Namespace) -> int:
 _RECORDING_COMMANDS = {"record": "main_record", "bag": "main_bag", "plot": "main_plot"}
 
 
+def _grade(args: argparse.Namespace) -> int:
+    from rob1a_bringup.grader import GradeError, main_grade
+
+    if args.jobs is not None and args.jobs < 1:
+        print(f"rob1a grade: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    try:
+        return main_grade(args)
+    except GradeError as exc:
+        print(f"rob1a grade: error: {exc}", file=sys.stderr)
+        return 2
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in _RECORDING_COMMANDS:
@@ -156,8 +169,20 @@ def main(argv: list[str] | None = None) -> int:
     track.add_argument("--name", help="scene name (default <challenge>_seed<N>)")
     track.add_argument("-o", "--output", default="-", help="file to write (default: standard output)")
 
+    grade = sub.add_parser("grade", help="mark a scenario over tracks x seeds, in parallel")
+    grade.add_argument("--challenge", choices=("qualify1", "qualify2", "lite", "advanced"), required=True)
+    grade.add_argument("--tracks", nargs="*", help="shipped track names or scene files (e.g. lite1 lite2 lite3)")
+    grade.add_argument("--seeds", default="0", help="sim seeds for the given tracks, e.g. 0,1,5-9 (default 0)")
+    grade.add_argument("--generate", help="also generate tracks from these seeds, e.g. 100-119 (the sim "
+                       "seed of each run is the track's seed)")
+    grade.add_argument("--scenario", help="scenario (default: the challenge's reference scenario)")
+    grade.add_argument("--run", help="run description (default: the challenge's, else lab)")
+    grade.add_argument("--jobs", type=int, help="runs at a time (default: one per core)")
+    grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
+    grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
+
     args = parser.parse_args(argv)
-    handlers = {"run": _run, "drive": _drive, "track": _track}
+    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}
     return handlers[args.command](args)
 
 

@@ -1,0 +1,267 @@
+"""``rob1a grade``: the lab's automatic marking, in batch.
+
+Runs a scenario over a set of tracks x seeds, each run a ``rob1a run`` in its own
+process (fast lockstep, headless, its own ROS domain), several at once to use every core.
+A run that hangs past its wall-clock budget or crashes is marked 0 with its reason and
+the batch goes on. Writes ``marks.csv`` and ``marks.md`` (one row per run: track, seed,
+marks per waypoint, score, time, result) and keeps each run's folder (bag, log, plot).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import yaml
+
+__all__ = ["GradeError", "GradeRow", "TrackJob", "grade", "main_grade"]
+
+
+class GradeError(ValueError):
+    """Bad grader input (unknown challenge, track or scenario)."""
+
+
+@dataclass(frozen=True)
+class TrackJob:
+    """One run to make: a scene file, the sim seed and the label it gets in the table."""
+
+    label: str
+    scene: Path
+    seed: int
+
+
+@dataclass
+class GradeRow:
+    """One row of the marks table."""
+
+    track: str
+    seed: int
+    result: str
+    reason: str
+    marks: dict[str, float] = field(default_factory=dict)
+    score: float = 0.0
+    points: float = 0.0
+    sim_time: float | None = None
+    wall_time: float = 0.0
+    run_folder: str = ""
+
+    @property
+    def full(self) -> bool:
+        return self.points > 0 and abs(self.score - self.points) < 1e-6
+
+
+def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, timeout: float,
+             extra: Sequence[str]) -> GradeRow:
+    folder = out / "runs" / f"{job.label}-seed{job.seed}"
+    cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(job.scene), "--scenario", scenario,
+           "--run", run, "--seed", str(job.seed), "--quiet", "-o", str(folder), *extra]
+    # Each worker slot has its own ROS domain: parallel runs never hear each other.
+    env = dict(os.environ, ROS_DOMAIN_ID=str(slot_domain(slot)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    started = time.monotonic()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
+                              stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall", wall_time=timeout,
+                        run_folder=str(folder), points=_points(job.scene))
+    wall = time.monotonic() - started
+    summary_file = folder / "summary.json"
+    if not summary_file.exists():
+        lines = [l for l in (proc.stderr or proc.stdout).splitlines() if l.strip()]
+        return GradeRow(job.label, job.seed, "crashed", f"exit code {proc.returncode}: "
+                        f"{lines[-1] if lines else 'no output'}", wall_time=wall, run_folder=str(folder),
+                        points=_points(job.scene))
+    s = json.loads(summary_file.read_text())
+    return GradeRow(track=job.label, seed=job.seed, result=s["result"], reason=s.get("reason", ""),
+                    marks=s.get("marks", {}), score=float(s.get("score") or 0.0),
+                    points=float(s.get("points") or _points(job.scene)), sim_time=s.get("sim_time_s"),
+                    wall_time=wall, run_folder=str(folder))
+
+
+def slot_domain(slot: int) -> int:
+    """ROS domain id of a worker slot: distinct per slot, away from the default 0."""
+    base = int(os.environ.get("ROB1A_GRADE_DOMAIN_BASE", "150"))
+    return base + slot
+
+
+def _points(scene: Path) -> float:
+    try:
+        return float(yaml.safe_load(scene.read_text()).get("points", 0.0))
+    except Exception:
+        return 0.0
+
+
+def grade(jobs: Sequence[TrackJob], *, scenario: str, run: str, out: Path, workers: int = 2,
+          timeout: float = 300.0, extra: Sequence[str] = (), progress=None) -> list[GradeRow]:
+    """Run every job, ``workers`` at a time; rows in job order."""
+    out.mkdir(parents=True, exist_ok=True)
+    free_slots = list(range(workers))
+    lock = threading.Lock()
+    rows: dict[int, GradeRow] = {}
+
+    def work(index: int, job: TrackJob) -> tuple[int, GradeRow]:
+        with lock:
+            slot = free_slots.pop()
+        try:
+            return index, _run_one(job, scenario=scenario, run=run, out=out, slot=slot, timeout=timeout,
+                                   extra=extra)
+        except Exception as exc:  # the batch goes on whatever happens to one run
+            return index, GradeRow(job.label, job.seed, "crashed", f"grader error: {exc}", points=_points(job.scene))
+        finally:
+            with lock:
+                free_slots.append(slot)
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(work, i, job) for i, job in enumerate(jobs)]
+        for done, future in enumerate(as_completed(futures), start=1):
+            index, row = future.result()
+            rows[index] = row
+            if progress:
+                progress(done, len(jobs), row)
+    ordered = [rows[i] for i in range(len(jobs))]
+    write_tables(ordered, out)
+    return ordered
+
+
+def write_tables(rows: Sequence[GradeRow], out: Path) -> None:
+    """marks.csv and marks.md."""
+    n_wp = max((len(r.marks) for r in rows), default=0)
+    wp_names = [f"wp{i + 1}" for i in range(n_wp)]
+    with open(out / "marks.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["track", "seed", *wp_names, "score", "points", "sim_time_s", "wall_time_s", "result",
+                         "reason", "run_folder"])
+        for r in rows:
+            writer.writerow([r.track, r.seed, *[f"{r.marks[w]:.3f}" if w in r.marks else "" for w in wp_names],
+                             f"{r.score:.3f}", f"{r.points:g}", "" if r.sim_time is None else f"{r.sim_time:.2f}",
+                             f"{r.wall_time:.2f}", r.result, r.reason, r.run_folder])
+    (out / "marks.md").write_text(markdown_table(rows) + "\n")
+
+
+def markdown_table(rows: Sequence[GradeRow]) -> str:
+    """The marks table in Markdown, with a closing line: full marks share and mean score."""
+    lines = ["| track | seed | marks per waypoint | score | time (s) | result |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        per = " ".join(f"{v:.2f}" for v in r.marks.values()) or "-"
+        time_text = "-" if r.sim_time is None else f"{r.sim_time:.1f}"
+        result = r.result + (f": {r.reason}" if r.result != "succeeded" and r.reason else "")
+        lines.append(f"| {r.track} | {r.seed} | {per} | {r.score:.2f} / {r.points:g} | {time_text} | {result} |")
+    full = sum(r.full for r in rows)
+    mean = sum(r.score for r in rows) / len(rows) if rows else 0.0
+    lines.append("")
+    lines.append(f"{full} of {len(rows)} runs at full marks ({100.0 * full / max(1, len(rows)):.0f} %), "
+                 f"mean score {mean:.2f}")
+    return "\n".join(lines)
+
+
+def _progress_bar(stream):
+    start = time.monotonic()
+
+    def show(done: int, total: int, row: GradeRow) -> None:
+        width = 30
+        filled = int(width * done / total)
+        elapsed = time.monotonic() - start
+        line = (f"[{'#' * filled}{'.' * (width - filled)}] {done}/{total}  {elapsed:5.0f} s  "
+                f"{row.track} seed {row.seed}: {row.score:.2f}/{row.points:g} {row.result}")
+        if stream.isatty():
+            stream.write("\r" + line[:120].ljust(120))
+            if done == total:
+                stream.write("\n")
+        else:
+            stream.write(line + "\n")
+        stream.flush()
+    return show
+
+
+def _parse_seeds(text: str) -> list[int]:
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part:
+                lo, hi = (int(p) for p in part.split("-", 1))
+                if hi < lo:
+                    raise ValueError
+                seeds.extend(range(lo, hi + 1))
+            else:
+                seeds.append(int(part))
+        except ValueError:
+            raise GradeError(f"seeds must look like 1,2,5-9, got {text!r}") from None
+    if any(s < 0 for s in seeds) or not seeds:
+        raise GradeError(f"seeds must be whole numbers >= 0, got {text!r}")
+    return seeds
+
+
+def build_jobs(args, out: Path) -> list[TrackJob]:
+    """The runs the command line asks for: shipped tracks x seeds, plus generated tracks."""
+    from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
+    from rob1a_sim.config_errors import ConfigError
+    from rob1a_sim.scene import load_scene
+    from rob1a_sim.tracks import generate_track
+
+    jobs: list[TrackJob] = []
+    seeds = _parse_seeds(args.seeds)
+    for name in args.tracks or []:
+        try:
+            path = resolve_config("scenes", name)
+            load_scene(path)
+        except (ConfigNotFound, ConfigError) as exc:
+            raise GradeError(str(exc)) from None
+        jobs.extend(TrackJob(Path(name).stem, path, seed) for seed in seeds)
+    if args.generate:
+        track_dir = out / "tracks"
+        track_dir.mkdir(parents=True, exist_ok=True)
+        for seed in _parse_seeds(args.generate):
+            data = generate_track(args.challenge, seed, name=f"{args.challenge}_seed{seed}")
+            path = track_dir / f"{data['name']}.yaml"
+            path.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+            # A generated track is run with its own seed: battery and compass bias vary too.
+            jobs.append(TrackJob(data["name"], path, seed))
+    if not jobs:
+        raise GradeError("nothing to grade: give --tracks and/or --generate")
+    return jobs
+
+
+def main_grade(args) -> int:
+    """The ``rob1a grade`` command."""
+    from rob1a_bringup.lab_run import LabRunError, check_inputs
+
+    out = Path(args.out)
+    jobs = build_jobs(args, out)
+    scenario = args.scenario or args.challenge
+    run = args.run or ("lab" if not _has_run(args.challenge) else args.challenge)
+    try:
+        check_inputs(str(jobs[0].scene), "rob1a", scenario)
+    except LabRunError as exc:
+        raise GradeError(str(exc)) from None
+    workers = args.jobs or max(1, os.cpu_count() or 1)
+    print(f"grading scenario {scenario!r} (run {run!r}) on {len(jobs)} runs, {workers} at a time -> {out}",
+          file=sys.stderr)
+    started = time.monotonic()
+    rows = grade(jobs, scenario=scenario, run=run, out=out, workers=workers, timeout=args.timeout,
+                 progress=_progress_bar(sys.stderr))
+    elapsed = time.monotonic() - started
+    print(markdown_table(rows))
+    print(f"\n{len(rows)} runs in {elapsed:.1f} s wall; tables: {out / 'marks.csv'}, {out / 'marks.md'}")
+    return 0
+
+
+def _has_run(challenge: str) -> bool:
+    from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
+
+    try:
+        resolve_config("runs", challenge)
+        return True
+    except ConfigNotFound:
+        return False
