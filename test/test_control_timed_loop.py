@@ -118,3 +118,18 @@ def test_rejects_bad_period_and_end_without_begin():
         TimedLoop(0.0)
     with pytest.raises(RuntimeError):
         TimedLoop(0.05).end()
+
+
+def test_period_errors_measure_how_regular_the_loop_ran():
+    from rob1a_control.timed_loop import TimedLoop
+
+    starts = iter([0.0, 0.001, 0.050, 0.051, 0.103, 0.104, 0.150, 0.151])
+    loop = TimedLoop(0.05, clock=lambda: next(starts), pace=False)
+    for _ in range(4):
+        loop.begin()
+        loop.end()
+    # Starts at 0, 0.050, 0.103, 0.150: errors 0, 3 ms, 3 ms.
+    errors = loop.stats.period_errors
+    assert [round(e, 6) for e in errors] == [0.0, 0.003, 0.003]
+    assert loop.stats.as_dict()["period_error_max_s"] == pytest.approx(0.003)
+    assert loop.stats.period_error_percentile(50) == pytest.approx(0.003)

@@ -17,6 +17,7 @@ nodes:
       lockstep_participants: [control]
       duration: ${max_sim_time}
       stop_on_result: true
+      lockstep_resend: 0.05        # start-up: re-send tick 0 often while the nodes join
   - name: filters
     entry: rob1a_filters.node:FilterNode
     parameters:

@@ -147,13 +147,17 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
         "sim_time_s": round(sim_time, 3),
         "run_sim_time_s": round(outcome.sim_time, 3),
         "wall_time_s": round(outcome.wall_time, 3),
-        "real_time_factor": round(outcome.sim_time / outcome.wall_time, 2) if outcome.wall_time > 0 else None,
+        "real_time_factor": (round(outcome.running_real_time_factor, 2)
+                             if outcome.running_real_time_factor else None),
+        "real_time_factor_with_startup": (round(outcome.sim_time / outcome.wall_time, 2)
+                                          if outcome.wall_time > 0 else None),
         "distance_m": None if distance is None else round(distance, 3),
         "average_speed_m_s": (round(distance / sim_time, 4) if distance is not None and sim_time > 0 else None),
         "navigation_error_m": None if nav_error is None else round(nav_error, 4),
         "navigation_error_is": nav_error_kind,
         "collisions": int(outcome.status.get("collisions", bag.get("collisions", 0)) or 0),
         "control_overruns": loop.get("overruns"),
+        "control_loop": loop,
         "battery": _float(outcome.status.get("battery")),
         "compass_bias_deg": _float(outcome.status.get("compass_bias_deg")),
         "marks": {k: float(v) for k, v in marks.items() if k.startswith("wp")} if marks else {},
@@ -186,7 +190,8 @@ def format_summary(s: dict[str, Any]) -> str:
         ("run", f"{s['scenario']} on {s['scene']}, {s['robot']}, seed {s['seed']}, {s['layout']}, {s['mode']}"),
         ("sim time", fmt(s["sim_time_s"], " s")),
         ("wall time", fmt(s["wall_time_s"], " s")),
-        ("real-time factor", fmt(s["real_time_factor"], "x", 1)),
+        ("real-time factor", f"{fmt(s['real_time_factor'], 'x', 1)} running "
+         f"({fmt(s['real_time_factor_with_startup'], 'x', 1)} with start-up and shutdown)"),
         ("distance", fmt(s["distance_m"], " m", 3)),
         ("average speed", fmt(s["average_speed_m_s"], " m/s", 3)),
         ("navigation error", fmt(s["navigation_error_m"], " m", 3)

@@ -44,6 +44,9 @@ class RunMonitorNode(Node):
         self.marks = _Marks()
         self.log: list[LogLine] = []
         self.started = time.monotonic()
+        # Wall and sim time of the first tick after 0 and of the result: the steady run's pace.
+        self.first_tick: tuple[float, float] | None = None
+        self.result_at: tuple[float, float] | None = None
         self._last_state = ""
         self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
         self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
@@ -54,6 +57,17 @@ class RunMonitorNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if self.first_tick is None and self.sim_time > 0:
+            self.first_tick = (time.monotonic(), self.sim_time)
+
+    @property
+    def running_real_time_factor(self) -> float | None:
+        """Sim seconds per wall second from the first tick to the result (start-up and
+        shutdown left out)."""
+        if self.first_tick is None or self.result_at is None:
+            return None
+        wall = self.result_at[0] - self.first_tick[0]
+        return (self.result_at[1] - self.first_tick[1]) / wall if wall > 0 else None
 
     def _on_state(self, msg: String) -> None:
         self.state_text = msg.data
@@ -64,6 +78,7 @@ class RunMonitorNode(Node):
     def _on_result(self, msg: String) -> None:
         if self.result is not None:
             return
+        self.result_at = (time.monotonic(), self.sim_time)
         try:
             self.result = json.loads(msg.data)
         except json.JSONDecodeError:

@@ -58,6 +58,8 @@ class RunOutcome:
     log: list = field(default_factory=list)
     bag: Path | None = None
     exit_problem: str = ""
+    subscribers: dict[str, int] = field(default_factory=dict)   # per topic, at the end of the run
+    running_real_time_factor: float | None = None   # first tick to result, start-up left out
 
 
 def pick_domain_id() -> int:
@@ -98,13 +100,14 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     started = time.monotonic()
     outcome_result, reason = "timeout", f"no result within {settings.max_wall:g} wall seconds"
     monitor = None
+    subscribers: dict[str, int] = {}
     try:
         monitor = RunMonitorNode(context=context)
         executor.add_node(monitor)
         description = settings.description
         if settings.record:
-            # The recorder takes part in the lockstep: the sim does not start before every
-            # topic is subscribed, so the bag holds the whole run in either layout.
+            # The recorder acknowledges the first tick once every topic is subscribed: the
+            # sim does not start before, so the bag holds the whole run in either layout.
             recorder = RecorderNode(context=context, output=settings.out_dir / "bag",
                                     run_metadata=settings.run_metadata, lockstep_participant="recorder")
             executor.add_node(recorder)
@@ -142,6 +145,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         while time.monotonic() < deadline and not (monitor.marks.final or not monitor.marks.values):
             executor.spin_once(timeout_sec=0.02)
         _spin_for(executor, 0.1)
+        subscribers = {topic: monitor.count_subscribers(topic) for topic, _ in monitor.get_topic_names_and_types()}
     except (KeyboardInterrupt, _Interrupted):
         outcome_result, reason = "interrupted", "stopped by the user (Ctrl-C or SIGTERM)"
     finally:
@@ -168,19 +172,22 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         wall_time=wall, control_result=monitor.result if monitor else None,
         marks=dict(monitor.marks.values) if monitor else {}, marks_final=bool(monitor and monitor.marks.final),
         status=dict(monitor.status) if monitor else {}, log=list(monitor.log) if monitor else [],
-        bag=(settings.out_dir / "bag") if settings.record else None,
+        bag=(settings.out_dir / "bag") if settings.record else None, subscribers=subscribers,
+        running_real_time_factor=monitor.running_real_time_factor if monitor else None,
     )
 
 
 def _with_participant(description: RunDescription, name: str) -> RunDescription:
-    """The description with ``name`` added to the lockstep participants of its sim node(s)."""
+    """The description with ``name`` added to the start participants of its sim node(s): the
+    first tick waits for its ack, the others do not."""
     from rob1a_bringup.run_description import NodeDescription
 
     nodes = []
     for node in description.nodes:
         params = dict(node.parameters)
         if params.get("lockstep") and "lockstep_participants" in params:
-            params["lockstep_participants"] = [*params["lockstep_participants"], name]
+            start = [n for n in params.get("lockstep_start_participants", []) if n]
+            params["lockstep_start_participants"] = [*start, name]
         nodes.append(NodeDescription(node.name, node.entry, params))
     return RunDescription(description.name, description.file, tuple(nodes))
 

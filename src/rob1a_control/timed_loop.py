@@ -9,7 +9,7 @@ period and overruns are still counted.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 __all__ = ["IterationReport", "LoopStats", "TimedLoop"]
@@ -40,10 +40,20 @@ class LoopStats:
     total_overrun: float = 0.0
     max_exec_time: float = 0.0
     total_exec_time: float = 0.0
+    # |start-to-start interval - period| of every iteration after the first: how regular
+    # the loop really ran on the clock it was given (meaningful when paced in real time).
+    period_errors: list[float] = field(default_factory=list)
 
     @property
     def mean_exec_time(self) -> float:
         return self.total_exec_time / self.iterations if self.iterations else 0.0
+
+    def period_error_percentile(self, q: float) -> float:
+        """The ``q``-th percentile (0-100) of the period errors, seconds (0 with none)."""
+        if not self.period_errors:
+            return 0.0
+        ordered = sorted(self.period_errors)
+        return ordered[min(len(ordered) - 1, round(q / 100.0 * (len(ordered) - 1)))]
 
     def as_dict(self) -> dict[str, float | int]:
         return {
@@ -53,6 +63,9 @@ class LoopStats:
             "total_overrun_s": self.total_overrun,
             "max_exec_time_s": self.max_exec_time,
             "mean_exec_time_s": self.mean_exec_time,
+            "period_error_p50_s": self.period_error_percentile(50),
+            "period_error_p99_s": self.period_error_percentile(99),
+            "period_error_max_s": max(self.period_errors, default=0.0),
         }
 
 
@@ -86,11 +99,15 @@ class TimedLoop:
         self._next_start: float | None = None
         self._nominal_start: float | None = None
         self._actual_start: float | None = None
+        self._previous_start: float | None = None
         self.last: IterationReport | None = None
 
     def begin(self) -> None:
         """Mark the start of an iteration."""
         now = self._clock()
+        if self._previous_start is not None:
+            self.stats.period_errors.append(abs(now - self._previous_start - self.period))
+        self._previous_start = now
         self._actual_start = now
         if self.pace and self._next_start is not None and self._next_start <= now < self._next_start + self.period:
             self._nominal_start = self._next_start

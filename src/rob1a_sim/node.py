@@ -50,6 +50,8 @@ PARAMETERS = (
               read_only=True),
     ParamSpec("lockstep_participants", ["control"], "Participant names whose ack each tick waits for",
               read_only=True),
+    ParamSpec("lockstep_start_participants", [""], "Names whose ack only the first tick waits for (a "
+              "recorder: the run starts once it listens, then it never slows the run)", read_only=True),
     ParamSpec("lockstep_resend", 0.25, "Wall seconds after which an unacknowledged tick is published again",
               minimum=0.01, maximum=60.0),
     ParamSpec("cmd_timeout", 1.0, "Sim seconds without cmd_vel after which the robot is stopped (watchdog)",
@@ -97,6 +99,7 @@ class SimNode(Node):
         self._robot = robot
         self._lockstep = p["lockstep"]
         self._participants = tuple(p["lockstep_participants"])
+        self._start_participants = tuple(n for n in p["lockstep_start_participants"] if n)
         self._resend_after = p["lockstep_resend"]
         self._cmd_timeout_ns = round(p["cmd_timeout"] * NS_PER_S)
         self._duration_ns = round(p["duration"] * NS_PER_S)
@@ -148,7 +151,8 @@ class SimNode(Node):
         self.get_logger().info(
             f"{robot.name} in scene {scene.name!r}, seed {self.sim.seed}: battery {self.sim.battery:.3f}, "
             f"compass bias {self.sim.compass_bias_deg:+.2f} deg; mode {self._mode}"
-            + (f", lockstep with {', '.join(self._participants)}" if self._lockstep else "")
+            + (f", lockstep with {', '.join(self._participants + self._start_participants)}"
+               if self._lockstep else "")
         )
 
     # -- inputs ---------------------------------------------------------------------------
@@ -188,7 +192,7 @@ class SimNode(Node):
         except ProtocolError as exc:
             self._warn_once("bad-ack", f"ignored malformed lockstep ack: {exc}")
             return
-        if ack.participant not in self._participants:
+        if ack.participant not in self._participants and ack.participant not in self._start_participants:
             self._warn_once(f"who-{ack.participant}", f"ignored ack from unknown participant {ack.participant!r}")
             return
         self._acks[ack.participant] = (stamp_ns(msg.stamp), ack.commands_sent)
@@ -201,7 +205,8 @@ class SimNode(Node):
         """True when every participant acknowledged the current tick and its commands arrived."""
         now = self.sim.time_ns
         expected = 0
-        for name in self._participants:
+        names = self._participants + self._start_participants if now == 0 else self._participants
+        for name in names:
             ack = self._acks.get(name)
             if ack is None or ack[0] != now:
                 return False

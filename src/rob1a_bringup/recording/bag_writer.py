@@ -25,9 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from rob1a_bringup.recording.errors import RecordingError
+from rob1a_bringup.recording.fast_mcap import FastWriter
 from rob1a_bringup.recording.rosbag2_metadata import (
     METADATA_FILE, ROS_DISTRO, TopicRecord, bagfile_information, dump_information, dump_qos_profiles,
     write_metadata_yaml,
@@ -97,7 +98,7 @@ class BagWriter:
             raise RecordingError(f"{self.storage_file}: exists already, not overwriting") from None
         except OSError as exc:
             raise RecordingError(f"{self.storage_file}: cannot create ({exc.strerror})") from None
-        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
+        self._writer = FastWriter(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
         self._writer.start(profile="ros2", library=library)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}

@@ -86,9 +86,11 @@ PARAMETERS = (
     ParamSpec("lockstep_participant", "", "Take part in the sim's lockstep under this name (add it to the "
               "sim's lockstep_participants): the run does not start before every topic is subscribed, so "
               "nothing is missed even across processes; empty: not a participant", read_only=True),
+    ParamSpec("lockstep_start_only", True, "Acknowledge only the first tick (the sim lists the recorder in "
+              "lockstep_start_participants); false: acknowledge every tick", read_only=True),
 )
 
-SETTLE_TIME = 0.3
+SETTLE_TIME = 0.1
 """Wall seconds without a new topic before a lockstep recorder acknowledges the first tick."""
 
 LIST_PARAMETERS = (
@@ -201,9 +203,10 @@ class RecorderNode(Node):
         overrides = list(kwargs.pop("parameter_overrides", None) or [])
         given = {p.name for p in overrides}
         extra = {"output": None if output is None else str(output),
-                 "topics": None if topics is None else [str(t) for t in topics],
+                 "topics": [str(t) for t in topics] if topics else None,
                  "all": record_all,
-                 "run_metadata": None if run_metadata is None else [f"{k}={v}" for k, v in run_metadata.items()],
+                 # An empty list would be typed as a byte array by rclpy: leave it unset.
+                 "run_metadata": [f"{k}={v}" for k, v in run_metadata.items()] if run_metadata else None,
                  "flush_period": None if flush_period is None else float(flush_period),
                  "compression": compression,
                  "lockstep_participant": lockstep_participant,
@@ -213,10 +216,12 @@ class RecorderNode(Node):
                 overrides.append(Parameter(name, value=value))
                 given.add(name)
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
-        if "use_sim_time" not in given:
-            # Every node of the stack runs on the sim's /clock; so does the recorder's log time.
-            self.set_parameters([Parameter("use_sim_time", value=True)])
-        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        # Every node of the stack runs on the sim's /clock; so does the recorder's log time,
+        # unless use_sim_time:=false is given. The recorder reads /clock itself (its raw
+        # subscription records it too), so the node's own clock is not switched to sim time:
+        # rclpy's time source would subscribe /clock a second time, one more delivery per tick.
+        given_sim_time = self._parameter_overrides.get("use_sim_time")  # -p or parameter_overrides
+        self._sim_time = True if given_sim_time is None else bool(given_sim_time.value)
         p = declare_parameters(self, PARAMETERS)
         p.update(declare_string_lists(self, LIST_PARAMETERS))
         selected = [t for t in (p["topics"] or []) if t]
@@ -251,6 +256,7 @@ class RecorderNode(Node):
         self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
         self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
         self._participant = p["lockstep_participant"]
+        self._start_only = p["lockstep_start_only"]
         self._started = False
         self._last_new_topic = time.monotonic()
         if self._participant:
@@ -291,10 +297,11 @@ class RecorderNode(Node):
 
     def _on_lockstep_tick(self, msg) -> None:
         """Acknowledge a sim tick; the first one only once every topic is subscribed and matched.
+        With ``lockstep_start_only`` (the default) only the first one.
 
         Until then the sim keeps re-sending tick 0, so whatever the start-up order of the
         processes, the bag holds the run from its first tick."""
-        if self._closed:
+        if self._closed or (self._started and self._start_only):
             return
         if not self._started:
             from rob1a_interfaces.lockstep import ProtocolError, parse_manifest
@@ -320,6 +327,10 @@ class RecorderNode(Node):
         ack.stamp = msg.stamp
         ack.frame_id = f"{self._participant} 0"  # the recorder sends no cmd_vel
         self._ack_pub.publish(ack)
+        if self._start_only:
+            # Started: from now on the sim does not wait for us (lockstep_start_participants).
+            self.destroy_subscription(self._tick_sub)
+            self._tick_sub = None
 
     def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
         msgtype = types[0]

@@ -1,0 +1,201 @@
+"""The whole stack (sim + filters + control + recording) against its targets.
+
+1. Fast lockstep, one process: the real-time factor of a lab run, the number of message
+   deliveries per tick (messages x subscribers, from the run's own bag and graph), the
+   cost of one delivery on this machine measured in the same process (a ping-pong chain
+   through the same EventsExecutor, as the lockstep is a chain), the ceiling that cost
+   implies (tick period / (deliveries per tick x cost)) and the ratio of the two.
+   Targets: >= 30x real time and >= 50 % of the ceiling.
+2. Memory: peak resident set size of this process after the run. Target: < 300 MB.
+3. Realtime, one process per node: the wall-clock period of the control loop seen from
+   outside (cmd_vel arrivals in this process over DDS) at 20 Hz. Target: p99 error < 2 ms.
+
+    python bench/stack.py [--scene lite1 --scenario lite] [--realtime-seconds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def fast_run(scene: str, scenario: str, seed: int, out: Path):
+    from rob1a_bringup.lab_run import check_inputs
+    from rob1a_bringup.run_description import load_run_description
+    from rob1a_bringup.runner import RunSettings, execute_run
+
+    inputs = check_inputs(scene, "rob1a", scenario)
+    variables = {"scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
+                 "scenario": str(inputs["scenario_path"]), "seed": seed, "mode": "fast",
+                 "real_time_factor": 1.0, "max_sim_time": 600.0}
+    description = load_run_description("lab", variables)
+    outcome = execute_run(RunSettings(description=description, out_dir=out, run_metadata={"scene": variables["scene"]}))
+    return outcome
+
+
+def deliveries_per_tick(outcome) -> tuple[float, int]:
+    from rob1a_bringup.recording import read_bag_info
+
+    info = read_bag_info(outcome.bag)
+    counts = {t.name: t.message_count for t in info.topics}
+    ticks = counts.get("/lockstep/tick", 0)
+    # Every message recorded was delivered to each of its subscribers (the recorder included).
+    deliveries = sum(count * max(1, outcome.subscribers.get(topic, 1)) for topic, count in counts.items())
+    return deliveries / max(1, ticks), ticks
+
+
+def delivery_cost(n: int = 4000) -> float:
+    """Seconds per message delivery in a ping-pong chain between two nodes (EventsExecutor)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import Header
+
+    from rob1a_interfaces.ros import qos
+
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
+    try:
+        a = Node("bench_ping", context=context)
+        b = Node("bench_pong", context=context)
+        ping_pub = a.create_publisher(Header, "bench/ping", qos.LOCKSTEP)
+        pong_pub = b.create_publisher(Header, "bench/pong", qos.LOCKSTEP)
+        state = {"left": n}
+
+        def on_ping(msg):
+            pong_pub.publish(msg)
+
+        def on_pong(msg):
+            state["left"] -= 1
+            if state["left"] > 0:
+                ping_pub.publish(msg)
+
+        b.create_subscription(Header, "bench/ping", on_ping, qos.LOCKSTEP)
+        a.create_subscription(Header, "bench/pong", on_pong, qos.LOCKSTEP)
+        executor = EventsExecutor(context=context)
+        executor.add_node(a)
+        executor.add_node(b)
+        deadline = time.monotonic() + 5
+        while (a.count_subscribers("bench/ping") == 0 or b.count_subscribers("bench/pong") == 0) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        msg = Header(frame_id="12 /sonar/front /sonar/back /heading /wheel_ticks")
+        start = time.perf_counter()
+        ping_pub.publish(msg)
+        while state["left"] > 0:
+            executor.spin_once(timeout_sec=0.1)
+        elapsed = time.perf_counter() - start
+        executor.shutdown()
+        a.destroy_node()
+        b.destroy_node()
+        return elapsed / (2 * n)
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def realtime_period_errors(scene: str, scenario: str, seconds: float, out: Path) -> list[float]:
+    """Wall-clock intervals between cmd_vel messages of a realtime run across processes."""
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+
+    from rob1a_interfaces.ros import qos
+
+    domain = 180 + os.getpid() % 40
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", scene, "--scenario", scenario,
+           "--processes", "--mode", "realtime", "--max-time", str(seconds), "--quiet", "-o", str(out)]
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=domain)
+    arrivals: list[float] = []
+    try:
+        probe = Node("bench_probe", context=context)
+        probe.create_subscription(Twist, "cmd_vel", lambda m: arrivals.append(time.monotonic()), qos.COMMAND)
+        executor = EventsExecutor(context=context)
+        executor.add_node(probe)
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        while proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
+        probe.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    intervals = [b - a for a, b in zip(arrivals, arrivals[1:])]
+    # Leave out the start (processes discovering each other) and the very end.
+    return [abs(i - 0.05) for i in intervals[20:-5]]
+
+
+def control_loop_stats(out: Path) -> dict:
+    """The control node's own loop statistics from the run's summary."""
+    import json
+
+    return json.loads((out / "summary.json").read_text()).get("control_loop", {})
+
+
+def percentile(values: list[float], q: float) -> float:
+    values = sorted(values)
+    if not values:
+        return float("nan")
+    k = min(len(values) - 1, max(0, round(q / 100 * (len(values) - 1))))
+    return values[k]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scene", default="lite1")
+    parser.add_argument("--scenario", default="lite")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--realtime-seconds", type=float, default=40.0, help="max sim time of the realtime run")
+    parser.add_argument("--realtime-scene", default="basic")
+    parser.add_argument("--realtime-scenario", default="square")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        outcome = fast_run(args.scene, args.scenario, args.seed, Path(tmp) / "fast")
+        whole = outcome.sim_time / outcome.wall_time
+        rtf = outcome.running_real_time_factor or whole
+        per_tick, ticks = deliveries_per_tick(outcome)
+        cost = delivery_cost()
+        tick = 0.05
+        ceiling = tick / (per_tick * cost)
+        rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"whole stack, fast lockstep, one process ({args.scenario} on {args.scene}, seed {args.seed}):")
+        print(f"  result                {outcome.result} ({outcome.reason})")
+        print(f"  sim / wall            {outcome.sim_time:.2f} s / {outcome.wall_time:.2f} s")
+        print(f"  real-time factor      {rtf:.1f}x from the first tick to the result "
+              f"(target >= 30x: {'meets' if rtf >= 30 else 'MISSES'}); {whole:.1f}x with start-up and shutdown")
+        print(f"  deliveries per tick   {per_tick:.1f}  ({ticks} ticks, messages x subscribers)")
+        print(f"  cost per delivery     {cost * 1e6:.1f} us  (ping-pong chain, EventsExecutor, same process)")
+        print(f"  ceiling               {ceiling:.1f}x real time")
+        ratio = rtf / ceiling
+        print(f"  share of the ceiling  {100 * ratio:.0f} %  (target >= 50 %: {'meets' if ratio >= 0.5 else 'MISSES'})")
+        print(f"  peak memory           {rss_mb:.0f} MB resident  (target < 300 MB: "
+              f"{'meets' if rss_mb < 300 else 'MISSES'})")
+        errors = realtime_period_errors(args.realtime_scene, args.realtime_scenario, args.realtime_seconds,
+                                        Path(tmp) / "realtime")
+        loop = control_loop_stats(Path(tmp) / "realtime")
+        print(f"realtime, one process per node, 20 Hz control ({args.realtime_scenario} on {args.realtime_scene}, "
+              f"{args.realtime_seconds:g} s):")
+        if loop:
+            p99 = loop["period_error_p99_s"] * 1000
+            print(f"  period error (control node's own loop, {loop['iterations']} iterations): "
+                  f"p50 {loop['period_error_p50_s'] * 1000:.2f} ms, p99 {p99:.2f} ms, "
+                  f"max {loop['period_error_max_s'] * 1000:.2f} ms  (target p99 < 2 ms: "
+                  f"{'meets' if p99 < 2 else 'MISSES'})")
+        p50, p99 = percentile(errors, 50) * 1000, percentile(errors, 99) * 1000
+        print(f"  cmd_vel seen from another process ({len(errors)} periods, DDS latency included): "
+              f"p50 {p50:.2f} ms, p99 {p99:.2f} ms, max {max(errors, default=0) * 1000:.2f} ms")
+
+
+if __name__ == "__main__":
+    main()

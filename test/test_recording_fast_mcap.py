@@ -1,0 +1,38 @@
+"""FastWriter writes the very bytes the stock mcap Writer writes."""
+
+from __future__ import annotations
+
+import io
+import random
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from rob1a_bringup.recording.fast_mcap import FastWriter
+
+
+def write(cls, messages, chunk_size):
+    stream = io.BytesIO()
+    w = cls(stream, chunk_size=chunk_size, compression=CompressionType.NONE)
+    w.start(profile="ros2", library="test")
+    schema = w.register_schema(name="std_msgs/msg/String", encoding="ros2msg", data=b"string data")
+    channels = [w.register_channel(topic=f"/t{i}", message_encoding="cdr", schema_id=schema) for i in range(3)]
+    for k, (ch, t, data) in enumerate(messages):
+        w.add_message(channel_id=channels[ch], log_time=t, data=data, publish_time=t + 1, sequence=k)
+        if k == len(messages) // 2:
+            w.flush()
+    w.finish()
+    return stream.getvalue()
+
+
+def test_fast_writer_output_is_byte_identical_to_the_stock_writer():
+    rng = random.Random(4)
+    messages = [(rng.randrange(3), rng.randrange(0, 10**10), bytes(rng.randrange(256) for _ in range(rng.randrange(0, 90))))
+                for _ in range(3000)]
+    for chunk_size in (1 << 20, 4096):
+        stock = write(Writer, messages, chunk_size)
+        fast = write(FastWriter, messages, chunk_size)
+        assert fast == stock
+    reader = make_reader(io.BytesIO(fast))
+    got = [(m.log_time, m.data) for _, _, m in reader.iter_messages(log_time_order=False)]
+    assert got == [(t, d) for _, t, d in messages]
