@@ -34,11 +34,11 @@ def _drive(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
     from rclpy.context import Context
-    from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
 
     from rob1a_bringup.runner import pick_domain_id
     from rob1a_bringup.square_driver import SquareDriver
+    from rob1a_interfaces.ros.entry import events_executor
     from rob1a_sim.node import SimNode
 
     context = Context()
@@ -53,7 +53,7 @@ def _drive(args: argparse.Namespace) -> int:
             print(f"rob1a drive: error: {exc}", file=sys.stderr)
             return 2
         driver = SquareDriver(context=context, side=args.side, robot=sim.sim.robot)
-        executor = EventsExecutor(context=context)
+        executor = events_executor(context=context)
         executor.add_node(sim)
         executor.add_node(driver)
         start = time.perf_counter()

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-import time
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -82,7 +81,7 @@ def run_lab(args) -> int:
                 "layout": "processes" if args.processes else "one process", "mode": args.mode}
     settings = RunSettings(description=description, out_dir=out, processes=args.processes, run_metadata=metadata,
                            max_wall=max(60.0, args.max_time / (args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                           status=status, verbose=args.verbose)
+                           status=status, verbose=args.verbose, realtime=args.mode == "realtime")
     outcome = execute_run(settings)
     if status:
         sys.stderr.write("\r" + " " * 100 + "\r")
@@ -92,7 +91,7 @@ def run_lab(args) -> int:
     summary = summarize_run(outcome, inputs, args)
     write_run_folder(out, outcome, summary)
     print(format_summary(summary))
-    print(f"run folder: {out}")
+    print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
     return 0 if summary["result"] == "succeeded" else 1
 
 

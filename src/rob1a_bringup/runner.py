@@ -40,6 +40,8 @@ class RunSettings:
     status: Callable[[str], None] | None = None   # live one-line status sink
     record: bool = True
     verbose: bool = False            # show the nodes' INFO log lines (in-process)
+    realtime: bool = False           # paced by the wall clock (lowers this process's priority
+                                     # below the node processes' with --processes)
     run_metadata: dict[str, str] = field(default_factory=dict)   # stored in the bag
 
 
@@ -74,15 +76,20 @@ class _Interrupted(Exception):
     pass
 
 
+class _NodeRefused(Exception):
+    pass
+
+
 def execute_run(settings: RunSettings) -> RunOutcome:
     """Run to the controller's result (or a timeout, crash or Ctrl-C); record the bag."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.experimental import EventsExecutor
+    from rclpy.exceptions import ParameterException
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
     from rob1a_bringup.monitor_node import RunMonitorNode
+    from rob1a_interfaces.ros.entry import events_executor
     from rob1a_bringup.recording.recorder_node import RecorderNode
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -96,10 +103,11 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     nodes: list[Any] = []
     children: list[tuple[str, subprocess.Popen, Path]] = []
     recorder = None
-    executor = EventsExecutor(context=context)
+    executor = events_executor(context=context)
     started = time.monotonic()
     outcome_result, reason = "timeout", f"no result within {settings.max_wall:g} wall seconds"
     monitor = None
+    problem = ""
     subscribers: dict[str, int] = {}
     try:
         monitor = RunMonitorNode(context=context)
@@ -114,11 +122,19 @@ def execute_run(settings: RunSettings) -> RunOutcome:
             description = _with_participant(description, "recorder")
         if settings.processes:
             children = _start_children(description, settings.out_dir, domain_id, settings.verbose)
+            if settings.realtime:
+                # The monitor and the recorder are not in the control chain: let the node
+                # processes have the cores first, so the wall-clock period stays regular.
+                os.nice(10)
         else:
             for node in description.nodes:
                 cls = node.load_class()
-                instance = cls(context=context,
-                               parameter_overrides=[Parameter(k, value=v) for k, v in node.parameters.items()])
+                try:
+                    instance = cls(context=context,
+                                   parameter_overrides=[Parameter(k, value=v) for k, v in node.parameters.items()])
+                except (ValueError, FileNotFoundError, ParameterException) as exc:
+                    # A node refused its parameters or files: bad input, said in one line.
+                    raise _NodeRefused(f"node {node.name}: {exc}") from None
                 nodes.append(instance)
                 executor.add_node(instance)
         last_status = 0.0
@@ -148,6 +164,8 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         subscribers = {topic: monitor.count_subscribers(topic) for topic, _ in monitor.get_topic_names_and_types()}
     except (KeyboardInterrupt, _Interrupted):
         outcome_result, reason = "interrupted", "stopped by the user (Ctrl-C or SIGTERM)"
+    except _NodeRefused as exc:
+        outcome_result, reason, problem = "refused", str(exc), str(exc)
     finally:
         signal.signal(signal.SIGTERM, previous_term)
         _stop_children(children)
@@ -174,6 +192,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         status=dict(monitor.status) if monitor else {}, log=list(monitor.log) if monitor else [],
         bag=(settings.out_dir / "bag") if settings.record else None, subscribers=subscribers,
         running_real_time_factor=monitor.running_real_time_factor if monitor else None,
+        exit_problem=problem,
     )
 
 

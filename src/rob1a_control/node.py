@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from typing import Any
 
@@ -31,10 +30,10 @@ from rob1a_interfaces import topics
 from rob1a_interfaces.config_files import resolve_config
 from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_ack, parse_manifest
 from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, declare_parameters
 
 from rob1a_control.angles import compass_from_quaternion
-from rob1a_control.errors import ControlError
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import Observation
 from rob1a_control.robot_data import RobotData, load_robot_data, resolve_robot_path
@@ -324,40 +323,10 @@ PROG = "rob1a-control"
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``rob1a-control``: init, construct, spin, clean shutdown (the Jazzy way).
-
-    Errors the user can fix (a bad parameter, scenario or robot file) print one line and
-    exit with code 2. The executor is an ``EventsExecutor`` spun with ``spin_once`` and a
-    timeout: with the rclpy 7.1.6 wheels ``EventsExecutor.spin()`` never runs timers and
-    does not return on Ctrl-C.
-    """
-    import rclpy
-    from rclpy.exceptions import ParameterException
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-
-    try:
-        rclpy.init(args=sys.argv if args is None else args)
-    except Exception as exc:  # rcl rejects malformed --ros-args before any node exists
-        print(f"{PROG}: error: bad --ros-args: {exc}", file=sys.stderr)
-        return 2
-    node: ControlNode | None = None
-    try:
-        node = ControlNode()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    except (ControlError, ParameterError, ParameterException, ValueError, FileNotFoundError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """``rob1a-control``: init, construct, spin, clean shutdown (the Jazzy way, in
+    :func:`rob1a_interfaces.ros.entry.run_node`); a bad parameter, scenario or robot file
+    prints one line and exits 2."""
+    return run_node(PROG, ControlNode, args)
 
 
 if __name__ == "__main__":

@@ -13,15 +13,12 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import sys
 from typing import Any
 
-import rclpy
 from geometry_msgs.msg import Quaternion
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -35,6 +32,7 @@ from rob1a_filters.sensor_filters import SensorFilter, validate_sensor_names
 from rob1a_filters.tick_outbox import StampDeduplicator, TickOutbox
 from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_manifest, parse_manifest
 
 __all__ = ["FilterNode", "main", "DEFAULTS"]
@@ -305,41 +303,8 @@ class FilterNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the filter node until Ctrl-C; a bad parameter exits 2 with one line on stderr."""
-    argv = sys.argv if args is None else args
-    for flag, path in zip(argv, argv[1:]):
-        if flag == "--params-file" and not os.path.isfile(path):
-            print(f"rob1a-filters: error: --params-file {path!r}: no such file", file=sys.stderr)
-            return 2
-    try:
-        rclpy.init(args=args)
-    except Exception as exc:  # rclpy raises its own RCLError for malformed --ros-args
-        print(f"rob1a-filters: error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
-    try:
-        node = FilterNode()
-    except FilterConfigError as exc:
-        print(f"rob1a-filters: error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    except KeyboardInterrupt:
-        rclpy.try_shutdown()
-        return 0
-    try:
-        from rclpy.experimental import EventsExecutor
-
-        # EventsExecutor (Jazzy): several times the message rate of SingleThreadedExecutor.
-        # Its spin() never returns to Python, so Ctrl-C would be ignored: spin in slices.
-        executor = EventsExecutor()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_SLICE_SEC)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """``rob1a-filters``: run the filter node until Ctrl-C; a bad parameter exits 2 with one line."""
+    return run_node("rob1a-filters", FilterNode, args)
 
 
 if __name__ == "__main__":

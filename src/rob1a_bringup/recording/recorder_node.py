@@ -403,7 +403,9 @@ class RecorderNode(Node):
 
     def _on_flush_timer(self) -> None:
         wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
-        if self._pending and time.monotonic() - self._pending_since >= wait:
+        # A lockstep participant knows a sim is coming (the run cannot start without its
+        # ack): it holds early messages for the first /clock however long that takes.
+        if self._pending and not self._participant and time.monotonic() - self._pending_since >= wait:
             self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
                                       "(record with use_sim_time:=false for wall-clock times)")
             self._clock_ns = 0
