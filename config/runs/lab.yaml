@@ -22,6 +22,7 @@ nodes:
     entry: rob1a_filters.node:FilterNode
     parameters:
       use_sim_time: true
+      sonars: ${sonars}            # every sonar of the robot: one filter chain each
   - name: control
     entry: rob1a_control.node:ControlNode
     parameters:

@@ -64,6 +64,7 @@ def run_lab(args) -> int:
         "scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
         "scenario": str(inputs["scenario_path"]), "seed": int(args.seed), "mode": args.mode,
         "real_time_factor": float(args.rtf), "max_sim_time": float(args.max_time),
+        "sonars": list(inputs["robot"].sonar_names),
     }
     from rob1a_sim.config_errors import ConfigError
 
