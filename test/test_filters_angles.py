@@ -109,7 +109,7 @@ def test_wrap_helpers():
 
 @pytest.mark.parametrize(
     ("compass", "yaw"),
-    [(0.0, math.pi / 2), (90.0, 0.0), (180.0, -math.pi / 2), (270.0, -math.pi), (45.0, math.pi / 4)],
+    [(0.0, math.pi / 2), (90.0, 0.0), (180.0, -math.pi / 2), (270.0, math.pi), (45.0, math.pi / 4)],
 )
 def test_compass_yaw_conversion(compass, yaw):
     assert yaw_from_compass(compass) == pytest.approx(yaw)

@@ -13,14 +13,14 @@ encoders do; only the ground-truth pose shows that it stopped.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Mapping, NamedTuple
 
 import numpy as np
 import pymunk
 from pymunk._chipmunk_cffi import lib as _cp
 
-from rob1a_sim.heading import compass_to_yaw, wrap_pi, yaw_to_compass
+from rob1a_interfaces.heading import compass_to_yaw, wrap_pi, yaw_to_compass
 from rob1a_sim.marks import MarkEvent, WaypointMarks
 from rob1a_sim.noise import CompassNoise, SonarNoise
 from rob1a_sim.robot import RobotSpec, SonarSpec

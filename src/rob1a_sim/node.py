@@ -26,7 +26,7 @@ from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters
 from rob1a_sim.engine import NS_PER_S, Simulation, SimulationError, TickReadings
-from rob1a_sim.heading import compass_to_yaw, yaw_to_quaternion
+from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_sim.odometry import TickOdometry
 from rob1a_sim.robot import load_robot
 from rob1a_sim.scene import load_scene

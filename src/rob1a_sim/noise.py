@@ -12,7 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from rob1a_sim.robot import SonarSpec
-from rob1a_sim.heading import wrap_degrees
+from rob1a_interfaces.heading import wrap_degrees
 
 __all__ = ["CompassNoise", "SonarNoise"]
 

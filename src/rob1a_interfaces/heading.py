@@ -1,15 +1,25 @@
-"""Compass heading <-> ROS yaw, the one place where the two conventions meet.
+"""Compass heading <-> ROS yaw: the one place where the two conventions meet.
 
 Compass (the lab's ``get_heading()``): degrees in [0, 360), 0 = North, 90 = East, clockwise.
-ROS (REP 103): yaw in radians, 0 = East (+x), counter-clockwise, here wrapped to (-pi, pi].
-The world frame is ENU: +x East, +y North.
+ROS (REP 103): yaw in radians, 0 = East (+x), counter-clockwise, wrapped to (-pi, pi].
+The world frame is ENU: +x East, +y North. Hence ``yaw = radians(90 - heading)``.
+The simulator, the filter node and the control node all convert with these functions.
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["compass_to_yaw", "wrap_degrees", "wrap_pi", "yaw_to_compass", "yaw_to_quaternion", "quaternion_to_yaw"]
+__all__ = [
+    "compass_to_yaw",
+    "quaternion_to_compass",
+    "quaternion_to_yaw",
+    "wrap_degrees",
+    "wrap_degrees_signed",
+    "wrap_pi",
+    "yaw_to_compass",
+    "yaw_to_quaternion",
+]
 
 
 def wrap_degrees(deg: float) -> float:
@@ -17,7 +27,14 @@ def wrap_degrees(deg: float) -> float:
     value = math.fmod(deg, 360.0)
     if value < 0.0:
         value += 360.0
-    return 0.0 if value == 360.0 else value
+    if value >= 360.0:  # -1e-17 + 360 rounds to 360
+        value = 0.0
+    return value + 0.0  # no -0.0
+
+
+def wrap_degrees_signed(deg: float) -> float:
+    """Wrap to [-180, 180)."""
+    return wrap_degrees(deg + 180.0) - 180.0
 
 
 def wrap_pi(rad: float) -> float:
@@ -44,3 +61,8 @@ def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
 def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     """Yaw (rotation about +z) of a quaternion."""
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quaternion_to_compass(x: float, y: float, z: float, w: float) -> float:
+    """Compass heading of an ENU orientation quaternion (e.g. the ``heading`` Imu's)."""
+    return yaw_to_compass(quaternion_to_yaw(x, y, z, w))
