@@ -121,7 +121,8 @@ def execute_run(settings: RunSettings) -> RunOutcome:
             executor.add_node(recorder)
             description = _with_participant(description, "recorder")
         if settings.processes:
-            children = _start_children(description, settings.out_dir, domain_id, settings.verbose)
+            children = _start_children(description, settings.out_dir, domain_id, settings.verbose,
+                                       settings.realtime)
             if settings.realtime:
                 # The monitor and the recorder are not in the control chain: let the node
                 # processes have the cores first, so the wall-clock period stays regular.
@@ -230,7 +231,17 @@ def _status_line(monitor, wall: float) -> str:
     return f"t={monitor.sim_time:7.2f} s | {state[:48]:48s} | {rtf:6.1f}x{marks}"
 
 
-def _start_children(description: RunDescription, out_dir: Path, domain_id: int, verbose: bool):
+def _raise_priority() -> None:
+    """In a realtime node process: ask for a higher priority (allowed for root or with
+    CAP_SYS_NICE); without the right the process simply keeps the normal one."""
+    try:
+        os.nice(-5)
+    except OSError:
+        pass
+
+
+def _start_children(description: RunDescription, out_dir: Path, domain_id: int, verbose: bool,
+                    realtime: bool = False):
     params_dir = out_dir / "params"
     logs_dir = out_dir / "logs"
     params_dir.mkdir(parents=True, exist_ok=True)
@@ -244,10 +255,11 @@ def _start_children(description: RunDescription, out_dir: Path, domain_id: int, 
         params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(node.parameters)}}, sort_keys=False))
         log = logs_dir / f"{node.name}.log"
         with open(log, "w") as handle:
-            proc = subprocess.Popen(
+            proc = subprocess.Popen(  # noqa: S603 - our own modules
                 [sys.executable, "-m", node.module, "--ros-args", "--params-file", str(params_file), *log_args],
                 stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
                 start_new_session=True,  # Ctrl-C reaches the runner, which stops them in order
+                preexec_fn=_raise_priority if realtime else None,
             )
         children.append((node.name, proc, log))
     return children
