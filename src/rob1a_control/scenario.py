@@ -14,9 +14,16 @@ Format (YAML, see docs/control.md for every task and field)::
           set_point: 0.3
           controller: {type: pd, kp: 150, kd: 10, delta_max: 25}
           until: {front_below: 0.3}
+      - repeat:                  # a loop: the body again and again
+          until: {dead_end: 0.6} # ... until front, left and right all read < 0.6 m
+          max: 12                # (fails after 12 rounds without a dead end)
+          tasks:
+            - move: {until_front: 0.31}
+            - turn_side: {angle_deg: 90}
 
 Every mistake raises :class:`~rob1a_control.errors.ScenarioError` naming the file, the
-place (``tasks[3].wall_follow.controller.kp``) and the bad value; unknown tasks and
+place (``tasks[3].wall_follow.controller.kp``, ``tasks[1].repeat.tasks[0].move.speed``) and
+the bad value; unknown tasks and
 unknown fields are errors, never ignored. Checks that need the robot (sonar names, a
 compass) run in :func:`build_tasks`.
 """
@@ -25,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -201,6 +209,7 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "tolerance_deg": number(above=0.0),
         "samples": integer(minimum=1),
         "settle_time": number(minimum=0.0),
+        "grid_deg": number(above=0.0, maximum=360.0),
     },
     "move": {
         "distance": number(nonzero=True),
@@ -228,9 +237,14 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "controller": controller,
         "sensing": mapping_of({"mode": choice("min", "weighted"), "sonars": sonar_weights}),
         "corner_turn": number(above=0.0),
+        "corner_clear": number(above=0.0),
         "turn_speed": SPEED,
+        "far_limit": number(above=0.0),
+        "lost_hold": number(minimum=0.0),
+        "front_hold": number(minimum=0.0),
         "until": mapping_of({
             "front_below": number(above=0.0),
+            "dead_end_spin": number(above=0.0, maximum=360.0),
             "distance": number(above=0.0),
             "duration": number(above=0.0),
             "back_at_start": mapping_of({"radius": number(above=0.0), "after": number(minimum=0.0)}),
@@ -241,6 +255,8 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "speed": SPEED,
         "exclude": directions,
         "settle_time": number(minimum=0.0),
+        "tolerance_deg": number(above=0.0),
+        "grid_deg": number(above=0.0, maximum=360.0),
     },
     "turn_side": {
         "angle_deg": number(above=0.0, maximum=180.0),
@@ -248,6 +264,8 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "using": USING,
         "speed": SPEED,
         "settle_time": number(minimum=0.0),
+        "tolerance_deg": number(above=0.0),
+        "grid_deg": number(above=0.0, maximum=360.0),
     },
     "wander": {
         "seed": integer(),
@@ -260,7 +278,22 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
 }
 """Accepted fields of every task type (``name`` and ``timeout`` are accepted by all)."""
 
-REQUIRED: dict[str, tuple[str, ...]] = {"wall_follow": ("side", "set_point", "until")}
+
+def task_list(value: Any, at: _Where) -> tuple["TaskSpec", ...]:
+    """A non-empty list of tasks (the body of a ``repeat``), validated like the scenario's."""
+    if not isinstance(value, list) or not value:
+        raise at.error(f"must be a non-empty list of tasks, got {value!r}")
+    return tuple(_parse_task(entry, i, at.child(i)) for i, entry in enumerate(value))
+
+
+TASK_FIELDS["repeat"] = {
+    "tasks": task_list,
+    "until": mapping_of({"dead_end": number(above=0.0)}),
+    "times": integer(minimum=1),
+    "max": integer(minimum=1),
+}
+
+REQUIRED: dict[str, tuple[str, ...]] = {"wall_follow": ("side", "set_point", "until"), "repeat": ("tasks",)}
 
 
 def _cross_checks(kind: str, fields: dict[str, Any], at: _Where) -> None:
@@ -275,6 +308,9 @@ def _cross_checks(kind: str, fields: dict[str, Any], at: _Where) -> None:
         if "to_heading" in fields and fields.get("using", "odometry") != "compass":
             raise at.child("using").error(
                 f"to_heading needs 'using: compass', got {fields.get('using', 'odometry')!r}")
+    if "grid_deg" in fields and fields.get("using", "odometry") != "odometry":
+        raise at.child("grid_deg").error(
+            f"needs 'using: odometry' (the run's odometry heading), got using {fields['using']!r}")
     if kind in ("turn", "move") and "min_speed" in fields and fields["min_speed"] > fields.get("speed", 100.0):
         raise at.child("min_speed").error(f"must not exceed speed ({fields.get('speed')!r}), got {fields['min_speed']!r}")
     if kind == "move":
@@ -285,10 +321,30 @@ def _cross_checks(kind: str, fields: dict[str, Any], at: _Where) -> None:
                 raise at.child("safety_stop").error(
                     f"must be below until_front ({fields['until_front']!r}) or 0 to disable, got {safety!r}")
     if kind == "wall_follow":
+        if "far_limit" in fields and fields["far_limit"] <= fields["set_point"]:
+            raise at.child("far_limit").error(
+                f"must be above set_point ({fields['set_point']!r}), got {fields['far_limit']!r}")
         until = fields["until"]
+        if "dead_end_spin" in until and "corner_turn" not in fields:
+            raise at.child("until").child("dead_end_spin").error(
+                "watches the corner spin: give corner_turn too")
+        if "corner_clear" in fields:
+            if "corner_turn" not in fields:
+                raise at.child("corner_clear").error("goes with corner_turn: give corner_turn too")
+            if fields["corner_clear"] <= fields["corner_turn"]:
+                raise at.child("corner_clear").error(
+                    f"must be above corner_turn ({fields['corner_turn']!r}), got {fields['corner_clear']!r}")
         if not until:
             raise at.child("until").error(
-                "needs at least one end condition (front_below, distance, duration, back_at_start)")
+                "needs at least one end condition (front_below, dead_end_spin, distance, duration, back_at_start)")
+    if kind == "repeat":
+        if ("until" in fields) == ("times" in fields):
+            given = "both" if "until" in fields else "neither"
+            raise at.error(f"give exactly one of 'until' (an exit test) and 'times' ({given} given)")
+        if "until" in fields and not fields["until"]:
+            raise at.child("until").error("needs an exit test (dead_end)")
+        if "max" in fields and "times" in fields:
+            raise at.child("max").error(f"goes with 'until', not with 'times' (times: {fields['times']!r})")
     if kind == "wander":
         if fields.get("stop_at", 0.4) <= 0:
             raise at.child("stop_at").error("must be > 0")
@@ -301,6 +357,7 @@ class TaskSpec:
     index: int
     kind: str
     fields: Mapping[str, Any] = field(default_factory=dict)
+    path: str = ""          # where the entry sits, e.g. "tasks[1].repeat.tasks[0]"; "" = tasks[index]
 
     @property
     def name(self) -> str:
@@ -308,7 +365,7 @@ class TaskSpec:
 
     @property
     def where(self) -> str:
-        return f"tasks[{self.index}].{self.kind}"
+        return f"{self.path or f'tasks[{self.index}]'}.{self.kind}"
 
 
 @dataclass(frozen=True)
@@ -382,7 +439,11 @@ def parse_scenario(data: Any, *, source: str = "<memory>") -> Scenario:
 
 def parse_task(entry: Any, index: int, source: str) -> TaskSpec:
     """Validate one entry of the task list: ``{kind: {fields}}`` or a bare ``kind``."""
-    at = _Where(source, f"tasks[{index}]")
+    return _parse_task(entry, index, _Where(source, f"tasks[{index}]"))
+
+
+def _parse_task(entry: Any, index: int, at: _Where) -> TaskSpec:
+    path = at.where
     if isinstance(entry, str):
         kind, raw = entry, None
     elif isinstance(entry, Mapping) and len(entry) == 1:
@@ -394,7 +455,7 @@ def parse_task(entry: Any, index: int, source: str) -> TaskSpec:
     at = at.child(str(kind))
     fields = check_fields(raw, {**TASK_FIELDS[kind], **COMMON}, at, required=REQUIRED.get(kind, ()))
     _cross_checks(kind, fields, at)
-    return TaskSpec(index=index, kind=kind, fields=fields)
+    return TaskSpec(index=index, kind=kind, fields=fields, path=path)
 
 
 # --- binding to a robot ------------------------------------------------------------------
@@ -443,7 +504,7 @@ def build_task(spec: TaskSpec, robot: RobotData, *, source: str = "<memory>") ->
         else:
             sonars = _sonar_names(sonars, robot, at.child("sensing").child("sonars"))
         kwargs["sonars"] = sonars
-        for key in ("front_below", "distance", "duration"):
+        for key in ("front_below", "dead_end_spin", "distance", "duration"):
             if key in until:
                 kwargs[key] = until[key]
         if "back_at_start" in until:
@@ -451,6 +512,20 @@ def build_task(spec: TaskSpec, robot: RobotData, *, source: str = "<memory>") ->
             kwargs["back_at_start_after"] = until["back_at_start"].get("after", 10.0)
         if (kwargs.get("front_below") is not None or kwargs.get("corner_turn") is not None) and not robot.direction_group("front"):
             raise at.child("until").error(f"robot {robot.name!r} has no front sonar")
+
+    if spec.kind == "repeat":
+        body: tuple[TaskSpec, ...] = kwargs.pop("tasks")
+        for inner in body:
+            build_task(inner, robot, source=source)     # robot-dependent checks, named by their path
+        kwargs["body"] = [partial(build_task, inner, robot, source=source) for inner in body]
+        until = kwargs.pop("until", {})
+        if "dead_end" in until:
+            kwargs["dead_end"] = until["dead_end"]
+            for direction in ("front", "left", "right"):
+                if not robot.direction_group(direction):
+                    raise at.child("until").child("dead_end").error(f"robot {robot.name!r} has no {direction} sonar")
+        if "max" in kwargs:
+            kwargs["max_rounds"] = kwargs.pop("max")
     cls = TASK_TYPES[spec.kind]
     try:
         return cls(robot, **kwargs)

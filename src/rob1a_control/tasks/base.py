@@ -16,11 +16,12 @@ from enum import Enum
 from typing import Any, ClassVar
 
 from rob1a_control.kinematics import DiffDrive
-from rob1a_control.observation import STOP, Observation, WheelCommand
+from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
 from rob1a_control.odometry import OdometryTracker
 from rob1a_control.robot_data import RobotData
 
-__all__ = ["StillnessDetector", "Task", "TaskResult", "TaskStep", "is_obstacle", "ramp_speed"]
+__all__ = ["DEAD_END_DIRECTIONS", "StillnessDetector", "Task", "TaskResult", "TaskStep", "dead_end_ranges",
+           "describe_ranges", "is_obstacle", "ramp_speed"]
 
 
 class TaskResult(Enum):
@@ -175,3 +176,26 @@ def ramp_speed(remaining: float, cruise: float, minimum: float, slow_zone: float
 def is_obstacle(range_m: float | None, limit: float) -> bool:
     """True for a reading closer than ``limit`` (``-inf`` = closer than the sonar's minimum)."""
     return range_m is not None and not math.isnan(range_m) and range_m < limit
+
+
+DEAD_END_DIRECTIONS = ("front", "left", "right")
+"""The direction groups that must all see a wall for a dead end."""
+
+
+def dead_end_ranges(robot: RobotData, obs: Observation, limit: float) -> tuple[bool, dict[str, float | None]]:
+    """(dead end?, nearest range per direction): a dead end is a wall closer than ``limit``
+    metres in front, on the left and on the right (``-inf`` counts as a wall)."""
+    ranges = {d: nearest_range(obs.sonars, robot.direction_group(d)) for d in DEAD_END_DIRECTIONS}
+    return all(is_obstacle(v, limit) for v in ranges.values()), ranges
+
+
+def describe_ranges(ranges: dict[str, float | None]) -> str:
+    """``"front 0.31 m, left none, right 0.34 m"`` (none = no detection)."""
+    def one(v: float | None) -> str:
+        if v is None:
+            return "no reading"
+        if v == math.inf:
+            return "none"
+        return "too close" if v == -math.inf else f"{v:.2f} m"
+
+    return ", ".join(f"{k} {one(v)}" for k, v in ranges.items())
