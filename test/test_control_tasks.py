@@ -169,6 +169,32 @@ def test_turn_by_compass_waits_for_a_reading_then_times_out(rob1a):
     assert "timeout after 0.2 s in state 'sampling_start'" in task.final.reason
 
 
+def test_turn_on_the_odometry_grid_makes_up_for_earlier_errors(rob1a):
+    """grid_deg: the goal is the nearest multiple of the grid in the run's odometry heading
+    (cumulative ticks since the start); 3 tick pairs = 2.16 deg clockwise already."""
+    task = Turn(rob1a, by_deg=90, grid_deg=90, speed=40, settle_time=0.0)
+    run_table(task, [(obs(0.0, 3, -3), "turning", R, (40, -40))])
+    assert task.goal_deg == pytest.approx(90 - 2.16)
+    task = Turn(rob1a, by_deg=-90, grid_deg=90, speed=40, settle_time=0.0)
+    run_table(task, [(obs(0.0, 3, -3), "turning", R, (-40, 40))])
+    assert task.goal_deg == pytest.approx(-90 - 2.16)
+    task = Turn(rob1a, by_deg=90, grid_deg=90, tolerance_deg=0.5, settle_time=0.0)
+    run_table(task, [
+        (obs(0.0, 3, -3), "turning", R, "cw"),
+        (obs(0.5, 125, -125), "settling", OK, "stop"),    # 90 deg in the run's frame: 122 pairs turned
+    ])
+    assert "turned 87.8 deg" in task.final.reason
+    with pytest.raises(ValueError, match="grid_deg"):
+        Turn(rob1a, by_deg=90, using="compass", grid_deg=90)
+
+
+def test_turn_side_passes_its_tolerance_and_grid_to_the_turn(rob1a):
+    task = TurnSide(rob1a, settle_time=0.0, grid_deg=90, tolerance_deg=0.5)
+    run_table(task, [(obs(0.0, 3, -3, left=0.3, right=INF), "turning", R, "cw")])
+    assert task._inner.grid_deg == 90 and task._inner.tolerance == 0.5
+    assert task._inner.goal_deg == pytest.approx(90 - 2.16)
+
+
 def test_turn_arguments_are_checked(rob1a):
     with pytest.raises(ValueError, match="exactly one"):
         Turn(rob1a)
@@ -242,12 +268,27 @@ def test_move_until_front_reads_the_set_distance(rob1a):
 
 def test_move_until_front_backs_up_when_too_close_and_rechecks(rob1a):
     task = Move(rob1a, until_front=0.5, speed=50, slow_down=0.1, tolerance=0.01, samples=1, settle_time=0.0)
-    run_table(task, [
+    steps = run_table(task, [
         (obs(0.00, 0, 0, front=0.40), "approaching", R, (-50, -50)),
         (obs(0.05, -10, -10, front=0.49), "approaching", R, (-8, -8)),
-        (obs(0.10, -20, -20, front=0.52), "approaching", R, "stop"),   # overshot: 2 cm off, try again
-        (obs(0.15, -20, -20, front=0.52), "approaching", R, (10.0, 10.0)),
-        (obs(0.20, -18, -18, front=0.505), "settling", OK, "stop"),
+        # overshot: the settled reading is 2 cm too far; that error is driven by odometry
+        (obs(0.10, -20, -20, front=0.52), "correcting", R, "stop"),
+        (obs(0.15, -20, -20, front=0.52), "correcting", R, (10.0, 10.0)),    # 2 cm to go: P ramp
+        (obs(0.20, -20 + ticks(0.019), -20 + ticks(0.019), front=0.50), "settling", R, "stop"),  # within 2 mm
+        (obs(0.25, -20 + ticks(0.019), -20 + ticks(0.019), front=0.503), "settling", OK, "stop"),
+    ])
+    assert "1 correction(s)" in steps[-1].reason
+    assert task.metrics()["corrections"] == 1
+
+
+def test_move_until_front_corrects_by_the_averaged_error_not_the_live_reading(rob1a):
+    """A noisy live reading inside the tolerance must not make the robot stand still settling
+    again and again (the marks are lost after 5 s still): the averaged error is driven."""
+    task = Move(rob1a, until_front=0.5, speed=50, slow_down=0.1, tolerance=0.01, samples=2, settle_time=0.0)
+    run_table(task, [
+        (obs(0.00, 0, 0, front=0.505), "settling", R, "stop"),      # within tolerance: settle, sample 1
+        (obs(0.05, 0, 0, front=0.535), "correcting", R, "stop"),    # mean 0.52: 2 cm to go
+        (obs(0.10, 0, 0, front=0.505), "correcting", R, "fwd"),     # live reading "in tolerance": still moves
     ])
 
 
@@ -318,6 +359,75 @@ def test_wall_follow_corner_spins_away_until_the_front_clears(rob1a):
         (obs(0.2, right=0.5, front=0.38), "corner", R, (-30, 30)),    # hysteresis: needs > 0.40
         (obs(0.3, right=0.3, front=0.8), "following", R, (40, 40)),
     ])
+
+
+def test_wall_follow_front_hold_ignores_a_short_outlier(rob1a):
+    """front_hold: the front must read below corner_turn (or until.front_below) that long."""
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner_turn=0.35,
+                      front_hold=0.2, front_below=0.1)
+    run_table(task, [
+        (obs(0.0, left=0.3, front=0.12), "following", R, (40, 40)),   # an outlier: not yet
+        (obs(0.1, left=0.3, front=0.9), "following", R, (40, 40)),    # gone: the hold restarts
+        (obs(0.2, left=0.3, front=0.3), "following", R, (40, 40)),
+        (obs(0.3, left=0.3, front=0.3), "following", R, (40, 40)),
+        (obs(0.4, left=0.3, front=0.3), "corner", R, (30, -30)),      # 0.2 s below 0.35: spin right
+    ])
+    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, front_below=0.5, front_hold=0.1)
+    run_table(task, [
+        (obs(0.0, left=0.3, front=0.4), "following", R, "fwd"),
+        (obs(0.1, left=0.3, front=0.4), "following", OK, "stop"),
+    ])
+    assert task.final.reason == "obstacle ahead at 0.400 m (< 0.5 m for 0.1 s)"
+
+
+def test_wall_follow_far_limit_steadies_the_correction_at_an_inside_corner(rob1a):
+    """Beyond far_limit, and with the wall lost, the measurement is far_limit: a far reading
+    and no detection give the same command (no derivative kick between them)."""
+    spec = ControllerSpec(type="pd", kp=100.0, kd=10.0, delta_max=50.0)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=spec, far_limit=0.5, duration=9)
+    run_table(task, [
+        (obs(0.0, left=0.9), "following", R, (20, 60)),     # 0.9 -> 0.5: P -20, veer left
+        (obs(0.1, left=INF), "wall_lost", R, (20, 60)),     # lost -> 0.5 as well: same command
+        (obs(0.2, left=1.2), "following", R, (20, 60)),
+    ])
+    assert task.metrics()["wall_lost_ticks"] == 1
+
+
+def test_wall_follow_lost_hold_bridges_a_dropout(rob1a):
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, lost_hold=0.15,
+                      corner_turn=0.3, duration=9)
+    run_table(task, [
+        (obs(0.00, left=0.25, front=0.8), "following", R, (45, 35)),
+        (obs(0.10, left=INF, front=INF), "following", R, (45, 35)),     # dropouts: last readings kept
+        (obs(0.20, left=0.25, front=0.8), "following", R, (45, 35)),
+        (obs(0.30, left=INF, front=0.8), "following", R, (45, 35)),
+        (obs(0.50, left=INF, front=0.8), "wall_lost", R, (20, 60)),     # 0.2 s without: the wall is lost
+    ])
+
+
+def test_wall_follow_dead_end_spin(rob1a):
+    """A corner spin that turns dead_end_spin degrees without the front reading more than
+    corner_clear is a dead end; a front that clears goes back to following."""
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner_turn=0.4,
+                      corner_clear=0.75, turn_speed=30, dead_end_spin=120)
+    pairs = round(120 / 0.72)
+    steps = run_table(task, [
+        (obs(0.0, 0, 0, left=0.3, front=0.38), "corner", R, (30, -30)),
+        (obs(0.5, 60, -60, left=0.3, front=0.6), "corner", R, (30, -30)),      # 0.6 < 0.75: not clear
+        (obs(1.0, pairs - 1, -(pairs - 1), left=0.3, front=0.6), "corner", R, (30, -30)),
+        (obs(1.1, pairs, -pairs, left=0.3, front=0.6), "corner", OK, "stop"),  # 120 deg: dead end
+    ])
+    assert steps[-1].reason.startswith("dead end: the corner spin turned 120 deg")
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner_turn=0.4,
+                      corner_clear=0.75, dead_end_spin=120)
+    run_table(task, [
+        (obs(0.0, 0, 0, left=0.3, front=0.38), "corner", R, (30, -30)),
+        (obs(0.5, 80, -80, left=0.3, front=0.8), "following", R, (40, 40)),   # the way on: follow
+    ])
+    with pytest.raises(ValueError, match="dead_end_spin needs corner_turn"):
+        WallFollow(rob1a, side="left", set_point=0.3, dead_end_spin=120)
+    with pytest.raises(ValueError, match="corner_clear must be above corner_turn"):
+        WallFollow(rob1a, side="left", set_point=0.3, corner_turn=0.4, corner_clear=0.4, duration=1)
 
 
 def test_wall_follow_exit_on_distance_and_duration(rob1a):

@@ -65,10 +65,16 @@ class _SenseThenTurn(Task):
         settle_time: float,
         timeout: float | None,
         name: str | None,
+        tolerance_deg: float | None = None,
+        grid_deg: float | None = None,
     ) -> None:
         super().__init__(robot, timeout=timeout, name=name)
+        if grid_deg is not None and using != "odometry":
+            raise ValueError("grid_deg needs using: odometry")
         self.using = using
         self.turn_speed = speed
+        self.tolerance_deg = tolerance_deg
+        self.grid_deg = grid_deg
         self._still = StillnessDetector(settle_time)
         self._inner: Turn | None = None
         self.ranges: dict[str, float] = {}
@@ -99,9 +105,10 @@ class _SenseThenTurn(Task):
             if isinstance(decided, str):
                 return self.fail(decided)
             by_deg, self.decision = decided
-            if by_deg == 0.0:
+            if by_deg == 0.0 and self.grid_deg is None:
                 return self.succeed(f"{self.decision}: no turn needed")
             self._inner = Turn(self.robot, by_deg=by_deg, using=self.using, speed=self.turn_speed,
+                               tolerance_deg=self.tolerance_deg, grid_deg=self.grid_deg,
                                timeout=math.inf, name=f"{self.name}.turn")
             self.state = "turning"
         assert self._inner is not None
@@ -132,10 +139,13 @@ class FreeDirection(_SenseThenTurn):
         speed: float = 40.0,
         exclude: Sequence[str] = (),
         settle_time: float = 0.3,
+        tolerance_deg: float | None = None,
+        grid_deg: float | None = None,
         timeout: float | None = None,
         name: str | None = None,
     ) -> None:
-        super().__init__(robot, using=using, speed=speed, settle_time=settle_time, timeout=timeout, name=name)
+        super().__init__(robot, using=using, speed=speed, settle_time=settle_time, timeout=timeout, name=name,
+                         tolerance_deg=tolerance_deg, grid_deg=grid_deg)
         self.exclude = tuple(exclude)
 
     def directions(self) -> Sequence[str]:
@@ -164,10 +174,13 @@ class TurnSide(_SenseThenTurn):
         using: str = "odometry",
         speed: float = 40.0,
         settle_time: float = 0.3,
+        tolerance_deg: float | None = None,
+        grid_deg: float | None = None,
         timeout: float | None = None,
         name: str | None = None,
     ) -> None:
-        super().__init__(robot, using=using, speed=speed, settle_time=settle_time, timeout=timeout, name=name)
+        super().__init__(robot, using=using, speed=speed, settle_time=settle_time, timeout=timeout, name=name,
+                         tolerance_deg=tolerance_deg, grid_deg=grid_deg)
         if prefer not in ("left", "right"):
             raise ValueError(f"prefer must be 'left' or 'right', got {prefer!r}")
         self.angle = abs(angle_deg)

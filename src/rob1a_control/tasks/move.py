@@ -14,8 +14,13 @@ State machine (until_front)::
 
     approaching --|front - set| <= tolerance or overshoot--> settling
     settling --still, front reading averaged over ``samples`` ticks within tolerance--> SUCCEEDED
-    settling --otherwise--> approaching                           (forward or back)
+    settling --otherwise--> correcting     (the averaged error, forward or back, by odometry)
+    correcting --done (2 mm)--> settling
     approaching --travelled > max_distance--> FAILED
+
+The correction drives the error of the *averaged* reading by the odometers: driving it
+by the live (noisy) reading again could find it "within tolerance" at once and stand
+still through settling after settling, and the lab's marks are lost after 5 s still.
 
 In every state an obstacle closer than ``safety_stop`` in the direction of travel (front
 sonars going forward, back sonars going backward) stops the robot: FAILED (safety stop).
@@ -31,7 +36,10 @@ from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_r
 from rob1a_control.robot_data import RobotData
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, is_obstacle, ramp_speed
 
-__all__ = ["Move", "straight_command"]
+__all__ = ["CORRECTION_TOLERANCE", "Move", "straight_command"]
+
+CORRECTION_TOLERANCE = 0.002
+"""Metres: how close by odometry an until_front correction drives to its goal."""
 
 
 def straight_command(speed_pct: float, heading_change_deg: float, gain: float) -> WheelCommand:
@@ -90,6 +98,8 @@ class Move(Task):
         self._is_still = False
         self._dt: float | None = None
         self.final_error: float | None = None
+        self.corrections = 0
+        self._correction_goal = 0.0
 
     def on_start(self, obs: Observation) -> None:
         self.state = "moving" if self.distance is not None else "approaching"
@@ -99,6 +109,8 @@ class Move(Task):
         data["displacement_m"] = round(self.odometry.displacement, 4)
         if self.final_error is not None:
             data["final_error_m"] = round(self.final_error, 4)
+        if self.until_front is not None:
+            data["corrections"] = self.corrections
         return data
 
     # ---------------------------------------------------------------------------------
@@ -113,9 +125,9 @@ class Move(Task):
             return self.fail(f"safety stop: obstacle {where} at {shown} (< {self.safety_stop:g} m)")
         return None
 
-    def _drive(self, error: float) -> WheelCommand | None:
+    def _drive(self, error: float, tolerance: float | None = None) -> WheelCommand | None:
         """Command toward zero ``error`` (positive = go forward), None when there (or overshot)."""
-        if abs(error) <= self.tolerance:
+        if abs(error) <= (self.tolerance if tolerance is None else tolerance):
             return None
         direction = 1.0 if error > 0 else -1.0
         if self._direction and direction != self._direction:
@@ -128,7 +140,7 @@ class Move(Task):
     def update(self, obs: Observation) -> TaskStep:
         self._is_still = self._still.update(obs)
         self._dt = self.period_estimate(obs)
-        moving_dir = self._direction if self.state in ("moving", "approaching") else 0.0
+        moving_dir = self._direction if self.state in ("moving", "approaching", "correcting") else 0.0
         stop = self._safety(obs, moving_dir)
         if stop is not None:
             return stop
@@ -159,6 +171,14 @@ class Move(Task):
         front = nearest_range(obs.sonars, self.front)
         if self.max_distance is not None and self.odometry.path_length > self.max_distance:
             return self.fail(f"no wall at {self.until_front:g} m within {self.max_distance:g} m of travel")
+        if self.state == "correcting":
+            command = self._drive(self._correction_goal - self.odometry.displacement, CORRECTION_TOLERANCE)
+            if command is not None:
+                stop = self._safety(obs, self._direction)
+                return stop or self.running(command)
+            self._readings = []
+            self.state = "settling"
+            return self.running(STOP)
         if self.state == "approaching":
             if front is None or front == math.inf:
                 command = straight_command(self.speed, self.odometry.heading_change_deg, self.gain)
@@ -183,7 +203,14 @@ class Move(Task):
         error = mean - self.until_front
         if abs(error) <= self.tolerance:
             self.final_error = error
-            return self.succeed(f"front sonar {mean:.3f} m (set {self.until_front:g} m, error {error:+.4f} m)")
+            corrected = f", {self.corrections} correction(s)" if self.corrections else ""
+            return self.succeed(f"front sonar {mean:.3f} m (set {self.until_front:g} m, error {error:+.4f} m{corrected})")
         self._direction = 0.0
-        self.state = "approaching"
+        if not math.isfinite(error):         # no wall in sight any more: approach it again
+            self.state = "approaching"
+            return self.running(STOP)
+        self.corrections += 1
+        self._correction_goal = self.odometry.displacement + error
+        self._readings = []
+        self.state = "correcting"
         return self.running(STOP)

@@ -17,6 +17,12 @@ State machine (compass)::
     sampling_end --|error| > tolerance--> correcting      (turn the measured error by odometry)
     correcting --done--> sampling_end   (at most ``max_corrections`` times, then FAILED)
 
+With ``grid_deg`` (odometry only) the goal is moved to the nearest multiple of ``grid_deg``
+in the run's odometry heading: the heading since the start of the run from the cumulative
+wheel ticks (0 = the start heading, the lab's odometers start at 0). The small errors of
+successive turns then do not add up: on a track of right angles, ``grid_deg: 90`` brings
+the robot back square with the start after every turn.
+
 Compass readings are noisy: while turning the live reading is used, but the decision to
 finish is taken on the mean of ``samples`` readings with the robot standing still, and
 the remaining error is then turned by the (perfect) odometers.
@@ -100,12 +106,16 @@ class Turn(Task):
         tolerance_deg: float | None = None,
         samples: int = 20,
         settle_time: float = 0.15,
+        grid_deg: float | None = None,
         timeout: float | None = None,
         name: str | None = None,
     ) -> None:
         super().__init__(robot, timeout=timeout, name=name)
         if (by_deg is None) == (to_heading is None):
             raise ValueError("give exactly one of by_deg and to_heading")
+        if grid_deg is not None and (using != "odometry" or not grid_deg > 0):
+            raise ValueError("grid_deg (> 0) needs using: odometry")
+        self.grid_deg = grid_deg
         if using not in ("odometry", "compass"):
             raise ValueError(f"using must be 'odometry' or 'compass', got {using!r}")
         if to_heading is not None and using != "compass":
@@ -128,12 +138,20 @@ class Turn(Task):
         self._is_still = False
         self._dt: float | None = None
         self._goal_set = by_deg is not None
+        self.goal_deg: float | None = by_deg      # the turn asked of the odometers (after grid_deg)
         self.final_error_deg: float | None = None
 
     # --- shared ----------------------------------------------------------------------
     def on_start(self, obs: Observation) -> None:
         if self.using == "odometry":
-            self._odo.aim(float(self.by_deg or 0.0))
+            by_deg = float(self.by_deg or 0.0)
+            if self.grid_deg is not None:
+                # the run's odometry heading (cumulative ticks since the start), clockwise
+                start = -math.degrees(self.drive.tick_motion(obs.ticks_left, obs.ticks_right)[1])
+                goal = round((start + by_deg) / self.grid_deg) * self.grid_deg
+                by_deg = goal - start
+            self.goal_deg = by_deg
+            self._odo.aim(by_deg)
             self.state = "turning"
         elif self.by_deg is not None:
             self.state = "sampling_start"

@@ -13,7 +13,14 @@ Measurement (``sensing``):
 A sonar with no detection counts as ``max_range`` in ``min`` mode and is left out in
 ``weighted`` mode; with no detection at all the wall is *lost* and the measurement is the
 sonar maximum range, so the controller steers back toward the wall (limited by
-``delta_max``).
+``delta_max``). Two options make that steadier on noisy sonars:
+
+* ``lost_hold`` (s): a sonar that reads "no detection" for no longer than this keeps its
+  last reading, for the measurement and for the end tests alike (a dropout is one missing
+  reading, not a wall that went away);
+* ``far_limit`` (m): measurements beyond this, and a lost wall, count as this distance, so
+  a wall that recedes at an inside corner gives one steady correction toward it instead of
+  readings that jump between "far" and "none" (each jump a derivative kick).
 
 Control error = set point - measurement (positive = too close). The correction turns
 away from the wall when too close: left wall ``(nominal + delta, nominal - delta)``,
@@ -30,6 +37,11 @@ State machine::
     following <--> wall_lost        (no detection on the chosen sonars)
     following --front < corner_turn--> corner (spin away from the wall until the front clears)
     any --front < until.front_below--> SUCCEEDED (obstacle ahead)
+    any --front, left and right all < until.dead_end--> SUCCEEDED (dead end)
+
+The sensor end conditions (``front_below``, ``dead_end``) can be asked to hold for
+``until.hold`` seconds without a break, so that one outlier reading that got through the
+filters (a spike) does not end the task.
     any --path length >= until.distance--> SUCCEEDED
     any --elapsed >= until.duration--> SUCCEEDED
     any --elapsed >= until.back_at_start.after and odometry within radius of the start--> SUCCEEDED
@@ -38,7 +50,7 @@ State machine::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
 from rob1a_control.controllers import Controller, ControllerSpec, make_controller
@@ -143,11 +155,16 @@ class WallFollow(Task):
         sonars: Sequence[str] | Mapping[str, float] | None = None,
         corner_turn: float | None = None,
         turn_speed: float = 30.0,
+        corner_clear: float | None = None,
+        dead_end_spin: float | None = None,
         front_below: float | None = None,
         distance: float | None = None,
         duration: float | None = None,
         back_at_start_radius: float | None = None,
         back_at_start_after: float = 10.0,
+        front_hold: float = 0.0,
+        far_limit: float | None = None,
+        lost_hold: float = 0.0,
         timeout: float | None = None,
         name: str | None = None,
     ) -> None:
@@ -171,12 +188,27 @@ class WallFollow(Task):
             self._choose_side(side)
         self.front = robot.direction_group("front")
         self.corner_turn = corner_turn
+        if corner_clear is not None and corner_turn is not None and corner_clear <= corner_turn:
+            raise ValueError(f"corner_clear must be above corner_turn ({corner_turn:g} m), got {corner_clear!r}")
+        self.corner_clear = corner_clear if corner_clear is not None else (
+            corner_turn + 0.05 if corner_turn is not None else math.inf)
+        if dead_end_spin is not None and corner_turn is None:
+            raise ValueError("dead_end_spin needs corner_turn (it watches the corner spin)")
+        self.dead_end_spin = dead_end_spin
+        self._corner_start = 0.0
         self.turn_speed = turn_speed
         self.front_below = front_below
         self.distance = distance
         self.duration = duration
         self.back_radius = back_at_start_radius
         self.back_after = back_at_start_after
+        self.front_hold = max(0.0, float(front_hold))
+        if far_limit is not None and not far_limit > set_point:
+            raise ValueError(f"far_limit must be above the set point ({set_point:g} m), got {far_limit!r}")
+        self.far_limit = far_limit
+        self.lost_hold = max(0.0, float(lost_hold))
+        self._seen: dict[str, tuple[float, float]] = {}   # sonar -> (time, reading) of its last detection
+        self._holding: dict[str, float] = {}
         self.errors = ErrorStats()
         self._last_measure: float | None = None
         self._last_update_time: float | None = None
@@ -213,10 +245,19 @@ class WallFollow(Task):
         data["wall_lost_ticks"] = self.lost_count
         return data
 
+    def _held(self, key: str, holds: bool, now: float) -> bool:
+        """True once a front condition has held for ``front_hold`` seconds without a break."""
+        if not holds:
+            self._holding.pop(key, None)
+            return False
+        since = self._holding.setdefault(key, now)
+        return now - since >= self.front_hold - 1e-9
+
     def _exit(self, obs: Observation, front: float | None) -> TaskStep | None:
-        if self.front_below is not None and is_obstacle(front, self.front_below):
+        held = f" for {self.front_hold:g} s" if self.front_hold > 0 else ""
+        if self.front_below is not None and self._held("front_below", is_obstacle(front, self.front_below), obs.time):
             shown = "closer than the sonar minimum" if front == -math.inf else f"{front:.3f} m"
-            return self.succeed(f"obstacle ahead at {shown}")
+            return self.succeed(f"obstacle ahead at {shown} (< {self.front_below:g} m{held})")
         if self.distance is not None and self.odometry.path_length >= self.distance:
             return self.succeed(f"travelled {self.odometry.path_length:.2f} m")
         elapsed = self.elapsed(obs)
@@ -234,7 +275,24 @@ class WallFollow(Task):
             )
         return None
 
+
+    def _bridge_dropouts(self, obs: Observation) -> Observation:
+        """The observation with each sonar's no-detection replaced by its last detection when
+        that is at most ``lost_hold`` seconds old (a dropout, not a wall that went away)."""
+        if self.lost_hold <= 0:
+            return obs
+        sonars = dict(obs.sonars)
+        for name, value in obs.sonars.items():
+            if value == math.inf:
+                seen = self._seen.get(name)
+                if seen is not None and obs.time - seen[0] <= self.lost_hold + 1e-9:
+                    sonars[name] = seen[1]
+            elif not math.isnan(value):
+                self._seen[name] = (obs.time, value)
+        return replace(obs, sonars=sonars)
+
     def update(self, obs: Observation) -> TaskStep:
+        obs = self._bridge_dropouts(obs)
         front = nearest_range(obs.sonars, self.front)
         finished = self._exit(obs, front)
         if finished is not None:
@@ -242,24 +300,32 @@ class WallFollow(Task):
 
         if self.corner_turn is not None:
             if self.state == "corner":
-                clear = front is None or front == math.inf or front > self.corner_turn + 0.05
+                clear = front is None or front == math.inf or front > self.corner_clear
                 if not clear:
+                    spun = abs(self.odometry.heading_change_deg - self._corner_start)
+                    if self.dead_end_spin is not None and spun >= self.dead_end_spin:
+                        return self.succeed(
+                            f"dead end: the corner spin turned {spun:.0f} deg and the front never read more "
+                            f"than {self.corner_clear:g} m (front {front:.2f} m)")
                     return self.running(spin_command(self.turn_speed, self.sign))
                 self.controller.reset()
                 self._last_measure = None
                 self.state = "following"
-            elif is_obstacle(front, self.corner_turn):
+            elif self._held("corner", is_obstacle(front, self.corner_turn), obs.time):
+                self._corner_start = self.odometry.heading_change_deg
                 return self.running(spin_command(self.turn_speed, self.sign), "corner")
 
         assert self.measurement is not None
         measured = self.measurement.measure(obs.sonars)
+        lost = measured is None
         if measured is None:
-            self.lost_count += 1
-            self.state = "wall_lost"
             measured = self.measurement.max_range
-        else:
-            self.state = "following"
+        if self.far_limit is not None:
+            measured = min(measured, self.far_limit)
         error = self.set_point - measured
+        if lost:
+            self.lost_count += 1
+        self.state = "wall_lost" if lost else "following"
         if measured != self._last_measure:
             dt = 0.0 if self._last_update_time is None else obs.time - self._last_update_time
             self._delta = self.controller.update(error, dt)
