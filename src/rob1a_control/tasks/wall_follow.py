@@ -35,16 +35,18 @@ front-half sonars (so one weight table can serve both sides).
 State machine::
 
     following <--> wall_lost        (no detection on the chosen sonars)
-    following --front < corner_turn--> corner (spin away from the wall until the front clears)
+    following --front < corner_turn--> corner (spin away from the wall until front > corner_clear)
+    corner --spun until.dead_end_spin degrees, front never > corner_clear--> SUCCEEDED (dead end)
     any --front < until.front_below--> SUCCEEDED (obstacle ahead)
-    any --front, left and right all < until.dead_end--> SUCCEEDED (dead end)
-
-The sensor end conditions (``front_below``, ``dead_end``) can be asked to hold for
-``until.hold`` seconds without a break, so that one outlier reading that got through the
-filters (a spike) does not end the task.
     any --path length >= until.distance--> SUCCEEDED
     any --elapsed >= until.duration--> SUCCEEDED
     any --elapsed >= until.back_at_start.after and odometry within radius of the start--> SUCCEEDED
+
+``front_hold`` (s): the front must read below ``corner_turn`` (or ``until.front_below``)
+that long without a break before the spin starts (or the task ends), so that an outlier
+that got through the filters (a spike) does neither. The dead-end spin tells the dead end
+at a corridor's end from a sharp outside bend: a bend opens within its angle, a dead end
+as wide as the corridor only when the robot faces back the way it came.
 """
 
 from __future__ import annotations
