@@ -1,6 +1,6 @@
 """Repeat: run a list of tasks again and again, until an exit test holds or a number of times.
 
-The lite and advanced tracks have an unknown number of corners: "drive to the corner, turn
+The lab's tracks have an unknown number of corners: on lite "drive to the corner, turn
 to the free side" is repeated until the robot stands in the dead end at the finish.
 
 State machine (one round = the body's tasks in order, each a fresh task object)::
