@@ -28,14 +28,12 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 def fast_run(scene: str, scenario: str, seed: int, out: Path):
-    from rob1a_bringup.lab_run import check_inputs
+    from rob1a_bringup.lab_run import check_inputs, run_variables
     from rob1a_bringup.run_description import load_run_description
     from rob1a_bringup.runner import RunSettings, execute_run
 
     inputs = check_inputs(scene, "rob1a", scenario)
-    variables = {"scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
-                 "scenario": str(inputs["scenario_path"]), "seed": seed, "mode": "fast",
-                 "real_time_factor": 1.0, "max_sim_time": 600.0}
+    variables = run_variables(inputs, seed=seed)
     description = load_run_description("lab", variables)
     outcome = execute_run(RunSettings(description=description, out_dir=out, run_metadata={"scene": variables["scene"]}))
     return outcome

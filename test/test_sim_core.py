@@ -272,3 +272,28 @@ def test_shipped_scenes_and_robots_load():
         scene_ = load_scene(path)
         for robot in (ROB1A, P3DX):
             Simulation(robot, scene_, seed=0).step()
+
+
+def test_back_face_culling_changes_no_reading():
+    from rob1a_sim.sonar import SonarCones, wall_edges
+    import numpy as np
+
+    scene = load_scene("advanced2")
+    starts, vectors = wall_edges([w.corners() for w in scene.walls])
+    culled = SonarCones(P3DX.sonars, starts, vectors)
+    plain = SonarCones(P3DX.sonars, starts, vectors)
+    plain._backface = plain._cull = False
+    assert culled._backface
+    rng = np.random.default_rng(1)
+    ends = starts + vectors
+    reach = max(math.hypot(s.x, s.y) for s in P3DX.sonars) + 0.03  # robot body clear of every wall
+    checked = 0
+    while checked < 300:
+        x, y = rng.uniform(-1, 11), rng.uniform(-1, 7)
+        d = ends - starts
+        t = np.clip(((x - starts[:, 0]) * d[:, 0] + (y - starts[:, 1]) * d[:, 1]) / (d * d).sum(axis=1), 0, 1)
+        if np.hypot(starts[:, 0] + t * d[:, 0] - x, starts[:, 1] + t * d[:, 1] - y).min() < reach:
+            continue  # the robot would overlap a wall: not a pose it can reach
+        yaw = rng.uniform(-math.pi, math.pi)
+        assert np.array_equal(culled.ranges(x, y, yaw), plain.ranges(x, y, yaw))
+        checked += 1

@@ -18,7 +18,7 @@ from typing import Any
 from rob1a_bringup.run_description import load_run_description, parse_override
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
 
-__all__ = ["LabRunError", "run_lab", "summarize_run", "format_summary"]
+__all__ = ["LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
 
 
 class LabRunError(ValueError):
@@ -44,6 +44,17 @@ def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
     return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
 
 
+def run_variables(inputs: dict[str, Any], *, seed: int, mode: str = "fast", real_time_factor: float = 1.0,
+                  max_sim_time: float = 600.0) -> dict[str, Any]:
+    """The ``${...}`` values of a run description for checked inputs (see check_inputs)."""
+    return {
+        "scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
+        "scenario": str(inputs["scenario_path"]), "seed": int(seed), "mode": mode,
+        "real_time_factor": float(real_time_factor), "max_sim_time": float(max_sim_time),
+        "sonars": list(inputs["robot"].sonar_names),
+    }
+
+
 def run_lab(args) -> int:
     """The ``rob1a run`` command; returns the exit code (0 = scenario succeeded)."""
     if not math.isfinite(args.rtf) or args.rtf <= 0 or args.rtf > 1000:
@@ -60,12 +71,8 @@ def run_lab(args) -> int:
         except ValueError as exc:
             raise LabRunError(str(exc)) from None
         overrides.setdefault(node, {})[param] = value
-    variables = {
-        "scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
-        "scenario": str(inputs["scenario_path"]), "seed": int(args.seed), "mode": args.mode,
-        "real_time_factor": float(args.rtf), "max_sim_time": float(args.max_time),
-        "sonars": list(inputs["robot"].sonar_names),
-    }
+    variables = run_variables(inputs, seed=args.seed, mode=args.mode, real_time_factor=args.rtf,
+                              max_sim_time=args.max_time)
     from rob1a_sim.config_errors import ConfigError
 
     try:

@@ -59,6 +59,13 @@ class SonarCones:
         self._lo = np.minimum(edge_starts, ends)
         self._hi = np.maximum(edge_starts, ends)
         self._cull = len(self._p) > _CULL_ABOVE
+        # Back-face culling: walls are convex polygons listed counter-clockwise, so a ray
+        # from outside meets a wall first on an edge that faces it. An edge whose line has
+        # the robot's centre more than the farthest sonar mount on its inner side faces
+        # none of the sonars and is skipped. Worth it when the pair arrays are large.
+        self._mount = mount
+        self._conj_unit_e = np.conj(self._e) / np.maximum(np.abs(self._e), 1e-12)
+        self._backface = len(self._ray_dir) * len(self._p) > 1500  # measured: pays above ~1000 pairs
 
     def ranges(self, x: float, y: float, yaw: float) -> np.ndarray:
         """Nearest hit per sonar from the robot pose (x, y, yaw); +inf when nothing within
@@ -76,6 +83,11 @@ class SonarCones:
             if len(near) == 0:
                 return np.full(n, math.inf)
             p, e = p[near], e[near]
+        if self._backface:
+            unit = self._conj_unit_e if not self._cull else self._conj_unit_e[near]
+            inside = (unit * (complex(x, y) - p)).imag  # signed distance, > 0 on the inner side
+            facing = np.flatnonzero(inside <= self._mount)
+            p, e = p[facing], e[facing]
         # Complex numbers carry the 2D vectors: cross(a, b) = Im(conj(a) * b), which halves
         # the number of numpy calls, and their fixed cost is what dominates here.
         rot = complex(math.cos(yaw), math.sin(yaw))
