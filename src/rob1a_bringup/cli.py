@@ -37,7 +37,7 @@ def _drive(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter
 
     from rob1a_bringup.runner import pick_domain_id
-    from rob1a_bringup.square_driver import SquareDriver
+    from rob1a_bringup.square_driver_node import SquareDriver
     from rob1a_interfaces.ros.entry import events_executor
     from rob1a_sim.node import SimNode
 
