@@ -1,0 +1,56 @@
+"""rob1a grade: a batch of runs in parallel processes, its tables, hung runs marked 0."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def grade(tmp_path, *args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "grade", "-o", str(tmp_path / "g"), *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_grade_runs_tracks_times_seeds_and_writes_the_marks_tables(tmp_path):
+    proc = grade(tmp_path, "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "0,1", "--generate", "7",
+                 "--jobs", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert "3 of 3 runs at full marks (100 %), mean score 2.00" in proc.stdout
+    rows = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
+    assert [(r["track"], r["seed"], r["result"], r["score"]) for r in rows] == [
+        ("qualify1", "0", "succeeded", "2.000"), ("qualify1", "1", "succeeded", "2.000"),
+        ("qualify1_seed7", "7", "succeeded", "2.000")]
+    assert (tmp_path / "g" / "marks.md").read_text().startswith("| track | seed | marks per waypoint |")
+    assert (tmp_path / "g" / "tracks" / "qualify1_seed7.yaml").is_file()
+    for r in rows:  # every run keeps its folder: bag, log, plot
+        assert (tmp_path / "g" / "runs" / f"{r['track']}-seed{r['seed']}" / "plot.png").is_file()
+    assert "3/3" in proc.stderr  # the progress bar
+
+
+def test_a_run_that_hangs_is_marked_zero_and_the_batch_goes_on(tmp_path):
+    proc = grade(tmp_path, "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "0,1", "--timeout", "1")
+    assert proc.returncode == 0
+    rows = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
+    assert len(rows) == 2
+    assert all(r["result"] == "hung" and r["score"] == "0.000" and "no result within 1 s wall" in r["reason"]
+               for r in rows)
+    assert "0 of 2 runs at full marks" in proc.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--challenge", "lite", "--tracks", "nowhere"], "rob1a grade: error: unknown scene 'nowhere'"),
+    (["--challenge", "lite", "--generate", "5-1"], "rob1a grade: error: seeds must look like 1,2,5-9, got '5-1'"),
+    (["--challenge", "lite"], "rob1a grade: error: nothing to grade: give --tracks and/or --generate"),
+    (["--challenge", "lite", "--tracks", "lite1", "--scenario", "nope"], "rob1a grade: error: unknown scenario 'nope'"),
+    (["--challenge", "lite", "--tracks", "lite1", "--jobs", "0"], "rob1a grade: error: --jobs must be >= 1, got 0"),
+])
+def test_bad_grader_input_gives_one_line_and_exit_code_2(tmp_path, args, message):
+    proc = grade(tmp_path, *args, timeout=60)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
