@@ -163,7 +163,8 @@ def main() -> None:
         whole = outcome.sim_time / outcome.wall_time
         rtf = outcome.running_real_time_factor or whole
         per_tick, ticks = deliveries_per_tick(outcome)
-        cost = delivery_cost()
+        costs = sorted(delivery_cost() for _ in range(5))
+        cost = costs[len(costs) // 2]  # the median of five chains: this machine's timing wanders
         tick = 0.05
         ceiling = tick / (per_tick * cost)
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -173,7 +174,8 @@ def main() -> None:
         print(f"  real-time factor      {rtf:.1f}x from the first tick to the result "
               f"(target >= 30x: {'meets' if rtf >= 30 else 'MISSES'}); {whole:.1f}x with start-up and shutdown")
         print(f"  deliveries per tick   {per_tick:.1f}  ({ticks} ticks, messages x subscribers)")
-        print(f"  cost per delivery     {cost * 1e6:.1f} us  (ping-pong chain, EventsExecutor, same process)")
+        print(f"  cost per delivery     {cost * 1e6:.1f} us  (median of 5 ping-pong chains, "
+              f"{costs[0] * 1e6:.1f}-{costs[-1] * 1e6:.1f}; EventsExecutor, same process)")
         print(f"  ceiling               {ceiling:.1f}x real time")
         ratio = rtf / ceiling
         print(f"  share of the ceiling  {100 * ratio:.0f} %  (target >= 50 %: {'meets' if ratio >= 0.5 else 'MISSES'})")

@@ -127,6 +127,7 @@ class SimNode(Node):
 
         self._sonar_templates = {s.name: self._range_template(s) for s in self.sim.sonars}
         self._heading_variance = math.radians(robot.compass.sigma_deg) ** 2 if robot.compass else 0.0
+        self._messages = self._message_templates()
         self._odometry = TickOdometry(robot.wheels)
         self._acks: dict[str, tuple[int, int]] = {}
         self._cmd_received = 0
@@ -266,44 +267,46 @@ class SimNode(Node):
         return msg
 
     def _publish_tick(self, r: TickReadings) -> None:
+        # The messages are built once and refilled each tick: publishing serializes them at
+        # once, and the resend of a tick only happens before the next one refills them.
         stamp = stamp_of(r.time_ns)
+        m = self._messages
         out: list[tuple[object, object]] = []
         for name in r.fresh_sonars:
-            msg = Range()
-            template = self._sonar_templates[name]
+            msg = self._sonar_templates[name]
             msg.header.stamp = stamp
-            msg.header.frame_id = template.header.frame_id
-            msg.radiation_type = Range.ULTRASOUND
-            msg.field_of_view = template.field_of_view
-            msg.min_range = template.min_range
-            msg.max_range = template.max_range
-            msg.variance = template.variance
             msg.range = r.sonar_ranges[name]
             out.append((self._sonar_pubs[name], msg))
         if self._heading_pub is not None and r.heading_fresh:
-            out.append((self._heading_pub, self._imu(stamp, r.heading_deg)))
-        ticks = JointState()
+            imu = m["imu"]
+            imu.header.stamp = stamp
+            _, _, imu.orientation.z, imu.orientation.w = yaw_to_quaternion(compass_to_yaw(r.heading_deg))
+            out.append((self._heading_pub, imu))
+        ticks = m["ticks"]
         ticks.header.stamp = stamp
-        ticks.header.frame_id = "base_link"
-        ticks.name = ["left_wheel", "right_wheel"]
         ticks.position = [float(r.ticks[0]), float(r.ticks[1])]
         ticks.velocity = [r.wheel_speeds[0], r.wheel_speeds[1]]
         out.append((self._ticks_pub, ticks))
-        self._odometry.update(r.ticks, self.sim.tick_period)
-        out.append((self._odom_pub, self._odom(stamp)))
+        o = self._odometry
+        o.update(r.ticks, self.sim.tick_period)
+        odom = m["odom"]
+        odom.header.stamp = stamp
+        odom.pose.pose.position.x = o.x
+        odom.pose.pose.position.y = o.y
+        _, _, odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = yaw_to_quaternion(o.yaw)
+        odom.twist.twist.linear.x = o.linear
+        odom.twist.twist.angular.z = o.angular
+        out.append((self._odom_pub, odom))
         if self._truth_pub is not None:
-            truth = PoseStamped()
+            truth = m["truth"]
             truth.header.stamp = stamp
-            truth.header.frame_id = "map"
             truth.pose.position.x = r.pose.x
             truth.pose.position.y = r.pose.y
-            _, _, qz, qw = yaw_to_quaternion(r.pose.yaw)
-            truth.pose.orientation.z = qz
-            truth.pose.orientation.w = qw
+            _, _, truth.pose.orientation.z, truth.pose.orientation.w = yaw_to_quaternion(r.pose.yaw)
             out.append((self._truth_pub, truth))
-        clock = Clock()
+        clock = m["clock"]
         clock.clock = stamp
-        tick = Header()
+        tick = m["tick"]
         tick.stamp = stamp
         tick.frame_id = format_manifest(r.tick, [pub.topic_name for pub, _ in out])
         out.append((self._clock_pub, clock))
@@ -315,6 +318,28 @@ class SimNode(Node):
         self._publish_status(r)
         if self.sim.marks.waypoints and (r.tick == 0 or self.sim.marks.events):
             self._publish_marks()
+
+    def _message_templates(self) -> dict[str, object]:
+        """The messages refilled every tick, with their constant fields set once."""
+        imu = Imu()
+        imu.header.frame_id = "base_link"
+        # A planar robot: roll and pitch are known to be zero; yaw has the compass noise.
+        imu.orientation_covariance = [1e-9, 0.0, 0.0, 0.0, 1e-9, 0.0, 0.0, 0.0, max(self._heading_variance, 1e-9)]
+        imu.angular_velocity_covariance[0] = -1.0  # not measured (sensor_msgs/Imu convention)
+        imu.linear_acceleration_covariance[0] = -1.0
+        ticks = JointState()
+        ticks.header.frame_id = "base_link"
+        ticks.name = ["left_wheel", "right_wheel"]
+        odom = Odometry()
+        odom.header.frame_id = "odom"
+        odom.child_frame_id = "base_link"
+        # Dead reckoning: small per-axis uncertainty; z, roll, pitch do not move.
+        odom.pose.covariance[0] = odom.pose.covariance[7] = 1e-4
+        odom.pose.covariance[35] = 1e-3
+        odom.pose.covariance[14] = odom.pose.covariance[21] = odom.pose.covariance[28] = 1e-9
+        truth = PoseStamped()
+        truth.header.frame_id = "map"
+        return {"imu": imu, "ticks": ticks, "odom": odom, "truth": truth, "clock": Clock(), "tick": Header()}
 
     def _publish_marks(self, why: str = "") -> None:
         events = self.sim.take_mark_events()
@@ -338,38 +363,6 @@ class SimNode(Node):
                    KeyValue(key="challenge", value=self.sim.scene.challenge)]
         msg.values = values
         self._marks_pub.publish(msg)
-
-    def _imu(self, stamp: Time, heading_deg: float) -> Imu:
-        msg = Imu()
-        msg.header.stamp = stamp
-        msg.header.frame_id = "base_link"
-        _, _, qz, qw = yaw_to_quaternion(compass_to_yaw(heading_deg))
-        msg.orientation.z = qz
-        msg.orientation.w = qw
-        # A planar robot: roll and pitch are known to be zero; yaw has the compass noise.
-        msg.orientation_covariance = [1e-9, 0.0, 0.0, 0.0, 1e-9, 0.0, 0.0, 0.0, max(self._heading_variance, 1e-9)]
-        msg.angular_velocity_covariance[0] = -1.0  # not measured (sensor_msgs/Imu convention)
-        msg.linear_acceleration_covariance[0] = -1.0
-        return msg
-
-    def _odom(self, stamp: Time) -> Odometry:
-        o = self._odometry
-        msg = Odometry()
-        msg.header.stamp = stamp
-        msg.header.frame_id = "odom"
-        msg.child_frame_id = "base_link"
-        msg.pose.pose.position.x = o.x
-        msg.pose.pose.position.y = o.y
-        _, _, qz, qw = yaw_to_quaternion(o.yaw)
-        msg.pose.pose.orientation.z = qz
-        msg.pose.pose.orientation.w = qw
-        msg.twist.twist.linear.x = o.linear
-        msg.twist.twist.angular.z = o.angular
-        # Dead reckoning: small per-axis uncertainty; z, roll, pitch do not move.
-        msg.pose.covariance[0] = msg.pose.covariance[7] = 1e-4
-        msg.pose.covariance[35] = 1e-3
-        msg.pose.covariance[14] = msg.pose.covariance[21] = msg.pose.covariance[28] = 1e-9
-        return msg
 
     def _publish_status(self, r: TickReadings, force: bool = False) -> None:
         if not force and r.time_ns - self._last_status_ns < NS_PER_S and r.collisions == self._last_collisions:
