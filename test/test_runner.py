@@ -147,3 +147,12 @@ def test_a_node_refusing_its_parameter_is_reported_as_bad_input(tmp_path):
     assert proc.returncode == 2
     assert "sonar_chain" in proc.stderr and "1.5" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_a_scenario_longer_than_max_time_ends_as_a_timeout_at_once(tmp_path):
+    started = time.monotonic()
+    code, out = run(tmp_path, "--scenario", "wall_follow_basic", "--max-time", "5")
+    assert code == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["result"] == "timeout" and "sim time limit" in summary["reason"]
+    assert time.monotonic() - started < 30  # not the wall-clock safety limit

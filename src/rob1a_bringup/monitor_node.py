@@ -46,6 +46,7 @@ class RunMonitorNode(Node):
         self.started = time.monotonic()
         # Wall and sim time of the first tick after 0 and of the result: the steady run's pace.
         self.first_tick: tuple[float, float] | None = None
+        self.sim_finished_at: float | None = None
         self.result_at: tuple[float, float] | None = None
         self._last_state = ""
         self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
@@ -95,6 +96,8 @@ class RunMonitorNode(Node):
         if values.get("watchdog_stopped") == "true" and self.status.get("watchdog_stopped") != "true":
             self.log.append(LogLine(self.sim_time, "sim: no cmd_vel any more, robot stopped by the watchdog"))
         self.status = values
+        if msg.message == "finished" and self.sim_finished_at is None:
+            self.sim_finished_at = time.monotonic()  # the sim reached its duration and stopped
 
     def _on_marks(self, msg: DiagnosticStatus) -> None:
         self.marks = _Marks(values={kv.key: kv.value for kv in msg.values}, final=msg.message == "final")

@@ -148,6 +148,11 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 break
             if now - started > settings.max_wall:
                 break
+            if monitor.sim_finished_at is not None and now - monitor.sim_finished_at > 1.0:
+                # The sim stopped at its duration (--max-time) and no result came after it.
+                outcome_result = "timeout"
+                reason = f"no result within the run's sim time limit ({monitor.sim_time:g} s)"
+                break
             dead = [(name, proc, log) for name, proc, log in children if proc.poll() is not None]
             if dead:
                 name, proc, log = dead[0]
