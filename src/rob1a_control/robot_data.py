@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
 from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
 
+from rob1a_control.yaml_files import read_yaml_file
 from rob1a_control.errors import RobotDataError
 
 __all__ = [
@@ -127,16 +127,7 @@ def resolve_robot_path(name_or_path: str | Path) -> Path:
 
 def load_robot_data(path: str | Path) -> RobotData:
     """Load a robot YAML file; raises :class:`RobotDataError` naming file, key and value."""
-    source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise RobotDataError(source, "", f"cannot read robot file ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise RobotDataError(source, "", f"not valid YAML ({exc})") from None
-    return parse_robot_data(data, source=source)
+    return parse_robot_data(read_yaml_file(path, "robot file", RobotDataError), source=str(path))
 
 
 def parse_robot_data(data: Any, *, source: str = "<memory>") -> RobotData:

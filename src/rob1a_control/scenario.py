@@ -36,9 +36,9 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-import yaml
 
 from rob1a_control.controllers import CONTROLLER_FIELDS, ControllerSpec
+from rob1a_control.yaml_files import read_yaml_file
 from rob1a_control.errors import ScenarioError
 from rob1a_control.robot_data import DIRECTIONS, RobotData, resolve_robot_path
 from rob1a_control.tasks import TASK_TYPES, Task
@@ -399,16 +399,7 @@ class Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
-    source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read scenario file ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(source, "", f"not valid YAML ({exc})") from None
-    return parse_scenario(data, source=source)
+    return parse_scenario(read_yaml_file(path, "scenario file", ScenarioError), source=str(path))
 
 
 def parse_scenario(data: Any, *, source: str = "<memory>") -> Scenario:
