@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import collections
 import json
-import os
+import re
 import signal
 import subprocess
 import sys
@@ -85,6 +85,24 @@ def test_same_seed_same_trajectory_in_one_process_and_in_processes(tmp_path):
     assert len(common) > 500 and common[0] == 0
     assert all(ta[t] == tb[t] for t in common)  # bit for bit
     assert json.loads((b / "summary.json").read_text())["layout"] == "processes"
+
+
+def test_realtime_pacing_keeps_the_lockstep_run(tmp_path, capsys):
+    # Realtime runs each control iteration at its moment on the wall clock, but still on
+    # its own tick's data: the same seed gives the same trajectory as a fast run.
+    code_a, a = run(tmp_path, "--scene", "basic", "--scenario", "square", "--seed", "3", name="fast")
+    code_b, b = run(tmp_path, "--scene", "basic", "--scenario", "square", "--seed", "3", "--mode", "realtime",
+                    "--rtf", "8", name="realtime")
+    assert code_a == code_b == 0
+    ta, tb = trajectory(read_bag(a / "bag")), trajectory(read_bag(b / "bag"))
+    assert len(ta) > 500 and sorted(ta) == sorted(tb)
+    assert all(ta[t] == tb[t] for t in ta)
+    summary = json.loads((b / "summary.json").read_text())
+    assert summary["mode"] == "realtime"
+    loop = summary["control_loop"]
+    assert loop["iterations"] > 500 and "realtime_late" in loop
+    # The realtime run's table says how regular the loop ran on the wall clock.
+    assert re.search(r"\ncontrol period error +p50 [0-9.]+ ms, p99 [0-9.]+ ms", capsys.readouterr().out)
 
 
 def test_sigint_stops_a_run_with_its_node_processes_and_keeps_a_complete_bag(tmp_path):

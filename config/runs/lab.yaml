@@ -29,3 +29,5 @@ nodes:
       use_sim_time: true
       scenario: ${scenario}
       robot: ${robot}
+      mode: ${mode}                # realtime: a timed loop on the sim's tick grid
+      real_time_factor: ${real_time_factor}

@@ -205,6 +205,14 @@ def format_summary(s: dict[str, Any]) -> str:
          + (f"  ({s['navigation_error_is']})" if s["navigation_error_is"] else "")),
         ("collisions", fmt(s["collisions"])),
         ("control overruns", fmt(s["control_overruns"])),
+    ]
+    loop = s.get("control_loop") or {}
+    if s.get("mode") == "realtime" and loop.get("period_error_p99_s") is not None:
+        # The timed loop's regularity on the wall clock: what realtime mode is about.
+        rows.append(("control period error", f"p50 {loop['period_error_p50_s'] * 1000:.2f} ms, "
+                     f"p99 {loop['period_error_p99_s'] * 1000:.2f} ms, "
+                     f"max {loop['period_error_max_s'] * 1000:.2f} ms"))
+    rows += [
         ("battery / compass bias", f"{fmt(s['battery'], '', 3)} / {fmt(s['compass_bias_deg'], ' deg', 2)}"),
     ]
     if s["marks"]:

@@ -18,6 +18,7 @@ from rob1a_control.kinematics import DiffDrive, cap_pair
 from rob1a_control.observation import Observation, WheelCommand
 from rob1a_control.odometry import OdometryTracker
 from rob1a_control.robot_data import RobotData, SonarMount, WheelData, load_robot_data, resolve_robot_path
+from rob1a_control.realtime_pacing import RealtimeSchedule
 from rob1a_control.runner import RunnerStep, ScenarioResult, ScenarioRunner, TaskReport
 from rob1a_control.scenario import Scenario, TaskSpec, build_tasks, load_scenario, parse_scenario
 from rob1a_control.tasks import (
@@ -51,6 +52,7 @@ __all__ = [
     "PD",
     "PID",
     "Proportional",
+    "RealtimeSchedule",
     "Repeat",
     "RobotData",
     "RobotDataError",

@@ -10,8 +10,11 @@ Lockstep (docs/lockstep.md): the node waits for tick T from ``lockstep/tick`` (a
 ``filters/tick`` when it reads filtered data) and for every announced input stamped T,
 then runs one loop iteration on the latest data, publishes ``cmd_vel`` and then its ack.
 When the control period is longer than the sim tick, ticks between two iterations are
-acknowledged without a command. Without lockstep a timer runs the loop at the period (on
-the node's clock: sim time with ``use_sim_time:=true``).
+acknowledged without a command. In ``realtime`` mode each iteration runs at its moment on
+the sim's wall-clock tick grid (:class:`~rob1a_control.realtime_pacing.RealtimeSchedule`),
+so the data's varying latency does not reach the loop's period. Without lockstep a timer
+runs the loop at the period (on the node's clock: sim time with ``use_sim_time:=true``;
+the wall clock in ``realtime`` mode).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import Twist
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Header, String
@@ -36,6 +40,7 @@ from rob1a_interfaces.ros.params import ParameterError, ParamSpec, declare_param
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import Observation
+from rob1a_control.realtime_pacing import RealtimeSchedule
 from rob1a_control.robot_data import RobotData, load_robot_data, resolve_robot_path
 from rob1a_control.runner import RunnerStep, ScenarioRunner
 from rob1a_control.scenario import Scenario, load_scenario
@@ -64,6 +69,15 @@ PARAMETERS = (
               read_only=True, validator=_one_word),
     ParamSpec("lockstep", True, "Run one iteration per completed sim tick and acknowledge it (otherwise "
               "a timer at the period)", read_only=True),
+    ParamSpec("mode", "fast", "fast: each lockstep iteration runs as soon as its tick's data are complete; "
+              "realtime: a timed loop on the wall clock (period / real_time_factor), each iteration at a "
+              "fixed phase of the sim's tick grid (set it like the sim's mode)", read_only=True,
+              choices=("fast", "realtime")),
+    ParamSpec("real_time_factor", 1.0, "The sim's real_time_factor in realtime mode (sim seconds per wall "
+              "second)", read_only=True, minimum=0.001, maximum=1000.0),
+    ParamSpec("realtime_offset", 0.01, "Realtime lockstep: wall seconds between a tick's expected arrival "
+              "and its iteration, the room the data's latency has (at most a quarter of the wall period)",
+              read_only=True, minimum=0.0, maximum=1.0),
     ParamSpec("use_filtered", True, "Read filtered/sonar/* and filtered/heading (and wait for filters/tick "
               "in lockstep) instead of the raw sonar/* and heading", read_only=True),
 )
@@ -110,7 +124,15 @@ class ControlNode(Node):
         self.participant: str = p["participant"]
         self.lockstep: bool = p["lockstep"]
         self.use_filtered: bool = p["use_filtered"]
-        self.loop = TimedLoop(self.period, clock=time.perf_counter, pace=False, on_overrun=self._on_overrun)
+        self.realtime: bool = p["mode"] == "realtime"
+        # In realtime the loop's period is wall time; in fast mode there is no wall period
+        # (as fast as the ticks come) and the loop only counts work longer than the period.
+        wall_period = self.period / p["real_time_factor"] if self.realtime else self.period
+        self.loop = TimedLoop(wall_period, clock=time.perf_counter, pace=False, on_overrun=self._on_overrun)
+        self.schedule: RealtimeSchedule | None = None
+        if self.realtime and self.lockstep:
+            self.schedule = RealtimeSchedule(real_time_factor=p["real_time_factor"], period=self.period,
+                                             offset=p["realtime_offset"])
 
         def source(raw: str) -> str:
             return topics.filtered(raw) if self.use_filtered else raw
@@ -154,6 +176,12 @@ class ControlNode(Node):
         self._barrier: TickBarrier | None = None
         self._last_ack: Header | None = None
         self._next_due_ns: int | None = None
+        self._pending_ns: int | None = None  # a tick whose iteration waits for its moment (realtime)
+        # Wall-clock timers: the node's own clock is sim time (use_sim_time), which stands
+        # still while the sim waits for this node.
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.schedule is not None:
+            self._pace_timer = self.create_timer(1.0, self._on_pace_timer, clock=self._steady, autostart=False)
         if self.lockstep:
             self._ack_pub = self.create_publisher(Header, topics.LOCKSTEP_ACK, qos.LOCKSTEP)
             tick_topics = [topics.LOCKSTEP_TICK] + ([topics.FILTERS_TICK] if self.use_filtered else [])
@@ -163,13 +191,16 @@ class ControlNode(Node):
                     Header, topic, lambda msg, i=i: self._on_tick(msg, self._tick_sources[i]), qos.LOCKSTEP)
                 self._tick_sources.append(sub.topic_name)
             self._barrier = TickBarrier(sources=self._tick_sources, inputs=inputs)
+        elif self.realtime:
+            self._loop_timer = self.create_timer(wall_period, self._on_timer, clock=self._steady)
         else:
             self._loop_timer = self.create_timer(self.period, self._on_timer)
         self._publish_state(f"0 {self.runner.tasks[0].name} waiting")
         self.get_logger().info(
             f"scenario {scenario.name!r} ({len(self.runner.tasks)} tasks) on robot {robot.name!r}, period "
             f"{self.period:g} s, {'filtered' if self.use_filtered else 'raw'} inputs, "
-            + (f"lockstep as {self.participant!r}" if self.lockstep else "timer-driven"))
+            + (f"lockstep as {self.participant!r}" if self.lockstep else "timer-driven")
+            + (f", realtime x{p['real_time_factor']:g}" if self.realtime else ""))
 
     # --- inputs ------------------------------------------------------------------------
     def _on_sonar(self, name: str, msg: Range) -> None:
@@ -225,19 +256,46 @@ class ControlNode(Node):
     # --- the loop ----------------------------------------------------------------------
     def _run_complete_ticks(self) -> None:
         assert self._barrier is not None
-        while (stamp := self._barrier.pop_complete()) is not None:
+        while self._pending_ns is None and (stamp := self._barrier.pop_complete()) is not None:
             due = self._next_due_ns is None or stamp >= self._next_due_ns - self._period_ns // 100
-            if due:
-                self._iterate(stamp / NS_PER_S)
-                if self._next_due_ns is None:
-                    self._next_due_ns = stamp
-                while self._next_due_ns <= stamp:
-                    self._next_due_ns += self._period_ns
-            ack = Header()
-            ack.stamp.sec, ack.stamp.nanosec = divmod(stamp, NS_PER_S)
-            ack.frame_id = format_ack(self.participant, self.commands_sent)
-            self._ack_pub.publish(ack)
-            self._last_ack = ack
+            if not due:
+                self._acknowledge(stamp)
+                continue
+            if self._next_due_ns is None:
+                self._next_due_ns = stamp
+            while self._next_due_ns <= stamp:
+                self._next_due_ns += self._period_ns
+            if self.schedule is not None:
+                now = time.monotonic()
+                was_locked = self.schedule.locked
+                wait = self.schedule.due(stamp / NS_PER_S, now) - now
+                if self.schedule.locked and not was_locked:
+                    self.loop.restart()  # tick 0 to tick 1 is start-up, not a period
+                if wait > 50e-6:
+                    # Realtime: the iteration runs at its moment on the tick grid (the
+                    # lockstep holds the sim until then; nothing else is ready meanwhile).
+                    self._pending_ns = stamp
+                    self._pace_timer.timer_period_ns = round(wait * NS_PER_S)
+                    self._pace_timer.reset()
+                    return
+            self._iterate(stamp / NS_PER_S)
+            self._acknowledge(stamp)
+
+    def _on_pace_timer(self) -> None:
+        self._pace_timer.cancel()
+        stamp, self._pending_ns = self._pending_ns, None
+        if stamp is None:
+            return
+        self._iterate(stamp / NS_PER_S)
+        self._acknowledge(stamp)
+        self._run_complete_ticks()
+
+    def _acknowledge(self, stamp: int) -> None:
+        ack = Header()
+        ack.stamp.sec, ack.stamp.nanosec = divmod(stamp, NS_PER_S)
+        ack.frame_id = format_ack(self.participant, self.commands_sent)
+        self._ack_pub.publish(ack)
+        self._last_ack = ack
 
     def _on_timer(self) -> None:
         now = self.get_clock().now().nanoseconds / NS_PER_S
@@ -293,6 +351,9 @@ class ControlNode(Node):
             data["robot"] = self.robot.name
             data["loop"] = self.loop.stats.as_dict()
             data["loop"]["period_s"] = self.period
+            if self.schedule is not None:
+                data["loop"]["realtime_late"] = self.schedule.late
+                data["loop"]["realtime_relocks"] = self.schedule.relocks
             self.result_json = json.dumps(data)
             self._result_pub.publish(String(data=self.result_json))
             log = self.get_logger().info if result.result is TaskResult.SUCCEEDED else self.get_logger().error

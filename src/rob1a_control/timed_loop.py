@@ -102,6 +102,12 @@ class TimedLoop:
         self._previous_start: float | None = None
         self.last: IterationReport | None = None
 
+    def restart(self) -> None:
+        """Start over after a pause that is not the loop's doing (start-up: the first tick
+        waits for every node to join): the next interval is not counted as a period."""
+        self._previous_start = None
+        self._next_start = None
+
     def begin(self) -> None:
         """Mark the start of an iteration."""
         now = self._clock()
