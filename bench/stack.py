@@ -5,6 +5,9 @@
    cost of one delivery on this machine measured in the same process (a ping-pong chain
    through the same EventsExecutor, as the lockstep is a chain), the ceiling that cost
    implies (tick period / (deliveries per tick x cost)) and the ratio of the two.
+   The stack's nodes take their per-tick messages as serialized bytes, so the cost is
+   measured both ways: typed (rclpy builds a Python message) and raw (bytes in, bytes
+   out, as the nodes do). The share is given against the raw ceiling, the higher one.
    Targets: >= 30x real time and >= 50 % of the ceiling.
 2. Memory: peak resident set size of this process after the run. Target: < 300 MB.
 3. Realtime, one process per node: the wall-clock period of the control loop seen from
@@ -50,8 +53,9 @@ def deliveries_per_tick(outcome) -> tuple[float, int]:
     return deliveries / max(1, ticks), ticks
 
 
-def delivery_cost(n: int = 4000) -> float:
-    """Seconds per message delivery in a ping-pong chain between two nodes (EventsExecutor)."""
+def delivery_cost(n: int = 4000, *, raw: bool = False) -> float:
+    """Seconds per message delivery in a ping-pong chain between two nodes (EventsExecutor);
+    ``raw``: the subscriptions take serialized bytes and pass them on."""
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -77,8 +81,8 @@ def delivery_cost(n: int = 4000) -> float:
             if state["left"] > 0:
                 ping_pub.publish(msg)
 
-        b.create_subscription(Header, "bench/ping", on_ping, qos.LOCKSTEP)
-        a.create_subscription(Header, "bench/pong", on_pong, qos.LOCKSTEP)
+        b.create_subscription(Header, "bench/ping", on_ping, qos.LOCKSTEP, raw=raw)
+        a.create_subscription(Header, "bench/pong", on_pong, qos.LOCKSTEP, raw=raw)
         executor = EventsExecutor(context=context)
         executor.add_node(a)
         executor.add_node(b)
@@ -163,10 +167,13 @@ def main() -> None:
         whole = outcome.sim_time / outcome.wall_time
         rtf = outcome.running_real_time_factor or whole
         per_tick, ticks = deliveries_per_tick(outcome)
-        costs = sorted(delivery_cost() for _ in range(5))
-        cost = costs[len(costs) // 2]  # the median of five chains: this machine's timing wanders
+        # The median of five chains each way: this machine's timing wanders.
+        typed_costs = sorted(delivery_cost() for _ in range(5))
+        costs = sorted(delivery_cost(raw=True) for _ in range(5))
+        typed_cost, cost = typed_costs[len(typed_costs) // 2], costs[len(costs) // 2]
         tick = 0.05
         ceiling = tick / (per_tick * cost)
+        typed_ceiling = tick / (per_tick * typed_cost)
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"whole stack, fast lockstep, one process ({args.scenario} on {args.scene}, seed {args.seed}):")
         print(f"  result                {outcome.result} ({outcome.reason})")
@@ -174,11 +181,14 @@ def main() -> None:
         print(f"  real-time factor      {rtf:.1f}x from the first tick to the result "
               f"(target >= 30x: {'meets' if rtf >= 30 else 'MISSES'}); {whole:.1f}x with start-up and shutdown")
         print(f"  deliveries per tick   {per_tick:.1f}  ({ticks} ticks, messages x subscribers)")
-        print(f"  cost per delivery     {cost * 1e6:.1f} us  (median of 5 ping-pong chains, "
-              f"{costs[0] * 1e6:.1f}-{costs[-1] * 1e6:.1f}; EventsExecutor, same process)")
-        print(f"  ceiling               {ceiling:.1f}x real time")
+        print(f"  cost per delivery     {cost * 1e6:.1f} us raw, {typed_cost * 1e6:.1f} us typed  (median of 5 "
+              f"ping-pong chains each, {costs[0] * 1e6:.1f}-{costs[-1] * 1e6:.1f} and "
+              f"{typed_costs[0] * 1e6:.1f}-{typed_costs[-1] * 1e6:.1f}; EventsExecutor, same process)")
+        print(f"  ceiling               {ceiling:.1f}x real time with raw deliveries "
+              f"({typed_ceiling:.1f}x with typed ones)")
         ratio = rtf / ceiling
-        print(f"  share of the ceiling  {100 * ratio:.0f} %  (target >= 50 %: {'meets' if ratio >= 0.5 else 'MISSES'})")
+        print(f"  share of the ceiling  {100 * ratio:.0f} % of the raw ceiling  (target >= 50 %: "
+              f"{'meets' if ratio >= 0.5 else 'MISSES'}); {100 * rtf / typed_ceiling:.0f} % of the typed one")
         print(f"  peak memory           {rss_mb:.0f} MB resident  (target < 300 MB: "
               f"{'meets' if rss_mb < 300 else 'MISSES'})")
         errors = realtime_period_errors(args.realtime_scene, args.realtime_scenario, args.realtime_seconds,

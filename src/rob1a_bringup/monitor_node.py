@@ -14,6 +14,7 @@ from std_msgs.msg import String
 
 from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.serialized import MessageTemplate
 
 __all__ = ["LogLine", "RunMonitorNode"]
 
@@ -49,15 +50,18 @@ class RunMonitorNode(Node):
         self.sim_finished_at: float | None = None
         self.result_at: tuple[float, float] | None = None
         self._last_state = ""
-        self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
+        # /clock comes every tick: read raw, two numbers out of its bytes.
+        self._clock = MessageTemplate(Clock(), ["clock.sec", "clock.nanosec"])
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK, raw=True)
         self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
         self.create_subscription(String, topics.CONTROL_RESULT, self._on_result, qos.STATUS)
         self.create_subscription(DiagnosticStatus, topics.SIM_STATUS, self._on_status, qos.STATUS)
         self.create_subscription(DiagnosticStatus, topics.SIM_MARKS, self._on_marks, qos.STATUS)
         self.create_subscription(String, topics.SIM_EVENTS, self._on_event, qos.EVENTS)
 
-    def _on_clock(self, msg: Clock) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+    def _on_clock(self, data: bytes) -> None:
+        sec, nanosec = self._clock.decode(data)
+        self.sim_time = sec + nanosec * 1e-9
         if self.first_tick is None and self.sim_time > 0:
             self.first_tick = (time.monotonic(), self.sim_time)
 

@@ -15,6 +15,10 @@ the sim's wall-clock tick grid (:class:`~rob1a_control.realtime_pacing.RealtimeS
 so the data's varying latency does not reach the loop's period. Without lockstep a timer
 runs the loop at the period (on the node's clock: sim time with ``use_sim_time:=true``;
 the wall clock in ``realtime`` mode).
+
+The per-tick messages are read and written as serialized bytes
+(:mod:`rob1a_interfaces.ros.serialized`): rclpy's field-by-field Python conversion of
+them costs more than their delivery. The topics and types are the ordinary ones.
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_ack, pa
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, declare_parameters
+from rob1a_interfaces.ros.serialized import (MessageLayout, MessageTemplate, decode_header, encode_header,
+                                             header_stamp_ns)
 
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.kinematics import DiffDrive
@@ -145,15 +151,18 @@ class ControlNode(Node):
         self._ticks_stamp = -1
         inputs: list[str] = []
         self._input_subs = []
+        self._range_layout = MessageLayout(Range, ["range"])
+        self._orientation_layout = MessageLayout(Imu, ["orientation.x", "orientation.y", "orientation.z",
+                                                       "orientation.w"])
         for mount in robot.sonars:
             sub = self.create_subscription(
                 Range, source(topics.sonar(mount.name)),
-                lambda msg, n=mount.name: self._on_sonar(n, msg), qos.SENSOR)
+                lambda data, n=mount.name: self._on_sonar(n, data), qos.SENSOR, raw=True)
             self._input_subs.append(sub)
             inputs.append(sub.topic_name)
         self._sonar_topic = {m.name: s.topic_name for m, s in zip(robot.sonars, self._input_subs)}
         if robot.has_compass:
-            sub = self.create_subscription(Imu, source(topics.HEADING), self._on_heading, qos.SENSOR)
+            sub = self.create_subscription(Imu, source(topics.HEADING), self._on_heading, qos.SENSOR, raw=True)
             self._input_subs.append(sub)
             self._heading_topic = sub.topic_name
             inputs.append(sub.topic_name)
@@ -163,6 +172,7 @@ class ControlNode(Node):
         inputs.append(sub.topic_name)
 
         self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
         self._state_pub = self.create_publisher(String, topics.CONTROL_STATE, qos.STATUS)
         self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
         self.commands_sent = 0
@@ -174,7 +184,8 @@ class ControlNode(Node):
         self._logged_tasks: set[int] = set()
 
         self._barrier: TickBarrier | None = None
-        self._last_ack: Header | None = None
+        self._last_ack: bytes | None = None
+        self._last_ack_stamp = -1
         self._next_due_ns: int | None = None
         self._pending_ns: int | None = None  # a tick whose iteration waits for its moment (realtime)
         # Wall-clock timers: the node's own clock is sim time (use_sim_time), which stands
@@ -188,7 +199,8 @@ class ControlNode(Node):
             self._tick_sources: list[str] = []
             for i, topic in enumerate(tick_topics):
                 sub = self.create_subscription(
-                    Header, topic, lambda msg, i=i: self._on_tick(msg, self._tick_sources[i]), qos.LOCKSTEP)
+                    Header, topic, lambda data, i=i: self._on_tick(data, self._tick_sources[i]), qos.LOCKSTEP,
+                    raw=True)
                 self._tick_sources.append(sub.topic_name)
             self._barrier = TickBarrier(sources=self._tick_sources, inputs=inputs)
         elif self.realtime:
@@ -203,21 +215,20 @@ class ControlNode(Node):
             + (f", realtime x{p['real_time_factor']:g}" if self.realtime else ""))
 
     # --- inputs ------------------------------------------------------------------------
-    def _on_sonar(self, name: str, msg: Range) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
+    def _on_sonar(self, name: str, data: bytes) -> None:
+        stamp = header_stamp_ns(data)
         if stamp >= self._sonar_stamp.get(name, -1):
             self._sonar_stamp[name] = stamp
-            self._sonars[name] = float(msg.range)
+            self._sonars[name] = self._range_layout.decode(data)[0]
         if self._barrier is not None:
             self._barrier.add_message(self._sonar_topic[name], stamp)
             self._run_complete_ticks()
 
-    def _on_heading(self, msg: Imu) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
+    def _on_heading(self, data: bytes) -> None:
+        stamp = header_stamp_ns(data)
         if stamp >= self._heading_stamp:
-            q = msg.orientation
             self._heading_stamp = stamp
-            self._heading = compass_from_quaternion(q.x, q.y, q.z, q.w)
+            self._heading = compass_from_quaternion(*self._orientation_layout.decode(data))
         if self._barrier is not None:
             self._barrier.add_message(self._heading_topic, stamp)
             self._run_complete_ticks()
@@ -238,15 +249,15 @@ class ControlNode(Node):
             self._barrier.add_message(self._ticks_topic, stamp)
             self._run_complete_ticks()
 
-    def _on_tick(self, msg: Header, topic: str) -> None:
+    def _on_tick(self, data: bytes, topic: str) -> None:
         assert self._barrier is not None
-        stamp = stamp_to_ns(msg.stamp)
+        stamp, frame_id = decode_header(data)
         if self._barrier.is_stale(stamp):
-            if self._last_ack is not None and stamp == stamp_to_ns(self._last_ack.stamp):
+            if self._last_ack is not None and stamp == self._last_ack_stamp:
                 self._ack_pub.publish(self._last_ack)  # the tick was re-sent: answer again
             return
         try:
-            manifest = parse_manifest(msg.frame_id)
+            manifest = parse_manifest(frame_id)
         except ProtocolError as exc:
             self.get_logger().warning(f"ignored malformed tick on {topic}: {exc}", throttle_duration_sec=5.0)
             return
@@ -291,11 +302,9 @@ class ControlNode(Node):
         self._run_complete_ticks()
 
     def _acknowledge(self, stamp: int) -> None:
-        ack = Header()
-        ack.stamp.sec, ack.stamp.nanosec = divmod(stamp, NS_PER_S)
-        ack.frame_id = format_ack(self.participant, self.commands_sent)
-        self._ack_pub.publish(ack)
-        self._last_ack = ack
+        self._last_ack = encode_header(stamp, format_ack(self.participant, self.commands_sent))
+        self._last_ack_stamp = stamp
+        self._ack_pub.publish(self._last_ack)
 
     def _on_timer(self) -> None:
         now = self.get_clock().now().nanoseconds / NS_PER_S
@@ -311,13 +320,12 @@ class ControlNode(Node):
     def _iterate(self, time_s: float) -> None:
         obs = self.observation(time_s)
         self.loop.begin()
-        twist = Twist()
+        v = omega = 0.0
         if obs is not None:
             step = self.runner.step(obs)
             self.last_step = step
             v, omega = self.drive.percent_to_twist(step.command.left, step.command.right)
-            twist.linear.x, twist.angular.z = float(v), float(omega)
-        self._cmd_pub.publish(twist)
+        self._cmd_pub.publish(self._twist.encode((float(v), float(omega))))
         self.commands_sent += 1
         self.loop.end()
         self.iterations += 1

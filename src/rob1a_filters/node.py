@@ -7,16 +7,19 @@ Subscribes ``sonar/<name>`` (sensor_msgs/Range) for each name of ``sonars``, ``h
 (sensor_msgs/Imu) and, in lockstep, ``lockstep/tick``; publishes ``filtered/sonar/<name>``,
 ``filtered/heading`` (same stamps and frames as the raw messages) and, in lockstep,
 ``filters/tick``. See docs/filters.md.
+
+The per-tick messages are read and written as serialized bytes
+(:mod:`rob1a_interfaces.ros.serialized`): a filtered message is the raw one with its
+``range`` (or orientation) rewritten, and rclpy's field-by-field Python conversion, which
+costs more than the delivery, is skipped. The topics and types are the ordinary ones.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 import sys
 from typing import Any
 
-from geometry_msgs.msg import Quaternion
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
@@ -33,6 +36,7 @@ from rob1a_filters.tick_outbox import StampDeduplicator, TickOutbox
 from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
+from rob1a_interfaces.ros.serialized import MessageLayout, decode_header, encode_header, header_stamp_ns
 from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_manifest, parse_manifest
 
 __all__ = ["FilterNode", "main", "DEFAULTS"]
@@ -47,10 +51,6 @@ DEFAULTS: dict[str, Any] = {
     "lockstep": True,
 }
 _SYNTAX = ", ".join(STAGE_SYNTAX.values())
-
-
-def _stamp_ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class FilterNode(Node):
@@ -94,30 +94,38 @@ class FilterNode(Node):
         self._sonar_names = list(names)
 
         self._dedupe = StampDeduplicator()
-        self._outbox: TickOutbox[tuple[Publisher, Any]] = TickOutbox()
+        self._outbox: TickOutbox[tuple[Publisher, bytes]] = TickOutbox()
+        self._range_layout = MessageLayout(Range, ["range"])
+        self._orientation_layout = MessageLayout(Imu, ["orientation.x", "orientation.y", "orientation.z",
+                                                       "orientation.w"])
+        self._unknown_orientation_layout = MessageLayout(Imu, ["orientation_covariance[0]"])
         self._sonar_raw: dict[str, str] = {}
         self._sonar_pub: dict[str, Publisher] = {}
+        self._sonar_out: dict[str, str] = {}
         self._sonar_filters: dict[str, SensorFilter] = {}
         self._raw_subscriptions = []
         for name in self._sonar_names:
             sub = self.create_subscription(
-                Range, topics.sonar(name), lambda msg, n=name: self._on_sonar(n, msg), qos.SENSOR
+                Range, topics.sonar(name), lambda data, n=name: self._on_sonar(n, data), qos.SENSOR, raw=True
             )
             self._sonar_raw[name] = sub.topic_name
             self._sonar_pub[name] = self.create_publisher(Range, topics.filtered(topics.sonar(name)), qos.SENSOR)
+            self._sonar_out[name] = self._sonar_pub[name].topic_name
             self._raw_subscriptions.append(sub)
-        heading_sub = self.create_subscription(Imu, topics.HEADING, self._on_heading, qos.SENSOR)
+        heading_sub = self.create_subscription(Imu, topics.HEADING, self._on_heading, qos.SENSOR, raw=True)
         self._heading_raw = heading_sub.topic_name
         self._heading_pub = self.create_publisher(Imu, topics.filtered(topics.HEADING), qos.SENSOR)
+        self._heading_out = self._heading_pub.topic_name
         self._raw_subscriptions.append(heading_sub)
         self._rebuild_sonar_filters()
         self._rebuild_heading_filter()
 
         self._barrier: TickBarrier | None = None
-        self._tick_stamps: dict[int, tuple[int, Any]] = {}
-        self._last_tick: Header | None = None
+        self._tick_stamps: dict[int, int] = {}  # stamp -> tick index
+        self._last_tick: bytes | None = None
         if self._lockstep:
-            tick_sub = self.create_subscription(Header, topics.LOCKSTEP_TICK, self._on_tick, qos.LOCKSTEP)
+            tick_sub = self.create_subscription(Header, topics.LOCKSTEP_TICK, self._on_tick, qos.LOCKSTEP,
+                                                raw=True)
             self._tick_source = tick_sub.topic_name
             self._tick_pub = self.create_publisher(Header, topics.FILTERS_TICK, qos.LOCKSTEP)
             self._barrier = TickBarrier(
@@ -198,34 +206,31 @@ class FilterNode(Node):
 
     # ------------------------------------------------------------------ data
 
-    def _on_sonar(self, name: str, msg: Range) -> None:
-        stamp = _stamp_ns(msg.header.stamp)
+    def _on_sonar(self, name: str, data: bytes) -> None:
+        stamp = header_stamp_ns(data)
         raw_topic = self._sonar_raw[name]
         if not self._dedupe.is_new(raw_topic, stamp):
             return
         sensor_filter = self._sonar_filters[name]
-        out = copy.copy(msg)
-        out.range = float(sensor_filter.update(msg.range))
+        layout = self._range_layout.template_for(data)
+        (reading,) = layout.decode(data)
+        out = layout.patch(data, (float(sensor_filter.update(reading)),))  # the raw message, range filtered
         self._report_bias(raw_topic, sensor_filter, "m")
-        self._emit(raw_topic, self._sonar_pub[name], out, stamp)
+        self._emit(raw_topic, self._sonar_pub[name], self._sonar_out[name], out, stamp)
 
-    def _on_heading(self, msg: Imu) -> None:
-        stamp = _stamp_ns(msg.header.stamp)
+    def _on_heading(self, data: bytes) -> None:
+        stamp = header_stamp_ns(data)
         if not self._dedupe.is_new(self._heading_raw, stamp):
             return
-        q = msg.orientation
-        compass = compass_from_yaw(yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        layout = self._orientation_layout.template_for(data)
+        compass = compass_from_yaw(yaw_from_quaternion(*layout.decode(data)))
         value = self._heading_filter.update(compass)
-        out = copy.copy(msg)
         if math.isfinite(value):
-            x, y, z, w = quaternion_from_yaw(yaw_from_compass(value))
-            out.orientation = Quaternion(x=x, y=y, z=z, w=w)
+            out = layout.patch(data, quaternion_from_yaw(yaw_from_compass(value)))
         else:  # no usable heading: mark the orientation unknown (REP 145)
-            covariance = msg.orientation_covariance.copy()
-            covariance[0] = -1.0
-            out.orientation_covariance = covariance
+            out = self._unknown_orientation_layout.template_for(data).patch(data, (-1.0,))
         self._report_bias(self._heading_raw, self._heading_filter, "deg")
-        self._emit(self._heading_raw, self._heading_pub, out, stamp)
+        self._emit(self._heading_raw, self._heading_pub, self._heading_out, out, stamp)
 
     def _report_bias(self, topic: str, sensor_filter: SensorFilter, unit: str) -> None:
         for stage in sensor_filter.new_bias_estimates():
@@ -237,7 +242,7 @@ class FilterNode(Node):
             else:
                 self.get_logger().info(f"{topic}: mean {stage.mean:.4g} {unit} over {stage.samples} readings")
 
-    def _emit(self, raw_topic: str, publisher: Publisher, out: Any, stamp: int) -> None:
+    def _emit(self, raw_topic: str, publisher: Publisher, out_topic: str, out: bytes, stamp: int) -> None:
         if self._barrier is None:
             publisher.publish(out)
             return
@@ -245,7 +250,7 @@ class FilterNode(Node):
         if self._barrier.is_stale(stamp):  # not announced for a tick that already completed
             publisher.publish(out)
             return
-        self._outbox.put(stamp, publisher.topic_name, (publisher, out))
+        self._outbox.put(stamp, out_topic, (publisher, out))
         if self._outbox.overflows:
             self.get_logger().warning(
                 "lockstep is on but no lockstep/tick completes: is the simulator in lockstep? "
@@ -256,11 +261,11 @@ class FilterNode(Node):
 
     # ------------------------------------------------------------------ lockstep
 
-    def _on_tick(self, msg: Header) -> None:
+    def _on_tick(self, data: bytes) -> None:
         assert self._barrier is not None
-        stamp = _stamp_ns(msg.stamp)
+        stamp, frame_id = decode_header(data)
         try:
-            manifest = parse_manifest(msg.frame_id)
+            manifest = parse_manifest(frame_id)
         except ProtocolError as exc:
             self.get_logger().warning(f"ignoring malformed {self._tick_source}: {exc}", throttle_duration_sec=5.0)
             return
@@ -268,20 +273,20 @@ class FilterNode(Node):
             if stamp == self._outbox.last_stamp and self._last_tick is not None:
                 self._republish_last()
             return
-        self._tick_stamps[stamp] = (manifest.index, msg.stamp)
+        self._tick_stamps[stamp] = manifest.index
         self._barrier.add_tick(self._tick_source, stamp, manifest.topics)
         self._complete_ticks()
 
     def _complete_ticks(self) -> None:
         assert self._barrier is not None
         while (stamp := self._barrier.pop_complete()) is not None:
-            index, stamp_msg = self._tick_stamps.pop(stamp)
+            index = self._tick_stamps.pop(stamp)
             for old in [s for s in self._tick_stamps if s < stamp]:
                 del self._tick_stamps[old]
             outputs = self._outbox.complete(stamp)
             for _, (publisher, out) in outputs:
                 publisher.publish(out)
-            self._last_tick = Header(stamp=stamp_msg, frame_id=format_manifest(index, [t for t, _ in outputs]))
+            self._last_tick = encode_header(stamp, format_manifest(index, [t for t, _ in outputs]))
             self._tick_pub.publish(self._last_tick)
 
     def _republish_last(self) -> None:

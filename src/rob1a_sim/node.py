@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import time
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
@@ -25,6 +24,7 @@ from rob1a_interfaces.lockstep import ProtocolError, format_manifest, parse_ack
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters
+from rob1a_interfaces.ros.serialized import MessageTemplate, decode_header, encode_header
 from rob1a_sim.engine import NS_PER_S, Simulation, SimulationError, TickReadings
 from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_sim.odometry import TickOdometry
@@ -64,14 +64,7 @@ PARAMETERS = (
 )
 
 
-def stamp_of(time_ns: int) -> Time:
-    """builtin_interfaces/Time of a sim time in nanoseconds."""
-    return Time(sec=time_ns // NS_PER_S, nanosec=time_ns % NS_PER_S)
-
-
-def stamp_ns(stamp: Time) -> int:
-    """Nanoseconds of a builtin_interfaces/Time."""
-    return stamp.sec * NS_PER_S + stamp.nanosec
+STAMP = ["header.stamp.sec", "header.stamp.nanosec"]
 
 
 class SimNode(Node):
@@ -122,12 +115,17 @@ class SimNode(Node):
         self._events_pub = self.create_publisher(String, topics.SIM_EVENTS, qos.EVENTS)
         # The end of a run (the controller's result) freezes the marks.
         self.create_subscription(String, topics.CONTROL_RESULT, self._on_control_result, qos.STATUS)
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND)
-        self.create_subscription(Header, topics.LOCKSTEP_ACK, self._on_ack, qos.LOCKSTEP)
+        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)
+        self.create_subscription(Header, topics.LOCKSTEP_ACK, self._on_ack, qos.LOCKSTEP, raw=True)
+        self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
 
-        self._sonar_templates = {s.name: self._range_template(s) for s in self.sim.sonars}
         self._heading_variance = math.radians(robot.compass.sigma_deg) ** 2 if robot.compass else 0.0
-        self._messages = self._message_templates()
+        self._templates = self._message_templates()
+        self._sonar_templates = {s.name: MessageTemplate(self._range_template(s), STAMP + ["range"])
+                                 for s in self.sim.sonars}
+        self._topic_names = {pub: pub.topic_name for pub in
+                             [*self._sonar_pubs.values(), self._heading_pub, self._ticks_pub, self._odom_pub,
+                              self._truth_pub] if pub is not None}
         self._odometry = TickOdometry(robot.wheels)
         self._acks: dict[str, tuple[int, int]] = {}
         self._cmd_received = 0
@@ -137,7 +135,7 @@ class SimNode(Node):
         self._last_status_ns = -NS_PER_S
         self._last_collisions = 0
         self._finished = False
-        self._last_messages: list[tuple[object, object]] = []
+        self._last_messages: list[tuple[object, bytes]] = []
         self._published_at = time.monotonic()
         self.stalls = 0
         self._marks_published = False
@@ -158,9 +156,9 @@ class SimNode(Node):
 
     # -- inputs ---------------------------------------------------------------------------
 
-    def _on_cmd_vel(self, msg: Twist) -> None:
+    def _on_cmd_vel(self, data: bytes) -> None:
         self._cmd_received += 1
-        v, w = msg.linear.x, msg.angular.z
+        v, w = self._twist.decode(data)
         if not (math.isfinite(v) and math.isfinite(w)):
             self.get_logger().warning(f"ignored cmd_vel with non-finite values (linear.x={v}, angular.z={w})",
                                       throttle_duration_sec=1.0)
@@ -187,16 +185,17 @@ class SimNode(Node):
         self.sim.finish_marks()
         self._publish_marks(why)
 
-    def _on_ack(self, msg: Header) -> None:
+    def _on_ack(self, data: bytes) -> None:
+        stamp, frame_id = decode_header(data)
         try:
-            ack = parse_ack(msg.frame_id)
+            ack = parse_ack(frame_id)
         except ProtocolError as exc:
             self._warn_once("bad-ack", f"ignored malformed lockstep ack: {exc}")
             return
         if ack.participant not in self._participants and ack.participant not in self._start_participants:
             self._warn_once(f"who-{ack.participant}", f"ignored ack from unknown participant {ack.participant!r}")
             return
-        self._acks[ack.participant] = (stamp_ns(msg.stamp), ack.commands_sent)
+        self._acks[ack.participant] = (stamp, ack.commands_sent)
         if self._mode == "fast":
             self._advance_if_acked()
 
@@ -267,60 +266,41 @@ class SimNode(Node):
         return msg
 
     def _publish_tick(self, r: TickReadings) -> None:
-        # The messages are built once and refilled each tick: publishing serializes them at
-        # once, and the resend of a tick only happens before the next one refills them.
-        stamp = stamp_of(r.time_ns)
-        m = self._messages
-        out: list[tuple[object, object]] = []
+        # Serialized templates (rob1a_interfaces.ros.serialized): each message is its
+        # constant bytes with this tick's numbers written in, not a Python message that
+        # rclpy would convert field by field.
+        sec, nanosec = divmod(r.time_ns, NS_PER_S)
+        t = self._templates
+        out: list[tuple[object, bytes]] = []
         for name in r.fresh_sonars:
-            msg = self._sonar_templates[name]
-            msg.header.stamp = stamp
-            msg.range = r.sonar_ranges[name]
-            out.append((self._sonar_pubs[name], msg))
+            out.append((self._sonar_pubs[name], self._sonar_templates[name].encode((sec, nanosec,
+                                                                                     r.sonar_ranges[name]))))
         if self._heading_pub is not None and r.heading_fresh:
-            imu = m["imu"]
-            imu.header.stamp = stamp
-            _, _, imu.orientation.z, imu.orientation.w = yaw_to_quaternion(compass_to_yaw(r.heading_deg))
-            out.append((self._heading_pub, imu))
-        ticks = m["ticks"]
-        ticks.header.stamp = stamp
-        ticks.position = [float(r.ticks[0]), float(r.ticks[1])]
-        ticks.velocity = [r.wheel_speeds[0], r.wheel_speeds[1]]
-        out.append((self._ticks_pub, ticks))
+            _, _, z, w = yaw_to_quaternion(compass_to_yaw(r.heading_deg))
+            out.append((self._heading_pub, t["imu"].encode((sec, nanosec, z, w))))
+        out.append((self._ticks_pub, t["ticks"].encode((sec, nanosec, float(r.ticks[0]), float(r.ticks[1]),
+                                                        r.wheel_speeds[0], r.wheel_speeds[1]))))
         o = self._odometry
         o.update(r.ticks, self.sim.tick_period)
-        odom = m["odom"]
-        odom.header.stamp = stamp
-        odom.pose.pose.position.x = o.x
-        odom.pose.pose.position.y = o.y
-        _, _, odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = yaw_to_quaternion(o.yaw)
-        odom.twist.twist.linear.x = o.linear
-        odom.twist.twist.angular.z = o.angular
-        out.append((self._odom_pub, odom))
+        _, _, z, w = yaw_to_quaternion(o.yaw)
+        out.append((self._odom_pub, t["odom"].encode((sec, nanosec, o.x, o.y, z, w, o.linear, o.angular))))
         if self._truth_pub is not None:
-            truth = m["truth"]
-            truth.header.stamp = stamp
-            truth.pose.position.x = r.pose.x
-            truth.pose.position.y = r.pose.y
-            _, _, truth.pose.orientation.z, truth.pose.orientation.w = yaw_to_quaternion(r.pose.yaw)
-            out.append((self._truth_pub, truth))
-        clock = m["clock"]
-        clock.clock = stamp
-        tick = m["tick"]
-        tick.stamp = stamp
-        tick.frame_id = format_manifest(r.tick, [pub.topic_name for pub, _ in out])
-        out.append((self._clock_pub, clock))
-        out.append((self._tick_pub, tick))
-        for pub, msg in out:
-            pub.publish(msg)
+            _, _, z, w = yaw_to_quaternion(r.pose.yaw)
+            out.append((self._truth_pub, t["truth"].encode((sec, nanosec, r.pose.x, r.pose.y, z, w))))
+        manifest = format_manifest(r.tick, [self._topic_names[pub] for pub, _ in out])
+        out.append((self._clock_pub, t["clock"].encode((sec, nanosec))))
+        out.append((self._tick_pub, encode_header(r.time_ns, manifest)))
+        for pub, data in out:
+            pub.publish(data)
         self._last_messages = out
         self._published_at = time.monotonic()
         self._publish_status(r)
         if self.sim.marks.waypoints and (r.tick == 0 or self.sim.marks.events):
             self._publish_marks()
 
-    def _message_templates(self) -> dict[str, object]:
-        """The messages refilled every tick, with their constant fields set once."""
+    def _message_templates(self) -> dict[str, MessageTemplate]:
+        """The messages published every tick: constant fields set once, the per-tick
+        numbers (stamp, readings, pose) written into their serialized bytes each tick."""
         imu = Imu()
         imu.header.frame_id = "base_link"
         # A planar robot: roll and pitch are known to be zero; yaw has the compass noise.
@@ -330,6 +310,8 @@ class SimNode(Node):
         ticks = JointState()
         ticks.header.frame_id = "base_link"
         ticks.name = ["left_wheel", "right_wheel"]
+        ticks.position = [0.0, 0.0]
+        ticks.velocity = [0.0, 0.0]
         odom = Odometry()
         odom.header.frame_id = "odom"
         odom.child_frame_id = "base_link"
@@ -339,7 +321,15 @@ class SimNode(Node):
         odom.pose.covariance[14] = odom.pose.covariance[21] = odom.pose.covariance[28] = 1e-9
         truth = PoseStamped()
         truth.header.frame_id = "map"
-        return {"imu": imu, "ticks": ticks, "odom": odom, "truth": truth, "clock": Clock(), "tick": Header()}
+        pose = ["pose.position.x", "pose.position.y", "pose.orientation.z", "pose.orientation.w"]
+        return {
+            "imu": MessageTemplate(imu, STAMP + ["orientation.z", "orientation.w"]),
+            "ticks": MessageTemplate(ticks, STAMP + ["position[0]", "position[1]", "velocity[0]", "velocity[1]"]),
+            "odom": MessageTemplate(odom, STAMP + ["pose." + f for f in pose] + ["twist.twist.linear.x",
+                                                                                 "twist.twist.angular.z"]),
+            "truth": MessageTemplate(truth, STAMP + pose),
+            "clock": MessageTemplate(Clock(), ["clock.sec", "clock.nanosec"]),
+        }
 
     def _publish_marks(self, why: str = "") -> None:
         events = self.sim.take_mark_events()
