@@ -171,7 +171,39 @@ def test_records_only_the_given_topics(ros_context, tmp_path):
     assert sum(t == "/wheel_ticks" for t, _, _, _ in messages) == 20
 
 
+def test_lockstep_recorder_starts_the_run_only_once_the_awaited_nodes_are_recorded(ros_context, tmp_path):
+    # Across processes a controller may be discovered after the sim: the recorder holds
+    # the first tick until every node it waits for is there, with all it publishes.
+    from std_msgs.msg import String
+
+    sim = SimNode(context=ros_context, parameter_overrides=params(
+        mode="fast", duration=0.5, lockstep=True, lockstep_participants=["recorder"], lockstep_resend=0.02))
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "gate", lockstep_participant="recorder",
+                            wait_for_nodes=["late_controller"],
+                            parameter_overrides=params(lockstep_start_only=False, discovery_period=0.02))
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(recorder)
+    late = None
+    try:
+        spin_until(executor, lambda: False, timeout=1.0)
+        assert sim.sim.time_ns == 0  # tick 0 held: the awaited node is not there yet
+        late = Node("late_controller", context=ros_context)
+        late.create_publisher(String, "late/status", 10)
+        executor.add_node(late)
+        assert spin_until(executor, lambda: sim.finished, timeout=20.0)
+        assert "/late/status" in recorder.recorded_topics
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        if late is not None:
+            late.destroy_node()
+
+
 @pytest.mark.parametrize("values, message", [
+    ({"wait_for_nodes": ["two words"]}, "parameter 'wait_for_nodes': must be node names (letters, digits, _), "
+                                         "got 'two words'"),
     ({"flush_period": 5.0}, "parameter 'flush_period': must be a number in [0.01, 1], got 5.0"),
     ({"compression": "gzip"}, "parameter 'compression': must be one of zstd, lz4, none, got 'gzip'"),
     ({"topics": ["/a"], "all": True}, "parameters 'all' and 'topics'"),

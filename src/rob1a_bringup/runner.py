@@ -116,8 +116,11 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         if settings.record:
             # The recorder acknowledges the first tick once every topic is subscribed: the
             # sim does not start before, so the bag holds the whole run in either layout.
+            # Across processes it also waits until every node is discovered with all it publishes.
             recorder = RecorderNode(context=context, output=settings.out_dir / "bag",
-                                    run_metadata=settings.run_metadata, lockstep_participant="recorder")
+                                    run_metadata=settings.run_metadata, lockstep_participant="recorder",
+                                    wait_for_nodes=[n.name for n in description.nodes] if settings.processes
+                                    else None)
             executor.add_node(recorder)
             description = _with_participant(description, "recorder")
         if settings.processes:
@@ -261,7 +264,8 @@ def _start_children(description: RunDescription, out_dir: Path, domain_id: int, 
         log = logs_dir / f"{node.name}.log"
         with open(log, "w") as handle:
             proc = subprocess.Popen(  # noqa: S603 - our own modules
-                [sys.executable, "-m", node.module, "--ros-args", "--params-file", str(params_file), *log_args],
+                [sys.executable, "-m", node.module, "--ros-args", "-r", f"__node:={node.name}",
+                 "--params-file", str(params_file), *log_args],
                 stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
                 start_new_session=True,  # Ctrl-C reaches the runner, which stops them in order
                 preexec_fn=_raise_priority if realtime else None,

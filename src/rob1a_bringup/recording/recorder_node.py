@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import importlib
+import re
 import signal
 import struct
 import sys
@@ -63,6 +64,15 @@ def _string_list(what: str):
     return check
 
 
+def _node_names(value: Any) -> str | None:
+    """ROS node names: a letter or underscore first, then letters, digits, underscores."""
+    reason = _string_list("node names")(value)
+    if reason:
+        return reason
+    bad = [v for v in value or [] if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v)]
+    return f"must be node names (letters, digits, _), got {bad[0]!r}" if bad else None
+
+
 def _metadata_list(value: Any) -> str | None:
     reason = _string_list("key=value strings")(value)
     if reason:
@@ -98,6 +108,9 @@ LIST_PARAMETERS = (
               validator=_string_list("topic names")),
     ParamSpec("run_metadata", [], "key=value pairs stored in the bag (scene, robot, seed, scenario...)",
               read_only=True, validator=_metadata_list),
+    ParamSpec("wait_for_nodes", [], "Lockstep: node names that must be in the graph, every topic they publish "
+              "subscribed, before the first tick is acknowledged (nodes in other processes may be discovered "
+              "late)", read_only=True, validator=_node_names),
 )
 """String-list parameters without a default: declared statically typed (an empty list
 default would make rclpy type them as byte arrays)."""
@@ -196,6 +209,7 @@ class RecorderNode(Node):
         flush_period: float | None = None,
         compression: str | None = None,
         lockstep_participant: str | None = None,
+        wait_for_nodes: Sequence[str] | None = None,
         use_sim_time: bool | None = None,
         node_name: str = "recorder",
         **kwargs: Any,
@@ -210,6 +224,7 @@ class RecorderNode(Node):
                  "flush_period": None if flush_period is None else float(flush_period),
                  "compression": compression,
                  "lockstep_participant": lockstep_participant,
+                 "wait_for_nodes": [str(n) for n in wait_for_nodes] if wait_for_nodes else None,
                  "use_sim_time": use_sim_time}
         for name, value in extra.items():
             if value is not None and name not in given:
@@ -257,6 +272,7 @@ class RecorderNode(Node):
         self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
         self._participant = p["lockstep_participant"]
         self._start_only = p["lockstep_start_only"]
+        self._wait_for_nodes = [n for n in p["wait_for_nodes"] if n]
         self._started = False
         self._last_new_topic = time.monotonic()
         if self._participant:
@@ -319,7 +335,8 @@ class RecorderNode(Node):
             subs = self._subscriptions_by_topic
             ready = (all(t in subs for t in wanted)
                      and all(sub.get_publisher_count() > 0 for sub in subs.values())
-                     and now - self._last_new_topic >= SETTLE_TIME)
+                     and now - self._last_new_topic >= SETTLE_TIME
+                     and self._nodes_ready())
             if not ready:
                 return
             self._started = True
@@ -331,6 +348,25 @@ class RecorderNode(Node):
             # Started: from now on the sim does not wait for us (lockstep_start_participants).
             self.destroy_subscription(self._tick_sub)
             self._tick_sub = None
+
+    def _nodes_ready(self) -> bool:
+        """True when every node of ``wait_for_nodes`` is in the graph and each wanted topic
+        it publishes is subscribed. The sim's tick names only the sim's topics; without
+        this a controller in another process, discovered a little late, would be missing
+        from the bag (and from the run's monitor)."""
+        if not self._wait_for_nodes:
+            return True
+        present = dict(self.get_node_names_and_namespaces())
+        for name in self._wait_for_nodes:
+            if name not in present:
+                return False
+            try:
+                published = self.get_publisher_names_and_types_by_node(name, present[name])
+            except Exception:  # left the graph in between
+                return False
+            if any(self._wanted(topic) and topic not in self._subscriptions_by_topic for topic, _ in published):
+                return False
+        return True
 
     def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
         msgtype = types[0]
