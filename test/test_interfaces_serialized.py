@@ -93,6 +93,17 @@ def test_imu_layout_patches_the_orientation_only():
     assert back.orientation_covariance[8] == 0.01 and back.angular_velocity_covariance[0] == -1.0
 
 
+def test_the_leading_stamp_in_either_byte_order():
+    from rosgraph_msgs.msg import Clock
+
+    clock = Clock()
+    clock.clock.sec, clock.clock.nanosec = 7, 250_000_000
+    little = serialize_message(clock)
+    assert header_stamp_ns(little) == 7_250_000_000
+    big = b"\x00\x00\x00\x00" + (7).to_bytes(4, "big") + (250_000_000).to_bytes(4, "big")  # CDR_BE
+    assert header_stamp_ns(big) == 7_250_000_000
+
+
 def test_twist_without_header():
     template = MessageTemplate(Twist(), ["linear.x", "angular.z"])
     msg = Twist()

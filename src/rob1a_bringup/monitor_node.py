@@ -14,7 +14,7 @@ from std_msgs.msg import String
 
 from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
-from rob1a_interfaces.ros.serialized import MessageTemplate
+from rob1a_interfaces.ros.serialized import header_stamp_ns
 
 __all__ = ["LogLine", "RunMonitorNode"]
 
@@ -50,8 +50,7 @@ class RunMonitorNode(Node):
         self.sim_finished_at: float | None = None
         self.result_at: tuple[float, float] | None = None
         self._last_state = ""
-        # /clock comes every tick: read raw, two numbers out of its bytes.
-        self._clock = MessageTemplate(Clock(), ["clock.sec", "clock.nanosec"])
+        # /clock comes every tick: read raw, its time straight out of the bytes.
         self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK, raw=True)
         self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
         self.create_subscription(String, topics.CONTROL_RESULT, self._on_result, qos.STATUS)
@@ -60,8 +59,7 @@ class RunMonitorNode(Node):
         self.create_subscription(String, topics.SIM_EVENTS, self._on_event, qos.EVENTS)
 
     def _on_clock(self, data: bytes) -> None:
-        sec, nanosec = self._clock.decode(data)
-        self.sim_time = sec + nanosec * 1e-9
+        self.sim_time = header_stamp_ns(data) * 1e-9
         if self.first_tick is None and self.sim_time > 0:
             self.first_tick = (time.monotonic(), self.sim_time)
 

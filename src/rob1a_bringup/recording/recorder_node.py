@@ -21,7 +21,6 @@ import datetime as _dt
 import importlib
 import re
 import signal
-import struct
 import sys
 import threading
 import time
@@ -40,6 +39,7 @@ from rob1a_bringup.recording.msgdefs import message_definition
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters
+from rob1a_interfaces.ros.serialized import header_stamp_ns
 
 __all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "PRE_CLOCK_WAIT_SUBSCRIBED", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
 
@@ -142,11 +142,7 @@ def default_output(now: _dt.datetime | None = None) -> str:
 
 def clock_stamp_ns(data: bytes) -> int | None:
     """Time in a serialized ``rosgraph_msgs/Clock`` (CDR: encapsulation, int32 sec, uint32 nsec)."""
-    if len(data) < 12:
-        return None
-    fmt = "<iI" if data[1] == 1 else ">iI"
-    sec, nsec = struct.unpack_from(fmt, data, 4)
-    return sec * 1_000_000_000 + nsec
+    return header_stamp_ns(data) if len(data) >= 12 else None
 
 
 def qos_dict(profile: QoSProfile) -> dict[str, Any]:

@@ -33,6 +33,7 @@ NS_PER_S = 1_000_000_000
 _CDR_LE = b"\x00\x01\x00\x00"        # encapsulation: plain CDR, little endian
 _HEADER_PREFIX = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length (with its NUL)
 _STAMP = struct.Struct("<iI")
+_STAMP_BE = struct.Struct(">iI")
 _FORMATS = {"double": "d", "float": "f", "int32": "i", "uint32": "I", "int64": "q", "uint64": "Q",
             "uint8": "B", "int8": "b", "octet": "B", "byte": "B"}
 
@@ -51,8 +52,9 @@ def decode_header(data: bytes) -> tuple[int, str]:
 
 
 def header_stamp_ns(data: bytes) -> int:
-    """The header stamp (ns) of any serialized message that starts with a ``std_msgs/Header``."""
-    sec, nanosec = _STAMP.unpack_from(data, 4)
+    """The time (ns) a serialized message starts with: the stamp of any message with a
+    ``std_msgs/Header`` first, the time of a ``rosgraph_msgs/Clock``; either byte order."""
+    sec, nanosec = (_STAMP if data[1] == 1 else _STAMP_BE).unpack_from(data, 4)
     return sec * NS_PER_S + nanosec
 
 
