@@ -261,6 +261,7 @@ class RecorderNode(Node):
         self._pending_since = 0.0
         self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
         self._subscriptions_by_topic: dict[str, Any] = {}
+        self._channel_of: dict[str, int] = {}
         self._skipped: set[str] = set()
         self._closed = False
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -318,19 +319,22 @@ class RecorderNode(Node):
         if not self._started:
             from rob1a_interfaces.lockstep import ProtocolError, parse_manifest
 
-            before = len(self._subscriptions_by_topic)
             self.discover()
             now = time.monotonic()
-            if len(self._subscriptions_by_topic) != before:
-                self._last_new_topic = now
             try:
                 announced = parse_manifest(msg.frame_id).topics
             except ProtocolError:
                 return
             wanted = [t for t in announced if self._wanted(t)]
             subs = self._subscriptions_by_topic
+            # Every announced topic must have its first message in the bag (or held for the
+            # first /clock): a subscription matched on this side may not be matched by the
+            # publisher yet, and the sim re-sends tick 0 with its data until we answer.
+            received = self._bag.counts()
+            held = {channel for channel, _ in self._pending}
             ready = (all(t in subs for t in wanted)
                      and all(sub.get_publisher_count() > 0 for sub in subs.values())
+                     and all(received.get(t, 0) > 0 or self._channel_of.get(t) in held for t in wanted)
                      and now - self._last_new_topic >= SETTLE_TIME
                      and self._nodes_ready())
             if not ready:
@@ -382,12 +386,15 @@ class RecorderNode(Node):
         if record:
             channel = self._bag.add_topic(topic, msgtype, msgdef=msgdef, type_hash=type_hash,
                                           offered_qos_profiles=[qos_dict(q) for q in offered])
+            self._channel_of[topic] = channel
         if topic == self._clock_topic and self._sim_time:
             callback = self._clock_callback(channel)
         else:
             callback = self._callback(channel)
         self._subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, callback, subscription_qos(offered), raw=True)
+        # A lockstep recorder waits SETTLE_TIME after the last new subscription, whoever made it.
+        self._last_new_topic = time.monotonic()
         if record:
             self.get_logger().debug(f"recording {topic} ({msgtype})")
 
