@@ -185,7 +185,6 @@ class ControlNode(Node):
 
         self._barrier: TickBarrier | None = None
         self._last_ack: bytes | None = None
-        self._last_ack_stamp = -1
         self._next_due_ns: int | None = None
         self._pending_ns: int | None = None  # a tick whose iteration waits for its moment (realtime)
         # Wall-clock timers: the node's own clock is sim time (use_sim_time), which stands
@@ -253,7 +252,7 @@ class ControlNode(Node):
         assert self._barrier is not None
         stamp, frame_id = decode_header(data)
         if self._barrier.is_stale(stamp):
-            if self._last_ack is not None and stamp == self._last_ack_stamp:
+            if self._last_ack is not None and stamp == decode_header(self._last_ack)[0]:
                 self._ack_pub.publish(self._last_ack)  # the tick was re-sent: answer again
             return
         try:
@@ -303,7 +302,6 @@ class ControlNode(Node):
 
     def _acknowledge(self, stamp: int) -> None:
         self._last_ack = encode_header(stamp, format_ack(self.participant, self.commands_sent))
-        self._last_ack_stamp = stamp
         self._ack_pub.publish(self._last_ack)
 
     def _on_timer(self) -> None:

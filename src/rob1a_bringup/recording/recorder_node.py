@@ -269,7 +269,7 @@ class RecorderNode(Node):
         self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
         self._participant = p["lockstep_participant"]
         self._start_only = p["lockstep_start_only"]
-        self._wait_for_nodes = [n for n in p["wait_for_nodes"] if n]
+        self._wait_for_nodes = p["wait_for_nodes"]
         self._started = False
         self._last_new_topic = time.monotonic()
         if self._participant:
