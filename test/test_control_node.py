@@ -75,7 +75,8 @@ class FakeSim:
         h.stamp.sec, h.stamp.nanosec = divmod(ns, 10**9)
         return h
 
-    def data(self, ns: int, ticks: tuple[int, int], front: float = math.inf, heading: float = 90.0) -> list[str]:
+    def data(self, ns: int, ticks: tuple[int, int], front: float = math.inf, heading: float = 90.0,
+             joints: dict[str, float] | None = None) -> list[str]:
         names = []
         for name, pub in self.sonar_pubs.items():
             pub.publish(self.Range(header=self.header(ns), range=front if name == "front" else math.inf))
@@ -85,8 +86,10 @@ class FakeSim:
         imu.orientation.z, imu.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
         self.heading_pub.publish(imu)
         names.append(self.heading_pub.topic_name)
-        self.ticks_pub.publish(self.JointState(header=self.header(ns), name=["left_wheel", "right_wheel"],
-                                               position=[float(ticks[0]), float(ticks[1])]))
+        if joints is None:
+            joints = {"left_wheel": ticks[0], "right_wheel": ticks[1]}
+        self.ticks_pub.publish(self.JointState(header=self.header(ns), name=list(joints),
+                                               position=[float(v) for v in joints.values()]))
         return names
 
     def tick(self, ns: int, index: int, announced: list[str], filters: list[str] | None = None) -> None:
@@ -167,6 +170,34 @@ def test_filtered_inputs_wait_for_the_filter_nodes_tick(ros_context, short_scena
         assert spin_until(executor, lambda: len(raw.acks) == 1)
         assert control.observation(0.0).sonars["front"] == math.inf
         assert control.observation(0.0).heading == pytest.approx(90.0)
+    finally:
+        executor.shutdown()
+        control.destroy_node()
+
+
+def test_wheel_ticks_are_read_by_joint_name_and_a_message_without_them_is_ignored(ros_context, short_scenario):
+    control = make_control(ros_context, scenario=str(short_scenario), use_filtered=False)
+    sim = FakeSim(ros_context)
+    executor = spin_pair(ros_context, control, sim.node)
+    try:
+        spin_for(executor, 0.3)
+        announced = sim.data(0, (0, 0)) + [sim.ticks_pub.topic_name]
+        sim.tick(0, 0, announced)
+        assert spin_until(executor, lambda: len(sim.acks) == 1)
+        # Another joint first and the wheels in the other order: still found by name.
+        ns = 50_000_000
+        sim.data(ns, (0, 0), joints={"caster": 99.0, "right_wheel": 31.0, "left_wheel": 17.0})
+        sim.tick(ns, 1, announced)
+        assert spin_until(executor, lambda: len(sim.acks) == 2)
+        obs = control.observation(0.1)
+        assert (obs.ticks_left, obs.ticks_right) == (17, 31)
+        # No wheel names: ignored, so tick 2 never completes and its ack never comes.
+        sim.data(2 * ns, (0, 0), joints={"a": 5.0, "b": 6.0})
+        sim.tick(2 * ns, 2, announced)
+        spin_for(executor, 0.3)
+        assert len(sim.acks) == 2
+        obs = control.observation(0.15)
+        assert (obs.ticks_left, obs.ticks_right) == (17, 31)
     finally:
         executor.shutdown()
         control.destroy_node()

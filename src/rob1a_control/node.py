@@ -40,8 +40,9 @@ from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_ack, pa
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, declare_parameters
-from rob1a_interfaces.ros.serialized import (MessageLayout, MessageTemplate, decode_header, encode_header,
-                                             header_stamp_ns)
+from rob1a_interfaces.ros.serialized import (LearnedLayout, MessageLayout, MessageTemplate, decode_header,
+                                             encode_header, header_stamp_ns)
+from rob1a_interfaces.ros.sim_clock import take_clock_raw
 
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.kinematics import DiffDrive
@@ -89,8 +90,26 @@ PARAMETERS = (
 )
 
 
-def stamp_to_ns(stamp: Any) -> int:
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+def _wheel_position_fields(msg: JointState) -> list[str] | str:
+    """The fields of ``wheel_ticks`` holding the left and right wheel's ticks: by joint name,
+    or the first two positions of a message without names."""
+    names = list(msg.name)
+    if not names:
+        if len(msg.position) < 2:
+            return f"no names and {len(msg.position)} position(s); need left and right"
+        return ["position[0]", "position[1]"]
+    try:
+        indices = [names.index("left_wheel"), names.index("right_wheel")]
+    except ValueError:
+        return f"no left_wheel/right_wheel among names {names}"
+    if max(indices) >= len(msg.position):
+        return f"{len(msg.position)} position(s) for names {names}"
+    return [f"position[{i}]" for i in indices]
+
+
+def _joint_state_numbers(msg: JointState) -> list[str]:
+    """Every number of a JointState that may change from one message to the next."""
+    return [f"{array}[{i}]" for array in ("position", "velocity", "effort") for i in range(len(getattr(msg, array)))]
 
 
 class ControlNode(Node):
@@ -99,6 +118,7 @@ class ControlNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         name = kwargs.pop("node_name", "control")
         super().__init__(name, **kwargs)
+        take_clock_raw(self)  # /clock comes every tick in lockstep
         try:
             self._setup()
         except BaseException:
@@ -166,7 +186,8 @@ class ControlNode(Node):
             self._input_subs.append(sub)
             self._heading_topic = sub.topic_name
             inputs.append(sub.topic_name)
-        sub = self.create_subscription(JointState, topics.WHEEL_TICKS, self._on_ticks, qos.SENSOR)
+        self._wheel_positions = LearnedLayout(JointState, _wheel_position_fields, varying=_joint_state_numbers)
+        sub = self.create_subscription(JointState, topics.WHEEL_TICKS, self._on_ticks, qos.SENSOR, raw=True)
         self._input_subs.append(sub)
         self._ticks_topic = sub.topic_name
         inputs.append(sub.topic_name)
@@ -232,15 +253,13 @@ class ControlNode(Node):
             self._barrier.add_message(self._heading_topic, stamp)
             self._run_complete_ticks()
 
-    def _on_ticks(self, msg: JointState) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        try:
-            left = msg.position[list(msg.name).index("left_wheel")] if msg.name else msg.position[0]
-            right = msg.position[list(msg.name).index("right_wheel")] if msg.name else msg.position[1]
-        except (ValueError, IndexError):
-            self.get_logger().warning(f"ignored wheel_ticks without left_wheel/right_wheel: names {list(msg.name)}",
-                                      throttle_duration_sec=5.0)
+    def _on_ticks(self, data: bytes) -> None:
+        stamp = header_stamp_ns(data)
+        positions = self._wheel_positions.decode(data)
+        if isinstance(positions, str):
+            self.get_logger().warning(f"ignored wheel_ticks: {positions}", throttle_duration_sec=5.0)
             return
+        left, right = positions
         if stamp >= self._ticks_stamp and math.isfinite(left) and math.isfinite(right):
             self._ticks_stamp = stamp
             self._ticks = (round(left), round(right))

@@ -37,6 +37,7 @@ from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.serialized import MessageLayout, decode_header, encode_header, header_stamp_ns
+from rob1a_interfaces.ros.sim_clock import take_clock_raw
 from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_manifest, parse_manifest
 
 __all__ = ["FilterNode", "main", "DEFAULTS"]
@@ -62,6 +63,7 @@ class FilterNode(Node):
 
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        take_clock_raw(self)  # /clock comes every tick in lockstep
         self._started = False
         self._rejection: str | None = None
         self._staged: dict[str, Any] = {}
