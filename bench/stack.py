@@ -158,7 +158,8 @@ def main() -> None:
     parser.add_argument("--scene", default="lite1")
     parser.add_argument("--scenario", default="lite")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--realtime-seconds", type=float, default=40.0, help="max sim time of the realtime run")
+    parser.add_argument("--realtime-seconds", type=float, default=40.0,
+                        help="max sim time of the realtime run (0: no realtime run)")
     parser.add_argument("--realtime-scene", default="basic")
     parser.add_argument("--realtime-scenario", default="square")
     args = parser.parse_args()
@@ -191,6 +192,8 @@ def main() -> None:
               f"{'meets' if ratio >= 0.5 else 'MISSES'}); {100 * rtf / typed_ceiling:.0f} % of the typed one")
         print(f"  peak memory           {rss_mb:.0f} MB resident  (target < 300 MB: "
               f"{'meets' if rss_mb < 300 else 'MISSES'})")
+        if args.realtime_seconds <= 0:
+            return
         errors = realtime_period_errors(args.realtime_scene, args.realtime_scenario, args.realtime_seconds,
                                         Path(tmp) / "realtime")
         loop = control_loop_stats(Path(tmp) / "realtime")

@@ -11,16 +11,28 @@ from mcap.writer import CompressionType, Writer
 from rob1a_bringup.recording.fast_mcap import FastWriter
 
 
-def write(cls, messages, chunk_size):
+def write(cls, messages, chunk_size, *, batches=0, sequences=True):
+    """The file ``cls`` writes; ``batches``: through ``add_messages`` in that many slices."""
     stream = io.BytesIO()
     w = cls(stream, chunk_size=chunk_size, compression=CompressionType.NONE)
     w.start(profile="ros2", library="test")
     schema = w.register_schema(name="std_msgs/msg/String", encoding="ros2msg", data=b"string data")
     channels = [w.register_channel(topic=f"/t{i}", message_encoding="cdr", schema_id=schema) for i in range(3)]
-    for k, (ch, t, data) in enumerate(messages):
-        w.add_message(channel_id=channels[ch], log_time=t, data=data, publish_time=t + 1, sequence=k)
-        if k == len(messages) // 2:
-            w.flush()
+    if batches:
+        rows = [(channels[ch], t, data, t + 1) for ch, t, data in messages]
+        half = len(rows) // 2 + 1
+        step = max(1, len(rows) // batches)
+        for part in (rows[:half], rows[half:]):
+            for i in range(0, len(part), step):
+                w.add_messages(part[i:i + step])
+            if part is not rows[half:]:
+                w.flush()
+    else:
+        for k, (ch, t, data) in enumerate(messages):
+            w.add_message(channel_id=channels[ch], log_time=t, data=data, publish_time=t + 1,
+                          sequence=k if sequences else 0)
+            if k == len(messages) // 2:
+                w.flush()
     w.finish()
     return stream.getvalue()
 
@@ -36,3 +48,13 @@ def test_fast_writer_output_is_byte_identical_to_the_stock_writer():
     reader = make_reader(io.BytesIO(fast))
     got = [(m.log_time, m.data) for _, _, m in reader.iter_messages(log_time_order=False)]
     assert got == [(t, d) for _, t, d in messages]
+
+
+def test_batches_write_the_bytes_of_one_message_at_a_time():
+    rng = random.Random(5)
+    messages = [(rng.randrange(3), rng.randrange(0, 10**10), bytes(rng.randrange(256) for _ in range(rng.randrange(0, 90))))
+                for _ in range(3000)]
+    for chunk_size in (1 << 20, 4096, 100):
+        stock = write(Writer, messages, chunk_size, sequences=False)   # the bag writer's sequence is 0
+        for batches in (1, 7, 3000):
+            assert write(FastWriter, messages, chunk_size, batches=batches) == stock

@@ -38,6 +38,7 @@ class FilterChain(ScalarFilter):
                 raise FilterConfigError(f"chain stage={stage!r}: must be a ScalarFilter")
         self._stages = items
         self._angular = bool(angular)
+        self._estimators = tuple(s for s in items if isinstance(s, BiasEstimator))
         self._last_input: float | None = None
 
     @property
@@ -53,7 +54,7 @@ class FilterChain(ScalarFilter):
     @property
     def bias_estimators(self) -> tuple[BiasEstimator, ...]:
         """The chain's bias stages (to read their estimates)."""
-        return tuple(s for s in self._stages if isinstance(s, BiasEstimator))
+        return self._estimators
 
     def update(self, x: float) -> float:
         value = self._finite(x, "FilterChain")
@@ -63,13 +64,17 @@ class FilterChain(ScalarFilter):
             else:
                 value = self._last_input + wrap_degrees_signed(value - self._last_input)
             self._last_input = value
-        for i, stage in enumerate(self._stages):
-            estimating = isinstance(stage, BiasEstimator) and not stage.warmed_up
-            value = stage.update(value)
-            if estimating and stage.warmed_up:
-                # the bias just became known: what follows saw uncorrected readings so far
-                for later in self._stages[i + 1:]:
-                    later.reset()
+        if not self._estimators or all(e.warmed_up for e in self._estimators):
+            for stage in self._stages:  # the usual case, once every bias is known
+                value = stage.update(value)
+        else:
+            for i, stage in enumerate(self._stages):
+                estimating = isinstance(stage, BiasEstimator) and not stage.warmed_up
+                value = stage.update(value)
+                if estimating and stage.warmed_up:
+                    # the bias just became known: what follows saw uncorrected readings so far
+                    for later in self._stages[i + 1:]:
+                        later.reset()
         return wrap_degrees(value) if self._angular else value
 
     def reset(self) -> None:

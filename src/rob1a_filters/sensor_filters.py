@@ -75,8 +75,11 @@ class SensorFilter:
 
     def new_bias_estimates(self) -> list[BiasEstimator]:
         """Bias stages whose estimate became ready since the last call (each reported once)."""
+        estimators = self.chain.bias_estimators
+        if not estimators or len(self._reported) == len(estimators):
+            return []
         fresh = []
-        for stage in self.chain.bias_estimators:
+        for stage in estimators:
             if stage.warmed_up and id(stage) not in self._reported:
                 self._reported.add(id(stage))
                 fresh.append(stage)

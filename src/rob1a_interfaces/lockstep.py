@@ -26,8 +26,7 @@ processed (same stamp), which makes start-up order and late joiners harmless.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Iterable
+from typing import Iterable, NamedTuple
 
 __all__ = [
     "LockstepAck",
@@ -45,16 +44,14 @@ class ProtocolError(ValueError):
     """A lockstep message whose text does not follow the protocol."""
 
 
-@dataclass(frozen=True)
-class TickManifest:
+class TickManifest(NamedTuple):
     """What a tick source published for one tick: its index and the resolved topic names."""
 
     index: int
     topics: tuple[str, ...]
 
 
-@dataclass(frozen=True)
-class LockstepAck:
+class LockstepAck(NamedTuple):
     """A participant's acknowledgement of one tick."""
 
     participant: str
@@ -111,6 +108,7 @@ class TickBarrier:
         self._sources = frozenset(sources)
         if not self._sources:
             raise ValueError("a tick barrier needs at least one tick source")
+        self._source_count = len(self._sources)
         self._inputs = frozenset(inputs)
         self._announced: dict[int, dict[str, frozenset[str]]] = {}
         self._received: dict[int, set[str]] = {}
@@ -129,25 +127,38 @@ class TickBarrier:
         """Record that ``source`` announced tick ``stamp_ns`` with these topics."""
         if source not in self._sources or self.is_stale(stamp_ns):
             return
-        self._announced.setdefault(stamp_ns, {})[source] = frozenset(topics) & self._inputs
+        announced = self._announced.get(stamp_ns)
+        if announced is None:
+            announced = self._announced[stamp_ns] = {}
+        announced[source] = self._inputs.intersection(topics)
 
     def add_message(self, topic: str, stamp_ns: int) -> None:
         """Record a data message on an input topic."""
         if topic not in self._inputs or self.is_stale(stamp_ns):
             return
-        self._received.setdefault(stamp_ns, set()).add(topic)
+        received = self._received.get(stamp_ns)
+        if received is None:
+            self._received[stamp_ns] = {topic}
+        else:
+            received.add(topic)
 
     def pop_complete(self) -> int | None:
         """Return the stamp of the oldest complete tick (once) and forget older state."""
-        for stamp in sorted(self._announced):
-            announced = self._announced[stamp]
-            if len(announced) < len(self._sources):
+        # Called after every message: the usual answer (nothing yet) must be cheap.
+        announced = self._announced
+        stamps = sorted(announced) if len(announced) > 1 else list(announced)
+        for stamp in stamps:
+            by_source = announced[stamp]
+            if len(by_source) < self._source_count:
                 continue
-            needed = frozenset().union(*announced.values())
-            if needed <= self._received.get(stamp, set()):
+            received = self._received.get(stamp, _NOTHING)
+            if all(needed <= received for needed in by_source.values()):
                 self._last_completed = stamp
-                for table in (self._announced, self._received):
+                for table in (announced, self._received):
                     for old in [s for s in table if s <= stamp]:
                         del table[old]
                 return stamp
         return None
+
+
+_NOTHING: frozenset[str] = frozenset()

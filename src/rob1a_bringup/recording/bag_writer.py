@@ -42,6 +42,7 @@ RUN_METADATA = "rob1a_run"
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
 _open_writers: "weakref.WeakSet[BagWriter]" = weakref.WeakSet()
+_BATCH = 256  # messages queued before they go into the chunk (a flush writes them at once)
 
 
 @atexit.register
@@ -103,9 +104,10 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}
         self._by_id: dict[int, _Channel] = {}
-        self.start_ns: int | None = None
-        self.end_ns: int | None = None
-        self.message_count = 0
+        self._start_ns: int | None = None
+        self._end_ns: int | None = None
+        self._message_count = 0
+        self._queue: list[tuple[int, int, bytes, int]] = []
         self._unflushed = 0
         self._last_flush = clock()
         self.closed = False
@@ -148,18 +150,52 @@ class BagWriter:
         """Append one serialized message; closes the chunk when ``flush_period`` has passed."""
         if self.closed:
             return
-        channel = self._by_id[channel_id]
-        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns if publish_time_ns is None else publish_time_ns)
-        channel.record.message_count += 1
-        self.message_count += 1
-        self._unflushed += 1
-        if self.start_ns is None or log_time_ns < self.start_ns:
-            self.start_ns = log_time_ns
-        if self.end_ns is None or log_time_ns > self.end_ns:
-            self.end_ns = log_time_ns
+        if channel_id not in self._by_id:
+            raise RecordingError(f"bag {self.path}: no channel {channel_id!r} (add_topic first)")
+        # Queued and written in batches: the recorder calls this for every message of the
+        # run, and one loop over many costs less than the calls one by one. The queue goes
+        # into the chunk before every flush, so what a flush guarantees is unchanged.
+        queue = self._queue
+        queue.append((channel_id, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns))
+        if len(queue) >= _BATCH:
+            self._write_queued()
         if self._clock() - self._last_flush >= self.flush_period:
             self.flush()
+
+    def _write_queued(self) -> None:
+        queue, self._queue = self._queue, []
+        if not queue:
+            return
+        self._writer.add_messages(queue)
+        by_id = self._by_id
+        start, end = self._start_ns, self._end_ns
+        for channel_id, log_time_ns, _, _ in queue:
+            by_id[channel_id].record.message_count += 1
+            if start is None or log_time_ns < start:
+                start = log_time_ns
+            if end is None or log_time_ns > end:
+                end = log_time_ns
+        self._start_ns, self._end_ns = start, end
+        self._message_count += len(queue)
+        self._unflushed += len(queue)
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        self._write_queued()
+        return self._message_count
+
+    @property
+    def start_ns(self) -> int | None:
+        """Log time (ns) of the earliest message written, None before the first."""
+        self._write_queued()
+        return self._start_ns
+
+    @property
+    def end_ns(self) -> int | None:
+        """Log time (ns) of the latest message written, None before the first."""
+        self._write_queued()
+        return self._end_ns
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Write an MCAP metadata record now (kept by a killed bag)."""
@@ -181,6 +217,7 @@ class BagWriter:
         """Close the current chunk and hand everything written to the operating system."""
         if self.closed:
             return
+        self._write_queued()
         if self._unflushed:
             self._writer.flush()  # finalizes the chunk and flushes the stream (no fsync)
             self.flushes += 1
@@ -192,14 +229,17 @@ class BagWriter:
     @property
     def topics(self) -> list[TopicRecord]:
         """The topics added so far, with their message counts."""
+        self._write_queued()
         return [c.record for c in self._channels.values()]
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
+        self._write_queued()
         return {c.record.name: c.record.message_count for c in self._channels.values()}
 
     def information(self) -> dict[str, Any]:
         """The ``rosbag2_bagfile_information`` of what was written so far."""
+        self._write_queued()
         return bagfile_information(relative_file=self.relative_file, topics=self.topics,
                                    start_ns=self.start_ns or 0, end_ns=self.end_ns or 0,
                                    custom_data=self.run_metadata)
@@ -210,6 +250,7 @@ class BagWriter:
         Returns the bagfile information (None when already closed)."""
         if self.closed:
             return None
+        self._write_queued()
         self.closed = True
         _open_writers.discard(self)
         info = self.information()

@@ -58,3 +58,42 @@ class FastWriter(Writer):
         buffer.write(data)
         if buffer.tell() > self._Writer__chunk_size:  # type: ignore[attr-defined]
             self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+
+    def add_messages(self, messages) -> None:
+        """``add_message`` for each ``(channel_id, log_time, data, publish_time)`` in order:
+        the same bytes, index and statistics, with the per-message work in one loop."""
+        builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
+        if builder is None:
+            for channel_id, log_time, data, publish_time in messages:
+                super().add_message(channel_id, log_time, data, publish_time, 0)
+            return
+        stats = self._Writer__statistics  # type: ignore[attr-defined]
+        chunk_size = self._Writer__chunk_size  # type: ignore[attr-defined]
+        counts = stats.channel_message_counts
+        pack, head_len = _HEAD.pack, _HEAD.size
+        buffer = builder.record_writer._buffer
+        indices = builder.message_indices
+        for channel_id, log_time, data, publish_time in messages:
+            if stats.message_count == 0 or log_time < stats.message_start_time:
+                stats.message_start_time = log_time
+            if log_time > stats.message_end_time:
+                stats.message_end_time = log_time
+            counts[channel_id] += 1
+            stats.message_count += 1
+            if builder.num_messages == 0 or log_time < builder.message_start_time:
+                builder.message_start_time = log_time
+            if log_time > builder.message_end_time:
+                builder.message_end_time = log_time
+            index = indices.get(channel_id)
+            if not index:
+                index = indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            offset = buffer.tell()
+            index.records.append((log_time, offset))
+            builder.num_messages += 1
+            buffer.write(pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, 0, log_time, publish_time))
+            buffer.write(data)
+            if offset + head_len + len(data) > chunk_size:
+                self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+                builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
+                buffer = builder.record_writer._buffer
+                indices = builder.message_indices
