@@ -332,7 +332,7 @@ class Simulation:
         else:
             fresh = [tick % every == 0 for every in self._sonar_every]
         if any(fresh):
-            noisy = self._sonar_noise.apply(self._cones.ranges(pose.x, pose.y, pose.yaw)).tolist()
+            noisy = self._sonar_noise.apply(self._cones.ranges(pose.x, pose.y, pose.yaw).tolist())
             names = self._cones.names
             if all(fresh):
                 self._sonar_values = dict(zip(names, noisy))

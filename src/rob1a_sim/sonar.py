@@ -46,34 +46,43 @@ class SonarCones:
                 ox.append(spec.x)
                 oy.append(spec.y)
                 angles.append(spec.angle + float(offset))
-        self._ray_offset = np.asarray(ox, dtype=float) + 1j * np.asarray(oy, dtype=float)
-        self._ray_dir = np.exp(1j * np.asarray(angles, dtype=float))
+        rays = len(ox)
+        self._rays = rays
         self._group_starts = np.asarray(group_starts, dtype=np.intp)
+        counts = {s.rays for s in sonars}
+        self._rays_each = counts.pop() if len(counts) == 1 else 0  # equal cones: one reshape, no reduceat
         self.max_range = np.asarray([s.max_range for s in sonars], dtype=float)
         reach = float(self.max_range.max()) if len(sonars) else 0.0
         mount = max((math.hypot(s.x, s.y) for s in sonars), default=0.0)
         self._cull_radius = reach + mount
-        self._p = edge_starts[:, 0] + 1j * edge_starts[:, 1]
-        self._e = edge_vectors[:, 0] + 1j * edge_vectors[:, 1]
-        ends = edge_starts + edge_vectors
-        self._lo = np.minimum(edge_starts, ends)
-        self._hi = np.maximum(edge_starts, ends)
-        self._cull = len(self._p) > _CULL_ABOVE
+        self._mount = mount
+        self._pose_map = _pose_map(np.asarray(ox, float), np.asarray(oy, float), np.asarray(angles, float))
+        starts = np.asarray(edge_starts, dtype=float).reshape(-1, 2)
+        vectors = np.asarray(edge_vectors, dtype=float).reshape(-1, 2)
+        px, py, ex, ey = starts[:, 0], starts[:, 1], vectors[:, 0], vectors[:, 1]
+        # Per edge: [ex, ey, px, py, cross(p, e), 1], what the ray products are made of.
+        self._edges = np.ascontiguousarray(np.stack([ex, ey, px, py, px * ey - py * ex, np.ones_like(px)]))
+        ends = starts + vectors
+        self._lo = np.minimum(starts, ends)
+        self._hi = np.maximum(starts, ends)
+        self._cull = len(px) > _CULL_ABOVE
         # Back-face culling: walls are convex polygons listed counter-clockwise, so a ray
         # from outside meets a wall first on an edge that faces it. An edge whose line has
         # the robot's centre more than the farthest sonar mount on its inner side faces
         # none of the sonars and is skipped. Worth it when the pair arrays are large.
-        self._mount = mount
-        self._conj_unit_e = np.conj(self._e) / np.maximum(np.abs(self._e), 1e-12)
-        self._backface = len(self._ray_dir) * len(self._p) > 1500  # measured: pays above ~1000 pairs
+        length = np.maximum(np.hypot(ex, ey), 1e-12)
+        ux, uy = ex / length, ey / length
+        # signed distance of (x, y) to each edge's line, > 0 on the inner side: [x, y, 1] @ this
+        self._inner = np.ascontiguousarray(np.stack([-uy, ux, -(ux * py - uy * px)]))
+        self._backface = rays * len(px) > 1500  # measured: pays above ~1000 pairs
 
     def ranges(self, x: float, y: float, yaw: float) -> np.ndarray:
         """Nearest hit per sonar from the robot pose (x, y, yaw); +inf when nothing within
         ``max_range``. Distances are measured from each sonar's mounting point."""
         n = len(self.names)
-        if n == 0 or len(self._p) == 0:
+        edges = self._edges
+        if n == 0 or edges.shape[1] == 0:
             return np.full(n, math.inf)
-        p, e = self._p, self._e
         if self._cull:
             r = self._cull_radius
             lo, hi = self._lo, self._hi
@@ -82,27 +91,65 @@ class SonarCones:
             )
             if len(near) == 0:
                 return np.full(n, math.inf)
-            p, e = p[near], e[near]
+            edges = edges[:, near]
         if self._backface:
-            unit = self._conj_unit_e if not self._cull else self._conj_unit_e[near]
-            inside = (unit * (complex(x, y) - p)).imag  # signed distance, > 0 on the inner side
-            facing = np.flatnonzero(inside <= self._mount)
-            p, e = p[facing], e[facing]
-        # Complex numbers carry the 2D vectors: cross(a, b) = Im(conj(a) * b), which halves
-        # the number of numpy calls, and their fixed cost is what dominates here.
-        rot = complex(math.cos(yaw), math.sin(yaw))
-        o = complex(x, y) + rot * self._ray_offset
-        d = rot * self._ray_dir
-        w = (p - o[:, None]).conj()
-        # Solve o + t d = p + u e for every (ray, edge) pair.
+            inner = self._inner if not self._cull else self._inner[:, near]
+            facing = np.flatnonzero(np.array((x, y, 1.0)) @ inner <= self._mount)
+            edges = edges[:, facing]
+        # For every (ray, edge) pair, solve o + t d = p + u e: t = cross(p - o, e) / cross(d, e),
+        # u = cross(p - o, d) / cross(d, e). Each of the three products is linear in the
+        # edge's [e, p, cross(p, e), 1] and in the pose's (1, cos, sin, x, y and their
+        # products): one small matrix product for the rays' coefficients, one for all the
+        # pairs. Few numpy calls on purpose: for a few dozen rays and edges their fixed cost
+        # is what counts.
+        c, s = math.cos(yaw), math.sin(yaw)
+        coefficients = (self._pose_map @ np.array((1.0, c, s, x, y, x * c, x * s, y * c, y * s)))
+        products = coefficients.reshape(3 * self._rays, 6) @ edges
+        rays = self._rays
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / (d.conj()[:, None] * e).imag
-            t = (w * e).imag * inv
-            u = (w * d[:, None]).imag * inv
+            t = products[:rays] / products[2 * rays:]
+            u = products[rays:2 * rays] / products[2 * rays:]
         # Keep hits ahead of the ray (t >= 0) that fall on the edge (0 <= u <= 1). A ray
         # parallel to an edge gives t = +-inf or NaN: -inf is caught by t < 0, and fmin
         # (unlike min) skips NaN.
-        t[(t < 0.0) | (u * (1.0 - u) < 0.0)] = math.inf
-        per_sonar = np.fmin.reduceat(np.fmin.reduce(t, axis=1), self._group_starts)
+        t[(t < 0.0) | (u < 0.0) | (u > 1.0)] = math.inf
+        if self._rays_each:
+            per_sonar = np.fmin.reduce(t.reshape(n, -1), axis=1)
+        else:
+            per_sonar = np.fmin.reduceat(np.fmin.reduce(t, axis=1), self._group_starts)
         per_sonar[per_sonar > self.max_range] = math.inf
         return per_sonar
+
+
+def _pose_map(ox: np.ndarray, oy: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """The (3 R x 6, 9) matrix taking the pose terms (1, cos, sin, x, y, x cos, x sin, y cos,
+    y sin) to each ray's coefficients on the edge terms [ex, ey, px, py, cross(p, e), 1]:
+    rows for cross(p - o, e), then cross(p - o, d), then cross(d, e), ray by ray."""
+    dx, dy = np.cos(angles), np.sin(angles)
+    rays = len(ox)
+    m = np.zeros((3, rays, 6, 9))
+    # World ray origin O = (x + c ox - s oy, y + s ox + c oy), direction D = (c dx - s dy, s dx + c dy).
+    # cross(p - O, e) = Oy ex - Ox ey + cross(p, e)
+    m[0, :, 0, 4] = 1.0                      # Oy: y
+    m[0, :, 0, 2] = ox                       #     s ox
+    m[0, :, 0, 1] = oy                       #     c oy
+    m[0, :, 1, 3] = -1.0                     # -Ox: -x
+    m[0, :, 1, 1] = -ox                      #      -c ox
+    m[0, :, 1, 2] = oy                       #      s oy
+    m[0, :, 4, 0] = 1.0
+    # cross(p - O, D) = px Dy - py Dx - cross(O, D); cross(O, D) = cross((x, y), D) + cross(o, d)
+    m[1, :, 2, 2] = dx                       # Dy = s dx + c dy
+    m[1, :, 2, 1] = dy
+    m[1, :, 3, 1] = -dx                      # -Dx = -c dx + s dy
+    m[1, :, 3, 2] = dy
+    m[1, :, 5, 0] = -(ox * dy - oy * dx)     # -cross(o, d)
+    m[1, :, 5, 6] = -dx                      # -(x Dy - y Dx) = -(xs dx + xc dy - yc dx + ys dy)
+    m[1, :, 5, 5] = -dy
+    m[1, :, 5, 7] = dx
+    m[1, :, 5, 8] = -dy
+    # cross(D, e) = Dx ey - Dy ex
+    m[2, :, 0, 2] = -dx                      # -Dy
+    m[2, :, 0, 1] = -dy
+    m[2, :, 1, 1] = dx                       # Dx
+    m[2, :, 1, 2] = -dy
+    return np.ascontiguousarray(m.reshape(3 * rays * 6, 9))
