@@ -8,12 +8,15 @@
    The stack's nodes take their per-tick messages as serialized bytes, so the cost is
    measured both ways: typed (rclpy builds a Python message) and raw (bytes in, bytes
    out, as the nodes do). The share is given against the raw ceiling, the higher one.
+   This machine's speed wanders within seconds, so the measure is taken in ``--rounds``
+   rounds (5): a whole run, then right after it one chain each way; a round's share
+   compares figures taken together, and the medians over the rounds are reported.
    Targets: >= 30x real time and >= 50 % of the ceiling.
 2. Memory: peak resident set size of this process after the run. Target: < 300 MB.
 3. Realtime, one process per node: the wall-clock period of the control loop seen from
    outside (cmd_vel arrivals in this process over DDS) at 20 Hz. Target: p99 error < 2 ms.
 
-    python bench/stack.py [--scene lite1 --scenario lite] [--realtime-seconds 20]
+    python bench/stack.py [--scene lite1 --scenario lite] [--rounds 5] [--realtime-seconds 20]
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ def deliveries_per_tick(outcome) -> tuple[float, int]:
     return deliveries / max(1, ticks), ticks
 
 
-def delivery_cost(n: int = 4000, *, raw: bool = False) -> float:
+def delivery_cost(n: int = 8000, *, raw: bool = False) -> float:
     """Seconds per message delivery in a ping-pong chain between two nodes (EventsExecutor);
     ``raw``: the subscriptions take serialized bytes and pass them on."""
     import rclpy
@@ -158,38 +161,50 @@ def main() -> None:
     parser.add_argument("--scene", default="lite1")
     parser.add_argument("--scenario", default="lite")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--rounds", type=int, default=5, help="fast runs, each with its cost measurement")
     parser.add_argument("--realtime-seconds", type=float, default=40.0,
                         help="max sim time of the realtime run (0: no realtime run)")
     parser.add_argument("--realtime-scene", default="basic")
     parser.add_argument("--realtime-scenario", default="square")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        outcome = fast_run(args.scene, args.scenario, args.seed, Path(tmp) / "fast")
-        whole = outcome.sim_time / outcome.wall_time
-        rtf = outcome.running_real_time_factor or whole
-        per_tick, ticks = deliveries_per_tick(outcome)
-        # The median of five chains each way: this machine's timing wanders.
-        typed_costs = sorted(delivery_cost() for _ in range(5))
-        costs = sorted(delivery_cost(raw=True) for _ in range(5))
-        typed_cost, cost = typed_costs[len(typed_costs) // 2], costs[len(costs) // 2]
+        # This machine's speed wanders from second to second: each round is one whole run
+        # and, right after it, one ping-pong chain each way, so a round's share compares
+        # figures taken together; the medians of the rounds are reported.
+        rounds = []
+        for k in range(args.rounds):
+            outcome = fast_run(args.scene, args.scenario, args.seed, Path(tmp) / f"fast{k}")
+            rtf = outcome.running_real_time_factor or outcome.sim_time / outcome.wall_time
+            per_tick, ticks = deliveries_per_tick(outcome)
+            rounds.append((rtf, outcome, per_tick, ticks, delivery_cost(raw=True), delivery_cost()))
         tick = 0.05
+        shares = sorted(rtf * per_tick * cost / tick for rtf, _, per_tick, _, cost, _ in rounds)
+        typed_shares = sorted(rtf * per_tick * typed / tick for rtf, _, per_tick, _, _, typed in rounds)
+        rtfs = sorted(r[0] for r in rounds)
+        costs = sorted(r[4] for r in rounds)
+        typed_costs = sorted(r[5] for r in rounds)
+        mid = len(rounds) // 2
+        rtf, cost, typed_cost, ratio = rtfs[mid], costs[mid], typed_costs[mid], shares[mid]
+        _, outcome, per_tick, ticks, _, _ = rounds[0]
+        whole = outcome.sim_time / outcome.wall_time
         ceiling = tick / (per_tick * cost)
         typed_ceiling = tick / (per_tick * typed_cost)
         rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"whole stack, fast lockstep, one process ({args.scenario} on {args.scene}, seed {args.seed}):")
+        print(f"whole stack, fast lockstep, one process ({args.scenario} on {args.scene}, seed {args.seed}; "
+              f"median of {len(rounds)} rounds, range in brackets):")
         print(f"  result                {outcome.result} ({outcome.reason})")
-        print(f"  sim / wall            {outcome.sim_time:.2f} s / {outcome.wall_time:.2f} s")
-        print(f"  real-time factor      {rtf:.1f}x from the first tick to the result "
+        print(f"  sim / wall            {outcome.sim_time:.2f} s / {outcome.wall_time:.2f} s (first round)")
+        print(f"  real-time factor      {rtf:.1f}x [{rtfs[0]:.1f}-{rtfs[-1]:.1f}] from the first tick to the result "
               f"(target >= 30x: {'meets' if rtf >= 30 else 'MISSES'}); {whole:.1f}x with start-up and shutdown")
         print(f"  deliveries per tick   {per_tick:.1f}  ({ticks} ticks, messages x subscribers)")
-        print(f"  cost per delivery     {cost * 1e6:.1f} us raw, {typed_cost * 1e6:.1f} us typed  (median of 5 "
-              f"ping-pong chains each, {costs[0] * 1e6:.1f}-{costs[-1] * 1e6:.1f} and "
-              f"{typed_costs[0] * 1e6:.1f}-{typed_costs[-1] * 1e6:.1f}; EventsExecutor, same process)")
+        print(f"  cost per delivery     {cost * 1e6:.1f} us raw [{costs[0] * 1e6:.1f}-{costs[-1] * 1e6:.1f}], "
+              f"{typed_cost * 1e6:.1f} us typed [{typed_costs[0] * 1e6:.1f}-{typed_costs[-1] * 1e6:.1f}]  "
+              f"(ping-pong chains, EventsExecutor, same process)")
         print(f"  ceiling               {ceiling:.1f}x real time with raw deliveries "
               f"({typed_ceiling:.1f}x with typed ones)")
-        ratio = rtf / ceiling
-        print(f"  share of the ceiling  {100 * ratio:.0f} % of the raw ceiling  (target >= 50 %: "
-              f"{'meets' if ratio >= 0.5 else 'MISSES'}); {100 * rtf / typed_ceiling:.0f} % of the typed one")
+        print(f"  share of the ceiling  {100 * ratio:.0f} % [{100 * shares[0]:.0f}-{100 * shares[-1]:.0f}] of the raw "
+              f"ceiling  (target >= 50 %: {'meets' if ratio >= 0.5 else 'MISSES'}); "
+              f"{100 * typed_shares[mid]:.0f} % of the typed one")
         print(f"  peak memory           {rss_mb:.0f} MB resident  (target < 300 MB: "
               f"{'meets' if rss_mb < 300 else 'MISSES'})")
         if args.realtime_seconds <= 0:

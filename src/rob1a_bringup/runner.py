@@ -80,6 +80,10 @@ class _NodeRefused(Exception):
     pass
 
 
+SPIN_BATCH = 32
+"""Callbacks the run loop lets the executor run between its checks (time, children, status)."""
+
+
 def execute_run(settings: RunSettings) -> RunOutcome:
     """Run to the controller's result (or a timeout, crash or Ctrl-C); record the bag."""
     import rclpy
@@ -142,8 +146,15 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 nodes.append(instance)
                 executor.add_node(instance)
         last_status = 0.0
+        spin_once = executor.spin_once
         while True:
-            executor.spin_once(timeout_sec=0.05)
+            # One callback per spin_once: the checks below every SPIN_BATCH callbacks (a
+            # few ms of a fast run) rather than after each, which would cost as much as a
+            # good part of the callbacks themselves; the result ends the batch at once.
+            for _ in range(SPIN_BATCH):
+                spin_once(timeout_sec=0.01)  # idle: the checks still come every 0.3 s
+                if monitor.result is not None:
+                    break
             now = time.monotonic()
             if monitor.result is not None:
                 outcome_result = str(monitor.result.get("result", "failed"))

@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Iterable, Mapping
+from typing import Iterable, Mapping, NamedTuple
 
 from rob1a_control.kinematics import cap_pair
 
 __all__ = ["STOP", "Observation", "WheelCommand", "nearest_range"]
 
 
-@dataclass(frozen=True)
-class Observation:
+class Observation(NamedTuple):
     """Sensor data of one control tick.
 
     Sonar ranges follow REP 117: ``math.inf`` = no detection (nothing within the maximum
@@ -27,8 +25,7 @@ class Observation:
     ticks_right: int
 
 
-@dataclass(frozen=True)
-class WheelCommand:
+class WheelCommand(NamedTuple):
     """Wheel speeds in % of full speed (-100..100), like Rob1A's ``set_speed(left, right)``."""
 
     left: float = 0.0

@@ -9,7 +9,7 @@ the last task it is SUCCEEDED. Once finished, the runner keeps commanding zero s
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 from rob1a_control.observation import STOP, Observation, WheelCommand
 from rob1a_control.odometry import OdometryTracker
@@ -21,8 +21,7 @@ from rob1a_control.tasks import Task, TaskResult
 __all__ = ["RunnerStep", "ScenarioResult", "ScenarioRunner", "TaskReport"]
 
 
-@dataclass(frozen=True)
-class RunnerStep:
+class RunnerStep(NamedTuple):
     """The runner's answer to one observation."""
 
     command: WheelCommand

@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, NamedTuple
 
 __all__ = ["IterationReport", "LoopStats", "TimedLoop"]
 
 
-@dataclass(frozen=True)
-class IterationReport:
+class IterationReport(NamedTuple):
     """What one iteration took (seconds)."""
 
     index: int

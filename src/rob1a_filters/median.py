@@ -26,6 +26,7 @@ class MedianFilter(ScalarFilter):
         if size % 2 == 0:
             raise FilterConfigError(f"median window={window!r}: must be odd (2M + 1 readings)")
         self._window: deque[float] = deque(maxlen=size)
+        self._size, self._half = size, size // 2
 
     @property
     def window(self) -> int:
@@ -39,8 +40,8 @@ class MedianFilter(ScalarFilter):
 
     def update(self, x: float) -> float:
         self._window.append(self._finite(x, "MedianFilter"))
-        if len(self._window) == self.window:
-            return sorted(self._window)[self.half_width]
+        if len(self._window) == self._size:
+            return sorted(self._window)[self._half]
         return float(statistics.median(self._window))
 
     def reset(self) -> None:

@@ -306,6 +306,11 @@ class Simulation:
         pose = self._readings.pose
         self._new_mark_events.extend(self.marks.finalize(self.time, pose.x, pose.y))
 
+    @property
+    def has_mark_events(self) -> bool:
+        """True when :meth:`take_mark_events` has something to give."""
+        return bool(self._new_mark_events)
+
     def take_mark_events(self) -> list[MarkEvent]:
         """Mark events since the last call (entered / improved / reset / final)."""
         events, self._new_mark_events = self._new_mark_events, []

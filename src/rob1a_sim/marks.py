@@ -58,6 +58,9 @@ class WaypointMarks:
         self._last: tuple[float, float, float, float] | None = None
         self._reset_done_for_stillness = False
         self.finalized = False
+        # (index, x, y, green, red) of the waypoints marked on the way ("pass"), read every tick
+        self._passes = tuple((i, wp.x, wp.y, wp.green_radius, wp.red_radius)
+                             for i, wp in enumerate(self.waypoints) if getattr(wp, "kind", "pass") == "pass")
 
     @property
     def total(self) -> float:
@@ -98,10 +101,11 @@ class WaypointMarks:
                     self._still_since = None
                     self._reset_done_for_stillness = False
         self._last = (time, x, y, yaw)
-        for i, wp in enumerate(self.waypoints):
-            if getattr(wp, "kind", "pass") != "pass":
-                continue
-            mark = mark_at(math.hypot(x - wp.x, y - wp.y), wp.green_radius, wp.red_radius)
+        marks = self.marks
+        for i, wx, wy, green, red in self._passes:
+            if marks[i] >= 1.0:
+                continue  # full already: nothing to improve
+            mark = mark_at(math.hypot(x - wx, y - wy), green, red)
             if mark > self.marks[i] + 1e-12:
                 kind = "entered" if self.marks[i] == 0.0 else "improved"
                 self.marks[i] = mark

@@ -123,6 +123,7 @@ class SimNode(Node):
         self._templates = self._message_templates()
         self._sonar_templates = {s.name: MessageTemplate(self._range_template(s), STAMP + ["range"])
                                  for s in self.sim.sonars}
+        self._manifest_topics: dict[tuple[tuple[str, ...], bool], str] = {}
         self._topic_names = {pub: pub.topic_name for pub in
                              [*self._sonar_pubs.values(), self._heading_pub, self._ticks_pub, self._odom_pub,
                               self._truth_pub] if pub is not None}
@@ -287,15 +288,20 @@ class SimNode(Node):
         if self._truth_pub is not None:
             _, _, z, w = yaw_to_quaternion(r.pose.yaw)
             out.append((self._truth_pub, t["truth"].encode((sec, nanosec, r.pose.x, r.pose.y, z, w))))
-        manifest = format_manifest(r.tick, [self._topic_names[pub] for pub, _ in out])
+        # The manifest's topics depend only on which sensors were fresh: named once per set.
+        key = (r.fresh_sonars, r.heading_fresh)
+        topic_list = self._manifest_topics.get(key)
+        if topic_list is None:
+            topic_list = self._manifest_topics[key] = format_manifest(0, [self._topic_names[pub] for pub, _ in out])[1:]
         out.append((self._clock_pub, t["clock"].encode((sec, nanosec))))
-        out.append((self._tick_pub, encode_header(r.time_ns, manifest)))
+        out.append((self._tick_pub, encode_header(r.time_ns, f"{r.tick}{topic_list}")))
         for pub, data in out:
             pub.publish(data)
         self._last_messages = out
         self._published_at = time.monotonic()
-        self._publish_status(r)
-        if self.sim.marks.waypoints and (r.tick == 0 or self.sim.marks.events):
+        if r.time_ns - self._last_status_ns >= NS_PER_S or r.collisions != self._last_collisions:
+            self._publish_status(r)
+        if self.sim.marks.waypoints and (r.tick == 0 or self.sim.has_mark_events):
             self._publish_marks()
 
     def _message_templates(self) -> dict[str, MessageTemplate]:

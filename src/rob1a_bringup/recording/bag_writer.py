@@ -150,14 +150,22 @@ class BagWriter:
         """Append one serialized message; closes the chunk when ``flush_period`` has passed."""
         if self.closed:
             return
-        if channel_id not in self._by_id:
-            raise RecordingError(f"bag {self.path}: no channel {channel_id!r} (add_topic first)")
         # Queued and written in batches: the recorder calls this for every message of the
         # run, and one loop over many costs less than the calls one by one. The queue goes
         # into the chunk before every flush, so what a flush guarantees is unchanged.
-        queue = self._queue
-        queue.append((channel_id, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns))
-        if len(queue) >= _BATCH:
+        self._queue.append((channel_id, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns))
+        self._after_queueing()
+
+    def write_rows(self, rows: Iterable[tuple[int, int, bytes, int]]) -> None:
+        """:meth:`write` for many messages at once, as ``(channel id, log time, data,
+        publish time)`` rows in order."""
+        if self.closed:
+            return
+        self._queue.extend(rows)
+        self._after_queueing()
+
+    def _after_queueing(self) -> None:
+        if len(self._queue) >= _BATCH:
             self._write_queued()
         if self._clock() - self._last_flush >= self.flush_period:
             self.flush()
@@ -166,8 +174,11 @@ class BagWriter:
         queue, self._queue = self._queue, []
         if not queue:
             return
-        self._writer.add_messages(queue)
         by_id = self._by_id
+        unknown = {row[0] for row in queue} - by_id.keys()
+        if unknown:
+            raise RecordingError(f"bag {self.path}: no channel {sorted(unknown)} (add_topic first)")
+        self._writer.add_messages(queue)
         start, end = self._start_ns, self._end_ns
         for channel_id, log_time_ns, _, _ in queue:
             by_id[channel_id].record.message_count += 1

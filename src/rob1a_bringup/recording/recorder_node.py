@@ -6,7 +6,12 @@ Discovers topics every ``discovery_period`` wall seconds (``get_topic_names_and_
 are) and a QoS from :mod:`rob1a_interfaces.ros.qos` adapted to the publishers (transient
 local when every publisher is, best effort when one is). Log time of a message = its
 receive time: in sim time (``use_sim_time``, the default here) the latest ``/clock``
-value received, else the wall clock. Messages are written in the order received.
+value received, else the wall clock. In sim time each topic's messages are written in the
+order received, and before each ``/clock`` everything received since the last one: a
+subscription's callback only appends the bytes to that topic's inbox (``list.append``,
+no Python code per message), and the clock callback hands the inboxes to the bag stamped
+with the clock they arrived under. Messages of different topics with the same log time
+may thus be in another order than they came in (DDS gives no order between topics anyway).
 
 The bag is written by :class:`~rob1a_bringup.recording.bag_writer.BagWriter`: a killed
 recorder loses at most ``flush_period`` wall seconds; ``close()`` (also called by
@@ -257,8 +262,8 @@ class RecorderNode(Node):
         # running already) wait for it and take its time, so the bag starts at the first
         # clock, not at 0. Without a clock for PRE_CLOCK_WAIT wall seconds they go out at 0.
         self._clock_ns: int | None = None if self._sim_time else 0
-        self._pending: list[tuple[int, bytes]] = []
-        self._pending_since = 0.0
+        self._inbox: dict[int, list[bytes]] = {}  # channel -> bytes received since the last /clock
+        self._held_since: float | None = None      # when early messages were first seen waiting
         self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
         self._subscriptions_by_topic: dict[str, Any] = {}
         self._channel_of: dict[str, int] = {}
@@ -330,8 +335,8 @@ class RecorderNode(Node):
             # Every announced topic must have its first message in the bag (or held for the
             # first /clock): a subscription matched on this side may not be matched by the
             # publisher yet, and the sim re-sends tick 0 with its data until we answer.
-            received = self._bag.counts()
-            held = {channel for channel, _ in self._pending}
+            received = self.counts()
+            held = {channel for channel, items in self._inbox.items() if items}
             ready = (all(t in subs for t in wanted)
                      and all(sub.get_publisher_count() > 0 for sub in subs.values())
                      and all(received.get(t, 0) > 0 or self._channel_of.get(t) in held for t in wanted)
@@ -399,56 +404,57 @@ class RecorderNode(Node):
             self.get_logger().debug(f"recording {topic} ({msgtype})")
 
     def _callback(self, channel: int):
-        write = self._bag.write
         if self._sim_time:
-            def on_message(data: bytes) -> None:
-                now = self._clock_ns
-                if now is None:
-                    self._hold(channel, data)
-                else:
-                    write(channel, now, data)
-        else:
-            def on_message(data: bytes) -> None:
-                write(channel, time.time_ns(), data)
+            # The bytes wait in the topic's inbox for the next /clock (see the module doc):
+            # a builtin method as the callback, so a message costs no Python frame here.
+            return self._inbox.setdefault(channel, []).append
+        write = self._bag.write
+
+        def on_message(data: bytes) -> None:
+            write(channel, time.time_ns(), data)
         return on_message
 
     def _clock_callback(self, channel: int | None):
         write = self._bag.write
+        inbox = self._inbox.setdefault(channel, []) if channel is not None else []
 
         def on_clock(data: bytes) -> None:
             stamp = clock_stamp_ns(data)
-            if stamp is not None:
-                self._clock_ns = stamp
-                if self._pending:
-                    self._release_pending(stamp)
-            elif self._clock_ns is None:
-                self._hold(channel, data)
+            if stamp is None:  # not a readable clock: recorded like any other message
+                inbox.append(data)
                 return
+            # What came before this clock was received under the previous one (the very
+            # first messages, before any clock, take the first clock's time).
+            self._release_inbox(stamp if self._clock_ns is None else self._clock_ns)
+            self._clock_ns = stamp
             if channel is not None:
-                write(channel, self._clock_ns, data)
+                write(channel, stamp, data)
         return on_clock
 
-    def _hold(self, channel: int | None, data: bytes) -> None:
-        if channel is None:
-            return
-        if not self._pending:
-            self._pending_since = time.monotonic()
-        self._pending.append((channel, data))
-
-    def _release_pending(self, log_time_ns: int) -> None:
-        pending, self._pending = self._pending, []
-        for channel, data in pending:
-            self._bag.write(channel, log_time_ns, data)
+    def _release_inbox(self, log_time_ns: int) -> None:
+        """Hand every message waiting in the inboxes to the bag at ``log_time_ns``."""
+        rows = [(channel, log_time_ns, data, log_time_ns) for channel, items in self._inbox.items() for data in items]
+        if rows:
+            for items in self._inbox.values():
+                items.clear()  # the same lists: the subscriptions append to them
+            self._bag.write_rows(rows)
+        self._held_since = None
 
     def _on_flush_timer(self) -> None:
-        wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
-        # A lockstep participant knows a sim is coming (the run cannot start without its
-        # ack): it holds early messages for the first /clock however long that takes.
-        if self._pending and not self._participant and time.monotonic() - self._pending_since >= wait:
-            self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
-                                      "(record with use_sim_time:=false for wall-clock times)")
-            self._clock_ns = 0
-            self._release_pending(0)
+        if self._clock_ns is not None:
+            self._release_inbox(self._clock_ns)  # a flush must hold what was received
+        elif any(self._inbox.values()):
+            now = time.monotonic()
+            if self._held_since is None:
+                self._held_since = now
+            wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
+            # A lockstep participant knows a sim is coming (the run cannot start without its
+            # ack): it holds early messages for the first /clock however long that takes.
+            if not self._participant and now - self._held_since >= wait:
+                self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
+                                          "(record with use_sim_time:=false for wall-clock times)")
+                self._clock_ns = 0
+                self._release_inbox(0)
         self._bag.flush_if_due()
 
     # -- state and shutdown --------------------------------------------------------------
@@ -459,11 +465,15 @@ class RecorderNode(Node):
         return [t.name for t in self._bag.topics]
 
     def counts(self) -> dict[str, int]:
-        """Messages recorded so far, per topic."""
+        """Messages recorded so far, per topic (not those still waiting for a first /clock)."""
+        if self._clock_ns is not None:
+            self._release_inbox(self._clock_ns)
         return self._bag.counts()
 
     @property
     def message_count(self) -> int:
+        if self._clock_ns is not None:
+            self._release_inbox(self._clock_ns)
         return self._bag.message_count
 
     @property
@@ -486,8 +496,7 @@ class RecorderNode(Node):
         for sub in self._subscriptions_by_topic.values():
             self.destroy_subscription(sub)
         self._subscriptions_by_topic.clear()
-        if self._pending:
-            self._release_pending(self._clock_ns or 0)
+        self._release_inbox(self._clock_ns or 0)
         return self._bag.close()
 
     def destroy_node(self) -> None:

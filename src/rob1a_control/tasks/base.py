@@ -11,9 +11,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from enum import Enum
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
@@ -36,8 +35,7 @@ class TaskResult(Enum):
         return self is not TaskResult.RUNNING
 
 
-@dataclass(frozen=True)
-class TaskStep:
+class TaskStep(NamedTuple):
     """A task's answer to one observation."""
 
     command: WheelCommand

@@ -52,7 +52,7 @@ as wide as the corridor only when the robot faces back the way it came.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 from rob1a_control.controllers import Controller, ControllerSpec, make_controller
@@ -291,7 +291,7 @@ class WallFollow(Task):
                     sonars[name] = seen[1]
             elif not math.isnan(value):
                 self._seen[name] = (obs.time, value)
-        return replace(obs, sonars=sonars)
+        return obs._replace(sonars=sonars)
 
     def update(self, obs: Observation) -> TaskStep:
         obs = self._bridge_dropouts(obs)

@@ -137,10 +137,30 @@ class MessageTemplate:
                     continue
             groups.append((offset, fmt, 1))
         self._groups = tuple((offset, struct.Struct("<" + fmt), count) for offset, fmt, count in groups)
+        # For encode: the constant bytes before each group, then the tail. Joining them
+        # with the packed groups costs less than copying the message twice (patch).
+        pieces, start = [], 0
+        for offset, packer, count in self._groups:
+            pieces.append((self.base[start:offset], packer.pack, count))
+            start = offset + packer.size
+        self._pieces = tuple(pieces)
+        self._tail = self.base[start:]
+        if len(self._pieces) == 1:
+            self._single = (self._pieces[0][0], self._pieces[0][1], self._tail)
 
     def encode(self, values: Sequence[Any]) -> bytes:
         """The message with ``values`` (in the order of ``fields``) written in."""
-        return self.patch(self.base, values)
+        if len(self._pieces) == 1:
+            head, pack, tail = self._single
+            return head + pack(*values) + tail
+        parts = []
+        i = 0
+        for constant, pack, count in self._pieces:
+            parts.append(constant)
+            parts.append(pack(*values[i:i + count]))
+            i += count
+        parts.append(self._tail)
+        return b"".join(parts)
 
     def patch(self, data: bytes, values: Sequence[Any]) -> bytes:
         """``data`` (a message of this layout) with ``values`` written in."""
