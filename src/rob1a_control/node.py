@@ -23,6 +23,7 @@ them costs more than their delivery. The topics and types are the ordinary ones.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -177,7 +178,7 @@ class ControlNode(Node):
         for mount in robot.sonars:
             sub = self.create_subscription(
                 Range, source(topics.sonar(mount.name)),
-                lambda data, n=mount.name: self._on_sonar(n, data), qos.SENSOR, raw=True)
+                functools.partial(self._on_sonar, mount.name), qos.SENSOR, raw=True)
             self._input_subs.append(sub)
             inputs.append(sub.topic_name)
         self._sonar_topic = {m.name: s.topic_name for m, s in zip(robot.sonars, self._input_subs)}
@@ -217,11 +218,11 @@ class ControlNode(Node):
             self._ack_pub = self.create_publisher(Header, topics.LOCKSTEP_ACK, qos.LOCKSTEP)
             tick_topics = [topics.LOCKSTEP_TICK] + ([topics.FILTERS_TICK] if self.use_filtered else [])
             self._tick_sources: list[str] = []
-            for i, topic in enumerate(tick_topics):
-                sub = self.create_subscription(
-                    Header, topic, lambda data, i=i: self._on_tick(data, self._tick_sources[i]), qos.LOCKSTEP,
-                    raw=True)
-                self._tick_sources.append(sub.topic_name)
+            for topic in tick_topics:
+                resolved = self.resolve_topic_name(topic)
+                self.create_subscription(Header, topic, functools.partial(self._on_tick, resolved), qos.LOCKSTEP,
+                                         raw=True)
+                self._tick_sources.append(resolved)
             self._barrier = TickBarrier(sources=self._tick_sources, inputs=inputs)
         elif self.realtime:
             self._loop_timer = self.create_timer(wall_period, self._on_timer, clock=self._steady)
@@ -267,7 +268,7 @@ class ControlNode(Node):
             self._barrier.add_message(self._ticks_topic, stamp)
             self._run_complete_ticks()
 
-    def _on_tick(self, data: bytes, topic: str) -> None:
+    def _on_tick(self, topic: str, data: bytes) -> None:
         assert self._barrier is not None
         stamp, frame_id = decode_header(data)
         if self._barrier.is_stale(stamp):

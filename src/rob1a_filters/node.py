@@ -16,6 +16,7 @@ costs more than the delivery, is skipped. The topics and types are the ordinary 
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from typing import Any
@@ -108,7 +109,7 @@ class FilterNode(Node):
         self._raw_subscriptions = []
         for name in self._sonar_names:
             sub = self.create_subscription(
-                Range, topics.sonar(name), lambda data, n=name: self._on_sonar(n, data), qos.SENSOR, raw=True
+                Range, topics.sonar(name), functools.partial(self._on_sonar, name), qos.SENSOR, raw=True
             )
             self._sonar_raw[name] = sub.topic_name
             self._sonar_pub[name] = self.create_publisher(Range, topics.filtered(topics.sonar(name)), qos.SENSOR)
@@ -217,7 +218,8 @@ class FilterNode(Node):
         layout = self._range_layout.template_for(data)
         (reading,) = layout.decode(data)
         out = layout.patch(data, (float(sensor_filter.update(reading)),))  # the raw message, range filtered
-        self._report_bias(raw_topic, sensor_filter, "m")
+        if sensor_filter.bias_pending:
+            self._report_bias(raw_topic, sensor_filter, "m")
         self._emit(raw_topic, self._sonar_pub[name], self._sonar_out[name], out, stamp)
 
     def _on_heading(self, data: bytes) -> None:
@@ -231,7 +233,8 @@ class FilterNode(Node):
             out = layout.patch(data, quaternion_from_yaw(yaw_from_compass(value)))
         else:  # no usable heading: mark the orientation unknown (REP 145)
             out = self._unknown_orientation_layout.template_for(data).patch(data, (-1.0,))
-        self._report_bias(self._heading_raw, self._heading_filter, "deg")
+        if self._heading_filter.bias_pending:
+            self._report_bias(self._heading_raw, self._heading_filter, "deg")
         self._emit(self._heading_raw, self._heading_pub, self._heading_out, out, stamp)
 
     def _report_bias(self, topic: str, sensor_filter: SensorFilter, unit: str) -> None:

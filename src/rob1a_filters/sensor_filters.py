@@ -73,6 +73,11 @@ class SensorFilter:
         """True once every stage of the chain is warmed up."""
         return self.gate.warmed_up
 
+    @property
+    def bias_pending(self) -> bool:
+        """True while a bias stage has not been reported by :meth:`new_bias_estimates`."""
+        return len(self._reported) < len(self.chain.bias_estimators)
+
     def new_bias_estimates(self) -> list[BiasEstimator]:
         """Bias stages whose estimate became ready since the last call (each reported once)."""
         estimators = self.chain.bias_estimators

@@ -5,14 +5,17 @@ six ``struct.pack`` calls and a seek-back for the length, per message; at the st
 (every message of a fast lockstep run) that was a third of the recorder's cost. This
 subclass writes the same bytes (opcode, length, channel, sequence, log and publish
 times, data) with one ``pack`` and keeps the chunk builder's index and statistics exactly
-as the stock ``add_message`` does. It relies on mcap 1.6.0's private attributes (the
+as the stock ``add_message`` does; ``add_messages`` does the same for a batch, and each
+chunk's message index is written with one ``pack`` rather than two calls per message. It relies on mcap 1.6.0's private attributes (the
 version is pinned); ``test_recording_fast_mcap.py`` checks the files are byte-identical.
 """
 
 from __future__ import annotations
 
+import itertools
 import struct
 
+from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import Writer
 
@@ -21,6 +24,17 @@ __all__ = ["FastWriter"]
 _MESSAGE_OPCODE = 0x05
 _HEAD = struct.Struct("<BQHIQQ")   # opcode, record length, channel id, sequence, log time, publish time
 _FIELDS = 2 + 4 + 8 + 8
+
+
+class _FastMessageIndex(MessageIndex):
+    """A ``MessageIndex`` that writes its (time, offset) records with one ``pack``."""
+
+    def write(self, stream) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(struct.pack(f"<{2 * len(self.records)}Q", *itertools.chain.from_iterable(self.records)))
+        stream.finish_record()
 
 
 class FastWriter(Writer):
@@ -51,7 +65,7 @@ class FastWriter(Writer):
         buffer = builder.record_writer._buffer
         index = builder.message_indices.get(channel_id)
         if not index:
-            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            index = builder.message_indices[channel_id] = _FastMessageIndex(channel_id=channel_id, records=[])
         index.records.append((log_time, buffer.tell()))
         builder.num_messages += 1
         buffer.write(_HEAD.pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, sequence, log_time, publish_time))
@@ -60,8 +74,9 @@ class FastWriter(Writer):
             self._Writer__finalize_chunk()  # type: ignore[attr-defined]
 
     def add_messages(self, messages) -> None:
-        """``add_message`` for each ``(channel_id, log_time, data, publish_time)`` in order:
-        the same bytes, index and statistics, with the per-message work in one loop."""
+        """``add_message`` for each ``(channel_id, log_time, data, publish_time)`` in order
+        (sequence 0): the same bytes, index and statistics, each chunk's share written
+        with one ``join`` and its bookkeeping done a pass at a time."""
         builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
         if builder is None:
             for channel_id, log_time, data, publish_time in messages:
@@ -69,31 +84,46 @@ class FastWriter(Writer):
             return
         stats = self._Writer__statistics  # type: ignore[attr-defined]
         chunk_size = self._Writer__chunk_size  # type: ignore[attr-defined]
-        counts = stats.channel_message_counts
-        pack, head_len = _HEAD.pack, _HEAD.size
-        buffer = builder.record_writer._buffer
-        indices = builder.message_indices
-        for channel_id, log_time, data, publish_time in messages:
-            if stats.message_count == 0 or log_time < stats.message_start_time:
-                stats.message_start_time = log_time
-            if log_time > stats.message_end_time:
-                stats.message_end_time = log_time
-            counts[channel_id] += 1
-            stats.message_count += 1
-            if builder.num_messages == 0 or log_time < builder.message_start_time:
-                builder.message_start_time = log_time
-            if log_time > builder.message_end_time:
-                builder.message_end_time = log_time
-            index = indices.get(channel_id)
-            if not index:
-                index = indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
-            offset = buffer.tell()
-            index.records.append((log_time, offset))
-            builder.num_messages += 1
-            buffer.write(pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, 0, log_time, publish_time))
-            buffer.write(data)
-            if offset + head_len + len(data) > chunk_size:
+        pack, head = _HEAD.pack, _HEAD.size
+        total, i = len(messages), 0
+        while i < total:
+            buffer = builder.record_writer._buffer
+            # The stock writer closes the chunk right after the message that takes it past
+            # chunk_size: find that message first.
+            position = buffer.tell()
+            offsets = []
+            j = i
+            while j < total:
+                offsets.append(position)
+                position += head + len(messages[j][2])
+                j += 1
+                if position > chunk_size:
+                    break
+            part = messages[i:j] if i or j < total else messages
+            buffer.write(b"".join([piece for channel_id, log_time, data, publish_time in part for piece in
+                                   (pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, 0, log_time, publish_time),
+                                    data)]))
+            indices = builder.message_indices
+            counts = stats.channel_message_counts
+            for (channel_id, log_time, _, _), offset in zip(part, offsets):
+                index = indices.get(channel_id)
+                if not index:
+                    index = indices[channel_id] = _FastMessageIndex(channel_id=channel_id, records=[])
+                index.records.append((log_time, offset))
+                counts[channel_id] += 1
+            times = [row[1] for row in part]
+            first, last = min(times), max(times)
+            if stats.message_count == 0 or first < stats.message_start_time:
+                stats.message_start_time = first
+            if last > stats.message_end_time:
+                stats.message_end_time = last
+            stats.message_count += len(part)
+            if builder.num_messages == 0 or first < builder.message_start_time:
+                builder.message_start_time = first
+            if last > builder.message_end_time:
+                builder.message_end_time = last
+            builder.num_messages += len(part)
+            if position > chunk_size:
                 self._Writer__finalize_chunk()  # type: ignore[attr-defined]
                 builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
-                buffer = builder.record_writer._buffer
-                indices = builder.message_indices
+            i = j
