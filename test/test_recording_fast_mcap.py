@@ -58,3 +58,31 @@ def test_batches_write_the_bytes_of_one_message_at_a_time():
         stock = write(Writer, messages, chunk_size, sequences=False)   # the bag writer's sequence is 0
         for batches in (1, 7, 3000):
             assert write(FastWriter, messages, chunk_size, batches=batches) == stock
+
+
+def test_groups_of_one_log_time_write_the_bytes_of_one_message_at_a_time():
+    rng = random.Random(6)
+    ticks = []
+    for k in range(400):  # a tick: some channels with one or more messages, one log time
+        groups = [(ch, [bytes(rng.randrange(256) for _ in range(rng.randrange(0, 60)))
+                        for _ in range(rng.randrange(1, 3))]) for ch in range(3) if rng.random() < 0.7]
+        ticks.append((k * 50_000_000, groups))
+    flat = [(ch, t, data) for t, groups in ticks for ch, items in groups for data in items]
+    for chunk_size in (1 << 20, 4096, 100):
+        stream = io.BytesIO()
+        w = FastWriter(stream, chunk_size=chunk_size, compression=CompressionType.NONE)
+        w.start(profile="ros2", library="test")
+        schema = w.register_schema(name="std_msgs/msg/String", encoding="ros2msg", data=b"string data")
+        channels = [w.register_channel(topic=f"/t{i}", message_encoding="cdr", schema_id=schema) for i in range(3)]
+        for t, groups in ticks:
+            assert w.add_grouped(t, [(channels[ch], items) for ch, items in groups]) == sum(len(i) for _, i in groups)
+        w.finish()
+        stock = io.BytesIO()
+        s = Writer(stock, chunk_size=chunk_size, compression=CompressionType.NONE)
+        s.start(profile="ros2", library="test")
+        schema = s.register_schema(name="std_msgs/msg/String", encoding="ros2msg", data=b"string data")
+        channels = [s.register_channel(topic=f"/t{i}", message_encoding="cdr", schema_id=schema) for i in range(3)]
+        for ch, t, data in flat:
+            s.add_message(channel_id=channels[ch], log_time=t, data=data, publish_time=t, sequence=0)
+        s.finish()
+        assert stream.getvalue() == stock.getvalue()

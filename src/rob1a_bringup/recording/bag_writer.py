@@ -23,7 +23,7 @@ import time
 import weakref
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from mcap.writer import CompressionType
 
@@ -104,9 +104,6 @@ class BagWriter:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}
         self._by_id: dict[int, _Channel] = {}
-        self._start_ns: int | None = None
-        self._end_ns: int | None = None
-        self._message_count = 0
         self._queue: list[tuple[int, int, bytes, int]] = []
         self._unflushed = 0
         self._last_flush = clock()
@@ -164,6 +161,22 @@ class BagWriter:
         self._queue.extend(rows)
         self._after_queueing()
 
+    def write_grouped(self, log_time_ns: int, groups: Iterable[tuple[int, Sequence[bytes]]]) -> None:
+        """Messages received together, all logged at ``log_time_ns``: ``(channel id, the
+        channel's messages in order)`` pairs; what the recorder hands over at each /clock."""
+        if self.closed:
+            return
+        groups = [(channel_id, items) for channel_id, items in groups if items]
+        if not groups:
+            return
+        unknown = {channel_id for channel_id, _ in groups} - self._by_id.keys()
+        if unknown:
+            raise RecordingError(f"bag {self.path}: no channel {sorted(unknown)} (add_topic first)")
+        self._write_queued()  # what came before goes first
+        self._unflushed += self._writer.add_grouped(log_time_ns, groups)
+        if self._clock() - self._last_flush >= self.flush_period:
+            self.flush()
+
     def _after_queueing(self) -> None:
         if len(self._queue) >= _BATCH:
             self._write_queued()
@@ -179,34 +192,29 @@ class BagWriter:
         if unknown:
             raise RecordingError(f"bag {self.path}: no channel {sorted(unknown)} (add_topic first)")
         self._writer.add_messages(queue)
-        start, end = self._start_ns, self._end_ns
-        for channel_id, log_time_ns, _, _ in queue:
-            by_id[channel_id].record.message_count += 1
-            if start is None or log_time_ns < start:
-                start = log_time_ns
-            if end is None or log_time_ns > end:
-                end = log_time_ns
-        self._start_ns, self._end_ns = start, end
-        self._message_count += len(queue)
         self._unflushed += len(queue)
+
+    # Counts and times come from the MCAP writer's own statistics (what its summary says).
 
     @property
     def message_count(self) -> int:
         """Messages written so far."""
         self._write_queued()
-        return self._message_count
+        return self._writer.statistics.message_count
 
     @property
     def start_ns(self) -> int | None:
         """Log time (ns) of the earliest message written, None before the first."""
         self._write_queued()
-        return self._start_ns
+        stats = self._writer.statistics
+        return stats.message_start_time if stats.message_count else None
 
     @property
     def end_ns(self) -> int | None:
         """Log time (ns) of the latest message written, None before the first."""
         self._write_queued()
-        return self._end_ns
+        stats = self._writer.statistics
+        return stats.message_end_time if stats.message_count else None
 
     def add_metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """Write an MCAP metadata record now (kept by a killed bag)."""
@@ -241,12 +249,14 @@ class BagWriter:
     def topics(self) -> list[TopicRecord]:
         """The topics added so far, with their message counts."""
         self._write_queued()
+        counts = self._writer.statistics.channel_message_counts
+        for channel in self._channels.values():
+            channel.record.message_count = counts.get(channel.id, 0)
         return [c.record for c in self._channels.values()]
 
     def counts(self) -> dict[str, int]:
         """Messages written per topic."""
-        self._write_queued()
-        return {c.record.name: c.record.message_count for c in self._channels.values()}
+        return {record.name: record.message_count for record in self.topics}
 
     def information(self) -> dict[str, Any]:
         """The ``rosbag2_bagfile_information`` of what was written so far."""

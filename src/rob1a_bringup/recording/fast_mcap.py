@@ -127,3 +127,67 @@ class FastWriter(Writer):
                 self._Writer__finalize_chunk()  # type: ignore[attr-defined]
                 builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
             i = j
+
+    @property
+    def statistics(self):
+        """The statistics the summary will hold (message count and times, per channel counts)."""
+        return self._Writer__statistics  # type: ignore[attr-defined]
+
+    def add_grouped(self, log_time: int, groups) -> int:
+        """Messages that share one log (and publish) time, as ``(channel_id, [data, ...])``
+        pairs, written channel after channel in order; the bytes ``add_message`` would
+        write for each. Returns how many were written."""
+        builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
+        if builder is None:
+            count = 0
+            for channel_id, items in groups:
+                for data in items:
+                    super().add_message(channel_id, log_time, data, log_time, 0)
+                    count += 1
+            return count
+        stats = self._Writer__statistics  # type: ignore[attr-defined]
+        chunk_size = self._Writer__chunk_size  # type: ignore[attr-defined]
+        pack, head = _HEAD.pack, _HEAD.size
+        counts = stats.channel_message_counts
+        buffer = builder.record_writer._buffer
+        position = buffer.tell()
+        parts: list[bytes] = []
+        count = 0
+        for channel_id, items in groups:
+            for data in items:
+                if builder.num_messages == 0:  # a new chunk starts with this message
+                    builder.message_start_time = builder.message_end_time = log_time
+                index = builder.message_indices.get(channel_id)
+                if not index:
+                    index = builder.message_indices[channel_id] = _FastMessageIndex(channel_id=channel_id, records=[])
+                index.records.append((log_time, position))
+                parts.append(pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, 0, log_time, log_time))
+                parts.append(data)
+                position += head + len(data)
+                builder.num_messages += 1
+                counts[channel_id] += 1
+                count += 1
+                if position > chunk_size:  # the stock writer closes the chunk right after this one
+                    buffer.write(b"".join(parts))
+                    parts.clear()
+                    self._note_times(stats, builder, log_time)
+                    self._Writer__finalize_chunk()  # type: ignore[attr-defined]
+                    builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
+                    buffer = builder.record_writer._buffer
+                    position = buffer.tell()
+        if parts:
+            buffer.write(b"".join(parts))
+            self._note_times(stats, builder, log_time)
+        stats.message_count += count
+        return count
+
+    @staticmethod
+    def _note_times(stats, builder, log_time: int) -> None:
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        if log_time < builder.message_start_time:
+            builder.message_start_time = log_time
+        if log_time > builder.message_end_time:
+            builder.message_end_time = log_time

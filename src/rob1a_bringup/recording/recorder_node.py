@@ -433,11 +433,11 @@ class RecorderNode(Node):
 
     def _release_inbox(self, log_time_ns: int) -> None:
         """Hand every message waiting in the inboxes to the bag at ``log_time_ns``."""
-        rows = [(channel, log_time_ns, data, log_time_ns) for channel, items in self._inbox.items() for data in items]
-        if rows:
-            for items in self._inbox.values():
-                items.clear()  # the same lists: the subscriptions append to them
-            self._bag.write_rows(rows)
+        groups = [(channel, items[:]) for channel, items in self._inbox.items() if items]
+        if groups:
+            for channel, _ in groups:
+                self._inbox[channel].clear()  # the same lists: the subscriptions append to them
+            self._bag.write_grouped(log_time_ns, groups)
         self._held_since = None
 
     def _on_flush_timer(self) -> None:
