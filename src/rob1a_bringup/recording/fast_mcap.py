@@ -152,42 +152,51 @@ class FastWriter(Writer):
         buffer = builder.record_writer._buffer
         position = buffer.tell()
         parts: list[bytes] = []
-        count = 0
+        in_chunk = 0   # messages of this call in the current chunk
+        total = 0
         for channel_id, items in groups:
+            index = builder.message_indices.get(channel_id)
+            if not index:
+                index = builder.message_indices[channel_id] = _FastMessageIndex(channel_id=channel_id, records=[])
+            records = index.records
             for data in items:
-                if builder.num_messages == 0:  # a new chunk starts with this message
-                    builder.message_start_time = builder.message_end_time = log_time
-                index = builder.message_indices.get(channel_id)
-                if not index:
-                    index = builder.message_indices[channel_id] = _FastMessageIndex(channel_id=channel_id, records=[])
-                index.records.append((log_time, position))
-                parts.append(pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, 0, log_time, log_time))
-                parts.append(data)
-                position += head + len(data)
-                builder.num_messages += 1
-                counts[channel_id] += 1
-                count += 1
+                size = len(data)
+                if records is None:  # the first of this channel's messages in a new chunk
+                    index = builder.message_indices[channel_id] = _FastMessageIndex(channel_id=channel_id,
+                                                                                     records=[])
+                    records = index.records
+                records.append((log_time, position))
+                parts += (pack(_MESSAGE_OPCODE, _FIELDS + size, channel_id, 0, log_time, log_time), data)
+                position += head + size
+                in_chunk += 1
                 if position > chunk_size:  # the stock writer closes the chunk right after this one
                     buffer.write(b"".join(parts))
                     parts.clear()
-                    self._note_times(stats, builder, log_time)
+                    self._close_part(stats, builder, log_time, in_chunk)
+                    total += in_chunk
+                    in_chunk = 0
                     self._Writer__finalize_chunk()  # type: ignore[attr-defined]
                     builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
                     buffer = builder.record_writer._buffer
                     position = buffer.tell()
-        if parts:
+                    records = None
+            counts[channel_id] += len(items)
+        if in_chunk:
             buffer.write(b"".join(parts))
-            self._note_times(stats, builder, log_time)
-        stats.message_count += count
-        return count
+            self._close_part(stats, builder, log_time, in_chunk)
+            total += in_chunk
+        return total
 
     @staticmethod
-    def _note_times(stats, builder, log_time: int) -> None:
+    def _close_part(stats, builder, log_time: int, count: int) -> None:
+        """Times and counts of ``count`` messages at ``log_time`` just written into the chunk."""
         if stats.message_count == 0 or log_time < stats.message_start_time:
             stats.message_start_time = log_time
         if log_time > stats.message_end_time:
             stats.message_end_time = log_time
-        if log_time < builder.message_start_time:
+        stats.message_count += count
+        if builder.num_messages == 0 or log_time < builder.message_start_time:
             builder.message_start_time = log_time
         if log_time > builder.message_end_time:
             builder.message_end_time = log_time
+        builder.num_messages += count

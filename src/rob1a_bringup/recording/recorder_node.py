@@ -415,20 +415,19 @@ class RecorderNode(Node):
         return on_message
 
     def _clock_callback(self, channel: int | None):
-        write = self._bag.write
-        inbox = self._inbox.setdefault(channel, []) if channel is not None else []
+        inbox = self._inbox.setdefault(channel, []) if channel is not None else None
 
         def on_clock(data: bytes) -> None:
             stamp = clock_stamp_ns(data)
-            if stamp is None:  # not a readable clock: recorded like any other message
+            if stamp is not None:
+                # What came before this clock was received under the previous one (the very
+                # first messages, before any clock, take the first clock's time).
+                self._release_inbox(stamp if self._clock_ns is None else self._clock_ns)
+                self._clock_ns = stamp
+            # The clock message itself waits in its inbox like the rest, and goes out with
+            # what arrives under it (its log time is its own time).
+            if inbox is not None:
                 inbox.append(data)
-                return
-            # What came before this clock was received under the previous one (the very
-            # first messages, before any clock, take the first clock's time).
-            self._release_inbox(stamp if self._clock_ns is None else self._clock_ns)
-            self._clock_ns = stamp
-            if channel is not None:
-                write(channel, stamp, data)
         return on_clock
 
     def _release_inbox(self, log_time_ns: int) -> None:
