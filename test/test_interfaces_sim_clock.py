@@ -34,6 +34,11 @@ def test_the_nodes_clock_reads_clock_as_bytes(ros_context):
         for ns in (1_250_000_000, 7_000_000_050):
             assert spin_until(executor, lambda: (_publish_clock(publisher, ns),
                                                  node.get_clock().now().nanoseconds == ns)[1], timeout=5.0)
+        # A clock attached to the node's time source later starts from the latest /clock.
+        from rclpy.clock import ROSClock
+        late = ROSClock()
+        node._time_source.attach_clock(late)
+        assert late.now().nanoseconds == 7_000_000_050
         # use_sim_time off: the wall clock; on again: a raw subscription again, sim time again.
         node.set_parameters([Parameter("use_sim_time", value=False)])
         assert not [s for s in node.subscriptions if s.topic_name == CLOCK_TOPIC]

@@ -65,14 +65,24 @@ def format_manifest(index: int, topics: Iterable[str]) -> str:
 
 def parse_manifest(text: str) -> TickManifest:
     """Inverse of :func:`format_manifest`; raises :class:`ProtocolError` on malformed text."""
-    parts = text.split()
-    if not parts:
+    head, _, rest = text.strip().partition(" ")
+    if not head:
         raise ProtocolError("empty tick manifest")
     try:
-        index = int(parts[0])
+        index = int(head)
     except ValueError:
-        raise ProtocolError(f"tick manifest must start with the tick index, got {parts[0]!r}") from None
-    return TickManifest(index=index, topics=tuple(parts[1:]))
+        raise ProtocolError(f"tick manifest must start with the tick index, got {head!r}") from None
+    # The topic list repeats from tick to tick: the same tuple for the same text (which
+    # also lets TickBarrier.add_tick reuse its work on it).
+    topics = _TOPIC_LISTS.get(rest)
+    if topics is None:
+        topics = tuple(rest.split())
+        if len(_TOPIC_LISTS) < 256:
+            _TOPIC_LISTS[rest] = topics
+    return TickManifest(index=index, topics=topics)
+
+
+_TOPIC_LISTS: dict[str, tuple[str, ...]] = {}
 
 
 def format_ack(participant: str, commands_sent: int) -> str:
@@ -113,6 +123,7 @@ class TickBarrier:
         self._announced: dict[int, dict[str, frozenset[str]]] = {}
         self._received: dict[int, set[str]] = {}
         self._last_completed: int | None = None
+        self._needed: dict[tuple[str, ...], frozenset[str]] = {}  # announced topics -> those that are inputs
 
     @property
     def last_completed(self) -> int | None:
@@ -127,10 +138,16 @@ class TickBarrier:
         """Record that ``source`` announced tick ``stamp_ns`` with these topics."""
         if source not in self._sources or self.is_stale(stamp_ns):
             return
+        key = topics if isinstance(topics, tuple) else tuple(topics)
+        needed = self._needed.get(key)
+        if needed is None:
+            needed = self._inputs.intersection(key)
+            if len(self._needed) < 256:
+                self._needed[key] = needed
         announced = self._announced.get(stamp_ns)
         if announced is None:
             announced = self._announced[stamp_ns] = {}
-        announced[source] = self._inputs.intersection(topics)
+        announced[source] = needed
 
     def add_message(self, topic: str, stamp_ns: int) -> None:
         """Record a data message on an input topic."""
@@ -146,8 +163,9 @@ class TickBarrier:
         """Return the stamp of the oldest complete tick (once) and forget older state."""
         # Called after every message: the usual answer (nothing yet) must be cheap.
         announced = self._announced
-        stamps = sorted(announced) if len(announced) > 1 else list(announced)
-        for stamp in stamps:
+        if not announced:
+            return None
+        for stamp in (sorted(announced) if len(announced) > 1 else tuple(announced)):
             by_source = announced[stamp]
             if len(by_source) < self._source_count:
                 continue

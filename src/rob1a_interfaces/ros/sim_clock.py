@@ -9,14 +9,16 @@ read the time from them; the node's clock, its jump callbacks and the ``use_sim_
 parameter behave as before (turning it off and on again still works).
 
 It reaches into rclpy's ``TimeSource`` (``_clock_sub``, ``_subscribe_to_clock_topic``,
-``_associated_clocks``, ``_last_time_set``), which the pinned rclpy 7.1.6 has; with any
-other shape it leaves the typed subscription alone, and ``test_interfaces_sim_clock.py``
-says so by failing.
+``_associated_clocks``, ``_last_time_set``, ``attach_clock``) and sets the clocks' time
+through their handles, as the pinned rclpy 7.1.6 does inside; with any other shape it
+leaves the typed subscription alone, and ``test_interfaces_sim_clock.py`` says so by
+failing.
 """
 
 from __future__ import annotations
 
 from rclpy.clock_type import ClockType
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
@@ -29,7 +31,7 @@ __all__ = ["CLOCK_TOPIC", "take_clock_raw"]
 CLOCK_TOPIC = "/clock"
 # What rclpy's TimeSource subscribes with (rclpy/time_source.py).
 _CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-_SHAPE = ("_clock_sub", "_associated_clocks", "_last_time_set", "_subscribe_to_clock_topic")
+_SHAPE = ("_clock_sub", "_associated_clocks", "_last_time_set", "_subscribe_to_clock_topic", "attach_clock")
 
 
 def take_clock_raw(node: Node) -> bool:
@@ -41,12 +43,23 @@ def take_clock_raw(node: Node) -> bool:
     if source is None or not all(hasattr(source, name) for name in _SHAPE):
         return False
 
+    latest = [0]
+
     def on_clock(data: bytes) -> None:
-        # What TimeSource.clock_callback does, from the bytes' leading stamp.
-        now = Time(nanoseconds=header_stamp_ns(data), clock_type=ClockType.ROS_TIME)
-        source._last_time_set = now
+        # What TimeSource.clock_callback does, from the bytes' leading stamp, one level
+        # down: the clocks' handles take the C time point (no rclpy Time per tick).
+        ns = latest[0] = header_stamp_ns(data)
+        point = _rclpy.rcl_time_point_t(ns, ClockType.ROS_TIME)
         for clock in source._associated_clocks:
-            clock.set_ros_time_override(now)
+            with clock.handle:
+                clock.handle.set_ros_time_override(point)
+
+    attach = source.attach_clock
+
+    def attach_clock(clock) -> None:
+        # A clock attached later starts from the latest time, as with rclpy's own callback.
+        source._last_time_set = Time(nanoseconds=latest[0], clock_type=ClockType.ROS_TIME)
+        attach(clock)
 
     def subscribe() -> None:
         if source._clock_sub is None:
@@ -54,6 +67,7 @@ def take_clock_raw(node: Node) -> bool:
 
     # The ros_time_is_active setter calls this whenever use_sim_time turns on.
     source._subscribe_to_clock_topic = subscribe
+    source.attach_clock = attach_clock
     if source._clock_sub is not None:  # use_sim_time was already on: swap the subscription
         node.destroy_subscription(source._clock_sub)
         source._clock_sub = None
