@@ -149,6 +149,7 @@ class ControlNode(Node):
         self.period = p["period"] or scenario.period
         self._period_ns = round(self.period * NS_PER_S)
         self.participant: str = p["participant"]
+        self._ack_prefix = format_ack(self.participant, 0)[:-1]  # "<participant> ", checked once
         self.lockstep: bool = p["lockstep"]
         self.use_filtered: bool = p["use_filtered"]
         self.realtime: bool = p["mode"] == "realtime"
@@ -199,6 +200,7 @@ class ControlNode(Node):
         self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
         self.commands_sent = 0
         self.iterations = 0
+        self._check_inputs_at = max(1, round(2.0 / self.period))  # iterations: two seconds in
         self.result_json: str | None = None
         self.last_step: RunnerStep | None = None
         self._last_state = ""
@@ -321,7 +323,7 @@ class ControlNode(Node):
         self._run_complete_ticks()
 
     def _acknowledge(self, stamp: int) -> None:
-        self._last_ack = encode_header(stamp, format_ack(self.participant, self.commands_sent))
+        self._last_ack = encode_header(stamp, f"{self._ack_prefix}{self.commands_sent}")
         self._ack_pub.publish(self._last_ack)
 
     def _on_timer(self) -> None:
@@ -349,7 +351,7 @@ class ControlNode(Node):
         self.iterations += 1
         if obs is not None:
             self._report(step)
-        if self.iterations == max(1, round(2.0 / self.period)):
+        if self.iterations == self._check_inputs_at:
             self._warn_missing_inputs()
 
     def _warn_missing_inputs(self) -> None:

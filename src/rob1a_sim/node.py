@@ -93,6 +93,7 @@ class SimNode(Node):
         self._lockstep = p["lockstep"]
         self._participants = tuple(p["lockstep_participants"])
         self._start_participants = tuple(n for n in p["lockstep_start_participants"] if n)
+        self._first_tick_participants = self._participants + self._start_participants
         self._resend_after = p["lockstep_resend"]
         self._cmd_timeout_ns = round(p["cmd_timeout"] * NS_PER_S)
         self._duration_ns = round(p["duration"] * NS_PER_S)
@@ -193,7 +194,7 @@ class SimNode(Node):
         except ProtocolError as exc:
             self._warn_once("bad-ack", f"ignored malformed lockstep ack: {exc}")
             return
-        if ack.participant not in self._participants and ack.participant not in self._start_participants:
+        if ack.participant not in self._first_tick_participants:
             self._warn_once(f"who-{ack.participant}", f"ignored ack from unknown participant {ack.participant!r}")
             return
         self._acks[ack.participant] = (stamp, ack.commands_sent)
@@ -206,7 +207,7 @@ class SimNode(Node):
         """True when every participant acknowledged the current tick and its commands arrived."""
         now = self.sim.time_ns
         expected = 0
-        names = self._participants + self._start_participants if now == 0 else self._participants
+        names = self._first_tick_participants if now == 0 else self._participants
         for name in names:
             ack = self._acks.get(name)
             if ack is None or ack[0] != now:
