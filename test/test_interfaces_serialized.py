@@ -187,3 +187,9 @@ def test_learned_layout_keeps_a_bounded_number_of_layouts():
         names = ["x" * (n + 1), "right"]
         assert layout.decode(_joint_state(names, [0, n])) == (float(n),)
     assert layout.learnt == 3
+
+
+def test_learned_layout_refuses_bytes_that_are_not_the_type():
+    layout = LearnedLayout(JointState, _by_name, varying=_numbers)
+    answer = layout.decode(b"\x00\x01\x00\x00\x05")
+    assert isinstance(answer, str) and "not a JointState" in answer and layout.learnt == 0

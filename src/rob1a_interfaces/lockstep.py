@@ -65,9 +65,10 @@ def format_manifest(index: int, topics: Iterable[str]) -> str:
 
 def parse_manifest(text: str) -> TickManifest:
     """Inverse of :func:`format_manifest`; raises :class:`ProtocolError` on malformed text."""
-    head, _, rest = text.strip().partition(" ")
-    if not head:
+    parts = text.split(None, 1)
+    if not parts:
         raise ProtocolError("empty tick manifest")
+    head, rest = parts[0], parts[1] if len(parts) > 1 else ""
     try:
         index = int(head)
     except ValueError:

@@ -153,14 +153,6 @@ class BagWriter:
         self._queue.append((channel_id, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns))
         self._after_queueing()
 
-    def write_rows(self, rows: Iterable[tuple[int, int, bytes, int]]) -> None:
-        """:meth:`write` for many messages at once, as ``(channel id, log time, data,
-        publish time)`` rows in order."""
-        if self.closed:
-            return
-        self._queue.extend(rows)
-        self._after_queueing()
-
     def write_grouped(self, log_time_ns: int, groups: Iterable[tuple[int, Sequence[bytes]]]) -> None:
         """Messages received together, all logged at ``log_time_ns``: ``(channel id, the
         channel's messages in order)`` pairs; what the recorder hands over at each /clock."""

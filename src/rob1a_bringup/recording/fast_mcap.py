@@ -5,8 +5,10 @@ six ``struct.pack`` calls and a seek-back for the length, per message; at the st
 (every message of a fast lockstep run) that was a third of the recorder's cost. This
 subclass writes the same bytes (opcode, length, channel, sequence, log and publish
 times, data) with one ``pack`` and keeps the chunk builder's index and statistics exactly
-as the stock ``add_message`` does; ``add_messages`` does the same for a batch, and each
-chunk's message index is written with one ``pack`` rather than two calls per message. It relies on mcap 1.6.0's private attributes (the
+as the stock ``add_message`` does. ``add_messages`` does the same for a batch (the bag
+writer's queue) and ``add_grouped`` for messages of one log time (what the recorder hands
+over at each ``/clock``); each chunk's message index is written with one ``pack`` rather
+than two calls per message. It relies on mcap 1.6.0's private attributes (the
 version is pinned); ``test_recording_fast_mcap.py`` checks the files are byte-identical.
 """
 

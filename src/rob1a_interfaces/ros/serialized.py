@@ -248,7 +248,10 @@ class LearnedLayout:
     def _learn(self, data: bytes) -> tuple[Any, ...] | str:
         from rclpy.serialization import deserialize_message
 
-        message = deserialize_message(data, self.message_type)
+        try:
+            message = deserialize_message(data, self.message_type)
+        except Exception as exc:  # not this type's CDR: say so, learn nothing
+            return f"{len(data)} bytes that are not a {self.message_type.__name__} ({exc})"
         fields = self._fields_for(message)
         reader: MessageTemplate | str = fields if isinstance(fields, str) else MessageTemplate(message, fields)
         varying = MessageTemplate(message, ["header.stamp.sec", "header.stamp.nanosec", *self._varying(message)])
