@@ -11,6 +11,7 @@ Each run gets its own ROS domain id and localhost-only discovery, so parallel ru
 
 from __future__ import annotations
 
+import gc
 import os
 import random
 import signal
@@ -147,6 +148,9 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 executor.add_node(instance)
         last_status = 0.0
         spin_once = executor.spin_once
+        # Everything built so far lives as long as the run: keep it out of the garbage
+        # collector's scans (as each node process does, rob1a_interfaces.ros.entry).
+        gc.freeze()
         while True:
             # One callback per spin_once: the checks below every SPIN_BATCH callbacks (a
             # few ms of a fast run) rather than after each, which would cost as much as a
@@ -187,6 +191,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     except _NodeRefused as exc:
         outcome_result, reason, problem = "refused", str(exc), str(exc)
     finally:
+        gc.unfreeze()  # the run's objects can be collected again once it is over
         signal.signal(signal.SIGTERM, previous_term)
         _stop_children(children)
         if recorder is not None:

@@ -107,6 +107,7 @@ class Simulation:
         self._sonar_every = [self._ticks_per(f"sonar {s.name} period", s.period) for s in self._sonars]
         # Usually every sonar has the same period: then one modulo tells which are fresh.
         self._common_sonar_every = self._sonar_every[0] if len(set(self._sonar_every)) == 1 else 0
+        self._ticks_per_radian = robot.wheels.ticks_per_rev / math.tau
         compass = robot.compass
         self._compass_every = self._ticks_per("compass period", compass.period) if compass else 0
 
@@ -332,14 +333,15 @@ class Simulation:
         position = _cp.cpBodyGetPosition(self._cp_body)
         pose = Pose2D(position.x, position.y, wrap_pi(_cp.cpBodyGetAngle(self._cp_body)))
         fresh_names: tuple[str, ...] = ()
-        if self._common_sonar_every:
-            fresh = [tick % self._common_sonar_every == 0] * len(self._sonar_every)
+        if self._common_sonar_every:  # every sonar at one rate (the usual case): all or none
+            fresh = None if tick % self._common_sonar_every else True
         else:
             fresh = [tick % every == 0 for every in self._sonar_every]
-        if any(fresh):
+            fresh = None if not any(fresh) else (True if all(fresh) else fresh)
+        if fresh is not None:
             noisy = self._sonar_noise.apply(self._cones.ranges(pose.x, pose.y, pose.yaw).tolist())
             names = self._cones.names
-            if all(fresh):
+            if fresh is True:
                 self._sonar_values = dict(zip(names, noisy))
                 fresh_names = names
             else:
@@ -353,20 +355,15 @@ class Simulation:
         if self._compass_noise is not None and tick % self._compass_every == 0:
             self._heading_value = self._compass_noise.apply(pose.heading_deg)
             heading_fresh = True
-        scale = self.robot.wheels.ticks_per_rev / math.tau
+        scale = self._ticks_per_radian
         left_angle, right_angle = self._wheel_angle
+        # Positional: tick, time_ns, sonar_ranges, fresh_sonars, heading_deg, heading_fresh,
+        # ticks, pose, wheel_speeds, in_contact, collisions (the TickReadings order).
         return TickReadings(
-            tick=tick,
-            time_ns=tick * self._tick_ns,
-            sonar_ranges=self._sonar_values,
-            fresh_sonars=fresh_names,
-            heading_deg=self._heading_value,
-            heading_fresh=heading_fresh,
-            ticks=(math.floor(left_angle * scale + 1e-9), math.floor(right_angle * scale + 1e-9)),
-            pose=pose,
-            wheel_speeds=(self._wheel_cmd[0] * self.battery, self._wheel_cmd[1] * self.battery),
-            in_contact=self._contacts > 0,
-            collisions=self.collisions,
+            tick, tick * self._tick_ns, self._sonar_values, fresh_names, self._heading_value, heading_fresh,
+            (math.floor(left_angle * scale + 1e-9), math.floor(right_angle * scale + 1e-9)), pose,
+            (self._wheel_cmd[0] * self.battery, self._wheel_cmd[1] * self.battery), self._contacts > 0,
+            self.collisions,
         )
 
     def true_sonar_ranges(self) -> dict[str, float]:
