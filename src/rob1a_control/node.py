@@ -244,8 +244,8 @@ class ControlNode(Node):
             self._sonar_stamp[name] = stamp
             self._sonars[name] = self._range_layout.decode(data)[0]
         if self._barrier is not None:
-            self._barrier.add_message(self._sonar_topic[name], stamp)
-            self._run_complete_ticks()
+            if self._barrier.add_message(self._sonar_topic[name], stamp):  # its tick is announced: maybe complete
+                self._run_complete_ticks()
 
     def _on_heading(self, data: bytes) -> None:
         stamp = header_stamp_ns(data)
@@ -253,8 +253,8 @@ class ControlNode(Node):
             self._heading_stamp = stamp
             self._heading = compass_from_quaternion(*self._orientation_layout.decode(data))
         if self._barrier is not None:
-            self._barrier.add_message(self._heading_topic, stamp)
-            self._run_complete_ticks()
+            if self._barrier.add_message(self._heading_topic, stamp):  # its tick is announced: maybe complete
+                self._run_complete_ticks()
 
     def _on_ticks(self, data: bytes) -> None:
         stamp = header_stamp_ns(data)
@@ -267,8 +267,8 @@ class ControlNode(Node):
             self._ticks_stamp = stamp
             self._ticks = (round(left), round(right))
         if self._barrier is not None:
-            self._barrier.add_message(self._ticks_topic, stamp)
-            self._run_complete_ticks()
+            if self._barrier.add_message(self._ticks_topic, stamp):  # its tick is announced: maybe complete
+                self._run_complete_ticks()
 
     def _on_tick(self, topic: str, data: bytes) -> None:
         assert self._barrier is not None
@@ -282,8 +282,8 @@ class ControlNode(Node):
         except ProtocolError as exc:
             self.get_logger().warning(f"ignored malformed tick on {topic}: {exc}", throttle_duration_sec=5.0)
             return
-        self._barrier.add_tick(topic, stamp, manifest.topics)
-        self._run_complete_ticks()
+        if self._barrier.add_tick(topic, stamp, manifest.topics):
+            self._run_complete_ticks()
 
     # --- the loop ----------------------------------------------------------------------
     def _run_complete_ticks(self) -> None:

@@ -251,7 +251,7 @@ class FilterNode(Node):
         if self._barrier is None:
             publisher.publish(out)
             return
-        self._barrier.add_message(raw_topic, stamp)
+        announced = self._barrier.add_message(raw_topic, stamp)
         if self._barrier.is_stale(stamp):  # not announced for a tick that already completed
             publisher.publish(out)
             return
@@ -262,7 +262,8 @@ class FilterNode(Node):
                 "(start this node with -p lockstep:=false otherwise)",
                 throttle_duration_sec=10.0,
             )
-        self._complete_ticks()
+        if announced:  # the tick came first: this message may complete it
+            self._complete_ticks()
 
     # ------------------------------------------------------------------ lockstep
 
@@ -279,8 +280,8 @@ class FilterNode(Node):
                 self._republish_last()
             return
         self._tick_stamps[stamp] = manifest.index
-        self._barrier.add_tick(self._tick_source, stamp, manifest.topics)
-        self._complete_ticks()
+        if self._barrier.add_tick(self._tick_source, stamp, manifest.topics):
+            self._complete_ticks()
 
     def _complete_ticks(self) -> None:
         assert self._barrier is not None

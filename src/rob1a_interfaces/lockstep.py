@@ -135,10 +135,11 @@ class TickBarrier:
         """True for a stamp at or before the last completed tick (a duplicate or late message)."""
         return self._last_completed is not None and stamp_ns <= self._last_completed
 
-    def add_tick(self, source: str, stamp_ns: int, topics: Iterable[str]) -> None:
-        """Record that ``source`` announced tick ``stamp_ns`` with these topics."""
+    def add_tick(self, source: str, stamp_ns: int, topics: Iterable[str]) -> bool:
+        """Record that ``source`` announced tick ``stamp_ns`` with these topics. True when
+        every source has announced it now: only then can :meth:`pop_complete` find it."""
         if source not in self._sources or self.is_stale(stamp_ns):
-            return
+            return False
         key = topics if isinstance(topics, tuple) else tuple(topics)
         needed = self._needed.get(key)
         if needed is None:
@@ -149,16 +150,19 @@ class TickBarrier:
         if announced is None:
             announced = self._announced[stamp_ns] = {}
         announced[source] = needed
+        return len(announced) == self._source_count
 
-    def add_message(self, topic: str, stamp_ns: int) -> None:
-        """Record a data message on an input topic."""
+    def add_message(self, topic: str, stamp_ns: int) -> bool:
+        """Record a data message on an input topic. True when every source has announced
+        its tick already (so the message may complete it), as for :meth:`add_tick`."""
         if topic not in self._inputs or self.is_stale(stamp_ns):
-            return
+            return False
         received = self._received.get(stamp_ns)
         if received is None:
             self._received[stamp_ns] = {topic}
         else:
             received.add(topic)
+        return len(self._announced.get(stamp_ns, _NOTHING)) == self._source_count
 
     def pop_complete(self) -> int | None:
         """Return the stamp of the oldest complete tick (once) and forget older state."""

@@ -24,6 +24,7 @@ the tests compare each against ``serialize_message`` / ``deserialize_message``.
 
 from __future__ import annotations
 
+import operator
 import struct
 from typing import Any, Iterable, Sequence
 
@@ -137,30 +138,30 @@ class MessageTemplate:
                     continue
             groups.append((offset, fmt, 1))
         self._groups = tuple((offset, struct.Struct("<" + fmt), count) for offset, fmt, count in groups)
-        # For encode: the constant bytes before each group, then the tail. Joining them
-        # with the packed groups costs less than copying the message twice (patch).
-        pieces, start = [], 0
+        # For encode: one Struct for the whole message, the constant bytes between the
+        # fields as fixed-length byte strings, and the arguments picked in order from the
+        # values followed by those constants: three C calls, whatever the layout.
+        fmt, constants, order, start, value = "<", [], [], 0, 0
         for offset, packer, count in self._groups:
-            pieces.append((self.base[start:offset], packer.pack, count))
+            if offset > start:
+                fmt += f"{offset - start}s"
+                order.append(len(self.fields) + len(constants))
+                constants.append(self.base[start:offset])
+            fmt += packer.format.lstrip("<")
+            order.extend(range(value, value + count))
+            value += count
             start = offset + packer.size
-        self._pieces = tuple(pieces)
-        self._tail = self.base[start:]
-        if len(self._pieces) == 1:
-            self._single = (self._pieces[0][0], self._pieces[0][1], self._tail)
+        if start < len(self.base):
+            fmt += f"{len(self.base) - start}s"
+            order.append(len(self.fields) + len(constants))
+            constants.append(self.base[start:])
+        self._whole = struct.Struct(fmt)
+        self._constants = tuple(constants)
+        self._arguments = operator.itemgetter(*order)
 
     def encode(self, values: Sequence[Any]) -> bytes:
         """The message with ``values`` (in the order of ``fields``) written in."""
-        if len(self._pieces) == 1:
-            head, pack, tail = self._single
-            return head + pack(*values) + tail
-        parts = []
-        i = 0
-        for constant, pack, count in self._pieces:
-            parts.append(constant)
-            parts.append(pack(*values[i:i + count]))
-            i += count
-        parts.append(self._tail)
-        return b"".join(parts)
+        return self._whole.pack(*self._arguments(tuple(values) + self._constants))
 
     def patch(self, data: bytes, values: Sequence[Any]) -> bytes:
         """``data`` (a message of this layout) with ``values`` written in."""
