@@ -300,8 +300,7 @@ class SimNode(Node):
             pub.publish(data)
         self._last_messages = out
         self._published_at = time.monotonic()
-        if r.time_ns - self._last_status_ns >= NS_PER_S or r.collisions != self._last_collisions:
-            self._publish_status(r)
+        self._publish_status(r)
         if self.sim.marks.waypoints and (r.tick == 0 or self.sim.has_mark_events):
             self._publish_marks()
 

@@ -155,7 +155,8 @@ class BagWriter:
 
     def write_grouped(self, log_time_ns: int, groups: Iterable[tuple[int, Sequence[bytes]]]) -> None:
         """Messages received together, all logged at ``log_time_ns``: ``(channel id, the
-        channel's messages in order)`` pairs; what the recorder hands over at each /clock."""
+        channel's messages in order)`` pairs; what the recorder hands over at each /clock.
+        They are in the chunk when this returns (the lists may be reused then)."""
         if self.closed:
             return
         groups = [(channel_id, items) for channel_id, items in groups if items]

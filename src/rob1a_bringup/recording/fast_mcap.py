@@ -114,17 +114,7 @@ class FastWriter(Writer):
                 index.records.append((log_time, offset))
                 counts[channel_id] += 1
             times = [row[1] for row in part]
-            first, last = min(times), max(times)
-            if stats.message_count == 0 or first < stats.message_start_time:
-                stats.message_start_time = first
-            if last > stats.message_end_time:
-                stats.message_end_time = last
-            stats.message_count += len(part)
-            if builder.num_messages == 0 or first < builder.message_start_time:
-                builder.message_start_time = first
-            if last > builder.message_end_time:
-                builder.message_end_time = last
-            builder.num_messages += len(part)
+            self._close_part(stats, builder, min(times), max(times), len(part))
             if position > chunk_size:
                 self._Writer__finalize_chunk()  # type: ignore[attr-defined]
                 builder = self._Writer__chunk_builder  # type: ignore[attr-defined]
@@ -174,7 +164,7 @@ class FastWriter(Writer):
                 if position > chunk_size:  # the stock writer closes the chunk right after this one
                     buffer.write(b"".join(parts))
                     parts.clear()
-                    self._close_part(stats, builder, log_time, in_chunk)
+                    self._close_part(stats, builder, log_time, log_time, in_chunk)
                     total += in_chunk
                     in_chunk = 0
                     self._Writer__finalize_chunk()  # type: ignore[attr-defined]
@@ -185,20 +175,21 @@ class FastWriter(Writer):
             counts[channel_id] += len(items)
         if in_chunk:
             buffer.write(b"".join(parts))
-            self._close_part(stats, builder, log_time, in_chunk)
+            self._close_part(stats, builder, log_time, log_time, in_chunk)
             total += in_chunk
         return total
 
     @staticmethod
-    def _close_part(stats, builder, log_time: int, count: int) -> None:
-        """Times and counts of ``count`` messages at ``log_time`` just written into the chunk."""
-        if stats.message_count == 0 or log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
+    def _close_part(stats, builder, first: int, last: int, count: int) -> None:
+        """The file's and the chunk's times and counts after ``count`` messages logged
+        from ``first`` to ``last`` went into the chunk (as ``add_message`` keeps them)."""
+        if stats.message_count == 0 or first < stats.message_start_time:
+            stats.message_start_time = first
+        if last > stats.message_end_time:
+            stats.message_end_time = last
         stats.message_count += count
-        if builder.num_messages == 0 or log_time < builder.message_start_time:
-            builder.message_start_time = log_time
-        if log_time > builder.message_end_time:
-            builder.message_end_time = log_time
+        if builder.num_messages == 0 or first < builder.message_start_time:
+            builder.message_start_time = first
+        if last > builder.message_end_time:
+            builder.message_end_time = last
         builder.num_messages += count

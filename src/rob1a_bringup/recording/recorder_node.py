@@ -432,11 +432,11 @@ class RecorderNode(Node):
 
     def _release_inbox(self, log_time_ns: int) -> None:
         """Hand every message waiting in the inboxes to the bag at ``log_time_ns``."""
-        groups = [(channel, items[:]) for channel, items in self._inbox.items() if items]
+        groups = [(channel, items) for channel, items in self._inbox.items() if items]
         if groups:
-            for channel, _ in groups:
-                self._inbox[channel].clear()  # the same lists: the subscriptions append to them
-            self._bag.write_grouped(log_time_ns, groups)
+            self._bag.write_grouped(log_time_ns, groups)  # written before it returns
+            for _, items in groups:
+                items.clear()  # the same lists: the subscriptions append to them
         self._held_since = None
 
     def _on_flush_timer(self) -> None:
