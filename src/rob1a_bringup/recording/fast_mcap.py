@@ -49,27 +49,13 @@ class FastWriter(Writer):
             super().add_message(channel_id, log_time, data, publish_time, sequence)
             return
         stats = self._Writer__statistics  # type: ignore[attr-defined]
-        if stats.message_count == 0:
-            stats.message_start_time = log_time
-        elif log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
         stats.channel_message_counts[channel_id] += 1
-        stats.message_count += 1
-
-        if builder.num_messages == 0:
-            builder.message_start_time = log_time
-        elif log_time < builder.message_start_time:
-            builder.message_start_time = log_time
-        if log_time > builder.message_end_time:
-            builder.message_end_time = log_time
+        self._close_part(stats, builder, log_time, log_time, 1)
         buffer = builder.record_writer._buffer
         index = builder.message_indices.get(channel_id)
         if not index:
             index = builder.message_indices[channel_id] = _FastMessageIndex(channel_id=channel_id, records=[])
         index.records.append((log_time, buffer.tell()))
-        builder.num_messages += 1
         buffer.write(_HEAD.pack(_MESSAGE_OPCODE, _FIELDS + len(data), channel_id, sequence, log_time, publish_time))
         buffer.write(data)
         if buffer.tell() > self._Writer__chunk_size:  # type: ignore[attr-defined]
