@@ -9,7 +9,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from ros_helpers import spin_until
-from rob1a_interfaces.ros.sim_clock import CLOCK_TOPIC, take_clock_raw
+from rob1a_interfaces.ros.sim_clock import take_clock_raw
+from rob1a_interfaces.topics import CLOCK as CLOCK_TOPIC
 
 pytestmark = pytest.mark.ros
 

@@ -24,11 +24,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from rob1a_interfaces import topics
 from rob1a_interfaces.ros.serialized import header_stamp_ns
 
-__all__ = ["CLOCK_TOPIC", "take_clock_raw"]
+__all__ = ["take_clock_raw"]
 
-CLOCK_TOPIC = "/clock"
 # What rclpy's TimeSource subscribes with (rclpy/time_source.py).
 _CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 _SHAPE = ("_clock_sub", "_associated_clocks", "_last_time_set", "_subscribe_to_clock_topic", "attach_clock")
@@ -63,7 +63,7 @@ def take_clock_raw(node: Node) -> bool:
 
     def subscribe() -> None:
         if source._clock_sub is None:
-            source._clock_sub = node.create_subscription(Clock, CLOCK_TOPIC, on_clock, _CLOCK_QOS, raw=True)
+            source._clock_sub = node.create_subscription(Clock, topics.CLOCK, on_clock, _CLOCK_QOS, raw=True)
 
     # The ros_time_is_active setter calls this whenever use_sim_time turns on.
     source._subscribe_to_clock_topic = subscribe
