@@ -35,11 +35,11 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from rob1a_bringup.run_description import load_run_description
-from rob1a_control import DiffDrive, Observation, ScenarioRunner, load_robot_data, load_scenario, resolve_robot_path
+from rob1a_control import DiffDrive, Observation, ScenarioRunner, load_scenario
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_filters import SensorFilter, compass_from_yaw, parse_chain_spec, quaternion_from_yaw, \
     yaw_from_compass, yaw_from_quaternion
-from rob1a_interfaces.config_files import resolve_config
+from rob1a_interfaces.config import resolve_config
 from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_sim import Simulation, load_robot, load_scene, parse_scene
 from rob1a_sim.marks import STILL_SPEED, STILL_TURN_RATE
@@ -163,9 +163,9 @@ def run_once(scene, scenario_path: str | Path, seed: int, settings: StackSetting
     for every control iteration (for plots and debugging)."""
     started = time.perf_counter()
     scenario = load_scenario(scenario_path)
-    robot_path = resolve_robot_path(robot) if robot else (scenario.robot_path() or resolve_robot_path("rob1a"))
-    robot_data = load_robot_data(robot_path)
-    sim = Simulation(load_robot(str(robot_path)), scene, seed,
+    robot_path = resolve_config("robots", robot) if robot else (scenario.robot_path() or resolve_config("robots", "rob1a"))
+    robot_data = load_robot(robot_path)
+    sim = Simulation(robot_data, scene, seed,
                      tick_period=settings.tick_period, physics_step=settings.physics_step)
     runner = ScenarioRunner(scenario, robot_data)
     drive = DiffDrive.from_robot(robot_data)

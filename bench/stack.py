@@ -48,7 +48,7 @@ def fast_run(scene: str, scenario: str, seed: int, out: Path):
 
 
 def deliveries_per_tick(outcome) -> tuple[float, int]:
-    from rob1a_bringup.recording import read_bag_info
+    from rob1a_recording import read_bag_info
 
     info = read_bag_info(outcome.bag)
     counts = {t.name: t.message_count for t in info.topics}

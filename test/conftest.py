@@ -20,7 +20,7 @@ os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / "config"
+CONFIG = REPO / "src" / "rob1a_config"
 sys.path.insert(0, str(REPO / "test"))
 
 

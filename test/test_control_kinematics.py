@@ -14,27 +14,27 @@ from rob1a_control.angles import (
     wrap_360,
     yaw_from_compass,
 )
-from rob1a_control.errors import RobotDataError
+from rob1a_interfaces.config import ConfigError, resolve_config
 from rob1a_control.kinematics import DiffDrive, cap_pair
 from rob1a_control.odometry import OdometryTracker
-from rob1a_control.robot_data import load_robot_data, parse_robot_data, resolve_robot_path
+from rob1a_interfaces.robot import load_robot, parse_robot
 
 
 @pytest.fixture(params=["rob1a", "p3dx"])
 def robot(request, config_dir):
-    return load_robot_data(config_dir / "robots" / f"{request.param}.yaml")
+    return load_robot(config_dir / "robots" / f"{request.param}.yaml")
 
 
 # --- robot data --------------------------------------------------------------------------
 def test_robot_files_load_with_the_handout_and_datasheet_figures(config_dir):
-    rob1a = load_robot_data(config_dir / "robots" / "rob1a.yaml")
+    rob1a = load_robot(config_dir / "robots" / "rob1a.yaml")
     assert rob1a.wheels.ticks_per_rev == 200
     assert rob1a.wheels.command_unit == "percent"
     assert rob1a.sonar_max_range == 1.5
     assert rob1a.has_compass
     assert [rob1a.direction_group(d) for d in ("front", "back", "left", "right")] == [
         ("front",), ("back",), ("left",), ("right",)]
-    p3dx = load_robot_data(config_dir / "robots" / "p3dx.yaml")
+    p3dx = load_robot(config_dir / "robots" / "p3dx.yaml")
     assert len(p3dx.sonars) == 16
     assert p3dx.wheels.radius == pytest.approx(0.0975)
     assert p3dx.direction_group("front") == ("s3", "s4")
@@ -44,9 +44,9 @@ def test_robot_files_load_with_the_handout_and_datasheet_figures(config_dir):
 
 
 def test_robot_names_resolve_to_config_files():
-    assert resolve_robot_path("rob1a").name == "rob1a.yaml"
-    with pytest.raises(RobotDataError, match="unknown robot 'nosuch'"):
-        resolve_robot_path("nosuch")
+    assert resolve_config("robots", "rob1a").name == "rob1a.yaml"
+    with pytest.raises(ConfigError, match="unknown robot 'nosuch'"):
+        resolve_config("robots", "nosuch")
 
 
 @pytest.mark.parametrize(
@@ -56,7 +56,7 @@ def test_robot_names_resolve_to_config_files():
         (lambda d: d["wheels"].update(track=-0.1), "wheels.track: must be > 0, got -0.1"),
         (lambda d: d["wheels"].update(ticks_per_rev=2.5), "wheels.ticks_per_rev: must be a positive integer, got 2.5"),
         (lambda d: d["wheels"].update(command_unit="mph"), "wheels.command_unit: must be one of"),
-        (lambda d: d.pop("wheels"), "wheels: missing or not a mapping"),
+        (lambda d: d.pop("wheels"), "wheels: missing required field"),
         (lambda d: d["sonars"][1].update(name="front"), "sonars[1].name: duplicate sonar name 'front'"),
         (lambda d: d["sonars"][0].update(angle="ahead"), "sonars[0].angle: must be a finite number, got 'ahead'"),
     ],
@@ -66,19 +66,19 @@ def test_bad_robot_data_names_file_key_and_value(config_dir, mutate, message):
 
     data = yaml.safe_load((config_dir / "robots" / "rob1a.yaml").read_text())
     mutate(data)
-    with pytest.raises(RobotDataError) as info:
-        parse_robot_data(data, source="robots/bad.yaml")
+    with pytest.raises(ConfigError) as info:
+        parse_robot(data, "robots/bad.yaml")
     assert str(info.value).startswith("robots/bad.yaml: ")
     assert message in str(info.value)
 
 
 def test_unreadable_robot_file(tmp_path):
-    with pytest.raises(RobotDataError, match="cannot read robot file"):
-        load_robot_data(tmp_path / "missing.yaml")
+    with pytest.raises(ConfigError, match="robot file not found"):
+        load_robot(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("wheels: [unclosed")
-    with pytest.raises(RobotDataError, match="not valid YAML"):
-        load_robot_data(bad)
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_robot(bad)
 
 
 # --- kinematics --------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 
 from ros_helpers import spin_for, spin_until
 from rob1a_control.errors import ScenarioError
+from rob1a_interfaces.config import ConfigError
 from rob1a_interfaces import topics
 from rob1a_interfaces.lockstep import format_manifest, parse_ack
 from rob1a_interfaces.ros import qos
@@ -243,7 +244,7 @@ def test_timer_mode_without_lockstep(ros_context, short_scenario):
     "values, error, message",
     [
         ({}, ParameterError, "parameter 'scenario': required"),
-        ({"scenario": "no_such_scenario"}, FileNotFoundError, "unknown scenario 'no_such_scenario'"),
+        ({"scenario": "no_such_scenario"}, ConfigError, "unknown scenario 'no_such_scenario'"),
         ({"scenario": "square", "period": -1.0}, ParameterError, "parameter 'period': must be a number in [0, 1]"),
         ({"scenario": "square", "participant": "two words"}, ParameterError, "parameter 'participant': must be one word"),
         ({"scenario": "square", "robot": "nobot"}, ValueError, "unknown robot 'nobot'"),
@@ -271,7 +272,7 @@ def test_params_file_and_ros_args(tmp_path):
     from rclpy.context import Context
 
     ctx = Context()
-    rclpy.init(args=["prog", "--ros-args", "--params-file", str(REPO / "config" / "params" / "control.yaml"),
+    rclpy.init(args=["prog", "--ros-args", "--params-file", str(REPO / "src" / "rob1a_config" / "params" / "control.yaml"),
                      "-p", "period:=0.1"], context=ctx)
     try:
         control = make_control(ctx)

@@ -14,7 +14,7 @@ import pytest
 
 from rob1a_control.errors import ScenarioError
 from rob1a_control.observation import Observation
-from rob1a_control.robot_data import load_robot_data
+from rob1a_interfaces.robot import load_robot
 from rob1a_control.runner import ScenarioRunner
 from rob1a_control.scenario import build_tasks, load_scenario, parse_scenario
 from rob1a_control.tasks import Move, Repeat, Stop, TaskResult, dead_end_ranges
@@ -22,17 +22,17 @@ from rob1a_control.tasks import Move, Repeat, Stop, TaskResult, dead_end_ranges
 R, OK, KO = TaskResult.RUNNING, TaskResult.SUCCEEDED, TaskResult.FAILED
 INF = math.inf
 MPT = 2 * math.pi * 0.03 / 200
-ROBOTS = Path(__file__).resolve().parents[1] / "config" / "robots"
+ROBOTS = Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots"
 
 
 @pytest.fixture(scope="module")
 def rob1a():
-    return load_robot_data(ROBOTS / "rob1a.yaml")
+    return load_robot(ROBOTS / "rob1a.yaml")
 
 
 @pytest.fixture(scope="module")
 def p3dx():
-    return load_robot_data(ROBOTS / "p3dx.yaml")
+    return load_robot(ROBOTS / "p3dx.yaml")
 
 
 def obs(t: float, tl: int = 0, tr: int = 0, **sonars: float) -> Observation:

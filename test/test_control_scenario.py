@@ -10,7 +10,7 @@ import yaml
 
 from rob1a_control.errors import ScenarioError
 from rob1a_control.observation import Observation
-from rob1a_control.robot_data import load_robot_data
+from rob1a_interfaces.robot import load_robot
 from rob1a_control.runner import ScenarioRunner
 from rob1a_control.scenario import build_tasks, load_scenario, parse_scenario
 from rob1a_control.tasks import Move, Stop, TaskResult, Turn, WallFollow
@@ -20,8 +20,8 @@ from rob1a_control.tasks import Move, Stop, TaskResult, Turn, WallFollow
 def robots():
     from pathlib import Path
 
-    base = Path(__file__).resolve().parents[1] / "config" / "robots"
-    return {name: load_robot_data(base / f"{name}.yaml") for name in ("rob1a", "p3dx")}
+    base = Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots"
+    return {name: load_robot(base / f"{name}.yaml") for name in ("rob1a", "p3dx")}
 
 
 def write(tmp_path, text: str):
@@ -35,7 +35,7 @@ def test_every_shipped_scenario_loads_and_builds(config_dir, robots):
     assert len(files) >= 4
     for path in files:
         scenario = load_scenario(path)
-        robot = load_robot_data(scenario.robot_path())
+        robot = load_robot(scenario.robot_path())
         tasks = build_tasks(scenario, robot)
         assert len(tasks) == len(scenario.tasks) >= 1
 
@@ -172,9 +172,9 @@ def test_robot_dependent_errors_are_raised_when_building(tmp_path, robots, robot
 def test_robot_without_a_compass_is_refused_for_compass_turns(tmp_path, config_dir):
     data = yaml.safe_load((config_dir / "robots" / "rob1a.yaml").read_text())
     del data["compass"]
-    from rob1a_control.robot_data import parse_robot_data
+    from rob1a_interfaces.robot import parse_robot
 
-    robot = parse_robot_data(data, source="nocompass.yaml")
+    robot = parse_robot(data, "nocompass.yaml")
     scenario = load_scenario(write(tmp_path, "tasks: [{turn: {by_deg: 9, using: compass}}]"))
     with pytest.raises(ScenarioError, match=r"tasks\[0\]\.turn\.using: robot 'rob1a' has no compass"):
         build_tasks(scenario, robot)

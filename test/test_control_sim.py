@@ -13,12 +13,13 @@ import pytest
 
 rob1a_sim = pytest.importorskip("rob1a_sim")
 
-from rob1a_control import DiffDrive, Observation, ScenarioRunner, load_robot_data, wrap_180
+from rob1a_control import DiffDrive, Observation, ScenarioRunner, wrap_180
+from rob1a_interfaces.robot import load_robot
 from rob1a_control.scenario import load_scenario, parse_scenario
 from rob1a_control.tasks import TaskResult
 
 REPO = Path(__file__).resolve().parents[1]
-ROBOTS = REPO / "config" / "robots"
+ROBOTS = REPO / "src" / "rob1a_config" / "robots"
 
 
 def observation(r) -> Observation:
@@ -37,7 +38,7 @@ def run(scenario: dict | Path, *, robot: str = "rob1a", scene: str | Path = "bas
         robot_path = ROBOTS / f"{robot}.yaml"
     sim = rob1a_sim.Simulation(robot=rob1a_sim.load_robot(str(robot_path)),
                                scene=rob1a_sim.load_scene(str(scene)), seed=seed)
-    data = load_robot_data(robot_path)
+    data = load_robot(robot_path)
     drive = DiffDrive.from_robot(data)
     runner = ScenarioRunner(parsed, data)
     trace = []
@@ -185,7 +186,7 @@ def test_p3dx_weighted_multi_sensor_following(long_wall):
 # --- shipped scenarios -------------------------------------------------------------------
 @pytest.mark.parametrize("name", ["square", "wall_follow_basic", "find_free_direction", "p3dx_wall_follow"])
 def test_shipped_scenarios_succeed_on_the_basic_scene(name):
-    sim, runner, _ = run(REPO / "config" / "scenarios" / f"{name}.yaml", seed=2, max_time=400.0)
+    sim, runner, _ = run(REPO / "src" / "rob1a_config" / "scenarios" / f"{name}.yaml", seed=2, max_time=400.0)
     assert runner.result.result is TaskResult.SUCCEEDED, runner.result.reason
     assert sim.collisions == 0
     if name == "square":
@@ -197,10 +198,10 @@ def test_shipped_scenarios_succeed_on_the_basic_scene(name):
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("name", ["qualify1", "qualify2"])
 def test_qualify_scenarios_stop_inside_the_green_disk_of_the_finish(name, seed):
-    scene = REPO / "config" / "scenes" / f"{name}.yaml"
+    scene = REPO / "src" / "rob1a_config" / "scenes" / f"{name}.yaml"
     if not scene.exists():
         pytest.skip(f"no {name} track")
-    sim, runner, _ = run(REPO / "config" / "scenarios" / f"{name}.yaml", scene=scene, seed=seed)
+    sim, runner, _ = run(REPO / "src" / "rob1a_config" / "scenarios" / f"{name}.yaml", scene=scene, seed=seed)
     assert runner.result.result is TaskResult.SUCCEEDED, runner.result.reason
     finish = sim.scene.waypoints[-1]
     assert math.hypot(sim.pose.x - finish.x, sim.pose.y - finish.y) < finish.green_radius

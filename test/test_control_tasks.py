@@ -14,7 +14,7 @@ import pytest
 
 from rob1a_control.controllers import ControllerSpec
 from rob1a_control.observation import Observation
-from rob1a_control.robot_data import load_robot_data
+from rob1a_interfaces.robot import load_robot
 from rob1a_control.tasks import (
     FreeDirection,
     Move,
@@ -37,14 +37,14 @@ MPT = 2 * math.pi * 0.03 / 200  # metres per tick (Rob1A)
 def rob1a(request):
     from pathlib import Path
 
-    return load_robot_data(Path(__file__).resolve().parents[1] / "config" / "robots" / "rob1a.yaml")
+    return load_robot(Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots" / "rob1a.yaml")
 
 
 @pytest.fixture(scope="module")
 def p3dx():
     from pathlib import Path
 
-    return load_robot_data(Path(__file__).resolve().parents[1] / "config" / "robots" / "p3dx.yaml")
+    return load_robot(Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots" / "p3dx.yaml")
 
 
 def obs(t: float, tl: int = 0, tr: int = 0, heading: float | None = None, **sonars: float) -> Observation:

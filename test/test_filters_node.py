@@ -342,7 +342,7 @@ def test_main_bad_parameter_one_clear_line():
 def test_main_with_the_example_params_file_and_ctrl_c():
     proc = subprocess.Popen(
         [sys.executable, "-m", "rob1a_filters.node", "--ros-args",
-         "--params-file", str(REPO / "config/params/filters.yaml"), "-p", "heading_chain:=['bias:40:90.0','iir:0.22']"],
+         "--params-file", str(REPO / "src/rob1a_config/params/filters.yaml"), "-p", "heading_chain:=['bias:40:90.0','iir:0.22']"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO,
         env={**os.environ, "RCUTILS_LOGGING_BUFFERED_STREAM": "0"},
     )

@@ -17,11 +17,11 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from rob1a_bringup.recording.bag_reader import locate_bag, read_bag_info, read_messages
-from rob1a_bringup.recording.bag_writer import BagWriter
-from rob1a_bringup.recording.errors import BagError, RecordingError
-from rob1a_bringup.recording.msgdefs import definition_from_class, message_definition
-from rob1a_bringup.recording.repair import repair_bag
+from rob1a_recording.bag_reader import locate_bag, read_bag_info, read_messages
+from rob1a_recording.bag_writer import BagWriter
+from rob1a_recording.errors import BagError, RecordingError
+from rob1a_recording.msgdefs import definition_from_class, message_definition
+from rob1a_recording.repair import repair_bag
 
 QOS = [{"history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "volatile",
         "deadline": {"sec": 9223372036, "nsec": 854775807}, "lifespan": {"sec": 9223372036, "nsec": 854775807},

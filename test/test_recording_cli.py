@@ -17,8 +17,8 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from rob1a_bringup.recording import BagWriter, main_bag, main_plot, summarize_bag
-from rob1a_bringup.recording.msgdefs import message_definition
+from rob1a_recording import BagWriter, main_bag, main_plot, summarize_bag
+from rob1a_recording.msgdefs import message_definition
 
 TYPES = {"/clock": "rosgraph_msgs/msg/Clock", "/ground_truth": "geometry_msgs/msg/PoseStamped",
          "/odom": "nav_msgs/msg/Odometry", "/control/state": "std_msgs/msg/String",
@@ -160,7 +160,7 @@ def test_plot_writes_png_csv_and_prints_the_summary(run_bag, tmp_path, capsys):
     (["frob"], "rob1a: error: expected a command (record, bag, plot), got 'frob'"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, run_bag, capsys, argv, message):
-    from rob1a_bringup.recording.cli import main
+    from rob1a_recording.cli import main
 
     (tmp_path / "junk.mcap").write_bytes(b"junk")
     (tmp_path / "notes.txt").write_text("hello")
@@ -185,7 +185,7 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, run_bag, capsys, argv, 
 ])
 def test_record_bad_input_in_a_process(tmp_path, run_bag, args, message):
     fill = {"tmp": str(tmp_path), "run": str(run_bag)}
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.recording", "record",
+    proc = subprocess.run([sys.executable, "-m", "rob1a_recording", "record",
                            *[a.format(**fill) for a in args]], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     assert message.format(**fill) in proc.stderr

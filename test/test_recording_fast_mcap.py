@@ -8,7 +8,7 @@ import random
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from rob1a_bringup.recording.fast_mcap import FastWriter
+from rob1a_recording.fast_mcap import FastWriter
 
 
 def write(cls, messages, chunk_size, *, batches=0, sequences=True):

@@ -16,9 +16,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ros_helpers import LockstepDriver, spin_until
-from rob1a_bringup.recording.bag_reader import locate_bag
-from rob1a_bringup.recording.recorder_node import RecorderNode, subscription_qos
-from rob1a_bringup.recording.run_summary import load_run, summarize_run, write_trajectory_csv
+from rob1a_recording.bag_reader import locate_bag
+from rob1a_recording.recorder_node import RecorderNode, subscription_qos
+from rob1a_recording.run_summary import load_run, summarize_run, write_trajectory_csv
 from rob1a_interfaces.ros.params import ParameterError
 from rob1a_sim.node import SimNode
 
@@ -146,7 +146,7 @@ def test_recorded_run_summary_csv_and_plot_with_a_collision(ros_context, tmp_pat
     lines = csv_path.read_text().splitlines()
     assert lines[0] == "t,x,y,yaw,odom_x,odom_y,odom_yaw,task_index,task,state"
     assert len(lines) - 1 == len(run.truth)
-    from rob1a_bringup.recording.plot import plot_run
+    from rob1a_recording.plot import plot_run
 
     png = plot_run(run, tmp_path / "crash.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000

@@ -19,8 +19,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from ros_helpers import spin_for
-from rob1a_bringup.recording.bag_reader import locate_bag, read_bag_info, read_messages
-from rob1a_bringup.recording.repair import repair_bag
+from rob1a_recording.bag_reader import locate_bag, read_bag_info, read_messages
+from rob1a_recording.repair import repair_bag
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -103,7 +103,7 @@ def clock_probe(ros_context, sim_process):
 
 
 def start_recorder(bag):
-    return subprocess.Popen([sys.executable, "-m", "rob1a_bringup.recording", "record", "--output", str(bag),
+    return subprocess.Popen([sys.executable, "-m", "rob1a_recording", "record", "--output", str(bag),
                              "--scene", "basic"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 

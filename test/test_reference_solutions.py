@@ -57,7 +57,7 @@ def test_sweep_settings_follow_the_run_descriptions():
     assert over.sonar_chain == ("ma:2",) and over.period == 0.1
     # the run the grader picks for a challenge: config/runs/<challenge>.yaml if there is one, else lab
     for challenge in sweep.CHALLENGES.values():
-        expected = challenge.name if (REPO / "config" / "runs" / f"{challenge.name}.yaml").exists() else "lab"
+        expected = challenge.name if (REPO / "src" / "rob1a_config" / "runs" / f"{challenge.name}.yaml").exists() else "lab"
         assert challenge.run == expected
 
 
@@ -74,7 +74,7 @@ def test_sweep_table_reports_marks_and_the_share_of_full_marks():
                          ids=[s for _, s in SHIPPED])
 def test_reference_scenario_gets_full_marks_through_the_ros_stack(tmp_path, index, challenge, scene):
     from rob1a_bringup.cli import main
-    from rob1a_interfaces.config_files import resolve_config
+    from rob1a_interfaces.config import resolve_config
     from rob1a_sim import load_scene
 
     ref = sweep.CHALLENGES[challenge]

@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in _RECORDING_COMMANDS:
         # The recording commands parse their own arguments (and --ros-args for record).
-        from rob1a_bringup import recording
+        import rob1a_recording as recording
 
         return getattr(recording, _RECORDING_COMMANDS[argv[0]])(argv[1:])
     parser = _Parser(prog="rob1a", description="rob1a: the Rob1A lab on ROS 2; also: rob1a record | "

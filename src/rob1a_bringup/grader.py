@@ -22,11 +22,12 @@ from pathlib import Path
 from typing import Sequence
 
 import yaml
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["GradeError", "GradeRow", "TrackJob", "grade", "main_grade"]
 
 
-class GradeError(ValueError):
+class GradeError(Rob1aError):
     """Bad grader input (unknown challenge, track or scenario)."""
 
 
@@ -205,8 +206,7 @@ def _parse_seeds(text: str) -> list[int]:
 
 def build_jobs(args, out: Path) -> list[TrackJob]:
     """The runs the command line asks for: shipped tracks x seeds, plus generated tracks."""
-    from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
-    from rob1a_sim.config_errors import ConfigError
+    from rob1a_interfaces.config import ConfigError, resolve_config
     from rob1a_sim.scene import load_scene
     from rob1a_sim.tracks import generate_track
 
@@ -216,7 +216,7 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
         try:
             path = resolve_config("scenes", name)
             load_scene(path)
-        except (ConfigNotFound, ConfigError) as exc:
+        except ConfigError as exc:
             raise GradeError(str(exc)) from None
         jobs.extend(TrackJob(Path(name).stem, path, seed) for seed in seeds)
     if args.generate:
@@ -258,7 +258,7 @@ def main_grade(args) -> int:
 
 
 def _has_run(challenge: str) -> bool:
-    from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
+    from rob1a_interfaces.config import ConfigNotFound, resolve_config
 
     try:
         resolve_config("runs", challenge)

@@ -17,11 +17,12 @@ from typing import Any
 
 from rob1a_bringup.run_description import load_run_description, parse_override
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
 
 
-class LabRunError(ValueError):
+class LabRunError(Rob1aError):
     """Bad input to a run: unknown or malformed scene, robot, scenario or override."""
 
 
@@ -29,9 +30,9 @@ def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
     """Load scene, robot and scenario once, so a bad one is reported before anything starts."""
     from rob1a_control.errors import ControlError
     from rob1a_control.scenario import load_scenario
-    from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
-    from rob1a_sim.config_errors import ConfigError
-    from rob1a_sim.robot import load_robot
+    from rob1a_interfaces.config import resolve_config
+    from rob1a_interfaces.config import ConfigError
+    from rob1a_interfaces.robot import load_robot
     from rob1a_sim.scene import load_scene
 
     try:
@@ -39,7 +40,7 @@ def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
         robot_obj = load_robot(robot)
         scenario_path = resolve_config("scenarios", scenario)
         scenario_obj = load_scenario(scenario_path)
-    except (ConfigError, ControlError, ConfigNotFound) as exc:
+    except (ConfigError, ControlError) as exc:
         raise LabRunError(str(exc)) from None
     return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
 
@@ -73,7 +74,7 @@ def run_lab(args) -> int:
         overrides.setdefault(node, {})[param] = value
     variables = run_variables(inputs, seed=args.seed, mode=args.mode, real_time_factor=args.rtf,
                               max_sim_time=args.max_time)
-    from rob1a_sim.config_errors import ConfigError
+    from rob1a_interfaces.config import ConfigError
 
     try:
         description = load_run_description(args.run, variables, overrides)
@@ -112,7 +113,7 @@ def _status_printer():
 
 def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str, Any]:
     """Everything the summary table and summary.json show."""
-    from rob1a_bringup.recording import summarize_bag
+    from rob1a_recording import summarize_bag
 
     bag: dict[str, Any] = {}
     if outcome.bag is not None and outcome.bag.exists():
@@ -231,7 +232,7 @@ def format_summary(s: dict[str, Any]) -> str:
 
 def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> None:
     """run.log, summary.json, trajectory.csv and plot.png next to the bag."""
-    from rob1a_bringup.recording import plot_bag, write_trajectory_csv
+    from rob1a_recording import plot_bag, write_trajectory_csv
 
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# rob1a run log, written {datetime.now().isoformat(timespec='seconds')}",

@@ -14,8 +14,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
-from rob1a_sim.config_errors import ConfigError, Fields, load_yaml_mapping
+from rob1a_interfaces.config import ConfigError, Fields, load_yaml_mapping, parse_yaml, resolve_config
 
 __all__ = ["NodeDescription", "RunDescription", "load_run_description", "parse_override"]
 
@@ -62,11 +61,8 @@ class RunDescription:
 def load_run_description(name_or_path: str | Path, variables: Mapping[str, Any],
                          overrides: Mapping[str, Mapping[str, Any]] | None = None) -> RunDescription:
     """Load a run description, substitute ``${variables}`` and apply ``node.param`` overrides."""
-    try:
-        path = resolve_config("runs", name_or_path)
-    except ConfigNotFound as exc:
-        raise ConfigError("", "", str(exc)) from None
-    top = Fields(load_yaml_mapping(path), path)
+    path = resolve_config("runs", name_or_path)
+    top = Fields(load_yaml_mapping(path, "run description"), path)
     name = top.text("name")
     nodes = []
     seen = set()
@@ -104,7 +100,7 @@ def parse_override(text: str) -> tuple[str, str, Any]:
         raise ValueError(f"override must look like node.parameter=value, got {text!r}")
     node, param, raw = match.groups()
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
+        value = parse_yaml(raw) if raw.strip() else ""
     except yaml.YAMLError:
         raise ValueError(f"override {text!r}: value is not valid YAML") from None
     if isinstance(value, dict) or value is None:

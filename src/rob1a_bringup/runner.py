@@ -25,6 +25,7 @@ from typing import Any, Callable
 import yaml
 
 from rob1a_bringup.run_description import RunDescription
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["RunOutcome", "RunSettings", "execute_run", "pick_domain_id"]
 
@@ -95,7 +96,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
 
     from rob1a_bringup.monitor_node import RunMonitorNode
     from rob1a_interfaces.ros.entry import events_executor
-    from rob1a_bringup.recording.recorder_node import RecorderNode
+    from rob1a_recording.recorder_node import RecorderNode
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     domain_id = settings.domain_id if settings.domain_id is not None else pick_domain_id()
@@ -141,7 +142,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 try:
                     instance = cls(context=context,
                                    parameter_overrides=[Parameter(k, value=v) for k, v in node.parameters.items()])
-                except (ValueError, FileNotFoundError, ParameterException) as exc:
+                except (Rob1aError, ParameterException) as exc:
                     # A node refused its parameters or files: bad input, said in one line.
                     raise _NodeRefused(f"node {node.name}: {exc}") from None
                 nodes.append(instance)

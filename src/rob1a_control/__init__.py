@@ -13,11 +13,10 @@ from rob1a_control.angles import (
     yaw_from_compass,
 )
 from rob1a_control.controllers import PD, PID, BangBang, Controller, ControllerSpec, Proportional, make_controller
-from rob1a_control.errors import ControlError, RobotDataError, ScenarioError
+from rob1a_control.errors import ControlError, ScenarioError
 from rob1a_control.kinematics import DiffDrive, cap_pair
 from rob1a_control.observation import Observation, WheelCommand
 from rob1a_control.odometry import OdometryTracker
-from rob1a_control.robot_data import RobotData, SonarMount, WheelData, load_robot_data, resolve_robot_path
 from rob1a_control.realtime_pacing import RealtimeSchedule
 from rob1a_control.runner import RunnerStep, ScenarioResult, ScenarioRunner, TaskReport
 from rob1a_control.scenario import Scenario, TaskSpec, build_tasks, load_scenario, parse_scenario
@@ -54,14 +53,11 @@ __all__ = [
     "Proportional",
     "RealtimeSchedule",
     "Repeat",
-    "RobotData",
-    "RobotDataError",
     "RunnerStep",
     "Scenario",
     "ScenarioError",
     "ScenarioResult",
     "ScenarioRunner",
-    "SonarMount",
     "Stop",
     "TASK_TYPES",
     "Task",
@@ -75,17 +71,14 @@ __all__ = [
     "Wander",
     "WallFollow",
     "WheelCommand",
-    "WheelData",
     "build_tasks",
     "cap_pair",
     "circular_mean_deg",
     "compass_from_yaw",
     "heading_error_deg",
-    "load_robot_data",
     "load_scenario",
     "make_controller",
     "parse_scenario",
-    "resolve_robot_path",
     "wrap_180",
     "wrap_360",
     "yaw_from_compass",

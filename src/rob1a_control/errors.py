@@ -2,29 +2,31 @@
 
 from __future__ import annotations
 
-__all__ = ["ControlError", "RobotDataError", "ScenarioError"]
+from rob1a_interfaces.config import ConfigError
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = ["ControlError", "ScenarioError"]
 
 
-class ControlError(ValueError):
-    """Base class for configuration errors of the control package."""
+class ControlError(Rob1aError):
+    """Base class of the control package's errors for the user."""
 
 
-class RobotDataError(ControlError):
-    """A robot description (``config/robots/*.yaml``) that is missing, unreadable or invalid."""
-
-    def __init__(self, source: str, key: str, message: str) -> None:
-        self.source = source
-        self.key = key
-        super().__init__(f"{source}: {key}: {message}" if key else f"{source}: {message}")
-
-
-class ScenarioError(ControlError):
+class ScenarioError(ConfigError, ControlError):
     """A scenario file whose content does not follow the scenario format.
 
     ``where`` is the place in the file, e.g. ``"tasks[2].turn.by_deg"``.
     """
 
-    def __init__(self, source: str, where: str, message: str) -> None:
-        self.source = source
-        self.where = where
-        super().__init__(f"{source}: {where}: {message}" if where else f"{source}: {message}")
+    def __init__(self, source: str | object, where: str, message: str) -> None:
+        super().__init__(str(source), where, message)
+
+    @property
+    def source(self) -> str:
+        """The scenario file."""
+        return self.file
+
+    @property
+    def where(self) -> str:
+        """The place in the file."""
+        return self.key

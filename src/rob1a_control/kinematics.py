@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rob1a_control.robot_data import RobotData, WheelData
+from rob1a_interfaces.robot import RobotSpec, WheelSpec
 
 __all__ = ["DiffDrive", "cap_pair"]
 
@@ -41,11 +41,11 @@ class DiffDrive:
     ticks_per_rev: int
 
     @classmethod
-    def from_wheels(cls, wheels: WheelData) -> "DiffDrive":
+    def from_wheels(cls, wheels: WheelSpec) -> "DiffDrive":
         return cls(wheels.radius, wheels.track, wheels.max_speed, wheels.ticks_per_rev)
 
     @classmethod
-    def from_robot(cls, robot: RobotData) -> "DiffDrive":
+    def from_robot(cls, robot: RobotSpec) -> "DiffDrive":
         return cls.from_wheels(robot.wheels)
 
     # --- units -----------------------------------------------------------------------

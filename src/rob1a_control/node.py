@@ -36,7 +36,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Header, String
 
 from rob1a_interfaces import topics
-from rob1a_interfaces.config_files import resolve_config
+from rob1a_interfaces.config import resolve_config
 from rob1a_interfaces.lockstep import ProtocolError, TickBarrier, format_ack, parse_manifest
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
@@ -49,7 +49,7 @@ from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import Observation
 from rob1a_control.realtime_pacing import RealtimeSchedule
-from rob1a_control.robot_data import RobotData, load_robot_data, resolve_robot_path
+from rob1a_interfaces.robot import RobotSpec, load_robot
 from rob1a_control.runner import RunnerStep, ScenarioRunner
 from rob1a_control.scenario import Scenario, load_scenario
 from rob1a_control.tasks import TaskResult
@@ -133,17 +133,15 @@ class ControlNode(Node):
             raise ParameterError("parameter 'scenario': required: a scenario name under config/scenarios "
                                  "or a path to a scenario file")
         scenario = load_scenario(resolve_config("scenarios", p["scenario"]))
-        robot_path = resolve_robot_path(p["robot"]) if p["robot"] else (scenario.robot_path()
-                                                                        or resolve_robot_path("rob1a"))
-        robot = load_robot_data(robot_path)
+        robot = load_robot(p["robot"] or scenario.robot_path() or "rob1a")
         if scenario.robot is not None and p["robot"]:
-            scenario_robot = load_robot_data(scenario.robot_path())
+            scenario_robot = load_robot(scenario.robot_path())
             if scenario_robot.name != robot.name:
                 self.get_logger().warning(
                     f"scenario {scenario.source} is written for robot {scenario_robot.name!r}, "
                     f"running it on {robot.name!r}")
         self.scenario: Scenario = scenario
-        self.robot: RobotData = robot
+        self.robot: RobotSpec = robot
         self.runner = ScenarioRunner(scenario, robot)
         self.drive = DiffDrive.from_robot(robot)
         self.period = p["period"] or scenario.period

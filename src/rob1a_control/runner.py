@@ -14,7 +14,7 @@ from typing import Any, NamedTuple, Sequence
 from rob1a_control.observation import STOP, Observation, WheelCommand
 from rob1a_control.odometry import OdometryTracker
 from rob1a_control.kinematics import DiffDrive
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.scenario import Scenario, build_tasks
 from rob1a_control.tasks import Task, TaskResult
 
@@ -97,7 +97,7 @@ class ScenarioResult:
 class ScenarioRunner:
     """Steps through the tasks of a scenario."""
 
-    def __init__(self, scenario: Scenario, robot: RobotData, *, tasks: Sequence[Task] | None = None) -> None:
+    def __init__(self, scenario: Scenario, robot: RobotSpec, *, tasks: Sequence[Task] | None = None) -> None:
         self.scenario = scenario
         self.robot = robot
         self.tasks: list[Task] = list(tasks) if tasks is not None else build_tasks(scenario, robot)

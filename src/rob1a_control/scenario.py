@@ -38,9 +38,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 
 from rob1a_control.controllers import CONTROLLER_FIELDS, ControllerSpec
-from rob1a_control.yaml_files import read_yaml_file
 from rob1a_control.errors import ScenarioError
-from rob1a_control.robot_data import DIRECTIONS, RobotData, resolve_robot_path
+from rob1a_interfaces.config import ConfigError, read_yaml, resolve_config
+from rob1a_interfaces.robot import DIRECTIONS, RobotSpec
 from rob1a_control.tasks import TASK_TYPES, Task
 
 __all__ = [
@@ -390,16 +390,14 @@ class Scenario:
             if not Path(text).is_absolute() and candidate.is_file():
                 return candidate
         try:
-            return resolve_robot_path(text)
-        except ScenarioError:
-            raise
-        except Exception as exc:  # RobotDataError
-            raise ScenarioError(self.source, "robot", str(exc).removeprefix("robot: ")) from None
+            return resolve_config("robots", text)
+        except ConfigError as exc:
+            raise ScenarioError(self.source, "robot", str(exc)) from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
-    return parse_scenario(read_yaml_file(path, "scenario file", ScenarioError), source=str(path))
+    return parse_scenario(read_yaml(path, "scenario file", ScenarioError), source=str(path))
 
 
 def parse_scenario(data: Any, *, source: str = "<memory>") -> Scenario:
@@ -450,7 +448,7 @@ def _parse_task(entry: Any, index: int, at: _Where) -> TaskSpec:
 
 
 # --- binding to a robot ------------------------------------------------------------------
-def _sonar_names(value: Any, robot: RobotData, at: _Where) -> tuple[str, ...]:
+def _sonar_names(value: Any, robot: RobotSpec, at: _Where) -> tuple[str, ...]:
     if isinstance(value, str):
         if value in DIRECTIONS:
             names = robot.direction_group(value)
@@ -465,7 +463,7 @@ def _sonar_names(value: Any, robot: RobotData, at: _Where) -> tuple[str, ...]:
     return tuple(value)
 
 
-def build_task(spec: TaskSpec, robot: RobotData, *, source: str = "<memory>") -> Task:
+def build_task(spec: TaskSpec, robot: RobotSpec, *, source: str = "<memory>") -> Task:
     """Instantiate the task of ``spec`` for ``robot`` (robot-dependent checks happen here)."""
     at = _Where(source, spec.where)
     kwargs = dict(spec.fields)
@@ -524,6 +522,6 @@ def build_task(spec: TaskSpec, robot: RobotData, *, source: str = "<memory>") ->
         raise at.error(str(exc)) from None
 
 
-def build_tasks(scenario: Scenario, robot: RobotData) -> list[Task]:
+def build_tasks(scenario: Scenario, robot: RobotSpec) -> list[Task]:
     """Fresh task objects for every entry of the scenario."""
     return [build_task(spec, robot, source=scenario.source) for spec in scenario.tasks]

@@ -1,11 +1,12 @@
 """Error types of the filter library."""
 
 from __future__ import annotations
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["FilterConfigError", "FilterInputError"]
 
 
-class FilterConfigError(ValueError):
+class FilterConfigError(Rob1aError):
     """A filter, chain or chain spec was built with a bad parameter.
 
     The message always names the parameter and the rejected value, e.g.

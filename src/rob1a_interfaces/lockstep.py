@@ -27,6 +27,7 @@ processed (same stamp), which makes start-up order and late joiners harmless.
 from __future__ import annotations
 
 from typing import Iterable, NamedTuple
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = [
     "LockstepAck",
@@ -40,7 +41,7 @@ __all__ = [
 ]
 
 
-class ProtocolError(ValueError):
+class ProtocolError(Rob1aError):
     """A lockstep message whose text does not follow the protocol."""
 
 

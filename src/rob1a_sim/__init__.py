@@ -3,10 +3,10 @@
 The core (everything but :mod:`rob1a_sim.node`) never imports rclpy.
 """
 
-from rob1a_sim.config_errors import ConfigError
+from rob1a_interfaces.config import ConfigError
 from rob1a_sim.engine import NS_PER_S, Pose2D, Simulation, SimulationError, TickReadings
 from rob1a_interfaces.heading import compass_to_yaw, wrap_degrees, wrap_pi, yaw_to_compass
-from rob1a_sim.robot import RobotSpec, SonarSpec, load_robot
+from rob1a_interfaces.robot import RobotSpec, SonarSpec, load_robot
 from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
 
 __all__ = [

@@ -23,9 +23,10 @@ from pymunk._chipmunk_cffi import lib as _cp
 from rob1a_interfaces.heading import compass_to_yaw, wrap_pi, yaw_to_compass
 from rob1a_sim.marks import MarkEvent, WaypointMarks
 from rob1a_sim.noise import CompassNoise, SonarNoise
-from rob1a_sim.robot import RobotSpec, SonarSpec
+from rob1a_interfaces.robot import RobotSpec, SonarSpec
 from rob1a_sim.scene import Scene
 from rob1a_sim.sonar import SonarCones, wall_edges
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["Pose2D", "Simulation", "SimulationError", "TickReadings", "NS_PER_S"]
 
@@ -34,7 +35,7 @@ _ROBOT_TYPE = 1
 _WALL_TYPE = 2
 
 
-class SimulationError(ValueError):
+class SimulationError(Rob1aError):
     """Settings that the simulator cannot run with (names the setting and the value)."""
 
 

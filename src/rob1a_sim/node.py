@@ -28,7 +28,7 @@ from rob1a_interfaces.ros.serialized import MessageTemplate, decode_header, enco
 from rob1a_sim.engine import NS_PER_S, Simulation, SimulationError, TickReadings
 from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_sim.odometry import TickOdometry
-from rob1a_sim.robot import load_robot
+from rob1a_interfaces.robot import load_robot
 from rob1a_sim.scene import load_scene
 
 __all__ = ["SimNode", "main", "PARAMETERS"]

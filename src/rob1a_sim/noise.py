@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from rob1a_sim.robot import SonarSpec
+from rob1a_interfaces.robot import SonarSpec
 from rob1a_interfaces.heading import wrap_degrees
 
 __all__ = ["CompassNoise", "SonarNoise"]

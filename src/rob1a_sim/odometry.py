@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from rob1a_sim.robot import WheelSpec
+from rob1a_interfaces.robot import WheelSpec
 
 __all__ = ["TickOdometry"]
 

@@ -6,9 +6,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
-from rob1a_sim.config_errors import ConfigError, Fields, load_yaml_mapping
-from rob1a_sim.robot import SonarNoiseSpec, read_sonar_noise
+from rob1a_interfaces.config import Fields, load_yaml_mapping, resolve_config
+from rob1a_interfaces.robot import SonarNoiseSpec, read_sonar_noise
 
 __all__ = ["NoiseOverrides", "Scene", "StartPose", "Wall", "Waypoint", "load_scene", "parse_scene"]
 
@@ -82,11 +81,8 @@ class Scene:
 
 def load_scene(name_or_path: str | Path) -> Scene:
     """Load a scene by name (``basic``) or path; raises ConfigError naming file, key and value."""
-    try:
-        path = resolve_config("scenes", name_or_path)
-    except ConfigNotFound as exc:
-        raise ConfigError("", "", str(exc)) from None
-    return parse_scene(load_yaml_mapping(path), path)
+    path = resolve_config("scenes", name_or_path)
+    return parse_scene(load_yaml_mapping(path, "scene file"), path)
 
 
 def parse_scene(data: dict, file: str | Path = "<scene>") -> Scene:

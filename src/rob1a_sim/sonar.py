@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from rob1a_sim.robot import SonarSpec
+from rob1a_interfaces.robot import SonarSpec
 
 __all__ = ["SonarCones", "wall_edges"]
 

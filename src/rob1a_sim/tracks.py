@@ -27,6 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from rob1a_sim.scene import Scene, parse_scene
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["CHALLENGES", "TrackError", "check_track", "generate_track", "track_centre_line"]
 
@@ -52,7 +53,7 @@ WAYPOINT_RADII = {  # (green, red)
 }
 
 
-class TrackError(ValueError):
+class TrackError(Rob1aError):
     """A track that breaks the rules (overlapping walls, unreachable waypoint, ...)."""
 
 

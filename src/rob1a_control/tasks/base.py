@@ -17,7 +17,7 @@ from typing import Any, ClassVar, NamedTuple
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
 from rob1a_control.odometry import OdometryTracker
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 
 __all__ = ["DEAD_END_DIRECTIONS", "StillnessDetector", "Task", "TaskResult", "TaskStep", "dead_end_ranges",
            "describe_ranges", "is_obstacle", "ramp_speed"]
@@ -77,7 +77,7 @@ class Task(ABC):
     kind: ClassVar[str] = "task"
     default_timeout: ClassVar[float] = 60.0
 
-    def __init__(self, robot: RobotData, *, timeout: float | None = None, name: str | None = None) -> None:
+    def __init__(self, robot: RobotSpec, *, timeout: float | None = None, name: str | None = None) -> None:
         self.robot = robot
         self.drive = DiffDrive.from_robot(robot)
         self.timeout = self.default_timeout if timeout is None else float(timeout)
@@ -180,7 +180,7 @@ DEAD_END_DIRECTIONS = ("front", "left", "right")
 """The direction groups that must all see a wall for a dead end."""
 
 
-def dead_end_ranges(robot: RobotData, obs: Observation, limit: float) -> tuple[bool, dict[str, float | None]]:
+def dead_end_ranges(robot: RobotSpec, obs: Observation, limit: float) -> tuple[bool, dict[str, float | None]]:
     """(dead end?, nearest range per direction): a dead end is a wall closer than ``limit``
     metres in front, on the left and on the right (``-inf`` counts as a wall)."""
     ranges = {d: nearest_range(obs.sonars, robot.direction_group(d)) for d in DEAD_END_DIRECTIONS}

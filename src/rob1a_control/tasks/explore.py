@@ -27,7 +27,7 @@ import random
 from typing import Sequence
 
 from rob1a_control.observation import STOP, Observation, nearest_range
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskResult, TaskStep
 from rob1a_control.tasks.move import Move
 from rob1a_control.tasks.turn import Turn
@@ -58,7 +58,7 @@ class _SenseThenTurn(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         using: str,
         speed: float,
@@ -133,7 +133,7 @@ class FreeDirection(_SenseThenTurn):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         using: str = "odometry",
         speed: float = 40.0,
@@ -167,7 +167,7 @@ class TurnSide(_SenseThenTurn):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         angle_deg: float = 90.0,
         prefer: str = "right",
@@ -205,7 +205,7 @@ class Wander(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         seed: int = 0,
         max_turn_deg: float = 180.0,

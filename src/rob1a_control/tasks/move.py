@@ -33,7 +33,7 @@ from typing import Sequence
 
 from rob1a_control.controllers import clamp
 from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, is_obstacle, ramp_speed
 
 __all__ = ["CORRECTION_TOLERANCE", "Move", "straight_command"]
@@ -60,7 +60,7 @@ class Move(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         distance: float | None = None,
         until_front: float | None = None,

@@ -30,7 +30,7 @@ import math
 from typing import Any, Callable, Sequence
 
 from rob1a_control.observation import Observation
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import DEAD_END_DIRECTIONS, Task, TaskResult, TaskStep, dead_end_ranges, describe_ranges
 
 __all__ = ["Repeat"]
@@ -44,7 +44,7 @@ class Repeat(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         body: Sequence[Callable[[], Task]],
         dead_end: float | None = None,

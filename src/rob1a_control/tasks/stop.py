@@ -8,7 +8,7 @@ State machine::
 from __future__ import annotations
 
 from rob1a_control.observation import STOP, Observation
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep
 
 __all__ = ["Stop"]
@@ -22,7 +22,7 @@ class Stop(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         duration: float = 0.0,
         wait_still: bool = True,

@@ -34,7 +34,7 @@ import math
 
 from rob1a_control.angles import circular_mean_deg, heading_error_deg, wrap_180, wrap_360
 from rob1a_control.observation import STOP, Observation, WheelCommand
-from rob1a_control.robot_data import RobotData
+from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, ramp_speed
 
 __all__ = ["Turn", "spin_command"]
@@ -95,7 +95,7 @@ class Turn(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         by_deg: float | None = None,
         to_heading: float | None = None,

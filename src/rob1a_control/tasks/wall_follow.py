@@ -57,7 +57,7 @@ from typing import Mapping, Sequence
 
 from rob1a_control.controllers import Controller, ControllerSpec, make_controller
 from rob1a_control.observation import Observation, WheelCommand, nearest_range
-from rob1a_control.robot_data import RobotData, SonarMount
+from rob1a_interfaces.robot import RobotSpec, SonarSpec
 from rob1a_control.tasks.base import Task, TaskStep, is_obstacle
 from rob1a_control.tasks.turn import spin_command
 
@@ -90,7 +90,7 @@ class ErrorStats:
         }
 
 
-def _nearest_ray_sine(mount: SonarMount) -> float:
+def _nearest_ray_sine(mount: SonarSpec) -> float:
     """|sin| of the cone ray nearest to a wall parallel to the robot.
 
     A cone reports its nearest hit: for a wall beside the robot that is the ray closest
@@ -105,7 +105,7 @@ def _nearest_ray_sine(mount: SonarMount) -> float:
 class WallMeasurement:
     """Turns sonar readings into one wall distance (see the module docstring)."""
 
-    def __init__(self, robot: RobotData, mode: str, weights: Mapping[str, float]) -> None:
+    def __init__(self, robot: RobotSpec, mode: str, weights: Mapping[str, float]) -> None:
         if mode not in ("min", "weighted"):
             raise ValueError(f"sensing mode must be 'min' or 'weighted', got {mode!r}")
         if not weights:
@@ -147,7 +147,7 @@ class WallFollow(Task):
 
     def __init__(
         self,
-        robot: RobotData,
+        robot: RobotSpec,
         *,
         side: str,
         set_point: float,

@@ -22,10 +22,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-__all__ = ["USER_ERRORS", "events_executor", "run_node"]
+from rob1a_interfaces.errors import Rob1aError
 
-USER_ERRORS: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError)
-"""Exception types whose message is meant for the user (ParameterError, ConfigError...)."""
+__all__ = ["events_executor", "run_node"]
 
 
 def events_executor(context=None) -> EventsExecutor:
@@ -71,7 +70,7 @@ def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = No
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    except (*USER_ERRORS, ParameterException) as exc:
+    except (Rob1aError, ParameterException) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     finally:

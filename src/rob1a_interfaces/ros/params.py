@@ -17,11 +17,12 @@ from typing import Any, Callable, Iterable, Sequence
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["ParamSpec", "ParameterError", "check_value", "declare_parameters"]
 
 
-class ParameterError(ValueError):
+class ParameterError(Rob1aError):
     """A parameter value a node cannot start or run with."""
 
 

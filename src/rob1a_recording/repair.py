@@ -16,10 +16,10 @@ from pathlib import Path
 
 from mcap.records import Channel, Message, Metadata, Schema
 
-from rob1a_bringup.recording.bag_reader import ScanState, locate_bag, read_bag_info, scan_records
-from rob1a_bringup.recording.bag_writer import BagWriter
-from rob1a_bringup.recording.errors import BagError
-from rob1a_bringup.recording.rosbag2_metadata import (
+from rob1a_recording.bag_reader import ScanState, locate_bag, read_bag_info, scan_records
+from rob1a_recording.bag_writer import BagWriter
+from rob1a_recording.errors import BagError
+from rob1a_recording.rosbag2_metadata import (
     TopicRecord, bagfile_information, load_qos_profiles, write_metadata_yaml,
 )
 

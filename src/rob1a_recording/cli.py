@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn, Sequence
 
-from rob1a_bringup.recording.errors import RecordingError
+from rob1a_recording.errors import RecordingError
 
 __all__ = ["main", "main_bag", "main_plot", "main_record"]
 
@@ -72,7 +72,7 @@ def main_record(argv: Sequence[str] | None = None) -> int:
         meta["scene"] = args.scene
     if args.flush_period is not None and not 0.01 <= args.flush_period <= 1.0:
         parser.error(f"argument --flush-period: must be in [0.01, 1] s, got {args.flush_period:g}")
-    from rob1a_bringup.recording.recorder_node import run_recorder
+    from rob1a_recording.recorder_node import run_recorder
 
     options = {"output": args.output, "topics": args.topics, "run_metadata": meta or None,
                "flush_period": args.flush_period, "compression": args.compression}
@@ -91,9 +91,9 @@ def main_bag(argv: Sequence[str] | None = None) -> int:
     repair = sub.add_parser("repair", help="complete a bag whose recorder was killed")
     repair.add_argument("bag", help="bag folder (or its .mcap file)")
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
-    from rob1a_bringup.recording.bag_info import format_bag_info
-    from rob1a_bringup.recording.bag_reader import read_bag_info
-    from rob1a_bringup.recording.repair import repair_bag
+    from rob1a_recording.bag_info import format_bag_info
+    from rob1a_recording.bag_reader import read_bag_info
+    from rob1a_recording.repair import repair_bag
 
     try:
         if args.action == "info":
@@ -121,9 +121,9 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--namespace", default="", help="robot namespace of the topics (default none)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
-    from rob1a_bringup.recording.bag_reader import locate_bag
-    from rob1a_bringup.recording.plot import plot_run
-    from rob1a_bringup.recording.run_summary import load_run, summarize_run, write_trajectory_csv
+    from rob1a_recording.bag_reader import locate_bag
+    from rob1a_recording.plot import plot_run
+    from rob1a_recording.run_summary import load_run, summarize_run, write_trajectory_csv
 
     try:
         loc = locate_bag(args.bag)
@@ -169,7 +169,7 @@ def _summary_text(s: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m rob1a_bringup.recording record|bag|plot ...`` (what ``rob1a`` wires in)."""
+    """``python -m rob1a_recording record|bag|plot ...`` (what ``rob1a`` wires in)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     commands = {"record": main_record, "bag": main_bag, "plot": main_plot}
     if not argv or argv[0] not in commands:

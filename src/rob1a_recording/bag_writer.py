@@ -27,9 +27,9 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from mcap.writer import CompressionType
 
-from rob1a_bringup.recording.errors import RecordingError
-from rob1a_bringup.recording.fast_mcap import FastWriter
-from rob1a_bringup.recording.rosbag2_metadata import (
+from rob1a_recording.errors import RecordingError
+from rob1a_recording.fast_mcap import FastWriter
+from rob1a_recording.rosbag2_metadata import (
     METADATA_FILE, ROS_DISTRO, TopicRecord, bagfile_information, dump_information, dump_qos_profiles,
     write_metadata_yaml,
 )

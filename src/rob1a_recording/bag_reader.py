@@ -24,7 +24,7 @@ from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
-from rob1a_bringup.recording.errors import BagError
+from rob1a_recording.errors import BagError
 
 __all__ = [
     "BagInfo", "BagLocation", "BagMessage", "TopicInfo", "locate_bag", "read_bag_info", "read_messages",

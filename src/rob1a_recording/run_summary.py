@@ -1,6 +1,6 @@
 """What a recorded run did, rebuilt from its bag alone: trajectory, summary, run log.
 
-Reads only the topics it needs, through :mod:`rob1a_bringup.recording.bag_reader`
+Reads only the topics it needs, through :mod:`rob1a_recording.bag_reader`
 (``mcap`` + ``mcap_ros2`` decoding, independent of the writer). Times are sim seconds:
 header stamps for ``ground_truth`` / ``odom``, log (receive) time for the rest.
 """
@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rob1a_bringup.recording.bag_reader import read_bag_info, read_messages
-from rob1a_bringup.recording.errors import BagError
+from rob1a_recording.bag_reader import read_bag_info, read_messages
+from rob1a_recording.errors import BagError
 from rob1a_interfaces import topics as T
 
 __all__ = [

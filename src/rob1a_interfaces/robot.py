@@ -1,4 +1,10 @@
-"""Robots are data: geometry, wheels, battery, sonars and compass from config/robots/*.yaml."""
+"""Robots are data: one schema for the simulator and the controllers.
+
+A robot file (``robots/<name>.yaml``) gives the body, the wheels, the battery range, the
+sonars and the compass. The simulator uses all of it; a controller uses the wheel
+geometry, the sonar mounts and whether there is a compass, through the same
+:class:`RobotSpec`. Errors name the file, the key and the value.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +12,12 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from rob1a_interfaces.config_files import ConfigNotFound, resolve_config
-from rob1a_sim.config_errors import ConfigError, Fields, load_yaml_mapping
+from typing import Any, Mapping
+
+from rob1a_interfaces.config import Fields, load_yaml_mapping, resolve_config
 
 __all__ = [
+    "DIRECTIONS",
     "BodySpec",
     "CompassSpec",
     "RobotSpec",
@@ -17,7 +25,15 @@ __all__ = [
     "SonarSpec",
     "WheelSpec",
     "load_robot",
+    "parse_robot",
+    "read_sonar_noise",
 ]
+
+DIRECTIONS: Mapping[str, float] = {"front": 0.0, "left": 90.0, "back": 180.0, "right": -90.0}
+"""Direction words and their angle in the robot frame (degrees, counter-clockwise, REP 103)."""
+
+_GROUP_TOLERANCE_DEG = 15.0
+"""A sonar belongs to a direction group when its axis is this close to the direction."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +87,11 @@ class SonarSpec:
     period: float
     noise: SonarNoiseSpec
 
+    @property
+    def angle_deg(self) -> float:
+        """The axis direction in degrees, counter-clockwise from forward."""
+        return math.degrees(self.angle)
+
 
 @dataclass(frozen=True)
 class CompassSpec:
@@ -103,16 +124,65 @@ class RobotSpec:
 
     @property
     def sonar_names(self) -> tuple[str, ...]:
+        """Names of all sonars, in file order."""
         return tuple(s.name for s in self.sonars)
+
+    @property
+    def source(self) -> str:
+        """The file the robot was read from (as ``file``)."""
+        return self.file
+
+    @property
+    def has_compass(self) -> bool:
+        """True when the robot has a compass."""
+        return self.compass is not None
+
+    @property
+    def sonar_min_range(self) -> float:
+        """The smallest minimum range of the sonars (0 without sonars)."""
+        return min((s.min_range for s in self.sonars), default=0.0)
+
+    @property
+    def sonar_max_range(self) -> float:
+        """The largest maximum range of the sonars (0 without sonars)."""
+        return max((s.max_range for s in self.sonars), default=0.0)
+
+    def direction_group(self, direction: str) -> tuple[str, ...]:
+        """Sonars looking ``front``, ``back``, ``left`` or ``right`` (axis within 15 degrees).
+
+        Rob1A has one sonar per direction; the P3-DX has two (e.g. front = s3, s4 at
+        +-10 degrees, left = s0, s15 at +90 degrees).
+        """
+        target = DIRECTIONS[direction]
+        return tuple(s.name for s in self.sonars if abs(_angle_diff(s.angle_deg, target)) <= _GROUP_TOLERANCE_DEG)
+
+    def side_sonars(self, side: str) -> tuple[str, ...]:
+        """Front-half sonars of one side: axis in (0, 90] degrees for ``left``, [-90, 0) for
+        ``right``, mounted at or ahead of the axle (x >= 0).
+
+        These see the wall beside the robot and the wall coming ahead on that side
+        (Rob1A: ``left``; P3-DX left: s0, s1, s2, s3).
+        """
+        sign = 1.0 if side == "left" else -1.0
+        return tuple(s.name for s in self.sonars
+                     if 0.0 < sign * _angle_diff(s.angle_deg, 0.0) <= 90.0 + 1e-9 and s.x >= -1e-9)
+
+
+def _angle_diff(a: float, b: float) -> float:
+    """a - b wrapped to [-180, 180)."""
+    return (a - b + 180.0) % 360.0 - 180.0
 
 
 def load_robot(name_or_path: str | Path) -> RobotSpec:
     """Load a robot by name (``rob1a``, ``p3dx``) or path; raises ConfigError on bad content."""
-    try:
-        path = resolve_config("robots", name_or_path)
-    except ConfigNotFound as exc:
-        raise ConfigError("", "", str(exc)) from None
-    top = Fields(load_yaml_mapping(path), path)
+    path = resolve_config("robots", name_or_path)
+    return parse_robot(load_yaml_mapping(path, "robot file"), path)
+
+
+def parse_robot(data: Any, file: str | Path = "<robot>") -> RobotSpec:
+    """Build a RobotSpec from the parsed YAML mapping of a robot file."""
+    path = file
+    top = Fields(data, path)
     name = top.text("name")
     top.raw("reference_point", None)
 

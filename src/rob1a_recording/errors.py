@@ -1,11 +1,12 @@
 """Error types of the recording package: each message names what is wrong and where."""
 
 from __future__ import annotations
+from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["BagError", "RecordingError"]
 
 
-class RecordingError(ValueError):
+class RecordingError(Rob1aError):
     """Something the user can fix: a bad option, an output folder already holding a bag..."""
 
 

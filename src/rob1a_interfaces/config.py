@@ -1,17 +1,45 @@
-"""Typed reading of YAML configuration with errors that name the file, the key and the value."""
+"""One configuration layer: where robots, scenes, scenarios and run descriptions are found,
+how their YAML is read, and typed fields whose errors name the file, the key and the value.
+
+A command-line or parameter value is either a path (``./my_track.yaml``) or a bare name
+(``basic``). A bare name is looked up, in order, in ``$ROB1A_CONFIG/<kind>/``, in the
+current folder's ``config/<kind>/`` and in the shipped package data
+(:mod:`rob1a_config`), so a user's own file of the same name wins.
+
+YAML is read with :data:`YamlLoader`: PyYAML's safe loader, except that numbers such as
+``1e308`` or ``1.0e5`` are floats (YAML 1.1 wants a dot and a signed exponent and would
+read them as strings).
+"""
 
 from __future__ import annotations
 
 import math
+import os
+import re
 from pathlib import Path
 from typing import Any, Iterable
 
 import yaml
 
-__all__ = ["ConfigError", "Fields", "load_yaml_mapping"]
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = [
+    "ConfigError",
+    "ConfigNotFound",
+    "Fields",
+    "YamlLoader",
+    "config_roots",
+    "known_names",
+    "load_yaml_mapping",
+    "parse_yaml",
+    "read_yaml",
+    "resolve_config",
+]
+
+KINDS = ("robots", "scenes", "scenarios", "runs", "params")
 
 
-class ConfigError(ValueError):
+class ConfigError(Rob1aError):
     """A configuration file that cannot be used: names the file, the key path and the value."""
 
     def __init__(self, file: str | Path, key: str, message: str) -> None:
@@ -23,22 +51,103 @@ class ConfigError(ValueError):
         super().__init__(where + message)
 
 
-def load_yaml_mapping(path: str | Path) -> dict[str, Any]:
-    """Read a YAML file whose top level must be a mapping."""
+class ConfigNotFound(ConfigError):
+    """A robot, scene, scenario or run name or path that names no file."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__("", "", message)
+
+
+class YamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with floats however they are written (``1e308``, ``2.5E-3``)."""
+
+
+# Only forms with a dot or an exponent are floats here: integers stay integers.
+_FLOAT = re.compile(r"""^(?:[-+]?[0-9][0-9_]*(?:\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)
+                      |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                      |[-+]?\.(?:inf|Inf|INF)
+                      |\.(?:nan|NaN|NAN))$""", re.X)
+YamlLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text to Python values with :class:`YamlLoader`; raises ``yaml.YAMLError``."""
+    return yaml.load(text, Loader=YamlLoader)  # noqa: S506 - a SafeLoader subclass
+
+
+def _shipped_root() -> Path:
+    from importlib.resources import files
+
+    return Path(str(files("rob1a_config")))
+
+
+def config_roots() -> list[Path]:
+    """Folders searched for bare names, in order: ``$ROB1A_CONFIG``, ``./config``, shipped."""
+    roots = []
+    if os.environ.get("ROB1A_CONFIG"):
+        roots.append(Path(os.environ["ROB1A_CONFIG"]).expanduser())
+    local = Path.cwd() / "config"
+    if local.is_dir():
+        roots.append(local)
+    roots.append(_shipped_root())
+    return roots
+
+
+def known_names(kind: str) -> list[str]:
+    """Every bare name of ``kind`` that :func:`resolve_config` would find."""
+    return sorted({p.stem for root in config_roots() if (root / kind).is_dir() for p in (root / kind).glob("*.y*ml")})
+
+
+def resolve_config(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
+    """The file for a ``kind`` ("robots", "scenes", "scenarios", "runs") name or path."""
+    what = kind[:-1]
+    text = str(name_or_path).strip()
+    if not text:
+        raise ConfigNotFound(f"empty {what} name")
+    candidate = Path(text).expanduser()
+    if candidate.suffix in (".yaml", ".yml") or os.sep in text:
+        if candidate.is_file():
+            return candidate
+        if candidate.is_dir():
+            raise ConfigNotFound(f"{what} file {text}: is a folder, not a file")
+        raise ConfigNotFound(f"{what} file not found: {text}")
+    tried = []
+    for root in config_roots():
+        for suffix in (".yaml", ".yml"):
+            path = root / kind / f"{text}{suffix}"
+            if path.is_file():
+                return path
+        tried.append(str(root / kind))
+    known = known_names(kind)
+    raise ConfigNotFound(f"unknown {what} {text!r} (looked in {', '.join(tried)}; known: {', '.join(known) or 'none'})")
+
+
+def read_yaml(path: str | Path, what: str = "file", error: type[ConfigError] = ConfigError) -> Any:
+    """The parsed content of a YAML file; an unreadable file, bytes that are not UTF-8 text
+    or bad YAML raise ``error(file, "", message)`` naming the file and the ``what``."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as exc:
-        raise ConfigError(path, "", f"cannot read file ({exc.strerror})") from None
+        raise error(path, "", f"cannot read {what} ({exc.strerror or exc})") from None
     try:
-        data = yaml.safe_load(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(path, "", f"not a text (UTF-8) {what}: byte {exc.start} is {raw[exc.start]:#04x}") from None
+    try:
+        return parse_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(path, "", f"not valid YAML{where}: {problem}") from None
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise error(path, "", f"not valid YAML{where}: {problem}") from None
+
+
+def load_yaml_mapping(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """Read a YAML file whose top level must be a mapping; every problem is a ConfigError."""
+    data = read_yaml(path, what)
     if not isinstance(data, dict):
-        raise ConfigError(path, "", f"top level must be a mapping, got {type(data).__name__}")
+        raise ConfigError(path, "", f"top level must be a mapping, got {_kind(data)}")
     return data
 
 
@@ -92,18 +201,22 @@ class Fields:
             raise self.error(name, f"must be a finite number, got {_show(value)}")
         if minimum is not None and (value < minimum or (exclusive_minimum and value == minimum)):
             op = ">" if exclusive_minimum else ">="
-            raise self.error(name, f"must be {op} {minimum}, got {_show(value)}")
+            raise self.error(name, f"must be {op} {minimum:g}, got {_show(value)}")
         if maximum is not None and value > maximum:
-            raise self.error(name, f"must be <= {maximum}, got {_show(value)}")
+            raise self.error(name, f"must be <= {maximum:g}, got {_show(value)}")
         return float(value)
 
-    def integer(self, name: str, default: Any = ..., *, minimum: int | None = None) -> int:
-        """An integer, at least ``minimum``."""
+    def integer(self, name: str, default: Any = ..., *, minimum: int | None = None,
+                maximum: int | None = None) -> int:
+        """An integer within the given bounds."""
         value = self.raw(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(name, f"must be an integer, got {_show(value)}")
+            kind = "a positive integer" if minimum == 1 else "an integer"
+            raise self.error(name, f"must be {kind}, got {_show(value)}")
         if minimum is not None and value < minimum:
             raise self.error(name, f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            raise self.error(name, f"must be <= {maximum}, got {value}")
         return value
 
     def text(self, name: str, default: Any = ..., *, choices: Iterable[str] | None = None) -> str:
@@ -156,9 +269,11 @@ class Fields:
             raise self.error(str(unknown[0]), f"unknown field (known here: {known})")
 
 
+def _kind(value: Any) -> str:
+    return "nothing (an empty file)" if value is None else type(value).__name__
+
+
 def _show(value: Any) -> str:
-    if isinstance(value, str):
-        return repr(value)
     if isinstance(value, (dict, list)):
         text = repr(value)
         return text if len(text) <= 60 else text[:57] + "..."

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 
-from rob1a_bringup.recording.bag_reader import BagInfo
+from rob1a_recording.bag_reader import BagInfo
 
 __all__ = ["format_bag_info"]
 

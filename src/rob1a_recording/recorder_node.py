@@ -13,10 +13,10 @@ no Python code per message), and the clock callback hands the inboxes to the bag
 with the clock they arrived under. Messages of different topics with the same log time
 may thus be in another order than they came in (DDS gives no order between topics anyway).
 
-The bag is written by :class:`~rob1a_bringup.recording.bag_writer.BagWriter`: a killed
+The bag is written by :class:`~rob1a_recording.bag_writer.BagWriter`: a killed
 recorder loses at most ``flush_period`` wall seconds; ``close()`` (also called by
 ``destroy_node()``) finishes it. Standalone: ``rob1a record --output DIR`` or
-``python -m rob1a_bringup.recording.recorder_node --ros-args -p output:=DIR``; Ctrl-C and
+``python -m rob1a_recording.recorder_node --ros-args -p output:=DIR``; Ctrl-C and
 SIGTERM close the bag cleanly.
 """
 
@@ -38,9 +38,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rob1a_bringup.recording.bag_writer import COMPRESSIONS, RUN_METADATA, BagWriter
-from rob1a_bringup.recording.errors import RecordingError
-from rob1a_bringup.recording.msgdefs import message_definition
+from rob1a_recording.bag_writer import COMPRESSIONS, RUN_METADATA, BagWriter
+from rob1a_recording.errors import RecordingError
+from rob1a_recording.msgdefs import message_definition
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters
@@ -553,7 +553,7 @@ def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> in
 
 
 def main(args: list[str] | None = None) -> int:
-    """``python -m rob1a_bringup.recording.recorder_node --ros-args -p output:=DIR``."""
+    """``python -m rob1a_recording.recorder_node --ros-args -p output:=DIR``."""
     return run_recorder("rob1a-record", args)
 
 

@@ -17,8 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
-from rob1a_bringup.recording.errors import BagError
-from rob1a_bringup.recording.run_summary import (
+from rob1a_recording.errors import BagError
+from rob1a_recording.run_summary import (
     RunData, collision_events, load_run, odom_in_map, pose_at, summarize_run,
 )
 
