@@ -53,7 +53,7 @@ MAX_TIME = 600.0
 """Sim seconds after which a run is stopped at the latest (``rob1a run --max-time``)."""
 
 FILTER_DEFAULTS = {"sonar_chain": ["median:3", "iir:0.6"], "heading_chain": ["iir:0.6"], "sonar_reset_gap": 1}
-"""The filter node's defaults (rob1a_filters.node.DEFAULTS; a test keeps them equal)."""
+"""The filter node's defaults (rob1a_filters.node.PARAMETERS; a test keeps them equal)."""
 
 
 @dataclass(frozen=True)

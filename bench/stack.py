@@ -13,7 +13,8 @@
    chain each way) and each side's best is compared: the fastest run against the
    cheapest delivery, i.e. the highest ceiling (the ``timeit`` rule: the minimum is the
    estimate, the rest is noise). The median of the rounds' own shares is printed too.
-   Targets: >= 30x real time and >= 50 % of the ceiling.
+   Targets: >= 30x real time and >= 50 % of the ceiling. ``--ab``: instead, what each speed
+   layer (rob1a_interfaces.speed_layers) buys, each switched off in turn.
 2. Memory: peak resident set size of this process after the run. Target: < 300 MB.
 3. Realtime, one process per node: the wall-clock period of the control loop seen from
    outside (cmd_vel arrivals in this process over DDS) at 20 Hz. Target: p99 error < 2 ms.
@@ -158,6 +159,31 @@ def percentile(values: list[float], q: float) -> float:
     return values[k]
 
 
+def ab_layers(scene: str, scenario: str, seed: int, rounds: int, out: Path) -> None:
+    """Each speed layer of rob1a_interfaces.speed_layers switched off in turn, rounds
+    interleaved: the running real-time factor of each variant (best and median of the
+    rounds) and what each layer buys against the run with every layer on."""
+    from rob1a_interfaces import speed_layers
+
+    variants = [("every layer on", set())] + [(f"without {name}", {name}) for name in speed_layers.LAYERS] + [
+        ("every layer off", set(speed_layers.LAYERS))]
+    results: dict[str, list[float]] = {label: [] for label, _ in variants}
+    for k in range(rounds):
+        for label, off in variants:
+            speed_layers.DISABLED.clear()
+            speed_layers.DISABLED.update(off)
+            outcome = fast_run(scene, scenario, seed, out / f"ab{k}-{len(results[label])}-{label.replace(' ', '_')}")
+            results[label].append(outcome.running_real_time_factor or outcome.sim_time / outcome.wall_time)
+    speed_layers.DISABLED.clear()
+    best_all = max(results["every layer on"])
+    print(f"speed layers A/B ({scenario} on {scene}, seed {seed}; {rounds} rounds interleaved; running RTF):")
+    for label, _ in variants:
+        values = sorted(results[label])
+        gain = best_all / values[-1] - 1.0
+        print(f"  {label:26s} best {values[-1]:6.1f}x  median {values[len(values) // 2]:6.1f}x  "
+              + ("" if label == "every layer on" else f"(every layer on is {100 * gain:+.0f} % faster)"))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scene", default="lite1")
@@ -168,7 +194,12 @@ def main() -> None:
                         help="max sim time of the realtime run (0: no realtime run)")
     parser.add_argument("--realtime-scene", default="basic")
     parser.add_argument("--realtime-scenario", default="square")
+    parser.add_argument("--ab", action="store_true", help="measure what each speed layer buys, then stop")
     args = parser.parse_args()
+    if args.ab:
+        with tempfile.TemporaryDirectory() as tmp:
+            ab_layers(args.scene, args.scenario, args.seed, args.rounds, Path(tmp))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         # This machine's speed wanders from second to second: each round is one whole run
         # and, right after it, one ping-pong chain each way, so a round's share compares

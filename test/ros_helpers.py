@@ -65,7 +65,8 @@ class LockstepDriver:
         self.wheel_ticks[ns] = (msg.position[0], msg.position[1])
 
     def _on_tick(self, msg) -> None:
-        index = self._parse_manifest(msg.frame_id).index
+        manifest = self._parse_manifest(msg.frame_id)
+        index = manifest.index
         if index not in self._acked:
             self._acked.add(index)
             self.ticks.append(index)
@@ -77,5 +78,5 @@ class LockstepDriver:
                 self.sent += 1
         ack = self._Header()
         ack.stamp = msg.stamp
-        ack.frame_id = self._format_ack(self.participant, self.sent)
+        ack.frame_id = self._format_ack(manifest.run, self.participant, self.sent)
         self._ack_pub.publish(ack)

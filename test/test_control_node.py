@@ -19,10 +19,13 @@ from rob1a_control.errors import ScenarioError
 from rob1a_interfaces.config import ConfigError
 from rob1a_interfaces import topics
 from rob1a_interfaces.lockstep import format_manifest, parse_ack
+
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError
 
 pytestmark = pytest.mark.ros
+
+RUN = "testrun"
 
 REPO = Path(__file__).resolve().parents[1]
 MPT = 2 * math.pi * 0.03 / 200   # Rob1A metres per tick
@@ -94,9 +97,9 @@ class FakeSim:
         return names
 
     def tick(self, ns: int, index: int, announced: list[str], filters: list[str] | None = None) -> None:
-        self.tick_pub.publish(self.header(ns, format_manifest(index, announced)))
+        self.tick_pub.publish(self.header(ns, format_manifest(RUN, index, announced)))
         if filters is not None:
-            self.filters_tick_pub.publish(self.header(ns, format_manifest(index, filters)))
+            self.filters_tick_pub.publish(self.header(ns, format_manifest(RUN, index, filters)))
 
 
 def spin_pair(ctx, *nodes):
@@ -117,14 +120,14 @@ def test_lockstep_participant_follows_the_protocol(ros_context, short_scenario):
         announced = sim.data(0, (0, 0)) + [sim.ticks_pub.topic_name]
         sim.tick(0, 0, [t for t in announced if t])
         assert spin_until(executor, lambda: len(sim.acks) == 1)
-        assert sim.acks[0] == (0, "control 1")
+        assert sim.acks[0] == (0, f"{RUN} control 1")
         assert spin_until(executor, lambda: len(sim.cmds) == 1)
         v, omega = sim.cmds[0]
         assert v == pytest.approx(0.5 * 12.0 * 0.03) and omega == pytest.approx(0.0)   # 50 % forward
         # the sim re-sends tick 0: same ack again, no new command
         sim.tick(0, 0, announced)
         assert spin_until(executor, lambda: len(sim.acks) == 2)
-        assert sim.acks[1] == (0, "control 1") and len(sim.cmds) == 1
+        assert sim.acks[1] == (0, f"{RUN} control 1") and len(sim.cmds) == 1
         # tick 1: the tick before its data (DDS gives no order between topics)
         ns = 50_000_000
         sim.tick(ns, 1, announced)
@@ -132,7 +135,7 @@ def test_lockstep_participant_follows_the_protocol(ros_context, short_scenario):
         assert len(sim.acks) == 2                                   # still waiting for the data
         sim.data(ns, (53, 53))
         assert spin_until(executor, lambda: len(sim.acks) == 3)
-        assert sim.acks[2] == (ns, "control 2")
+        assert sim.acks[2] == (ns, f"{RUN} control 2")
         # tick 2: 0.1 m done -> the scenario ends; the command is zero from now on
         n = round(0.1 / MPT) + 1
         sim.data(2 * ns, (n, n))

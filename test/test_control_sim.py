@@ -11,8 +11,7 @@ from pathlib import Path
 
 import pytest
 
-rob1a_sim = pytest.importorskip("rob1a_sim")
-
+import rob1a_sim
 from rob1a_control import DiffDrive, Observation, ScenarioRunner, wrap_180
 from rob1a_interfaces.robot import load_robot
 from rob1a_control.scenario import load_scenario, parse_scenario

@@ -56,19 +56,19 @@ def ticks(metres: float) -> int:
 
 
 def check_command(command, expected: Any, where: str) -> None:
-    l, r = command.left, command.right
+    left, right = command.left, command.right
     if expected == "stop":
-        assert (l, r) == (0.0, 0.0), where
+        assert (left, right) == (0.0, 0.0), where
     elif expected == "cw":
-        assert l > 0 > r and l == pytest.approx(-r), where
+        assert left > 0 > right and left == pytest.approx(-right), where
     elif expected == "ccw":
-        assert r > 0 > l and r == pytest.approx(-l), where
+        assert right > 0 > left and right == pytest.approx(-left), where
     elif expected == "fwd":
-        assert l > 0 and r > 0, where
+        assert left > 0 and right > 0, where
     elif expected == "back":
-        assert l < 0 and r < 0, where
+        assert left < 0 and right < 0, where
     elif expected is not None:
-        assert (l, r) == pytest.approx(expected, abs=1e-6), where
+        assert (left, right) == pytest.approx(expected, abs=1e-6), where
 
 
 def run_table(task, rows) -> list:

@@ -138,11 +138,13 @@ def test_period_errors_measure_how_regular_the_loop_ran():
 def test_restart_leaves_the_pause_out_of_the_period_errors():
     clock = FakeClock()
     loop = TimedLoop(0.05, clock=clock, sleep=clock.sleep, pace=False)
-    loop.begin(); loop.end()
+    loop.begin()
+    loop.end()
     clock.now += 3.0            # start-up: the next tick waited for every node to join
     loop.restart()
     for _ in range(3):
-        loop.begin(); loop.end()
+        loop.begin()
+        loop.end()
         clock.now += 0.05
     assert loop.stats.iterations == 4
     assert loop.stats.period_errors == pytest.approx([0.0, 0.0])

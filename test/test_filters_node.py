@@ -35,11 +35,13 @@ from std_msgs.msg import Header  # noqa: E402
 from ros_helpers import spin_for, spin_until  # noqa: E402
 
 from rob1a_filters import compass_from_yaw, quaternion_from_yaw, wrap_degrees_signed, yaw_from_compass, yaw_from_quaternion  # noqa: E402
-from rob1a_filters.errors import FilterConfigError  # noqa: E402
+from rob1a_interfaces.ros.params import ParameterError  # noqa: E402
 from rob1a_filters.node import FilterNode  # noqa: E402
 from rob1a_interfaces import topics  # noqa: E402
 from rob1a_interfaces.ros import qos  # noqa: E402
 from rob1a_interfaces.lockstep import format_manifest, parse_manifest  # noqa: E402
+
+RUN = "testrun"
 
 REPO = Path(__file__).resolve().parents[1]
 TICK_NS = 100_000_000  # 10 Hz
@@ -101,7 +103,7 @@ class FakeSim(Node):
         return sent
 
     def send_tick(self, index: int, t_ns: int, sent: list[str]) -> None:
-        self.tick_pub.publish(Header(stamp=stamp_of(t_ns), frame_id=format_manifest(index, sent)))
+        self.tick_pub.publish(Header(stamp=stamp_of(t_ns), frame_id=format_manifest(RUN, index, sent)))
 
 
 @pytest.fixture
@@ -242,7 +244,7 @@ def test_duplicates_late_data_and_replay_of_a_completed_tick(ros):
     assert spin_until(executor, lambda: len(sim.ticks) == 4)
     tick = sim.ticks[-1]
     assert ns_of(tick.stamp) == t2
-    assert parse_manifest(tick.frame_id) == parse_manifest(format_manifest(2, ["/filtered/heading", "/filtered/sonar/front"]))
+    assert parse_manifest(tick.frame_id) == parse_manifest(format_manifest(RUN, 2, ["/filtered/heading", "/filtered/sonar/front"]))
 
     # a tick with nothing for the filters completes at once, with an empty manifest
     run_tick(sim, executor, 3, {}, None)
@@ -272,7 +274,7 @@ def test_runtime_reconfiguration_rebuilds_the_chains(ros):
     # an invalid spec is refused with a reason naming the parameter and the bad part; nothing changes
     result = node.set_parameters([Parameter("sonar_chain", value=["median:4"])])[0]
     assert not result.successful
-    assert "parameter sonar_chain" in result.reason and "median window=4: must be odd" in result.reason
+    assert "parameter 'sonar_chain'" in result.reason and "median window=4: must be odd" in result.reason
     assert node.get_parameter("sonar_chain").value == ["ma:0"]
     # the compass chain: estimate the bias against the known heading (45), then correct it
     result = node.set_parameters([Parameter("heading_chain", value=["bias:3:45", "iir:0.5"])])[0]
@@ -288,7 +290,7 @@ def test_runtime_reconfiguration_rebuilds_the_chains(ros):
 
 def test_without_lockstep_outputs_are_published_at_once(ros):
     context, executor, add = ros
-    node = add(FilterNode(context=context, parameter_overrides=[
+    add(FilterNode(context=context, parameter_overrides=[
         Parameter("sonars", value=["front"]), Parameter("lockstep", value=False),
         Parameter("sonar_chain", value=["iir:0.5"]),
     ]))
@@ -306,17 +308,17 @@ def test_without_lockstep_outputs_are_published_at_once(ros):
 @pytest.mark.parametrize(
     ("name", "value", "message"),
     [
-        ("heading_chain", ["kalman:1"], "parameter heading_chain: chain spec ['kalman:1'] item 'kalman:1': unknown filter kind 'kalman'"),
-        ("sonar_chain", ["median:3", "iir:0"], "parameter sonar_chain: chain spec ['median:3', 'iir:0'] item 'iir:0': first-order IIR b0=0.0: must be in ]0, 1]"),
-        ("sonar_chain", 5, "parameter sonar_chain: wrong type, default is ['median:3', 'iir:0.6'] (Trying to set parameter 'sonar_chain' to '5'"),
-        ("sonars", ["front", "front"], "parameter sonars: sonar names ['front', 'front']: front listed twice"),
-        ("sonars", ["front/left"], "parameter sonars: sonar name 'front/left': must start with a letter"),
-        ("sonar_reset_gap", 0, "parameter sonar_reset_gap: Parameter sonar_reset_gap out of range. Min: 1"),
-        ("lockstep", "yes", "parameter lockstep: wrong type"),
+        ("heading_chain", ["kalman:1"], "parameter 'heading_chain': chain spec ['kalman:1'] item 'kalman:1': unknown filter kind 'kalman'"),
+        ("sonar_chain", ["median:3", "iir:0"], "parameter 'sonar_chain': chain spec ['median:3', 'iir:0'] item 'iir:0': first-order IIR b0=0.0: must be in ]0, 1]"),
+        ("sonar_chain", 5, "parameter 'sonar_chain': must be a list, got 5"),
+        ("sonars", ["front", "front"], "parameter 'sonars': sonar names ['front', 'front']: front listed twice"),
+        ("sonars", ["front/left"], "parameter 'sonars': sonar name 'front/left': must start with a letter"),
+        ("sonar_reset_gap", 0, "parameter 'sonar_reset_gap': must be an integer in [1, 1000000], got 0"),
+        ("lockstep", "yes", "parameter 'lockstep': must be true or false, got 'yes'"),
     ],
 )
 def test_bad_initial_parameter_in_process(ros_context, name, value, message):
-    with pytest.raises(FilterConfigError) as caught:
+    with pytest.raises(ParameterError) as caught:
         FilterNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
     assert str(caught.value).startswith(message)
     assert "\n" not in str(caught.value)
@@ -333,7 +335,7 @@ def test_main_bad_parameter_one_clear_line():
     result = _run_node("-p", "sonar_chain:=['iir:1.5']")
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
-        "rob1a-filters: error: parameter sonar_chain: chain spec ['iir:1.5'] item 'iir:1.5': "
+        "rob1a-filters: error: parameter 'sonar_chain': chain spec ['iir:1.5'] item 'iir:1.5': "
         "first-order IIR b0=1.5: must be in ]0, 1]"
     ]
     assert "Traceback" not in result.stderr + result.stdout

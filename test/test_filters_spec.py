@@ -11,8 +11,6 @@ from rob1a_filters import (
     FirstOrderIIR,
     MedianFilter,
     MovingAverage,
-    StampDeduplicator,
-    TickOutbox,
     parse_chain_spec,
 )
 
@@ -65,26 +63,3 @@ def test_each_build_is_a_new_independent_chain():
 def test_bad_specs_name_the_spec_and_the_bad_part(items, message):
     with pytest.raises(FilterConfigError, match=message):
         parse_chain_spec(items)
-
-
-def test_stamp_deduplicator():
-    dedupe = StampDeduplicator()
-    assert dedupe.is_new("a", 10)
-    assert not dedupe.is_new("a", 10)  # re-sent
-    assert not dedupe.is_new("a", 5)  # older
-    assert dedupe.is_new("b", 10)
-    assert dedupe.is_new("a", 11)
-
-
-def test_tick_outbox():
-    box: TickOutbox[str] = TickOutbox(max_pending=3)
-    box.put(2, "/filtered/b", "b2")
-    box.put(2, "/filtered/a", "a2")
-    box.put(1, "/filtered/a", "a1")
-    assert box.complete(2) == [("/filtered/a", "a2"), ("/filtered/b", "b2")]
-    assert box.pending_ticks == 0  # tick 1 was older: forgotten
-    assert box.last_stamp == 2 and box.last_outputs == [("/filtered/a", "a2"), ("/filtered/b", "b2")]
-    for stamp in range(3, 8):
-        box.put(stamp, "/x", str(stamp))
-    assert box.pending_ticks == 3 and box.overflows == 2
-    assert box.complete(99) == []

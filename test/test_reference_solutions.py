@@ -45,7 +45,9 @@ def test_reference_scenario_gets_full_marks_on_generated_tracks(challenge):
 
 
 def test_sweep_settings_follow_the_run_descriptions():
-    from rob1a_filters.node import DEFAULTS
+    from rob1a_filters.node import PARAMETERS
+
+    DEFAULTS = {spec.name: spec.default for spec in PARAMETERS}
 
     assert sweep.FILTER_DEFAULTS == {k: DEFAULTS[k] for k in sweep.FILTER_DEFAULTS}
     lab = sweep.stack_settings("lab")

@@ -60,12 +60,17 @@ def test_in_process_run_succeeds_and_its_bag_holds_every_message_published(tmp_p
     # manifest lists the topics published with it; every ack counts the cmd_vel sent.
     expected = collections.Counter()
     last_ack = {}
+    runs = set()
     for topic, _, msg in messages:
         if topic in ("/lockstep/tick", "/filters/tick"):
-            expected.update(msg.frame_id.split()[1:])
+            run_id, _index, *published = msg.frame_id.split()
+            expected.update(published)
+            runs.add(run_id)
         elif topic == "/lockstep/ack":
-            name, sent = msg.frame_id.split()
+            run_id, name, sent = msg.frame_id.split()
             last_ack[name] = int(sent)
+            runs.add(run_id)
+    assert len(runs) == 1                       # one run identity in every tick and ack
     for topic, n in expected.items():
         assert counts[topic] == n, topic
     assert counts["/lockstep/tick"] == counts["/clock"]

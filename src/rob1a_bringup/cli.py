@@ -83,7 +83,7 @@ def _drive(args: argparse.Namespace) -> int:
 def _track(args: argparse.Namespace) -> int:
     import yaml
 
-    from rob1a_sim.tracks import TrackError, generate_track
+    from rob1a_sim import TrackError, generate_track
 
     try:
         data = generate_track(args.challenge, args.seed, name=args.name)

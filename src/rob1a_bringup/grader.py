@@ -77,7 +77,7 @@ def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, ti
     wall = time.monotonic() - started
     summary_file = folder / "summary.json"
     if not summary_file.exists():
-        lines = [l for l in (proc.stderr or proc.stdout).splitlines() if l.strip()]
+        lines = [line for line in (proc.stderr or proc.stdout).splitlines() if line.strip()]
         return GradeRow(job.label, job.seed, "crashed", f"exit code {proc.returncode}: "
                         f"{lines[-1] if lines else 'no output'}", wall_time=wall, run_folder=str(folder),
                         points=_points(job.scene))
@@ -207,8 +207,7 @@ def _parse_seeds(text: str) -> list[int]:
 def build_jobs(args, out: Path) -> list[TrackJob]:
     """The runs the command line asks for: shipped tracks x seeds, plus generated tracks."""
     from rob1a_interfaces.config import ConfigError, resolve_config
-    from rob1a_sim.scene import load_scene
-    from rob1a_sim.tracks import generate_track
+    from rob1a_sim import generate_track, load_scene
 
     jobs: list[TrackJob] = []
     seeds = _parse_seeds(args.seeds)

@@ -28,12 +28,11 @@ class LabRunError(Rob1aError):
 
 def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
     """Load scene, robot and scenario once, so a bad one is reported before anything starts."""
-    from rob1a_control.errors import ControlError
-    from rob1a_control.scenario import load_scenario
+    from rob1a_control import ControlError, load_scenario
     from rob1a_interfaces.config import resolve_config
     from rob1a_interfaces.config import ConfigError
     from rob1a_interfaces.robot import load_robot
-    from rob1a_sim.scene import load_scene
+    from rob1a_sim import load_scene
 
     try:
         scene_obj = load_scene(scene)

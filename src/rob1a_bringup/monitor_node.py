@@ -83,11 +83,14 @@ class RunMonitorNode(Node):
             return
         self.result_at = (time.monotonic(), self.sim_time)
         try:
-            self.result = json.loads(msg.data)
+            result = json.loads(msg.data)
         except json.JSONDecodeError:
-            self.result = {"result": "failed", "reason": f"unreadable control result {msg.data[:80]!r}"}
-        self.log.append(LogLine(self.sim_time, f"result: {self.result.get('result')}"
-                                + (f" ({self.result['reason']})" if self.result.get("reason") else "")))
+            result = None
+        if not isinstance(result, dict):
+            result = {"result": "failed", "reason": f"unreadable control result {msg.data[:80]!r}"}
+        self.result = result
+        self.log.append(LogLine(self.sim_time, f"result: {result.get('result')}"
+                                + (f" ({result['reason']})" if result.get("reason") else "")))
 
     def _on_status(self, msg: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in msg.values}

@@ -118,17 +118,20 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     try:
         monitor = RunMonitorNode(context=context)
         executor.add_node(monitor)
-        description = settings.description
+        from rob1a_interfaces.lockstep import new_run_id
+
+        run_id = new_run_id()
+        description = _with_run(settings.description, run_id, "recorder" if settings.record else None)
         if settings.record:
             # The recorder acknowledges the first tick once every topic is subscribed: the
             # sim does not start before, so the bag holds the whole run in either layout.
             # Across processes it also waits until every node is discovered with all it publishes.
             recorder = RecorderNode(context=context, output=settings.out_dir / "bag",
-                                    run_metadata=settings.run_metadata, lockstep_participant="recorder",
+                                    run_metadata={**settings.run_metadata, "run_id": run_id},
+                                    lockstep_participant="recorder", run_id=run_id,
                                     wait_for_nodes=[n.name for n in description.nodes] if settings.processes
                                     else None)
             executor.add_node(recorder)
-            description = _with_participant(description, "recorder")
         if settings.processes:
             children = _start_children(description, settings.out_dir, domain_id, settings.verbose,
                                        settings.realtime)
@@ -222,19 +225,30 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     )
 
 
-def _with_participant(description: RunDescription, name: str) -> RunDescription:
-    """The description with ``name`` added to the start participants of its sim node(s): the
-    first tick waits for its ack, the others do not."""
+def _with_run(description: RunDescription, run_id: str, recorder: str | None) -> RunDescription:
+    """The description with the run's identity given to every node that takes a ``run_id``
+    (so its nodes hear this run only) and, with a recorder, its name added to the start
+    participants of the sim node(s): the first tick waits for its ack, the others do not."""
     from rob1a_bringup.run_description import NodeDescription
 
     nodes = []
     for node in description.nodes:
         params = dict(node.parameters)
-        if params.get("lockstep") and "lockstep_participants" in params:
+        if "run_id" in _parameter_names(node) and not params.get("run_id"):
+            params["run_id"] = run_id
+        if recorder and params.get("lockstep") and "lockstep_participants" in params:
             start = [n for n in params.get("lockstep_start_participants", []) if n]
-            params["lockstep_start_participants"] = [*start, name]
+            params["lockstep_start_participants"] = [*start, recorder]
         nodes.append(NodeDescription(node.name, node.entry, params))
     return RunDescription(description.name, description.file, tuple(nodes))
+
+
+def _parameter_names(node) -> set[str]:
+    """The names of the parameters a node class declares (its module's PARAMETERS)."""
+    import importlib
+
+    specs = getattr(importlib.import_module(node.module), "PARAMETERS", ())
+    return {spec.name for spec in specs}
 
 
 def _raise_interrupt(signum, frame):
@@ -306,7 +320,7 @@ def _stop_children(children) -> None:
 
 def _last_line(log: Path) -> str:
     try:
-        lines = [l for l in log.read_text(errors="replace").splitlines() if l.strip()]
+        lines = [line for line in log.read_text(errors="replace").splitlines() if line.strip()]
     except OSError:
         return "(no output)"
     return lines[-1] if lines else "(no output)"

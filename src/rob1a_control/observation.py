@@ -34,8 +34,8 @@ class WheelCommand(NamedTuple):
     @classmethod
     def capped(cls, left: float, right: float) -> "WheelCommand":
         """A command limited to +-100 %, keeping the left/right ratio (same curvature)."""
-        l, r = cap_pair(left, right, 100.0)
-        return cls(l, r)
+        capped_left, capped_right = cap_pair(left, right, 100.0)
+        return cls(capped_left, capped_right)
 
     @property
     def is_stop(self) -> bool:

@@ -8,6 +8,7 @@ the last task it is SUCCEEDED. Once finished, the runner keeps commanding zero s
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Sequence
 
@@ -18,7 +19,7 @@ from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.scenario import Scenario, build_tasks
 from rob1a_control.tasks import Task, TaskResult
 
-__all__ = ["RunnerStep", "ScenarioResult", "ScenarioRunner", "TaskReport"]
+__all__ = ["ProgressLog", "RunnerStep", "ScenarioResult", "ScenarioRunner", "TaskReport", "result_document"]
 
 
 class RunnerStep(NamedTuple):
@@ -164,3 +165,52 @@ class ScenarioRunner:
         assert self.result is not None
         self.last_step = RunnerStep(STOP, self.index, self.current.name, self.result.result.value, self.result.result)
         return self.last_step
+
+
+def result_document(result: ScenarioResult, *, robot: str, loop: Any, period: float, schedule: Any = None) -> str:
+    """The JSON text of ``control/result``: the scenario's result, the robot, the loop's
+    statistics (and, in realtime, how the schedule kept up)."""
+    data = result.as_dict()
+    data["robot"] = robot
+    data["loop"] = loop.stats.as_dict()
+    data["loop"]["period_s"] = period
+    if schedule is not None:
+        data["loop"]["realtime_late"] = schedule.late
+        data["loop"]["realtime_relocks"] = schedule.relocks
+    return json.dumps(data)
+
+
+class ProgressLog:
+    """The run-log lines of a scenario's progress: a task started, a task ended (each once,
+    in order), the scenario's result. Fed with each :class:`RunnerStep`; returns
+    ``(level, text)`` pairs, level ``info`` or ``error``."""
+
+    def __init__(self, runner: ScenarioRunner) -> None:
+        self._runner = runner
+        self._last_index = -1
+        self._logged: set[int] = set()
+        self._result_logged = False
+
+    def update(self, step: RunnerStep) -> list[tuple[str, str]]:
+        """The new lines after ``step``."""
+        lines: list[tuple[str, str]] = []
+        if step.index != self._last_index and step.result is TaskResult.RUNNING:
+            lines += self._finished_before(step.index)
+            self._last_index = step.index
+            lines.append(("info", f"task {step.index} ({step.task}) started"))
+        result = self._runner.result
+        if result is not None and not self._result_logged:
+            self._result_logged = True
+            lines += self._finished_before(len(self._runner.tasks))
+            lines.append(("info" if result.result is TaskResult.SUCCEEDED else "error",
+                          f"scenario {result.result.value}: {result.reason} ({result.time_taken:.2f} s sim time, "
+                          f"{result.distance_m:.2f} m)"))
+        return lines
+
+    def _finished_before(self, index: int) -> list[tuple[str, str]]:
+        lines = []
+        for i, task in enumerate(self._runner.tasks[:index]):
+            if task.final is not None and i not in self._logged:
+                self._logged.add(i)
+                lines.append(("info", f"task {i} ({task.name}) {task.final.result.value}: {task.final.reason}"))
+        return lines

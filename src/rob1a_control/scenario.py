@@ -184,7 +184,7 @@ def controller(value: Any, at: _Where) -> ControllerSpec:
     if not isinstance(value, Mapping):
         raise at.error(f"must be a mapping with a 'type', got {value!r}")
     kind = value.get("type")
-    if kind not in CONTROLLER_FIELDS:
+    if not isinstance(kind, str) or kind not in CONTROLLER_FIELDS:
         raise at.child("type").error(f"must be one of {', '.join(CONTROLLER_FIELDS)}; got {kind!r}")
     checkers: dict[str, Checker] = {"type": choice(*CONTROLLER_FIELDS)}
     for name in CONTROLLER_FIELDS[kind]:

@@ -11,7 +11,6 @@ The core (everything but :mod:`rob1a_filters.node`) never imports rclpy:
 * :mod:`~rob1a_filters.frequency_response`: ``frequency_response``, ``cutoff_frequency``
 * :mod:`~rob1a_filters.angles`: angle wrapping, compass <-> ROS yaw
 * :mod:`~rob1a_filters.sensor_filters`: ``SensorFilter`` (gate + chain of one sensor)
-* :mod:`~rob1a_filters.tick_outbox`: lockstep bookkeeping (duplicates, held outputs)
 
 :mod:`rob1a_filters.node` holds ``FilterNode`` (``rob1a-filters``) and
 :mod:`rob1a_filters.response_plot` the ``rob1a-filter-response`` command.
@@ -35,7 +34,6 @@ from rob1a_filters.linear import FIRFilter, FirstOrderIIR, IIRFilter, LinearFilt
 from rob1a_filters.median import MedianFilter
 from rob1a_filters.scalar_filter import ScalarFilter
 from rob1a_filters.sensor_filters import SensorFilter, validate_sensor_names
-from rob1a_filters.tick_outbox import StampDeduplicator, TickOutbox
 
 __all__ = [
     "BiasEstimator",
@@ -52,9 +50,7 @@ __all__ = [
     "NoDetectionGate",
     "ScalarFilter",
     "SensorFilter",
-    "StampDeduplicator",
     "StageSpec",
-    "TickOutbox",
     "compass_from_yaw",
     "cutoff_frequency",
     "dc_gain",

@@ -64,7 +64,7 @@ def _positive_float(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description=__doc__.split("\n\n")[0].split(": ", 1)[1])
+    parser = _Parser(prog=PROG, description=(__doc__ or "").split("\n\n")[0].split(": ", 1)[-1])
     parser.add_argument(
         "-o", "--output", type=Path, default=Path("filter_response.png"),
         help="PNG file to write (default: %(default)s)",

@@ -17,7 +17,7 @@ import math
 import os
 import re
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Literal, overload
 
 import yaml
 
@@ -246,6 +246,12 @@ class Fields:
         ):
             raise self.error(name, f"must be a point [x, y] of two numbers, got {_show(value)}")
         return float(value[0]), float(value[1])
+
+    @overload
+    def sub(self, name: str, *, required: Literal[True] = True) -> "Fields": ...
+
+    @overload
+    def sub(self, name: str, *, required: bool) -> "Fields | None": ...
 
     def sub(self, name: str, *, required: bool = True) -> "Fields | None":
         """The nested mapping ``name`` (None when optional and absent)."""

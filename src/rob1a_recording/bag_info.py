@@ -11,7 +11,7 @@ __all__ = ["format_bag_info"]
 _EPOCH_2000_NS = 946_684_800 * 10**9  # earlier stamps are sim time, not dates
 
 
-def _size(n: int) -> str:
+def _size(n: float) -> str:
     for unit in ("B", "KiB", "MiB", "GiB"):
         if n < 1024 or unit == "GiB":
             return f"{n:.1f} {unit}" if unit != "B" else f"{n} B"

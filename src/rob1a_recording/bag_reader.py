@@ -189,6 +189,7 @@ def scan_records(mcap: Path, state: ScanState) -> Iterator[Schema | Channel | Me
             body = f.read(length)
             stream = ReadDataStream(io.BytesIO(body))
             try:
+                records: list[Any]
                 if opcode == Opcode.CHUNK:
                     records = breakup_chunk(Chunk.read(stream), validate_crc=True)
                     state.chunks += 1

@@ -28,7 +28,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 from mcap.writer import CompressionType
 
 from rob1a_recording.errors import RecordingError
-from rob1a_recording.fast_mcap import FastWriter
+from rob1a_recording.fast_mcap import FastWriter, StockWriter
+from rob1a_interfaces.speed_layers import enabled
 from rob1a_recording.rosbag2_metadata import (
     METADATA_FILE, ROS_DISTRO, TopicRecord, bagfile_information, dump_information, dump_qos_profiles,
     write_metadata_yaml,
@@ -99,7 +100,9 @@ class BagWriter:
             raise RecordingError(f"{self.storage_file}: exists already, not overwriting") from None
         except OSError as exc:
             raise RecordingError(f"{self.storage_file}: cannot create ({exc.strerror})") from None
-        self._writer = FastWriter(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
+        # Speed layer "fast_writer": the same bytes as the stock writer, batched.
+        writer_class = FastWriter if enabled("fast_writer") else StockWriter
+        self._writer = writer_class(self._stream, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
         self._writer.start(profile="ros2", library=library)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, _Channel] = {}

@@ -21,7 +21,9 @@ from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import Writer
 
-__all__ = ["FastWriter"]
+from dataclasses import dataclass, field
+
+__all__ = ["FastWriter", "StockWriter", "WriterStatistics"]
 
 _MESSAGE_OPCODE = 0x05
 _HEAD = struct.Struct("<BQHIQQ")   # opcode, record length, channel id, sequence, log time, publish time
@@ -179,3 +181,47 @@ class FastWriter(Writer):
         if last > builder.message_end_time:
             builder.message_end_time = last
         builder.num_messages += count
+
+
+@dataclass
+class WriterStatistics:
+    """What :class:`StockWriter` counts itself (the names of the MCAP summary's statistics)."""
+
+    message_count: int = 0
+    message_start_time: int = 0
+    message_end_time: int = 0
+    channel_message_counts: dict[int, int] = field(default_factory=dict)
+
+
+class StockWriter(Writer):
+    """The stock ``mcap.writer.Writer`` with the batch calls of :class:`FastWriter` done
+    through its public ``add_message``, one message at a time (the public-API path of the
+    speed layer "fast_writer"); it counts what the bag writer reads itself."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.statistics = WriterStatistics()
+
+    def _count(self, channel_id: int, log_time: int) -> None:
+        stats = self.statistics
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        stats.message_end_time = max(stats.message_end_time, log_time)
+        stats.message_count += 1
+        stats.channel_message_counts[channel_id] = stats.channel_message_counts.get(channel_id, 0) + 1
+
+    def add_messages(self, messages) -> None:
+        """``add_message`` for each ``(channel_id, log_time, data, publish_time)``."""
+        for channel_id, log_time, data, publish_time in messages:
+            self.add_message(channel_id, log_time, data, publish_time)
+            self._count(channel_id, log_time)
+
+    def add_grouped(self, log_time: int, groups) -> int:
+        """``add_message`` for each message of ``(channel_id, [data, ...])`` groups."""
+        count = 0
+        for channel_id, items in groups:
+            for data in items:
+                self.add_message(channel_id, log_time, data, log_time)
+                self._count(channel_id, log_time)
+                count += 1
+        return count

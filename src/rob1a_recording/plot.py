@@ -33,7 +33,7 @@ _NO_TASK_COLOUR = "#555555"
 def load_run_scene(run: RunData, scene: Any = None):
     """The Scene to draw: ``scene`` (a Scene, name or path) if given, else the run's scene
     by name (run metadata, sim marks, sim log). Returns (scene or None, note)."""
-    from rob1a_sim.scene import Scene, load_scene
+    from rob1a_sim import Scene, load_scene
 
     if isinstance(scene, Scene):
         return scene, ""
@@ -117,7 +117,7 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
 
     hits = collision_events(run)
     if hits:
-        pts = [pose_at(run, t) for t, _ in hits]
+        pts = [p for p in (pose_at(run, t) for t, _ in hits) if p is not None]
         ax.plot([p.x for p in pts], [p.y for p in pts], linestyle="none", marker="X", markersize=11,
                 color="#d62728", markeredgecolor="black", zorder=10)
         handles.append(Line2D([], [], linestyle="none", marker="X", markersize=10, color="#d62728",

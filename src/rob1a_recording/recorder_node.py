@@ -43,8 +43,9 @@ from rob1a_recording.errors import RecordingError
 from rob1a_recording.msgdefs import message_definition
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
-from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters
-from rob1a_interfaces.ros.serialized import header_stamp_ns
+from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
+from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters, one_word
+from rob1a_interfaces.ros.serialized import decode_header, encode_header, header_stamp_ns
 
 __all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "PRE_CLOCK_WAIT_SUBSCRIBED", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
 
@@ -101,6 +102,8 @@ PARAMETERS = (
     ParamSpec("lockstep_participant", "", "Take part in the sim's lockstep under this name (add it to the "
               "sim's lockstep_participants): the run does not start before every topic is subscribed, so "
               "nothing is missed even across processes; empty: not a participant", read_only=True),
+    ParamSpec("run_id", "", "The run to take part in as a lockstep participant (one word); empty: the "
+              "first run heard", read_only=True, validator=lambda v: v and one_word(v)),
     ParamSpec("lockstep_start_only", True, "Acknowledge only the first tick (the sim lists the recorder in "
               "lockstep_start_participants); false: acknowledge every tick", read_only=True),
 )
@@ -210,6 +213,7 @@ class RecorderNode(Node):
         flush_period: float | None = None,
         compression: str | None = None,
         lockstep_participant: str | None = None,
+        run_id: str | None = None,
         wait_for_nodes: Sequence[str] | None = None,
         use_sim_time: bool | None = None,
         node_name: str = "recorder",
@@ -225,6 +229,7 @@ class RecorderNode(Node):
                  "flush_period": None if flush_period is None else float(flush_period),
                  "compression": compression,
                  "lockstep_participant": lockstep_participant,
+                 "run_id": run_id,
                  "wait_for_nodes": [str(n) for n in wait_for_nodes] if wait_for_nodes else None,
                  "use_sim_time": use_sim_time}
         for name, value in extra.items():
@@ -280,12 +285,15 @@ class RecorderNode(Node):
         if self._participant:
             from std_msgs.msg import Header
 
-            self._Header = Header
+            self._tick_topic = self.resolve_topic_name(topic_names.LOCKSTEP_TICK)
+            self._lockstep = LockstepParticipant(participant=self._participant, sources=[self._tick_topic],
+                                                 inputs=(), run=RunIdentity(p["run_id"]))
             self._ack_pub = self.create_publisher(Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP)
             self._tick_sub = self.create_subscription(Header, topic_names.LOCKSTEP_TICK, self._on_lockstep_tick,
-                                                      qos.LOCKSTEP)
+                                                      qos.LOCKSTEP, raw=True)
         self.get_logger().info(
-            f"recording {'every topic' if record_all else ', '.join(sorted(self._selected))} to {self.bag_path} "
+            f"recording {'every topic' if self._selected is None else ', '.join(sorted(self._selected))} to "
+            f"{self.bag_path} "
             f"({'sim' if self._sim_time else 'wall'} time)"
             + (f", lockstep participant {self._participant!r}" if self._participant else ""))
         self.discover()
@@ -313,7 +321,7 @@ class RecorderNode(Node):
                 continue  # only subscribers so far: wait for a publisher to learn its QoS
             self._subscribe(topic, types, infos, record)
 
-    def _on_lockstep_tick(self, msg) -> None:
+    def _on_lockstep_tick(self, data: bytes) -> None:
         """Acknowledge a sim tick; the first one only once every topic is subscribed and matched.
         With ``lockstep_start_only`` (the default) only the first one.
 
@@ -321,16 +329,14 @@ class RecorderNode(Node):
         processes, the bag holds the run from its first tick."""
         if self._closed or (self._started and self._start_only):
             return
+        stamp, text = decode_header(data)
+        if self._lockstep.take_tick(self._tick_topic, stamp, text) in (TickEvent.FOREIGN, TickEvent.MALFORMED):
+            return
+        self._lockstep.pop_complete()  # no inputs: the tick is complete as it comes
         if not self._started:
-            from rob1a_interfaces.lockstep import ProtocolError, parse_manifest
-
             self.discover()
             now = time.monotonic()
-            try:
-                announced = parse_manifest(msg.frame_id).topics
-            except ProtocolError:
-                return
-            wanted = [t for t in announced if self._wanted(t)]
+            wanted = [t for t in parse_manifest(text).topics if self._wanted(t)]
             subs = self._subscriptions_by_topic
             # Every announced topic must have its first message in the bag (or held for the
             # first /clock): a subscription matched on this side may not be matched by the
@@ -345,13 +351,11 @@ class RecorderNode(Node):
             if not ready:
                 return
             self._started = True
-        ack = self._Header()
-        ack.stamp = msg.stamp
-        ack.frame_id = f"{self._participant} 0"  # the recorder sends no cmd_vel
-        self._ack_pub.publish(ack)
+        self._ack_pub.publish(encode_header(stamp, self._lockstep.ack_text(stamp)))  # it sends no cmd_vel
         if self._start_only:
             # Started: from now on the sim does not wait for us (lockstep_start_participants).
-            self.destroy_subscription(self._tick_sub)
+            if self._tick_sub is not None:
+                self.destroy_subscription(self._tick_sub)
             self._tick_sub = None
 
     def _nodes_ready(self) -> bool:
@@ -395,6 +399,7 @@ class RecorderNode(Node):
         if topic == self._clock_topic and self._sim_time:
             callback = self._clock_callback(channel)
         else:
+            assert channel is not None  # not the clock: recorded
             callback = self._callback(channel)
         self._subscriptions_by_topic[topic] = self.create_subscription(
             cls, topic, callback, subscription_qos(offered), raw=True)
@@ -511,8 +516,15 @@ def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> in
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from rob1a_interfaces.ros.entry import check_arguments
+
+    argv = sys.argv if args is None else args
+    answered = check_arguments(prog, argv, "Record topics into a rosbag2 MCAP bag until Ctrl-C or SIGTERM "
+                               "(as ros2 bag record -a).", (*PARAMETERS, *LIST_PARAMETERS))
+    if answered is not None:
+        return answered
     try:
-        rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:
         print(f"{prog}: error: bad --ros-args: {exc}", file=sys.stderr)
         return 2

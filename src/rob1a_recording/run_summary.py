@@ -277,7 +277,7 @@ def write_trajectory_csv(bag: str | os.PathLike[str] | RunData, path: str | os.P
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        writer: csv.DictWriter[str] = csv.DictWriter(f, fieldnames=list(CSV_COLUMNS))
         writer.writeheader()
         writer.writerows(trajectory_rows(run))
     return out

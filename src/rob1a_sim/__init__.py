@@ -8,8 +8,16 @@ from rob1a_sim.engine import NS_PER_S, Pose2D, Simulation, SimulationError, Tick
 from rob1a_interfaces.heading import compass_to_yaw, wrap_degrees, wrap_pi, yaw_to_compass
 from rob1a_interfaces.robot import RobotSpec, SonarSpec, load_robot
 from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
+from rob1a_sim.session import Note, SimSession
+from rob1a_sim.tracks import CHALLENGES, TrackError, check_track, generate_track
 
 __all__ = [
+    "CHALLENGES",
+    "Note",
+    "SimSession",
+    "TrackError",
+    "check_track",
+    "generate_track",
     "ConfigError",
     "NS_PER_S",
     "Pose2D",

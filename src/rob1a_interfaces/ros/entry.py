@@ -15,19 +15,20 @@ import gc
 import io
 import os
 import sys
-from typing import Callable
+from typing import Callable, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_interfaces.ros.params import ParamSpec
 
-__all__ = ["events_executor", "run_node"]
+__all__ = ["check_arguments", "events_executor", "run_node", "usage"]
 
 
-def events_executor(context=None) -> EventsExecutor:
+def events_executor(context=None) -> Executor:
     """An EventsExecutor, also where ``sys.stderr`` is no real file (pytest's capture, Jupyter):
     rclpy enables ``faulthandler`` on ``sys.stderr`` when it builds one, which needs a file
     descriptor, so the real standard error is lent for that moment."""
@@ -42,11 +43,43 @@ def events_executor(context=None) -> EventsExecutor:
             sys.stderr = saved
 
 
-def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
+def usage(prog: str, description: str, parameters: Sequence[ParamSpec]) -> str:
+    """The ``--help`` text of a node's console script: how to start it and its parameters."""
+    lines = [f"usage: {prog} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] [-r FROM:=TO ...]]",
+             "", description, "", "ROS parameters (-p NAME:=VALUE):"]
+    for spec in parameters:
+        default = spec.default if not isinstance(spec.default, str) or spec.default else "''"
+        lines.append(f"  {spec.name} ({spec.allowed()}, default {default}){' read-only' if spec.read_only else ''}")
+        lines.append(f"      {spec.description}")
+    return "\n".join(lines)
+
+
+def check_arguments(prog: str, argv: Sequence[str], description: str,
+                    parameters: Sequence[ParamSpec]) -> int | None:
+    """Handle the arguments before ``--ros-args``: ``-h``/``--help`` prints the usage (exit
+    0), anything else is refused in one line (exit 2). None: go on and start the node."""
+    own = list(argv[1:])
+    if "--ros-args" in own:
+        own = own[:own.index("--ros-args")]
+    if any(a in ("-h", "--help") for a in own):
+        print(usage(prog, description, parameters))
+        return 0
+    if own:
+        print(f"{prog}: error: unrecognized arguments: {' '.join(own)} (parameters go after --ros-args "
+              f"as -p NAME:=VALUE; see {prog} --help)", file=sys.stderr)
+        return 2
+    return None
+
+
+def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = None, *,
+             parameters: Sequence[ParamSpec] = (), description: str = "") -> int:
     """Run one node until Ctrl-C or shutdown; returns the process exit code."""
     from rclpy.exceptions import ParameterException
 
     argv = sys.argv if args is None else args
+    answered = check_arguments(prog, argv, description, parameters)
+    if answered is not None:
+        return answered
     for flag, path in zip(argv, argv[1:]):
         if flag == "--params-file" and not os.path.isfile(path):
             # rcl would print its own multi-line error first; say it in one line.

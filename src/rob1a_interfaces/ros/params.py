@@ -19,11 +19,18 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["ParamSpec", "ParameterError", "check_value", "declare_parameters"]
+__all__ = ["ParamSpec", "ParameterError", "check_value", "declare_parameters", "one_word"]
 
 
 class ParameterError(Rob1aError):
     """A parameter value a node cannot start or run with."""
+
+
+def one_word(value: Any) -> str | None:
+    """A validator: the value must be one word (a name that goes into a message text)."""
+    if not value or any(c.isspace() for c in str(value)):
+        return f"must be one word (no spaces), got {value!r}"
+    return None
 
 
 @dataclass(frozen=True)
