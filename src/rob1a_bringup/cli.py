@@ -7,6 +7,7 @@
 - ``rob1a track``: write a new lab track from a seed.
 - ``rob1a record``, ``rob1a bag info|repair``, ``rob1a plot``: recording tools.
 - ``rob1a grade``: the batch grader.
+- ``rob1a topic|node|param``: ros2cli look-alikes (``rob1a_bringup.ros_tools``).
 
 Every bad input gives one line naming what is wrong and exit code 2, no traceback.
 """
@@ -138,8 +139,13 @@ def main(argv: list[str] | None = None) -> int:
         import rob1a_recording as recording
 
         return getattr(recording, _RECORDING_COMMANDS[argv[0]])(argv[1:])
+    if argv and argv[0] in ("topic", "node", "param"):
+        # ros2cli look-alikes (rob1a_bringup.ros_tools): their own parser, verbs and options.
+        from rob1a_bringup.ros_tools import main as ros_tools_main
+
+        return ros_tools_main(argv)
     parser = _Parser(prog="rob1a", description="rob1a: the Rob1A lab on ROS 2; also: rob1a record | "
-                     "bag info|repair <bag> | plot <bag> (see rob1a record --help ...)")
+                     "bag info|repair <bag> | plot <bag> | topic | node | param (see rob1a record --help ...)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="a whole lab run: sim + filters + control, recorded and summarised")
