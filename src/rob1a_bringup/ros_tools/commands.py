@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 from typing import Sequence
 
 __all__ = ["COMMANDS", "main"]
@@ -153,6 +155,10 @@ def main(argv: Sequence[str]) -> int:
 
     args = _parser().parse_args(list(argv))
     prog = f"rob1a {args.command} {args.verb}"
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM (kill, a closing terminal) stops as quietly as Ctrl-C.
+        previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         return _dispatch(args)
     except Rob1aError as exc:
@@ -167,3 +173,10 @@ def main(argv: Sequence[str]) -> int:
         except (OSError, ValueError):
             pass
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt

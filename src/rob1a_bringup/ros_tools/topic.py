@@ -186,7 +186,8 @@ def topic_pub(topic: str, type_name: str, values: str, *, rate: float = 10.0, ti
     if wait_matching is None:
         wait_matching = 1 if times is not None else 0
     with RosSession("topic") as s:
-        s.discover(lambda: full in s.topic_types(True), at_most=1.0)  # only to check the type
+        # Only to check the type; longer when the publisher waits for subscriptions anyway.
+        s.discover(lambda: full in s.topic_types(True), at_most=DISCOVERY_TIME if wait_matching else 1.0)
         known = s.topic_types(True).get(full)
         if known and message_type_name(cls) not in known:
             raise ToolError(f"topic {full} has type {', '.join(known)}, not {message_type_name(cls)}")
