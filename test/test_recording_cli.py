@@ -17,7 +17,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from rob1a_recording import BagWriter, main_bag, main_plot, summarize_bag
+from rob1a_recording import BagWriter, load_run, main_bag, main_plot, plot_title, summarize_bag, summarize_run
 from rob1a_recording.msgdefs import message_definition
 
 TYPES = {"/clock": "rosgraph_msgs/msg/Clock", "/ground_truth": "geometry_msgs/msg/PoseStamped",
@@ -143,6 +143,46 @@ def test_plot_writes_png_csv_and_prints_the_summary(run_bag, tmp_path, capsys):
     out = capsys.readouterr().out
     assert (run_bag / "plot.png").is_file() and (run_bag / "trajectory.csv").is_file()
     assert "collisions       2 (at 5.50, 15.00 s)" in out and "control result   succeeded" in out
+
+
+def make_marked_run(folder):
+    """A lite run whose 5 waypoints all got full marks: 8 of the challenge's 8 points."""
+    writer = BagWriter(folder, run_metadata={"scene": "lite1", "robot": "rob1a", "seed": 0})
+    ch = {}
+    for topic, msgtype in {"/ground_truth": "geometry_msgs/msg/PoseStamped",
+                           "/sim/marks": "diagnostic_msgs/msg/DiagnosticStatus"}.items():
+        text, digest = message_definition(msgtype)
+        ch[topic] = writer.add_topic(topic, msgtype, msgdef=text, type_hash=digest)
+    for i in range(11):
+        truth = PoseStamped()
+        truth.header.stamp.sec = i
+        truth.pose.position.x = 0.1 * i
+        truth.pose.orientation.w = 1.0
+        writer.write(ch["/ground_truth"], i * 10**9, serialize_message(truth))
+    marks = DiagnosticStatus(name="rob1a_marks", hardware_id="lite1", message="final")
+    marks.values = [KeyValue(key=f"wp{i}", value="1.0000") for i in range(1, 6)] + [
+        KeyValue(key="total", value="5.0000"), KeyValue(key="waypoints", value="5"),
+        KeyValue(key="points", value="8"), KeyValue(key="score", value="8.0000"),
+        KeyValue(key="challenge", value="lite")]
+    writer.write(ch["/sim/marks"], 10 * 10**9, serialize_message(marks))
+    writer.close()
+
+
+def test_marks_in_the_plot_title_and_summary_are_the_sims_score_with_two_decimals(tmp_path, capsys):
+    make_marked_run(tmp_path / "lite")
+    run = load_run(tmp_path / "lite")
+    title = plot_title(run, summarize_run(run))
+    assert "\nmarks: 8.00 of 8 (waypoints 5.00 of 5)" in title and "5.0000" not in title
+    assert main_plot([str(tmp_path / "lite"), "--no-csv"]) == 0
+    assert "\n  marks            8.00 of 8 (waypoints 5.00 of 5)" in capsys.readouterr().out
+
+
+def test_plot_json_is_alone_on_stdout(run_bag):
+    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "plot", str(run_bag), "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["distance_m"] == pytest.approx(2.0)  # nothing else on stdout
+    assert proc.stderr == f"wrote {run_bag / 'plot.png'} and {run_bag / 'trajectory.csv'}\n"
 
 
 @pytest.mark.parametrize("argv, message", [

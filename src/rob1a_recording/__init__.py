@@ -15,7 +15,7 @@ from rob1a_recording.bag_writer import RUN_METADATA, BagWriter
 from rob1a_recording.errors import BagError, RecordingError
 from rob1a_recording.repair import RepairReport, repair_bag
 from rob1a_recording.run_summary import (
-    RunData, load_run, summarize_bag, summarize_run, write_trajectory_csv,
+    RunData, load_run, marks_text, summarize_bag, summarize_run, write_trajectory_csv,
 )
 
 
@@ -43,9 +43,15 @@ def plot_bag(bag, png, **kwargs):
     return plot(bag, png, **kwargs)
 
 
+def plot_title(run, summary, note=""):
+    """The title of a run's plot (see :func:`rob1a_recording.plot.plot_title`); imports matplotlib."""
+    from rob1a_recording.plot import plot_title as title
+    return title(run, summary, note)
+
+
 __all__ = [
     "BagError", "BagInfo", "BagLocation", "BagMessage", "BagWriter", "RUN_METADATA", "RecordingError",
     "RepairReport", "RunData", "TopicInfo", "format_bag_info", "load_run", "locate_bag", "main_bag",
-    "main_plot", "main_record", "plot_bag", "read_bag_info", "read_messages", "repair_bag", "summarize_bag",
+    "main_plot", "main_record", "marks_text", "plot_bag", "plot_title", "read_bag_info", "read_messages", "repair_bag", "summarize_bag",
     "summarize_run", "write_trajectory_csv",
 ]

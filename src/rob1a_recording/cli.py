@@ -146,6 +146,8 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
 
 
 def _summary_text(s: dict) -> str:
+    from rob1a_recording.run_summary import marks_text
+
     lines = [f"run {s['bag']}" + ("" if s["complete"] else " (incomplete bag: up to its last chunk)")]
     lines.append(f"  scene            {s['scene'] or 'unknown'}" + (f", robot {s['robot']}" if s["robot"] else "")
                  + (f", seed {s['seed']}" if s["seed"] is not None else ""))
@@ -161,10 +163,9 @@ def _summary_text(s: dict) -> str:
     if s["control_result"]:
         r = s["control_result"]
         lines.append(f"  control result   {r.get('result', '?')}" + (f": {r['reason']}" if r.get("reason") else ""))
-    if s["marks"] and s["marks"].get("waypoints", "0") != "0":
-        m = s["marks"]
-        lines.append(f"  marks            total {m.get('total', '?')} of {m.get('points', '?')}, "
-                     f"score {m.get('score', '?')}")
+    marks = marks_text(s["marks"])
+    if marks:
+        lines.append(f"  marks            {marks}")
     return "\n".join(lines)
 
 

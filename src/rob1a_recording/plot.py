@@ -19,10 +19,10 @@ from matplotlib.patches import Circle, Polygon
 
 from rob1a_recording.errors import BagError
 from rob1a_recording.run_summary import (
-    RunData, collision_events, load_run, odom_in_map, pose_at, summarize_run,
+    RunData, collision_events, load_run, marks_text, odom_in_map, pose_at, summarize_run,
 )
 
-__all__ = ["load_run_scene", "plot_bag", "plot_run"]
+__all__ = ["load_run_scene", "plot_bag", "plot_run", "plot_title"]
 
 # Task colours: distinct, and neither the waypoints' green and red nor the grey of the walls.
 _TASK_COLOURS = ("#1f77b4", "#ff7f0e", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#bcbd22",
@@ -137,14 +137,16 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
     ax.set_xlabel("x (m, East)")
     ax.set_ylabel("y (m, North)")
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    ax.set_title(title or _title(run, summary, note), fontsize=10)
+    ax.set_title(title or plot_title(run, summary, note), fontsize=10)
     out = Path(png)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, bbox_inches="tight")
     return out
 
 
-def _title(run: RunData, s: dict[str, Any], note: str) -> str:
+def plot_title(run: RunData, s: dict[str, Any], note: str = "") -> str:
+    """The title :func:`plot_run` draws: the run in numbers, its result and marks (the sim's own
+    figures, two decimals), what is missing. ``s`` is :func:`summarize_run` of ``run``."""
     scene = s["scene"] or "unknown scene"
     first = f"{run.bag.name}: {scene}, {s['sim_duration_s']:.1f} s, {s['distance_m']:.2f} m, " \
             f"{s['average_speed_m_s']:.3f} m/s, collisions {s['collisions'] if s['collisions'] is not None else '?'}"
@@ -152,8 +154,9 @@ def _title(run: RunData, s: dict[str, Any], note: str) -> str:
     result = s["control_result"]
     if result:
         lines.append(f"control: {result.get('result', '?')}" + (f" ({result['reason']})" if result.get("reason") else ""))
-    if s["marks"] and "total" in s["marks"] and s["marks"].get("waypoints", "0") != "0":
-        lines.append(f"marks: {s['marks'].get('total')} of {s['marks'].get('points', '?')}")
+    marks = marks_text(s["marks"])
+    if marks:
+        lines.append(f"marks: {marks}")
     if not run.complete:
         lines.append("bag incomplete (recorder killed): plotted up to its last chunk")
     if note:

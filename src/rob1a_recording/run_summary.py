@@ -22,8 +22,8 @@ from rob1a_recording.errors import BagError
 from rob1a_interfaces import topics as T
 
 __all__ = [
-    "ControlState", "Pose", "RunData", "load_run", "summarize_bag", "summarize_run", "trajectory_rows",
-    "write_trajectory_csv",
+    "ControlState", "Pose", "RunData", "load_run", "marks_text", "summarize_bag", "summarize_run",
+    "trajectory_rows", "write_trajectory_csv",
 ]
 
 CSV_COLUMNS = ("t", "x", "y", "yaw", "odom_x", "odom_y", "odom_yaw", "task_index", "task", "state")
@@ -243,6 +243,20 @@ def summarize_run(run: RunData) -> dict[str, Any]:
         "message_counts": dict(run.counts),
         "run_metadata": dict(run.run_metadata),
     }
+
+
+def marks_text(marks: dict[str, str] | None) -> str | None:
+    """The run's marks from the sim's own figures, two decimals: ``8.00 of 8 (waypoints 5.00 of 5)``
+    (the challenge score of its points, then the sum of the waypoint marks of the waypoints).
+    None when the run has no waypoints."""
+    if not marks or marks.get("waypoints", "0") in ("", "0"):
+        return None
+    score, points, total = _float(marks, "score"), _float(marks, "points"), _float(marks, "total")
+    waypoints = marks.get("waypoints", "?")
+    per_waypoint = f"waypoints {total:.2f} of {waypoints}" if total is not None else f"{waypoints} waypoints"
+    if score is not None and points:
+        return f"{score:.2f} of {points:g} ({per_waypoint})"
+    return per_waypoint
 
 
 def summarize_bag(bag: str | os.PathLike[str], *, namespace: str = "") -> dict[str, Any]:
