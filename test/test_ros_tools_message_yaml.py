@@ -139,3 +139,10 @@ def test_bad_field_paths_name_what_is_there():
         field_value(sonar_reading(), "header.frame")
     with pytest.raises(MessageYamlError, match=r"index 5 out of range \(position has 2 items\)"):
         field_value(message_from_yaml(JointState, "{position: [1, 2]}"), "position[5]")
+
+
+def test_numpy_arrays_set_into_sequence_fields_print_as_plain_numbers():
+    msg = JointState()
+    msg.position = numpy.array([1.5, -2.0])
+    msg.velocity = [numpy.float64(0.25)]
+    assert "position:\n- 1.5\n- -2.0\nvelocity:\n- 0.25\n" in message_to_yaml(msg)
