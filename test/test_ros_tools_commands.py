@@ -7,7 +7,6 @@ except ``topic hz``, which runs until Ctrl-C and so gets a process and a SIGINT.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -176,11 +175,15 @@ def test_bad_input_is_one_line_and_exit_code_2(sim, capsys, argv, message):
     assert err.startswith(message) and len(err.splitlines()) == 1 and "Traceback" not in err, err
 
 
-def test_bad_input_through_the_console_script_has_no_traceback(tmp_path):
-    env = {**os.environ, "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"]}
+def test_a_domain_id_dds_cannot_use_is_one_line(monkeypatch, capsys):
+    monkeypatch.setenv("ROS_DOMAIN_ID", "999")
+    assert run(capsys, "node", "list") == (2, "", "rob1a node list: error: ROS_DOMAIN_ID must be an integer in "
+                                                  "[0, 232], got '999'\n")
+
+
+def test_bad_input_through_the_console_script_has_no_traceback():
     proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "topic", "pub", "cmd_vel",
-                           "geometry_msgs/msg/Twist", "linear: [1"], capture_output=True, text=True, timeout=60,
-                          env=env)
+                           "geometry_msgs/msg/Twist", "linear: [1"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.startswith("rob1a topic pub: error: malformed YAML at line 1") and \
         len(proc.stderr.splitlines()) == 1

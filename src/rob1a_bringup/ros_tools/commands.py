@@ -166,6 +166,12 @@ def main(argv: Sequence[str]) -> int:
         return 2
     except KeyboardInterrupt:
         return 0
+    except Exception as exc:
+        from rclpy.executors import ExternalShutdownException
+
+        if isinstance(exc, ExternalShutdownException):  # the context was shut down under us
+            return 0
+        raise
     except BrokenPipeError:  # `rob1a topic echo odom | head`: the reader went away
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)

@@ -15,6 +15,9 @@ from rob1a_bringup.ros_tools.errors import ToolError
 
 __all__ = ["DISCOVERY_TIME", "RosSession", "expand_topic", "hidden"]
 
+MAX_DOMAIN_ID = 232
+"""The highest ROS_DOMAIN_ID whose DDS ports exist (the ROS 2 docs' limit)."""
+
 DISCOVERY_TIME = 3.5
 """Seconds a node may take to appear: DDS participants announce themselves every 3 s, and a
 new one may have to wait for the next announcement (ros2cli hides this with its daemon)."""
@@ -52,6 +55,10 @@ class RosSession:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
 
+        domain = os.environ.get("ROS_DOMAIN_ID", "").strip()
+        if domain and not (domain.isdigit() and int(domain) <= MAX_DOMAIN_ID):
+            # Fast DDS would end the process for an id above 232, without a word from Python.
+            raise ToolError(f"ROS_DOMAIN_ID must be an integer in [0, {MAX_DOMAIN_ID}], got {domain!r}")
         self.context = Context()
         try:
             rclpy.init(args=[], context=self.context)
