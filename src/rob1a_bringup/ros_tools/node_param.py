@@ -7,10 +7,13 @@ prints them.
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rob1a_bringup.ros_tools.errors import ToolError
 from rob1a_bringup.ros_tools.session import RosSession
+
+if TYPE_CHECKING:
+    from rclpy.parameter_client import AsyncParameterClient
 
 __all__ = ["node_list", "param_describe", "param_get", "param_list"]
 
@@ -57,7 +60,7 @@ def _find_node(s: RosSession, name: str) -> str:
     return full
 
 
-def _client(s: RosSession, full: str):
+def _client(s: RosSession, full: str) -> AsyncParameterClient:
     from rclpy.parameter_client import AsyncParameterClient
 
     client = AsyncParameterClient(s.node, full)

@@ -100,7 +100,7 @@ class RosSession:
             self.executor.spin_once(timeout_sec=0.05)
         return condition()
 
-    def _graph(self) -> tuple:
+    def _graph(self) -> tuple[tuple, tuple]:
         names = tuple(sorted(self.node.get_node_names_and_namespaces()))
         topics = tuple(sorted((n, tuple(t)) for n, t in self.node.get_topic_names_and_types()))
         return names, topics

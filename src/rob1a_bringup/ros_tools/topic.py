@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from rob1a_bringup.ros_tools.errors import ToolError
 from rob1a_bringup.ros_tools.message_yaml import (
@@ -19,6 +19,9 @@ from rob1a_bringup.ros_tools.message_yaml import (
 )
 from rob1a_bringup.ros_tools.rate import DEFAULT_WINDOW, RateWindow
 from rob1a_bringup.ros_tools.session import DISCOVERY_TIME, RosSession, expand_topic
+
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
 
 __all__ = ["topic_echo", "topic_hz", "topic_info", "topic_list", "topic_pub"]
 
@@ -82,7 +85,8 @@ def _wait_for_publisher(prog: str, s: RosSession, full: str, timeout: float | No
         raise ToolError(f"topic {full}: {exc}") from None
 
 
-def _qos(s: RosSession, full: str, reliability: str | None, durability: str | None, depth: int = 10):
+def _qos(s: RosSession, full: str, reliability: str | None, durability: str | None,
+         depth: int = 10) -> QoSProfile:
     """Subscription QoS like ros2's: what every publisher offers, unless given."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -112,7 +116,9 @@ def topic_echo(topic: str, *, once: bool = False, field: str | None = None, time
     full = expand_topic(topic)
     with RosSession("topic") as s:
         cls = _wait_for_publisher(prog, s, full, timeout)
-        if cls is None:
+        if cls is None:  # timed out, or stopped while waiting
+            if timeout is None:
+                return 0
             _note(prog, f"no publisher on {full} within {timeout:g} s")
             return 1
         received = 0
