@@ -7,6 +7,7 @@ except ``topic hz``, which runs until Ctrl-C and so gets a process and a SIGINT.
 
 from __future__ import annotations
 
+import select
 import signal
 import subprocess
 import sys
@@ -72,14 +73,14 @@ def test_topic_info_counts_publishers_and_subscribers(sim, capsys):
 
 
 def test_topic_echo_once_prints_a_range_as_yaml(sim, capsys):
-    code, out, err = run(capsys, "topic", "echo", "sonar/front", "--once")
+    code, out, err = run(capsys, "topic", "echo", "sonar/front", "--once", "--timeout", "30")
     assert code == 0, err
     assert out.endswith("\n---\n") and out.count("---\n") == 1
     assert "\nradiation_type: 0\n" in out
     msg = yaml.safe_load(out.removesuffix("---\n"))
     assert msg["header"]["frame_id"] == "sonar_front" and msg["max_range"] == 1.5
     assert list(msg) == ["header", "radiation_type", "field_of_view", "min_range", "max_range", "range", "variance"]
-    code, out, _ = run(capsys, "topic", "echo", "wheel_ticks", "--once", "--field", "name")
+    code, out, _ = run(capsys, "topic", "echo", "wheel_ticks", "--once", "--field", "name", "--timeout", "30")
     assert code == 0 and out == "- left_wheel\n- right_wheel\n---\n"
 
 
@@ -95,7 +96,9 @@ def test_topic_hz_of_wheel_ticks_is_about_20_hz_and_ctrl_c_is_quiet(sim):
     lines: list[str] = []
     try:
         deadline = time.monotonic() + 40
-        while sum(line.startswith("average rate: ") for line in lines) < 3 and time.monotonic() < deadline:
+        while sum(line.startswith("average rate: ") for line in lines) < 3:
+            left = deadline - time.monotonic()
+            assert left > 0 and select.select([proc.stdout], [], [], left)[0], f"no rate printed: {lines}"
             line = proc.stdout.readline()
             assert line, proc.stderr.read()
             lines.append(line)
@@ -112,7 +115,8 @@ def test_topic_hz_of_wheel_ticks_is_about_20_hz_and_ctrl_c_is_quiet(sim):
 
 
 def truth_x(capsys) -> float:
-    code, out, err = run(capsys, "topic", "echo", "ground_truth", "--once", "--field", "pose.position.x")
+    code, out, err = run(capsys, "topic", "echo", "ground_truth", "--once", "--field", "pose.position.x",
+                          "--timeout", "30")
     assert code == 0, err
     return float(out.removesuffix("---\n"))
 
