@@ -7,6 +7,7 @@
 - ``rob1a track``: write a new lab track from a seed.
 - ``rob1a record``, ``rob1a bag info|repair``, ``rob1a plot``: recording tools.
 - ``rob1a grade``: the batch grader.
+- ``rob1a view [bag]``: the live web view of a running stack, or a bag's replay.
 
 Every bad input gives one line naming what is wrong and exit code 2, no traceback.
 """
@@ -181,8 +182,12 @@ def main(argv: list[str] | None = None) -> int:
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
 
+    # rob1a view: the live web view of a running stack, or the replay of a bag (docs/view.md).
+    from rob1a_bringup.view.view_cli import add_view_arguments, main_view
+    add_view_arguments(sub.add_parser("view", help="web view of the running stack (or replay of a bag)"))
+
     args = parser.parse_args(argv)
-    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}
+    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade, "view": main_view}
     return handlers[args.command](args)
 
 

@@ -15,6 +15,10 @@ GROUND_TRUTH = "ground_truth"     # geometry_msgs/PoseStamped, frame "map"
 SIM_STATUS = "sim/status"         # diagnostic_msgs/DiagnosticStatus: collisions, battery...
 SIM_MARKS = "sim/marks"           # diagnostic_msgs/DiagnosticStatus: waypoint marks, total, score
 SIM_EVENTS = "sim/events"         # std_msgs/String: run-log lines ("entered waypoint 3, mark 0.82")
+SIM_SCENE = "sim/scene"           # std_msgs/String (JSON), latched: walls, waypoints, start, robot geometry
+
+# Mapping (a mapper node's output, drawn by the view when present).
+MAP = "map"                       # nav_msgs/OccupancyGrid, frame "map"
 
 # Simulator input.
 CMD_VEL = "cmd_vel"               # geometry_msgs/Twist

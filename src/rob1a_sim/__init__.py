@@ -8,6 +8,7 @@ from rob1a_sim.engine import NS_PER_S, Pose2D, Simulation, SimulationError, Tick
 from rob1a_interfaces.heading import compass_to_yaw, wrap_degrees, wrap_pi, yaw_to_compass
 from rob1a_interfaces.robot import RobotSpec, SonarSpec, load_robot
 from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
+from rob1a_sim.scene_description import describe_scene
 
 __all__ = [
     "ConfigError",
@@ -22,6 +23,7 @@ __all__ = [
     "Wall",
     "Waypoint",
     "compass_to_yaw",
+    "describe_scene",
     "load_robot",
     "load_scene",
     "parse_scene",

@@ -7,6 +7,7 @@ and docs/lockstep.md; topics in docs/topics.md.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -30,6 +31,7 @@ from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_sim.odometry import TickOdometry
 from rob1a_interfaces.robot import load_robot
 from rob1a_sim.scene import load_scene
+from rob1a_sim.scene_description import describe_scene
 
 __all__ = ["SimNode", "main", "PARAMETERS"]
 
@@ -114,6 +116,9 @@ class SimNode(Node):
         self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATUS)
         self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATUS)
         self._events_pub = self.create_publisher(String, topics.SIM_EVENTS, qos.EVENTS)
+        # The scene and robot geometry, once and latched, for viewers (rob1a view).
+        self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATUS)
+        self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
         # The end of a run (the controller's result) freezes the marks.
         self.create_subscription(String, topics.CONTROL_RESULT, self._on_control_result, qos.STATUS)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)

@@ -1,0 +1,71 @@
+"""ViewBridgeNode: subscribes what a running stack publishes and folds it into a ViewState.
+
+Thin: it only subscribes (with the QoS the publishers use, latched topics latched) and
+hands each message to :class:`~rob1a_bringup.view.live_feed.LiveFeed`. Sonar topics are
+found in the scene description (``sim/scene``) and, for a sim that does not publish one,
+in the ROS graph once a second.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Range
+from std_msgs.msg import String
+
+from rob1a_bringup.view.live_feed import LiveFeed
+from rob1a_interfaces import topics
+from rob1a_interfaces.ros import qos
+
+__all__ = ["ViewBridgeNode"]
+
+MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""As map servers and mappers publish (latched); a volatile publisher matches it too."""
+
+
+class ViewBridgeNode(Node):
+    """Feeds a :class:`LiveFeed` from the stack's topics (sim, control, mapper)."""
+
+    def __init__(self, feed: LiveFeed, **kwargs: Any) -> None:
+        super().__init__(kwargs.pop("node_name", "view"), **kwargs)
+        self._feed = feed
+        self._sonar_topics: set[str] = set()
+        plan = [
+            (Clock, topics.CLOCK, qos.CLOCK), (PoseStamped, topics.GROUND_TRUTH, qos.SENSOR),
+            (Odometry, topics.ODOM, qos.SENSOR), (DiagnosticStatus, topics.SIM_MARKS, qos.STATUS),
+            (String, topics.SIM_EVENTS, qos.EVENTS), (String, topics.CONTROL_STATE, qos.STATUS),
+            (String, topics.CONTROL_RESULT, qos.STATUS), (String, topics.SIM_SCENE, qos.STATUS),
+            (OccupancyGrid, topics.MAP, MAP_QOS),
+        ]
+        for msg_type, topic, profile in plan:
+            self.create_subscription(msg_type, topic, self._receiver(topic), profile)
+        self.create_timer(1.0, self._discover_sonars)
+
+    def _receiver(self, topic: str):
+        feed = self._feed
+
+        def receive(msg: Any) -> None:
+            feed.fold(topic, msg, time.monotonic())
+            if topic == topics.SIM_SCENE:
+                self._subscribe_sonars(feed.sonar_names())
+        return receive
+
+    def _subscribe_sonars(self, names: list[str]) -> None:
+        for name in names:
+            topic = topics.sonar(name)
+            if topic not in self._sonar_topics:
+                self._sonar_topics.add(topic)
+                self.create_subscription(Range, topic, self._receiver(topic), qos.SENSOR)
+
+    def _discover_sonars(self) -> None:
+        prefix = self.resolve_topic_name(topics.SONAR_PREFIX)
+        names = [name[len(prefix):] for name, types in self.get_topic_names_and_types()
+                 if name.startswith(prefix) and "sensor_msgs/msg/Range" in types and "/" not in name[len(prefix):]]
+        self._subscribe_sonars(names)
