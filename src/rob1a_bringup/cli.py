@@ -158,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("-o", "--out", help="run folder (default runs/<scene>-<scenario>-seed<N>-<time>)")
     run.add_argument("--quiet", action="store_true", help="no live status line")
     run.add_argument("--verbose", action="store_true", help="show the nodes' log messages")
+    run.add_argument("--view", action="store_true", help="serve the live web view of the run (docs/view.md)")
+    run.add_argument("--view-host", default="127.0.0.1", help="address of the live view (default 127.0.0.1)")
+    run.add_argument("--view-port", type=int, default=8765, help="port of the live view, 0 = any free one")
 
     drive = sub.add_parser("drive", help="drive a square by wheel ticks through SimNode")
     drive.add_argument("--scene", default="basic")

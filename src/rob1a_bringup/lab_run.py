@@ -90,8 +90,12 @@ def run_lab(args) -> int:
                 "layout": "processes" if args.processes else "one process", "mode": args.mode}
     settings = RunSettings(description=description, out_dir=out, processes=args.processes, run_metadata=metadata,
                            max_wall=max(60.0, args.max_time / (args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                           status=status, verbose=args.verbose, realtime=args.mode == "realtime")
-    outcome = execute_run(settings)
+                           status=status, verbose=args.verbose, realtime=args.mode == "realtime",
+                           attach=_live_view(args) if getattr(args, "view", False) else None)
+    try:
+        outcome = execute_run(settings)
+    except Rob1aError as exc:  # the live view could not start (port in use)
+        raise LabRunError(str(exc)) from None
     if status:
         sys.stderr.write("\r" + " " * 100 + "\r")
     if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
@@ -102,6 +106,17 @@ def run_lab(args) -> int:
     print(format_summary(summary))
     print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
     return 0 if summary["result"] == "succeeded" else 1
+
+
+def _live_view(args):
+    """``--view``: the live web view next to the run (rob1a_bringup.view, docs/view.md)."""
+    def attach(context, executor):
+        from rob1a_bringup.view import start_live_view
+
+        url, stop = start_live_view(context, executor, args.view_host, args.view_port)
+        print(f"live view: {url}", flush=True)
+        return stop
+    return attach
 
 
 def _status_printer():

@@ -45,6 +45,9 @@ class RunSettings:
     realtime: bool = False           # paced by the wall clock (lowers this process's priority
                                      # below the node processes' with --processes)
     run_metadata: dict[str, str] = field(default_factory=dict)   # stored in the bag
+    # Called with (context, executor) once they exist, e.g. to start the live view; what it
+    # returns is called when the run ends.
+    attach: Callable[[Any, Any], Callable[[], None]] | None = None
 
 
 @dataclass
@@ -113,11 +116,14 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     started = time.monotonic()
     outcome_result, reason = "timeout", f"no result within {settings.max_wall:g} wall seconds"
     monitor = None
+    detach: Callable[[], None] | None = None
     problem = ""
     subscribers: dict[str, int] = {}
     try:
         monitor = RunMonitorNode(context=context)
         executor.add_node(monitor)
+        if settings.attach is not None:
+            detach = settings.attach(context, executor)
         description = settings.description
         if settings.record:
             # The recorder acknowledges the first tick once every topic is subscribed: the
@@ -195,6 +201,8 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         gc.unfreeze()  # the run's objects can be collected again once it is over
         signal.signal(signal.SIGTERM, previous_term)
         _stop_children(children)
+        if detach is not None:
+            detach()
         if recorder is not None:
             try:
                 _spin_for(executor, 0.05)

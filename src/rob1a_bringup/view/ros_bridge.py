@@ -65,7 +65,7 @@ class ViewBridgeNode(Node):
                 self.create_subscription(Range, topic, self._receiver(topic), qos.SENSOR)
 
     def _discover_sonars(self) -> None:
-        prefix = self.resolve_topic_name(topics.SONAR_PREFIX)
+        prefix = self.resolve_topic_name(topics.sonar("x"))[:-1]   # "/sonar/" in this namespace
         names = [name[len(prefix):] for name, types in self.get_topic_names_and_types()
                  if name.startswith(prefix) and "sensor_msgs/msg/Range" in types and "/" not in name[len(prefix):]]
         self._subscribe_sonars(names)
