@@ -123,6 +123,9 @@ def test_a_clock_that_goes_back_starts_a_new_run():
     f = s.frame(tab, now=1.0)
     assert f["reset"] and f["trail"] == [[0.0, 0.0]]
     assert "a new run started" in f["log"][-1]
+    s.fold("clock", clock(40.0), wall=2.0)
+    s.fold("clock", clock(0.1), wall=3.0)           # the clock alone says so too
+    assert s.frame(tab, now=3.0)["reset"] and s.epoch == 2
 
 
 def test_real_time_factor_is_measured_over_the_last_wall_seconds():

@@ -9,12 +9,16 @@ state), :mod:`.web_app` and :mod:`.view_server` (aiohttp, a websocket per tab),
 ``import rob1a_bringup.view`` loads neither aiohttp nor rclpy. See docs/view.md.
 """
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rob1a_bringup.view.bag_replay import ReplayError, ReplaySession, ReplayTimeline
 from rob1a_bringup.view.live_feed import LiveFeed, LiveSession
 from rob1a_bringup.view.server_address import DEFAULT_HOST, DEFAULT_PORT, ViewError
 from rob1a_bringup.view.view_state import ClientCursor, Pose, ViewState
+
+if TYPE_CHECKING:
+    from rob1a_bringup.view.live_view import start_live_view
+    from rob1a_bringup.view.view_server import ViewServer
 
 __all__ = [
     "ClientCursor", "DEFAULT_HOST", "DEFAULT_PORT", "LiveFeed", "LiveSession", "Pose", "ReplayError",

@@ -89,4 +89,4 @@ def _live(args: Any) -> int:
             stop()
         if executor is not None:
             executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        context.try_shutdown()

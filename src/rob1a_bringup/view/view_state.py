@@ -142,6 +142,7 @@ class ViewState:
 
     def _on_clock(self, msg: Any, wall: float) -> None:
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self._check_restart(t)
         self.sim_time = t
         samples = self._clock_samples
         samples.append((wall, t))
