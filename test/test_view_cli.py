@@ -43,3 +43,17 @@ def test_a_port_in_use_is_one_line_and_exit_2():
 def test_a_port_out_of_range_is_one_line_and_exit_2(tmp_path):
     r = run_view("--port", "70000")
     assert r.returncode == 2 and r.stderr.strip() == "rob1a view: error: --port must be in 0..65535, got 70000"
+
+
+@pytest.mark.ros
+def test_rob1a_run_view_on_a_port_in_use_is_one_line_and_exit_2(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        r = subprocess.run([*ROB1A, "run", "--scene", "basic", "--scenario", "square", "--view", "--view-port",
+                            str(port), "--quiet", "-o", str(tmp_path / "run")], capture_output=True, text=True,
+                           timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [f"rob1a run: error: cannot serve on 127.0.0.1:{port}: "
+                                             "Address already in use"]

@@ -92,9 +92,11 @@ def run_lab(args) -> int:
                            max_wall=max(60.0, args.max_time / (args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
                            status=status, verbose=args.verbose, realtime=args.mode == "realtime",
                            attach=_live_view(args) if getattr(args, "view", False) else None)
+    from rob1a_bringup.view import ViewError
+
     try:
         outcome = execute_run(settings)
-    except Rob1aError as exc:  # the live view could not start (port in use)
+    except ViewError as exc:  # the live view could not start (port in use)
         raise LabRunError(str(exc)) from None
     if status:
         sys.stderr.write("\r" + " " * 100 + "\r")
