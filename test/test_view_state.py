@@ -151,6 +151,7 @@ def test_what_cannot_be_read_is_skipped():
     s = ViewState()
     s.fold("sim/scene", String(data="{not json"), wall=0.0)
     s.fold("sim/scene", String(data="[1, 2]"), wall=0.0)
+    s.fold("sim/scene", String(data='{"walls": [], "robot": {}}'), wall=0.0)   # no start pose
     s.fold("control/result", String(data="oops"), wall=0.0)
     s.fold("ground_truth", String(data="wrong type"), wall=0.0)
     s.fold("cmd_vel", String(data="not folded"), wall=0.0)

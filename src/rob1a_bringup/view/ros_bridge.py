@@ -9,7 +9,7 @@ in the ROS graph once a second.
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
@@ -48,13 +48,17 @@ class ViewBridgeNode(Node):
             self.create_subscription(msg_type, topic, self._receiver(topic), profile)
         self.create_timer(1.0, self._discover_sonars)
 
-    def _receiver(self, topic: str):
+    def _receiver(self, topic: str) -> Callable[[Any], None]:
         feed = self._feed
 
         def receive(msg: Any) -> None:
-            feed.fold(topic, msg, time.monotonic())
-            if topic == topics.SIM_SCENE:
-                self._subscribe_sonars(feed.sonar_names())
+            try:
+                feed.fold(topic, msg, time.monotonic())
+                if topic == topics.SIM_SCENE:
+                    self._subscribe_sonars(feed.sonar_names())
+            except Exception as exc:  # a bug of the view must not stop the run it watches
+                self.get_logger().warning(f"view: {topic} message not shown ({type(exc).__name__}: {exc})",
+                                          throttle_duration_sec=5.0)
         return receive
 
     def _subscribe_sonars(self, names: list[str]) -> None:

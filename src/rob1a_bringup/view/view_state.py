@@ -136,7 +136,7 @@ class ViewState:
                 self.sonars[key[len("sonar/"):]] = _finite_or_none(float(msg.range))
             else:
                 return
-        except (AttributeError, TypeError, ValueError):
+        except (AttributeError, KeyError, TypeError, ValueError):
             return
         self.messages += 1
 
@@ -208,6 +208,11 @@ class ViewState:
         scene = json.loads(msg.data)
         if not isinstance(scene, dict):
             raise ValueError("sim/scene is not a JSON object")
+        start = scene.get("start")
+        if not isinstance(start, dict) or not all(isinstance(start.get(k), (int, float)) for k in ("x", "y", "yaw")):
+            raise ValueError("sim/scene has no start pose")
+        if not isinstance(scene.get("walls"), list) or not isinstance(scene.get("robot"), dict):
+            raise ValueError("sim/scene has no walls or no robot")
         self.set_scene(scene)
 
     def set_scene(self, scene: dict[str, Any]) -> None:
@@ -235,7 +240,7 @@ class ViewState:
 
     def start_pose(self) -> Pose | None:
         """Where the odom frame sits in the map: the scene's start, else the first true pose."""
-        if self.scene is not None and isinstance(self.scene.get("start"), dict):
+        if self.scene is not None:
             s = self.scene["start"]
             return Pose(float(s["x"]), float(s["y"]), float(s["yaw"]))
         return self._first_pose

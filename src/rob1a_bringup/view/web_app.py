@@ -20,10 +20,6 @@ __all__ = ["FRAME_RATE", "FrameSession", "FrameSource", "make_app"]
 FRAME_RATE = 30.0
 """Frames per second pushed to each tab."""
 
-_SOURCE: web.AppKey[FrameSource] = web.AppKey("source", object)  # type: ignore[arg-type]
-_SOCKETS: web.AppKey[weakref.WeakSet[web.WebSocketResponse]] = web.AppKey("sockets", weakref.WeakSet)
-
-
 class FrameSession(Protocol):
     """One tab's reader: frames out, commands in."""
 
@@ -36,6 +32,10 @@ class FrameSource(Protocol):
     """What the view shows: a live feed or a bag's timeline."""
 
     def session(self) -> FrameSession: ...
+
+
+_SOURCE = web.AppKey("source", FrameSource)
+_SOCKETS = web.AppKey("sockets", weakref.WeakSet)
 
 
 def page_html() -> str:
