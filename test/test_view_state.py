@@ -191,3 +191,25 @@ def test_live_feed_lists_the_scene_sonars_and_serves_independent_tabs():
     assert len(a.frame()["trail"]) == 1 and a.frame()["trail"] == []
     assert len(b.frame()["trail"]) == 1
     assert a.frame()["mode"] == "live"
+
+
+def test_live_feed_inboxes_keep_every_true_pose_and_the_latest_of_the_rest():
+    from functools import partial
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    feed = LiveFeed()
+    poses = feed.inbox("ground_truth", partial(deserialize_message, message_type=PoseStamped), keep_all=True)
+    clocks = feed.inbox("/clock", partial(deserialize_message, message_type=Clock))
+    ranges = feed.inbox("sonar/front", partial(deserialize_message, message_type=Range))
+    # A fast run between two drains: 3 s of ticks wait; the clock is ahead of most poses.
+    for i in range(60):
+        poses.append(serialize_message(truth(i * 0.05, i * 0.02, 0.0, 0.0)))
+        clocks.append(serialize_message(clock(i * 0.05)))
+        ranges.append(serialize_message(sonar(1.0 - i * 0.01)))
+    ranges.append(b"not a Range")   # undecodable bytes are skipped
+    f = feed.session().frame()
+    assert not poses and not clocks and not ranges   # drained
+    assert not f["reset"] or f["epoch"] == 0
+    assert f["epoch"] == 0 and len(f["trail"]) == 60
+    assert f["sim_time"] == pytest.approx(2.95) and f["sonars"] == {"front": pytest.approx(0.41)}

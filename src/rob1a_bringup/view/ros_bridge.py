@@ -1,13 +1,15 @@
 """ViewBridgeNode: subscribes what a running stack publishes and folds it into a ViewState.
 
 Thin: it only subscribes (with the QoS the publishers use, latched topics latched) and
-hands each message to :class:`~rob1a_bringup.view.live_feed.LiveFeed`. Sonar topics are
+hands the messages to :class:`~rob1a_bringup.view.live_feed.LiveFeed`: the frequent ones
+raw, into its inboxes, the rare ones as messages. Sonar topics are
 found in the scene description (``sim/scene``) and, for a sim that does not publish one,
 in the ROS graph once a second.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any, Callable
 
@@ -16,6 +18,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Range
 from std_msgs.msg import String
@@ -37,16 +40,25 @@ class ViewBridgeNode(Node):
         super().__init__(kwargs.pop("node_name", "view"), **kwargs)
         self._feed = feed
         self._sonar_topics: set[str] = set()
+        # Frequent topics: raw bytes into the feed's inboxes (see live_feed); the others folded.
+        self._raw(Clock, topics.CLOCK, qos.CLOCK)
+        self._raw(PoseStamped, topics.GROUND_TRUTH, qos.SENSOR, keep_all=True)
+        self._raw(Odometry, topics.ODOM, qos.SENSOR)
         plan = [
-            (Clock, topics.CLOCK, qos.CLOCK), (PoseStamped, topics.GROUND_TRUTH, qos.SENSOR),
-            (Odometry, topics.ODOM, qos.SENSOR), (DiagnosticStatus, topics.SIM_MARKS, qos.STATUS),
-            (String, topics.SIM_EVENTS, qos.EVENTS), (String, topics.CONTROL_STATE, qos.STATUS),
-            (String, topics.CONTROL_RESULT, qos.STATUS), (String, topics.SIM_SCENE, qos.STATUS),
-            (OccupancyGrid, topics.MAP, MAP_QOS),
+            (DiagnosticStatus, topics.SIM_MARKS, qos.STATUS), (String, topics.SIM_EVENTS, qos.EVENTS),
+            (String, topics.CONTROL_STATE, qos.STATUS), (String, topics.CONTROL_RESULT, qos.STATUS),
+            (String, topics.SIM_SCENE, qos.STATUS), (OccupancyGrid, topics.MAP, MAP_QOS),
         ]
         for msg_type, topic, profile in plan:
             self.create_subscription(msg_type, topic, self._receiver(topic), profile)
         self.create_timer(1.0, self._discover_sonars)
+        # Without a tab open nothing reads frames: drain anyway, so the inboxes stay short.
+        self.create_timer(0.2, feed.drain)
+
+    def _raw(self, msg_type: type, topic: str, profile: QoSProfile, *, keep_all: bool = False) -> None:
+        inbox = self._feed.inbox(topic, functools.partial(deserialize_message, message_type=msg_type),
+                                 keep_all=keep_all)
+        self.create_subscription(msg_type, topic, inbox.append, profile, raw=True)
 
     def _receiver(self, topic: str) -> Callable[[Any], None]:
         feed = self._feed
@@ -66,7 +78,7 @@ class ViewBridgeNode(Node):
             topic = topics.sonar(name)
             if topic not in self._sonar_topics:
                 self._sonar_topics.add(topic)
-                self.create_subscription(Range, topic, self._receiver(topic), qos.SENSOR)
+                self._raw(Range, topic, qos.SENSOR)
 
     def _discover_sonars(self) -> None:
         prefix = self.resolve_topic_name(topics.sonar("x"))[:-1]   # "/sonar/" in this namespace

@@ -109,6 +109,7 @@ class ViewState:
         self.messages = 0
         self._first_pose: Pose | None = None
         self._clock_samples: deque[tuple[float, float]] = deque()
+        self._last_times: dict[str, float] = {}
         self._handlers = {
             "clock": self._on_clock, "ground_truth": self._on_ground_truth, "odom": self._on_odom,
             "sim/marks": self._on_marks, "sim/events": self._on_event, "control/state": self._on_state,
@@ -142,16 +143,20 @@ class ViewState:
 
     def _on_clock(self, msg: Any, wall: float) -> None:
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
-        self._check_restart(t)
+        self._went_back("clock", t)
         self.sim_time = t
         samples = self._clock_samples
         samples.append((wall, t))
         while len(samples) > 2 and samples[0][0] < wall - RTF_WINDOW:
             samples.popleft()
 
-    def _check_restart(self, t: float) -> None:
-        if self.sim_time is not None and t < self.sim_time - RESET_JUMP:
+    def _went_back(self, key: str, t: float) -> None:
+        """Start afresh when a topic's time goes back (each topic against its own last time:
+        topics may be folded in batches, a pose older than the latest clock)."""
+        last = self._last_times.get(key)
+        if last is not None and t < last - RESET_JUMP:
             self.restart()
+        self._last_times[key] = t
 
     def restart(self) -> None:
         """A new run began (its clock went back): forget the trajectory and the readings."""
@@ -162,10 +167,11 @@ class ViewState:
         self.result = None
         self.sim_time = None
         self._clock_samples.clear()
+        self._last_times.clear()
         self.log.append("--- a new run started ---")
 
     def _on_ground_truth(self, msg: Any, wall: float) -> None:
-        self._check_restart(_stamp(msg.header))
+        self._went_back("ground_truth", _stamp(msg.header))
         p = msg.pose.position
         pose = Pose(float(p.x), float(p.y), quaternion_yaw(msg.pose.orientation))
         self.pose = pose
