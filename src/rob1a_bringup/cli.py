@@ -8,6 +8,7 @@
 - ``rob1a record``, ``rob1a bag info|repair``, ``rob1a plot``: recording tools.
 - ``rob1a grade``: the batch grader.
 - ``rob1a topic|node|param``: ros2cli look-alikes (``rob1a_bringup.ros_tools``).
+- ``rob1a view [bag]``: the live web view of a running stack, or a bag's replay.
 
 Every bad input gives one line naming what is wrong and exit code 2, no traceback.
 """
@@ -163,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("-o", "--out", help="run folder (default runs/<scene>-<scenario>-seed<N>-<time>)")
     run.add_argument("--quiet", action="store_true", help="no live status line")
     run.add_argument("--verbose", action="store_true", help="show the nodes' log messages")
+    run.add_argument("--view", action="store_true", help="serve the live web view of the run (docs/view.md)")
+    run.add_argument("--view-host", default="127.0.0.1", help="address of the live view (default 127.0.0.1)")
+    run.add_argument("--view-port", type=int, default=8765, help="port of the live view, 0 = any free one")
 
     drive = sub.add_parser("drive", help="drive a square by wheel ticks through SimNode")
     drive.add_argument("--scene", default="basic")
@@ -187,8 +191,12 @@ def main(argv: list[str] | None = None) -> int:
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
 
+    # rob1a view: the live web view of a running stack, or the replay of a bag (docs/view.md).
+    from rob1a_bringup.view.view_cli import add_view_arguments, main_view
+    add_view_arguments(sub.add_parser("view", help="web view of the running stack (or replay of a bag)"))
+
     args = parser.parse_args(argv)
-    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}
+    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade, "view": main_view}
     return handlers[args.command](args)
 
 

@@ -10,6 +10,7 @@ from rob1a_interfaces.robot import RobotSpec, SonarSpec, load_robot
 from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
 from rob1a_sim.session import Note, SimSession
 from rob1a_sim.tracks import CHALLENGES, TrackError, check_track, generate_track
+from rob1a_sim.scene_description import describe_scene
 
 __all__ = [
     "CHALLENGES",
@@ -30,6 +31,7 @@ __all__ = [
     "Wall",
     "Waypoint",
     "compass_to_yaw",
+    "describe_scene",
     "load_robot",
     "load_scene",
     "parse_scene",

@@ -10,6 +10,7 @@ convert field by field.
 
 from __future__ import annotations
 
+import json
 import time
 from typing import Any
 
@@ -31,6 +32,7 @@ from rob1a_sim.engine import Simulation, SimulationError, TickReadings
 from rob1a_sim.ros_messages import SimTemplates, compass_yaw_quaternion, diagnostic
 from rob1a_sim.odometry import TickOdometry
 from rob1a_sim.scene import load_scene
+from rob1a_sim.scene_description import describe_scene
 from rob1a_sim.session import SimSession
 
 __all__ = ["PARAMETERS", "SimNode", "main"]
@@ -104,6 +106,9 @@ class SimNode(Node):
         self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATUS)
         self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATUS)
         self._events_pub = self.create_publisher(String, topics.SIM_EVENTS, qos.EVENTS)
+        # The scene and robot geometry, once and latched, for viewers (rob1a view).
+        self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATUS)
+        self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
         # The end of a run (the controller's result) freezes the marks.
         self.create_subscription(String, topics.CONTROL_RESULT, self._on_control_result, qos.STATUS)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)

@@ -166,12 +166,6 @@ def main(argv: Sequence[str]) -> int:
         return 2
     except KeyboardInterrupt:
         return 0
-    except Exception as exc:
-        from rclpy.executors import ExternalShutdownException
-
-        if isinstance(exc, ExternalShutdownException):  # the context was shut down under us
-            return 0
-        raise
     except BrokenPipeError:  # `rob1a topic echo odom | head`: the reader went away
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -179,6 +173,12 @@ def main(argv: Sequence[str]) -> int:
         except (OSError, ValueError):
             pass
         return 0
+    except Exception as exc:
+        from rclpy.executors import ExternalShutdownException
+
+        if isinstance(exc, ExternalShutdownException):  # the context was shut down under us
+            return 0
+        raise
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

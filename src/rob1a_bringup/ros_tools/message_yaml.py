@@ -245,7 +245,7 @@ def _inner_text(slot: Any) -> str:
     if isinstance(slot, BasicType):
         return slot.typename
     if isinstance(slot, NamespacedType):
-        return "/".join(slot.namespaces[:1] + [slot.name])
+        return "/".join([*list(slot.namespaces)[:1], slot.name])
     return "string"
 
 

@@ -30,9 +30,10 @@ DURABILITY = ("system_default", "volatile", "transient_local")
 
 
 def _out(text: str, stream: TextIO | None = None) -> None:
-    stream = stream or sys.stdout
-    stream.write(text)
-    stream.flush()
+    out = stream if stream is not None else sys.stdout
+    if out is not None:  # no standard output (a detached process): nothing to say
+        out.write(text)
+        out.flush()
 
 
 def _note(prog: str, text: str) -> None:
