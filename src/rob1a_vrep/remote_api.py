@@ -34,7 +34,7 @@ from rob1a_vrep.objects import (
 __all__ = ["POLL_BUDGET", "PROTOCOL_VERSION", "RemoteApiHandler", "SIM_CONSTANTS", "percent_to_rad_s"]
 
 PROTOCOL_VERSION = 2
-POLL_BUDGET = 1000
+POLL_BUDGET = 200
 """Consecutive calls without a step after which a non-stepping client's sim steps one tick."""
 
 SIM_CONSTANTS: Mapping[str, int] = {
@@ -277,11 +277,19 @@ class RemoteApiHandler:
             self._calls_since_step = 0
             return reached
 
-        def advance(ticks: int = 1) -> float:
+        def advance(ticks: int = 1) -> tuple[float, bool]:
             for _ in range(int(ticks)):
                 if not self._step():
                     break
-            return m.time
+            return m.time, m.running
+
+        def sleep_for(seconds: float) -> tuple[float, bool]:
+            seconds = float(seconds)
+            if not math.isfinite(seconds) or seconds < 0:
+                raise Rob1aError(f"sleep length must not be negative, got {seconds!r}")
+            m.step_until(m.time + seconds)
+            self._calls_since_step = 0
+            return m.time, m.running
 
         def set_speed_percent(left: float, right: float) -> None:
             m.set_wheel_targets(percent_to_rad_s(m, left, "left"), percent_to_rad_s(m, right, "right"))
@@ -314,11 +322,13 @@ class RemoteApiHandler:
         return {
             "sleepUntil": sleep_until,
             "advance": advance,
+            "sleepFor": sleep_for,
             "setSpeedPercent": set_speed_percent,
             "setWheelSpeeds": m.set_wheel_targets,
             "robot": robot,
             "readings": readings,
             "fetch": fetch,
+            "objects": lambda: [[o.handle, o.name, o.path, o.alias, o.type, o.parent] for o in m.objects],
             "time": lambda: m.time,
             "running": lambda: m.running,
         }

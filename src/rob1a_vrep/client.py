@@ -1,0 +1,187 @@
+"""rob1a's own small client of the ZMQ remote API (same CBOR protocol as the official one).
+
+The legacy ``vrep``/``sim`` modules, ``rob1a_v02`` and the sim-time patch of a program all
+go through one :class:`Session` per endpoint and process, so they share the socket and
+know when the simulation stepped (:attr:`Session.generation`). The endpoint of a run comes
+from ``$ROB1A_VREP_ENDPOINT`` (the launcher sets it).
+"""
+
+from __future__ import annotations
+
+import os
+import time as _time
+import uuid
+from typing import Any
+
+import cbor2
+import zmq
+
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = [
+    "CLIENT_POLL_BUDGET", "ENDPOINT_ENV", "Client", "RemoteError", "RunFinished", "ServerUnreachable", "Session",
+    "default_endpoint", "get_session",
+]
+
+ENDPOINT_ENV = "ROB1A_VREP_ENDPOINT"
+CLIENT_POLL_BUDGET = 200
+"""Consecutive polls (time reads, buffered sensor reads) without a sleep or step after which
+the session steps the simulation one tick, so a busy loop still advances, deterministically."""
+
+_monotonic = _time.monotonic  # the real clock, whatever a sim-time patch does later
+
+
+class RemoteError(Exception):
+    """The server answered ``{err: ...}``: its message, unchanged."""
+
+
+class ServerUnreachable(Rob1aError):
+    """No remote API server answered at the endpoint within the timeout."""
+
+
+class RunFinished(SystemExit):
+    """The run is over (time limit, stop): ends a program cleanly with exit code 0."""
+
+    def __init__(self) -> None:
+        super().__init__(0)
+
+
+def default_endpoint() -> str:
+    """``$ROB1A_VREP_ENDPOINT``, else the official client's default ``tcp://127.0.0.1:23000``."""
+    return os.environ.get(ENDPOINT_ENV) or "tcp://127.0.0.1:23000"
+
+
+class Client:
+    """A REQ socket speaking the remote API protocol: ``call(func, args) -> ret list``."""
+
+    def __init__(self, endpoint: str, *, timeout_s: float = 600.0) -> None:
+        self.endpoint = endpoint
+        self._context = zmq.Context.instance()
+        self._socket = self._context.socket(zmq.REQ)
+        self._socket.setsockopt(zmq.LINGER, 0)
+        self._socket.connect(endpoint)
+        self._uuid = str(uuid.uuid4())
+        self._sent = 0
+        self.timeout_s = timeout_s
+
+    def call_raw(self, func: str, args: list[Any], *, timeout_s: float | None = None) -> list[Any]:
+        """Send one request, return the reply's ``ret`` list; raises :class:`RemoteError`."""
+        request: dict[str, Any] = {"func": func, "args": args, "argsL": len(args), "uuid": self._uuid}
+        if self._sent == 0:
+            request.update(ver=2, lang="python", timeout=int(self.timeout_s))
+        self._sent += 1
+        socket = self._socket
+        socket.send(cbor2.dumps(request))
+        limit = self.timeout_s if timeout_s is None else timeout_s
+        while True:
+            if not socket.poll(int(limit * 1000), zmq.POLLIN):
+                self._reset()
+                raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")
+            reply = cbor2.loads(socket.recv())
+            if isinstance(reply, dict) and reply.get("func") == "_*wait*_":
+                socket.send(cbor2.dumps({"func": "_*executed*_", "args": [], "uuid": self._uuid}))
+                continue
+            break
+        if not isinstance(reply, dict):
+            raise RemoteError(f"unexpected reply {reply!r}")
+        if "err" in reply:
+            raise RemoteError(str(reply["err"]))
+        ret = reply.get("ret", [])
+        return ret if isinstance(ret, list) else [ret]
+
+    def call(self, func: str, *args: Any) -> Any:
+        """Like the official client: no value -> None, one -> it, several -> a tuple."""
+        ret = self.call_raw(func, list(args))
+        if not ret:
+            return None
+        return ret[0] if len(ret) == 1 else tuple(ret)
+
+    def _reset(self) -> None:
+        self._socket.close(0)
+        self._socket = self._context.socket(zmq.REQ)
+        self._socket.setsockopt(zmq.LINGER, 0)
+        self._socket.connect(self.endpoint)
+        self._sent = 0
+
+    def close(self) -> None:
+        """Close the socket."""
+        self._socket.close(0)
+
+
+class Session:
+    """The process's view of one run: its client, the queued set commands, the step count.
+
+    ``generation`` goes up whenever this session made the simulation step; buffered values
+    read in an older generation are stale. :meth:`poll` counts polls towards
+    :data:`CLIENT_POLL_BUDGET`.
+    """
+
+    def __init__(self, endpoint: str) -> None:
+        self.client = Client(endpoint)
+        self.generation = 0
+        self.pending: list[list[Any]] = []
+        self.paused = False
+        self.polls = 0
+        self.poll_budget = CLIENT_POLL_BUDGET
+        self.running = True
+
+    def flush(self) -> None:
+        """Send the queued set commands (unless communication is paused)."""
+        if self.pending and not self.paused:
+            calls, self.pending = self.pending, []
+            self.client.call_raw("rob1a.fetch", [calls])
+
+    def fetch(self, calls: list[list[Any]]) -> list[list[Any]]:
+        """Run several ``sim.*`` calls in one round trip: [[0, value] | [1, error], ...]."""
+        if self.pending and not self.paused:
+            calls = self.pending + calls
+            skip = len(self.pending)
+            self.pending = []
+        else:
+            skip = 0
+        ret = self.client.call_raw("rob1a.fetch", [calls])
+        return list(ret[1])[skip:]
+
+    def _advanced(self, ret: list[Any]) -> float:
+        self.generation += 1
+        self.polls = 0
+        now, self.running = float(ret[0]), bool(ret[1])
+        if not self.running:
+            raise RunFinished()
+        return now
+
+    def sleep(self, seconds: float) -> float:
+        """Step until the first tick at or after now + ``seconds``; returns the sim time."""
+        if seconds == 0:
+            self.poll()
+            return float(self.client.call_raw("rob1a.time", [])[0])
+        self.flush()
+        return self._advanced(self.client.call_raw("rob1a.sleepFor", [float(seconds)]))
+
+    def step(self) -> float:
+        """One tick."""
+        self.flush()
+        return self._advanced(self.client.call_raw("rob1a.advance", [1]))
+
+    def time(self) -> float:
+        """The sim time now (counts as a poll)."""
+        self.poll()
+        return float(self.client.call_raw("rob1a.time", [])[0])
+
+    def poll(self) -> None:
+        """One poll without waiting; the budget's last one steps the simulation a tick."""
+        self.polls += 1
+        if self.polls >= self.poll_budget:
+            self.step()
+
+
+_sessions: dict[str, Session] = {}
+
+
+def get_session(endpoint: str | None = None) -> Session:
+    """The process's session for ``endpoint`` (default: :func:`default_endpoint`)."""
+    key = endpoint or default_endpoint()
+    session = _sessions.get(key)
+    if session is None:
+        session = _sessions[key] = Session(key)
+    return session

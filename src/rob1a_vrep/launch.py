@@ -1,0 +1,90 @@
+"""Run a student's program unchanged against a run's remote API server, in sim time.
+
+``python -m rob1a_vrep.launch --endpoint tcp://127.0.0.1:PORT PROGRAM [ARGS...]``
+
+- the program's folder comes first on ``sys.path`` (its own ``control.py``, ``filt.py``),
+  then the legacy modules' folder (``import vrep`` / ``import sim``, ``rob1a_v02``);
+- ``$ROB1A_VREP_ENDPOINT`` is set to the endpoint, ``time`` follows sim time
+  (:mod:`rob1a_vrep.sim_time`), and the official client's default address
+  (``tcp://localhost:23000`` or ``127.0.0.1``) is redirected to the endpoint;
+- the program runs as ``__main__``; exit code 0 when it ends (or the run is over), its
+  traceback on stderr and exit code 1 when it raises.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import runpy
+import sys
+import traceback
+from importlib import resources
+from pathlib import Path
+
+import zmq
+
+from rob1a_vrep.client import ENDPOINT_ENV, get_session
+from rob1a_vrep.transport import DEFAULT_PORT
+
+__all__ = ["legacy_folder", "main", "redirect_default_port"]
+
+_DEFAULT_ADDRESSES = {f"tcp://{host}:{DEFAULT_PORT}" for host in ("localhost", "127.0.0.1", "0.0.0.0", "*")}
+
+
+def legacy_folder() -> Path:
+    """The folder of the shipped ``vrep.py``, ``sim.py``, ``vrepConst.py``, ``simConst.py``."""
+    return Path(str(resources.files("rob1a_vrep") / "legacy"))
+
+
+def redirect_default_port(endpoint: str) -> None:
+    """Make every zmq connect to the official client's default address reach ``endpoint``."""
+    original = zmq.Socket.connect
+
+    def connect(self: zmq.Socket, addr: str) -> object:
+        return original(self, endpoint if addr in _DEFAULT_ADDRESSES else addr)
+
+    zmq.Socket.connect = connect  # type: ignore[method-assign]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the program; returns its exit code."""
+    parser = argparse.ArgumentParser(prog="python -m rob1a_vrep.launch", description=__doc__.splitlines()[0])
+    parser.add_argument("--endpoint", default=os.environ.get(ENDPOINT_ENV), help="the run's remote API endpoint")
+    parser.add_argument("--wall-clock", action="store_true", help="keep the real clock (no sim-time patch)")
+    parser.add_argument("program")
+    parser.add_argument("args", nargs=argparse.REMAINDER)
+    ns = parser.parse_args(argv)
+    if not ns.endpoint:
+        print("rob1a_vrep.launch: error: no endpoint (--endpoint or $ROB1A_VREP_ENDPOINT)", file=sys.stderr)
+        return 2
+    program = Path(ns.program).resolve()
+    if not program.is_file():
+        print(f"rob1a_vrep.launch: error: program {ns.program!r} not found", file=sys.stderr)
+        return 2
+    os.environ[ENDPOINT_ENV] = ns.endpoint
+    sys.path[:0] = [str(program.parent), str(legacy_folder())]
+    redirect_default_port(ns.endpoint)
+    if not ns.wall_clock:
+        from rob1a_vrep import sim_time
+        sim_time.install(get_session(ns.endpoint))
+    sys.argv = [str(program), *ns.args]
+    try:
+        runpy.run_path(str(program), run_name="__main__")
+    except SystemExit as exc:
+        code = exc.code
+        if code is None or code == 0:
+            return 0
+        if isinstance(code, int):
+            return code
+        print(code, file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    except BaseException:  # noqa: BLE001 - the student's error, reported as Python would
+        traceback.print_exc()
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

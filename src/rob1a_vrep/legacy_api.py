@@ -1,0 +1,377 @@
+"""The legacy remote API (V-REP 3's ``vrep.py``, CoppeliaSim's legacy ``sim.py``) over rob1a.
+
+Same functions, arguments, return tuples, return codes and operation modes as the real
+modules (see ``legacy_const``), spoken to rob1a's remote API server through
+:mod:`rob1a_vrep.client`:
+
+- ``simx_opmode_blocking`` (= ``oneshot_wait``): one round trip, the value now;
+- ``simx_opmode_streaming`` (and ``oneshot`` for reads): the command is sent and the
+  previous reply returned, so the first call answers ``simx_return_novalue_flag``; from then
+  on ``simx_opmode_buffer`` reads return the latest value (all streamed values are fetched
+  together, once per tick, at the first buffered read after the simulation stepped);
+- ``simx_opmode_buffer`` on a command never streamed: ``simx_return_novalue_flag``;
+- set commands (``simxSetJointTargetVelocity``) are queued and sent with the next round
+  trip, so they take effect at the next step; ``simxPauseCommunication(id, True)`` holds
+  them until ``simxPauseCommunication(id, False)`` sends them together; a non-blocking set
+  answers ``novalue`` the first time (no reply yet) and ``ok`` after;
+- an unknown object name or handle gives ``simx_return_remote_error_flag``, never an exception;
+- ``simxSynchronousTrigger`` steps exactly one tick.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any
+
+from rob1a_vrep import legacy_const as C
+from rob1a_vrep.client import ENDPOINT_ENV, RemoteError, RunFinished, ServerUnreachable, Session, get_session
+
+__all__ = [
+    "simxAddStatusbarMessage", "simxFinish", "simxGetConnectionId", "simxGetInMessageInfo", "simxGetJointPosition",
+    "simxGetLastCmdTime", "simxGetObjectChild", "simxGetObjectGroupData", "simxGetObjectHandle",
+    "simxGetObjectOrientation", "simxGetObjectParent", "simxGetObjectPosition", "simxGetObjects",
+    "simxGetPingTime", "simxPauseCommunication", "simxReadProximitySensor", "simxSetJointTargetVelocity",
+    "simxStart", "simxStartSimulation", "simxStopSimulation", "simxSynchronous", "simxSynchronousTrigger",
+    "simxGetJointForce",
+]
+
+_perf = _time.perf_counter  # the real clock, even under a sim-time patch
+_STREAMED = (C.simx_opmode_streaming, C.simx_opmode_oneshot, C.simx_opmode_streaming_split,
+             C.simx_opmode_oneshot_split)
+_Key = tuple[Any, ...]
+
+
+@dataclass
+class _Connection:
+    session: Session
+    streams: dict[_Key, list[Any]] = field(default_factory=dict)    # key -> [sim func, args]
+    values: dict[_Key, tuple[int, int, Any]] = field(default_factory=dict)  # key -> (generation, ok?, value)
+    sets_seen: set[_Key] = field(default_factory=set)
+    last_cmd_time: float = 0.0
+    open: bool = True
+
+
+_connections: dict[int, _Connection] = {}
+_next_id = 0
+
+
+def _conn(client_id: int) -> _Connection | None:
+    conn = _connections.get(client_id)
+    return conn if conn is not None and conn.open else None
+
+
+def simxStart(connectionAddress: str, connectionPort: int, waitUntilConnected: bool,
+              doNotReconnectOnceDisconnected: bool, timeOutInMs: int, commThreadCycleInMs: int) -> int:
+    """Connect; returns the client ID, or -1 when no server answered within the timeout.
+    Under ``rob1a`` the run's endpoint (``$ROB1A_VREP_ENDPOINT``) replaces address and port."""
+    import os
+    global _next_id
+    endpoint = os.environ.get(ENDPOINT_ENV) or f"tcp://{connectionAddress}:{int(connectionPort)}"
+    timeout = abs(timeOutInMs) / 1000.0 if timeOutInMs > 0 else 5.0
+    session = get_session(endpoint)
+    try:
+        session.client.call_raw("rob1a.time", [], timeout_s=timeout)
+    except (ServerUnreachable, RemoteError):
+        return -1
+    client_id = _next_id
+    _next_id += 1
+    _connections[client_id] = _Connection(session)
+    return client_id
+
+
+def simxFinish(clientID: int) -> None:
+    """End a connection (-1: all of them), sending what is still queued."""
+    ids = list(_connections) if clientID == -1 else [clientID]
+    for cid in ids:
+        conn = _connections.get(cid)
+        if conn is not None and conn.open:
+            try:
+                conn.session.paused = False
+                conn.session.flush()
+            except (RemoteError, ServerUnreachable, RunFinished):
+                pass
+            conn.open = False
+
+
+def simxGetConnectionId(clientID: int) -> int:
+    """The connection ID, -1 when not connected (or the run is over)."""
+    conn = _conn(clientID)
+    return clientID if conn is not None and conn.session.running else -1
+
+
+# -- the machinery of operation modes -------------------------------------------------------
+
+def _blocking(conn: _Connection, func: str, args: list[Any]) -> tuple[int, Any]:
+    try:
+        results = conn.session.fetch([[func, args]])
+    except RemoteError:
+        return C.simx_return_remote_error_flag, None
+    failed, value = results[0]
+    return (C.simx_return_remote_error_flag, None) if failed else (C.simx_return_ok, value)
+
+
+def _refresh(conn: _Connection) -> None:
+    keys = list(conn.streams)
+    if not keys:
+        return
+    session = conn.session
+    results = session.fetch([conn.streams[k] for k in keys])
+    generation = session.generation
+    for key, (failed, value) in zip(keys, results):
+        conn.values[key] = (generation, 0 if failed else 1, value)
+
+
+def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int, Any]:
+    conn = _conn(client_id)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, None
+    mode = opmode & 0xFF0000
+    key: _Key = (func, *args)
+    if mode == C.simx_opmode_blocking:
+        rc, value = _blocking(conn, func, args)
+        conn.values.pop(key, None)
+        return rc, value
+    if mode in _STREAMED:
+        known = key in conn.streams
+        conn.streams[key] = [func, args]
+        if not known and key not in conn.values:
+            return C.simx_return_novalue_flag, None
+    elif mode == C.simx_opmode_discontinue:
+        conn.streams.pop(key, None)
+    elif mode == C.simx_opmode_remove:
+        conn.values.pop(key, None)
+        return C.simx_return_ok, None
+    elif mode != C.simx_opmode_buffer:
+        return C.simx_return_illegal_opmode_flag, None
+    conn.session.poll()
+    cached = conn.values.get(key)
+    if key in conn.streams and (cached is None or cached[0] != conn.session.generation):
+        _refresh(conn)
+        cached = conn.values.get(key)
+    if cached is None:
+        return C.simx_return_novalue_flag, None
+    if mode == C.simx_opmode_discontinue:
+        conn.values.pop(key, None)
+    return (C.simx_return_ok, cached[2]) if cached[1] else (C.simx_return_remote_error_flag, None)
+
+
+def _set(client_id: int, func: str, args: list[Any], opmode: int, key: _Key) -> int:
+    conn = _conn(client_id)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    if opmode & 0xFF0000 == C.simx_opmode_blocking:
+        conn.sets_seen.add(key)
+        return _blocking(conn, func, args)[0]
+    conn.session.pending.append([func, args])
+    if key in conn.sets_seen:
+        return C.simx_return_ok
+    conn.sets_seen.add(key)
+    return C.simx_return_novalue_flag
+
+
+# -- objects ---------------------------------------------------------------------------------
+
+def simxGetObjectHandle(clientID: int, objectName: str, operationMode: int) -> tuple[int, int]:
+    """(returnCode, handle); an unknown name gives simx_return_remote_error_flag and 0."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, 0
+    rc, value = _blocking(conn, "getObjectHandle", [objectName])
+    return (rc, int(value)) if rc == C.simx_return_ok else (rc, 0)
+
+
+def simxGetObjectChild(clientID: int, parentObjectHandle: int, childIndex: int, operationMode: int) -> tuple[int, int]:
+    """(returnCode, childHandle); -1 past the last child."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, -1
+    rc, value = _blocking(conn, "getObjectChild", [parentObjectHandle, childIndex])
+    return (rc, int(value)) if rc == C.simx_return_ok else (rc, -1)
+
+
+def simxGetObjectParent(clientID: int, objectHandle: int, operationMode: int) -> tuple[int, int]:
+    """(returnCode, parentHandle); -1 for a top object."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, -1
+    rc, value = _blocking(conn, "getObjectParent", [objectHandle])
+    return (rc, int(value)) if rc == C.simx_return_ok else (rc, -1)
+
+
+def _objects(conn: _Connection) -> list[list[Any]]:
+    return list(conn.session.client.call_raw("rob1a.objects", [])[0])
+
+
+def simxGetObjects(clientID: int, objectType: int, operationMode: int) -> tuple[int, list[int]]:
+    """(returnCode, handles) of all objects (sim_handle_all) or of one object type."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, []
+    return C.simx_return_ok, [o[0] for o in _objects(conn) if objectType == C.sim_handle_all or o[4] == objectType]
+
+
+def simxGetObjectGroupData(clientID: int, objectType: int, dataType: int,
+                           operationMode: int) -> tuple[int, list[int], list[int], list[float], list[str]]:
+    """(returnCode, handles, intData, floatData, stringData) for all objects
+    (sim_appobj_object_type) or one type. dataType: 0 names, 1 types, 2 parents,
+    3/4 positions (abs/local), 5/6 Euler angles, 9/10 both, 20 aliases, 21 paths."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, [], [], [], []
+    objects = [o for o in _objects(conn) if objectType == C.sim_appobj_object_type or o[4] == objectType]
+    handles = [int(o[0]) for o in objects]
+    ints: list[int] = []
+    floats: list[float] = []
+    strings: list[str] = []
+    if dataType == 0:
+        strings = [o[1] for o in objects]
+    elif dataType == 1:
+        ints = [int(o[4]) for o in objects]
+    elif dataType == 2:
+        ints = [int(o[5]) for o in objects]
+    elif dataType == 20:
+        strings = [o[3] for o in objects]
+    elif dataType == 21:
+        strings = [o[2] for o in objects]
+    elif dataType in (3, 4, 5, 6, 9, 10):
+        local = dataType in (4, 6, 10)
+        calls: list[list[Any]] = []
+        for h in handles:
+            rel = C.sim_handle_parent if local else -1
+            if dataType in (3, 4, 9, 10):
+                calls.append(["getObjectPosition", [h, rel]])
+            if dataType in (5, 6, 9, 10):
+                calls.append(["getObjectOrientation", [h, rel]])
+        for failed, value in conn.session.fetch(calls):
+            floats.extend([0.0, 0.0, 0.0] if failed else value)
+    else:
+        return C.simx_return_illegal_opmode_flag | C.simx_return_remote_error_flag, [], [], [], []
+    return C.simx_return_ok, handles, ints, floats, strings
+
+
+# -- sensors, joints, poses -------------------------------------------------------------------
+
+def simxReadProximitySensor(clientID: int, sensorHandle: int,
+                            operationMode: int) -> tuple[int, bool, list[float], int, list[float]]:
+    """(returnCode, detectionState, detectedPoint, detectedObjectHandle, detectedSurfaceNormalVector);
+    the point is in the sensor frame, on its axis: its norm is the distance."""
+    rc, value = _read(clientID, "readProximitySensor", [sensorHandle], operationMode)
+    if value is None:
+        return rc, False, [0.0, 0.0, 0.0], 0, [0.0, 0.0, 0.0]
+    result, _, point, obj, normal = value
+    return rc, bool(result), list(point), int(obj), list(normal)
+
+
+def simxGetJointPosition(clientID: int, jointHandle: int, operationMode: int) -> tuple[int, float]:
+    """(returnCode, position): the wheel angle in radians, wrapped to [-pi, pi)."""
+    rc, value = _read(clientID, "getJointPosition", [jointHandle], operationMode)
+    return rc, 0.0 if value is None else float(value)
+
+
+def simxGetJointForce(clientID: int, jointHandle: int, operationMode: int) -> tuple[int, float]:
+    """(returnCode, force): rob1a's wheels report no torque (0.0)."""
+    rc, value = _read(clientID, "getJointPosition", [jointHandle], operationMode)
+    return rc, 0.0
+
+
+def simxGetObjectPosition(clientID: int, objectHandle: int, relativeToObjectHandle: int,
+                          operationMode: int) -> tuple[int, list[float]]:
+    """(returnCode, [x, y, z]) in metres, world frame (-1) or relative to an object."""
+    rc, value = _read(clientID, "getObjectPosition", [objectHandle, relativeToObjectHandle], operationMode)
+    return rc, [0.0, 0.0, 0.0] if value is None else list(value)
+
+
+def simxGetObjectOrientation(clientID: int, objectHandle: int, relativeToObjectHandle: int,
+                             operationMode: int) -> tuple[int, list[float]]:
+    """(returnCode, [alpha, beta, gamma]) in radians."""
+    rc, value = _read(clientID, "getObjectOrientation", [objectHandle, relativeToObjectHandle], operationMode)
+    return rc, [0.0, 0.0, 0.0] if value is None else list(value)
+
+
+def simxSetJointTargetVelocity(clientID: int, jointHandle: int, targetVelocity: float, operationMode: int) -> int:
+    """Queue a wheel joint target speed (rad/s); applied at the next step."""
+    return _set(clientID, "setJointTargetVelocity", [jointHandle, float(targetVelocity)], operationMode,
+                ("setJointTargetVelocity", jointHandle))
+
+
+# -- communication and simulation -------------------------------------------------------------
+
+def simxPauseCommunication(clientID: int, pause: bool) -> int:
+    """Hold the queued commands (True) or send them all together now (False)."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    conn.session.paused = bool(pause)
+    if not pause:
+        conn.session.flush()
+    return C.simx_return_ok
+
+
+def simxSynchronous(clientID: int, enable: bool) -> int:
+    """Stepping mode on/off. Under rob1a the run is in lockstep either way: ok."""
+    return C.simx_return_ok if _conn(clientID) is not None else C.simx_return_initialize_error_flag
+
+
+def simxSynchronousTrigger(clientID: int) -> int:
+    """Step the simulation exactly one tick (queued commands first)."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    conn.session.step()
+    return C.simx_return_ok
+
+
+def simxStartSimulation(clientID: int, operationMode: int) -> int:
+    """The run is already going: ok."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    rc, _ = _blocking(conn, "startSimulation", [])
+    return rc if operationMode & 0xFF0000 == C.simx_opmode_blocking else C.simx_return_ok
+
+
+def simxStopSimulation(clientID: int, operationMode: int) -> int:
+    """Ask the run to end (the wheels stop)."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    conn.session.flush()
+    rc, _ = _blocking(conn, "stopSimulation", [])
+    return rc
+
+
+def simxGetPingTime(clientID: int) -> tuple[int, int]:
+    """(returnCode, pingTime ms): one real round trip to the server."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag, 0
+    start = _perf()
+    conn.session.flush()
+    conn.session.client.call_raw("rob1a.time", [])
+    return C.simx_return_ok, int(round((_perf() - start) * 1000.0))
+
+
+def simxGetLastCmdTime(clientID: int) -> int:
+    """Simulation time (ms) of the last command reply."""
+    conn = _conn(clientID)
+    if conn is None:
+        return 0
+    return int(round(float(conn.session.client.call_raw("rob1a.time", [])[0]) * 1000.0))
+
+
+def simxGetInMessageInfo(clientID: int, infoType: int) -> tuple[int, int]:
+    """(returnCode, info): only simx_headeroffset_server_state (bit 0: running) is known."""
+    conn = _conn(clientID)
+    if conn is None:
+        return -1, 0
+    return 1, 1 if conn.session.running else 0
+
+
+def simxAddStatusbarMessage(clientID: int, message: str, operationMode: int) -> int:
+    """Add a line to the run log."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    rc, _ = _blocking(conn, "addStatusbarMessage", [str(message)])
+    return rc

@@ -1,0 +1,114 @@
+"""The legacy remote API module: return codes and operation modes as the real one's."""
+
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+import threading
+from types import ModuleType
+from typing import Iterator
+
+import pytest
+
+from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
+from rob1a_vrep.client import ENDPOINT_ENV
+from rob1a_vrep.launch import legacy_folder
+
+
+@pytest.fixture()
+def vrep(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[ModuleType, ObjectModel, int]]:
+    model = ObjectModel(SimulationLink("p3dx", "basic", seed=5))
+    server = ZmqServer(RemoteApiHandler(model), "tcp://127.0.0.1:0")
+    stop = threading.Event()
+    thread = threading.Thread(target=server.serve, kwargs={"until": stop.is_set, "poll_ms": 10}, daemon=True)
+    thread.start()
+    monkeypatch.setenv(ENDPOINT_ENV, server.endpoint)
+    monkeypatch.syspath_prepend(str(legacy_folder()))
+    sys.modules.pop("vrep", None)
+    module = importlib.import_module("vrep")
+    cid = module.simxStart("127.0.0.1", 19999, True, True, 5000, 5)
+    try:
+        yield module, model, cid
+    finally:
+        module.simxFinish(-1)
+        stop.set()
+        thread.join(5)
+        server.close()
+        sys.modules.pop("vrep", None)
+
+
+def test_constants_are_the_real_values(vrep: tuple[ModuleType, ObjectModel, int]) -> None:
+    v, _, cid = vrep
+    assert cid == 0 or cid > 0
+    assert (v.simx_opmode_oneshot, v.simx_opmode_blocking, v.simx_opmode_streaming, v.simx_opmode_buffer) == \
+        (0, 0x010000, 0x020000, 0x060000)
+    assert (v.simx_return_ok, v.simx_return_novalue_flag, v.simx_return_remote_error_flag) == (0, 1, 8)
+    assert v.simx_opmode_oneshot_wait == v.simx_opmode_blocking and v.sim_handle_parent == -11
+
+
+def test_unknown_names_give_a_nonzero_code_never_an_exception(vrep: tuple[ModuleType, ObjectModel, int]) -> None:
+    v, model, cid = vrep
+    assert v.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", v.simx_opmode_blocking) == \
+        (v.simx_return_ok, model.handle("/PioneerP3DX/leftMotor"))
+    rc, handle = v.simxGetObjectHandle(cid, "Pioneer_p3dx_thirdMotor", v.simx_opmode_blocking)
+    assert rc == v.simx_return_remote_error_flag and handle == 0
+    rc, _ = v.simxGetObjectPosition(cid, 9999, -1, v.simx_opmode_blocking)
+    assert rc == v.simx_return_remote_error_flag
+
+
+def test_streaming_answers_novalue_first_then_buffer_reads_the_latest(vrep: tuple[ModuleType, ObjectModel, int]) -> None:
+    v, model, cid = vrep
+    rc, body = v.simxGetObjectHandle(cid, "Pioneer_p3dx", v.simx_opmode_blocking)
+    rc, sensor = v.simxGetObjectHandle(cid, "Pioneer_p3dx_ultrasonicSensor4", v.simx_opmode_blocking)
+    assert v.simxReadProximitySensor(cid, sensor, v.simx_opmode_buffer)[0] == v.simx_return_novalue_flag  # never streamed
+    assert v.simxReadProximitySensor(cid, sensor, v.simx_opmode_streaming) == \
+        (v.simx_return_novalue_flag, False, [0.0, 0.0, 0.0], 0, [0.0, 0.0, 0.0])
+    assert v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_streaming)[0] == v.simx_return_novalue_flag
+    rc, pos = v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_buffer)
+    assert rc == v.simx_return_ok and pos[:2] == pytest.approx([0.0, 0.0])
+    rc, left = v.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", v.simx_opmode_blocking)
+    rc, right = v.simxGetObjectHandle(cid, "Pioneer_p3dx_rightMotor", v.simx_opmode_blocking)
+    assert v.simxPauseCommunication(cid, True) == v.simx_return_ok
+    assert v.simxSetJointTargetVelocity(cid, left, 10.0, v.simx_opmode_oneshot) == v.simx_return_novalue_flag
+    assert v.simxSetJointTargetVelocity(cid, right, 10.0, v.simx_opmode_oneshot) == v.simx_return_novalue_flag
+    assert model.joint_target_velocity(left) == 0.0  # held while paused
+    v.simxPauseCommunication(cid, False)
+    assert (model.joint_target_velocity(left), model.joint_target_velocity(right)) == (10.0, 10.0)
+    distances = []
+    for k in range(1, 81):
+        assert v.simxSynchronousTrigger(cid) == v.simx_return_ok
+        assert model.time == pytest.approx(k * 0.05)
+        rc, valid, point, obj, _ = v.simxReadProximitySensor(cid, sensor, v.simx_opmode_buffer)
+        assert rc == v.simx_return_ok
+        rc, pos = v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_buffer)
+        assert pos[0] == pytest.approx(model.link.readings().pose[0])
+        if valid:
+            distances.append(math.sqrt(sum(c * c for c in point)))
+            assert obj >= 0
+    assert distances and distances[-1] < distances[0]  # the east wall comes nearer
+    assert v.simxGetLastCmdTime(cid) == 4000
+
+
+def test_group_data_and_children(vrep: tuple[ModuleType, ObjectModel, int]) -> None:
+    v, model, cid = vrep
+    rc, handles, _, _, names = v.simxGetObjectGroupData(cid, v.sim_appobj_object_type, 0, v.simx_opmode_blocking)
+    assert rc == 0 and names[:3] == ["Pioneer_p3dx", "Pioneer_p3dx_leftMotor", "Pioneer_p3dx_rightMotor"]
+    rc, _, types, _, _ = v.simxGetObjectGroupData(cid, v.sim_appobj_object_type, 1, v.simx_opmode_blocking)
+    assert types[3] == v.sim_object_proximitysensor_type
+    rc, _, parents, _, _ = v.simxGetObjectGroupData(cid, v.sim_appobj_object_type, 2, v.simx_opmode_blocking)
+    assert parents[1] == handles[0] and parents[0] == -1
+    assert v.simxGetObjectChild(cid, handles[0], 0, v.simx_opmode_blocking) == (0, handles[1])
+    assert v.simxGetObjectChild(cid, handles[0], 18, v.simx_opmode_blocking) == (0, -1)
+    assert v.simxGetJointPosition(cid, handles[1], v.simx_opmode_blocking) == (0, 0.0)
+    assert v.simxGetPingTime(cid)[0] == 0
+
+
+def test_no_server_gives_minus_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(ENDPOINT_ENV, "tcp://127.0.0.1:1")
+    monkeypatch.syspath_prepend(str(legacy_folder()))
+    sys.modules.pop("sim", None)
+    sim = importlib.import_module("sim")
+    assert sim.simxStart("127.0.0.1", 19997, True, True, 300, 5) == -1
+    assert sim.simxGetObjectHandle(-1, "x", sim.simx_opmode_blocking)[0] == sim.simx_return_initialize_error_flag
+    sys.modules.pop("sim", None)
