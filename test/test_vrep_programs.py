@@ -57,3 +57,49 @@ def test_legacy_program_follows_walls_in_sim_time() -> None:
     proc, link, _ = run_program(PROGRAMS / "legacy_wall_follow.py")
     assert proc.returncode == 0, proc.stderr
     assert_followed_the_walls(link)
+
+
+def test_official_zmq_client_program_follows_walls() -> None:
+    proc, link, _ = run_program(PROGRAMS / "zmq_wall_follow.py")
+    assert proc.returncode == 0, proc.stderr
+    assert "stopped at 60.0" in proc.stdout
+    assert_followed_the_walls(link)
+
+
+def test_handout_program_runs_in_sim_time_and_is_deterministic() -> None:
+    runs = [run_program(PROGRAMS / "handout_timed_loop.py", robot="rob1a", seed=7, time_limit=100.0)
+            for _ in range(2)]
+    for proc, _, _ in runs:
+        assert proc.returncode == 0, proc.stderr
+    (first, link1, _), (second, link2, _) = runs
+    assert first.stdout == second.stdout
+    assert "elapsed 30.0" in first.stdout
+    assert link1.readings().pose == link2.readings().pose
+    assert link1.readings().time == pytest.approx(30.0, abs=0.11)
+    xs = [p[0] for p in link1.trace]
+    assert max(xs) > 2.0  # drove to the east wall before turning
+    assert link1.simulation.readings.collisions == 0
+
+
+def test_sim_time_rules_inside_a_program() -> None:
+    proc, link, _ = run_program(PROGRAMS / "sim_time_rules.py", robot="rob1a", time_limit=100.0)
+    assert proc.returncode == 0, proc.stderr
+    assert "error: set_speed: left speed must be from -100 to 100 (%), got 120" in proc.stdout
+    assert "error: unknown sonar 'top': the sonars are front, back, left, right" in proc.stdout
+    assert "busy loop ended at 0.65" in proc.stdout
+
+
+def test_a_crashing_program_exits_1_with_its_traceback(tmp_path: Path) -> None:
+    program = tmp_path / "crash.py"
+    program.write_text("import rob1a_v02\nrb = rob1a_v02.Rob1A()\nrb.set_speed(10, 10)\nraise RuntimeError('boom')\n")
+    proc, _, _ = run_program(program, robot="rob1a", time_limit=5.0)
+    assert proc.returncode == 1
+    assert "Traceback" in proc.stderr and "RuntimeError: boom" in proc.stderr
+
+
+def test_the_run_ending_ends_the_program_with_0(tmp_path: Path) -> None:
+    program = tmp_path / "forever.py"
+    program.write_text("import time\nwhile True:\n    time.sleep(0.05)\n")
+    proc, link, _ = run_program(program, robot="rob1a", time_limit=2.0)
+    assert proc.returncode == 0, proc.stderr
+    assert link.readings().time == pytest.approx(2.0)

@@ -181,7 +181,20 @@ def main(argv: list[str] | None = None) -> int:
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
 
+    # V-REP legacy modules (rob1a_vrep): one block.
+    vrep_files = sub.add_parser("vrep-files", help="copy the legacy vrep.py / sim.py modules into a folder")
+    vrep_files.add_argument("dir", help="folder to copy them into (created if missing)")
+
     args = parser.parse_args(argv)
+    if args.command == "vrep-files":
+        from rob1a_interfaces.errors import Rob1aError
+        from rob1a_vrep.files import copy_legacy_files
+        try:
+            print("\n".join(str(p) for p in copy_legacy_files(args.dir)))
+        except (Rob1aError, OSError) as exc:
+            print(f"rob1a vrep-files: error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}
     return handlers[args.command](args)
 

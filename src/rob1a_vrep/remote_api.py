@@ -299,6 +299,7 @@ class RemoteApiHandler:
             return {"name": spec.name, "sonars": list(spec.sonar_names), "ticks_per_rev": spec.wheels.ticks_per_rev,
                     "max_speed": spec.wheels.max_speed, "radius": spec.wheels.radius, "track": spec.wheels.track,
                     "tick_period": m.tick_period, "has_compass": spec.has_compass,
+                    "sonar_min_range": spec.sonar_min_range,
                     "sonar_handles": m.sonar_handles()}
 
         def readings() -> dict[str, Any]:
@@ -310,9 +311,10 @@ class RemoteApiHandler:
         def fetch(calls: list[list[Any]]) -> tuple[float, list[Any]]:
             out = []
             for name, args in calls:
-                fn = self.sim_functions.get(name)
+                fn = (self.rob1a_functions.get(name[6:]) if name.startswith("rob1a.")
+                      else self.sim_functions.get(name))
                 if fn is None:
-                    raise Rob1aError(f"No such function: sim.{name}")
+                    raise Rob1aError(f"No such function: {name}")
                 try:
                     out.append([0, fn(*args)])
                 except (Rob1aError, TypeError, ValueError, KeyError, IndexError) as exc:
