@@ -186,6 +186,10 @@ class ObjectModel:
         if not isinstance(name, str):
             return None
         key = name[:-1] if name.endswith("#") else name
+        if key == ".":
+            return self.body
+        if key.startswith("./"):  # relative to the robot (the object a child script is on)
+            key = f"{self.body.path}/{key[2:]}"
         obj = self._by_name.get(key)
         if obj is None and key.startswith("/") is False and f"/{key}" in self._by_name:
             obj = self._by_name[f"/{key}"]

@@ -1,0 +1,164 @@
+"""CoppeliaSim child scripts in embedded Lua 5.4 (lupa), over the object model.
+
+:class:`ChildScript` loads a child script, calls ``sysCall_init`` once (:meth:`init`),
+then per tick ``sysCall_actuation`` -> one simulation step -> ``sysCall_sensing``
+(:meth:`tick`, the order of CoppeliaSim's main script), and ``sysCall_cleanup`` at the end
+(:meth:`cleanup`). The script sees a ``sim`` table with the calls of the object model
+(the names of both V-REP 3 and CoppeliaSim 4: ``sim.getObjectHandle``, ``sim.getObject``,
+``sim.readProximitySensor``, ``sim.setJointTargetVelocity``, ``sim.getObjectPosition``,
+``sim.getObjectOrientation``, ``sim.addDrawingObject(Item)``, ...). Vectors are Lua
+tables (1-based). ``print`` goes to the ``log`` callback (the run log). An unknown object
+name raises a Lua error naming it, as in CoppeliaSim.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import lupa.lua54 as lupa
+
+from rob1a_interfaces.errors import Rob1aError
+from rob1a_vrep.objects import HANDLE_WORLD, ObjectModel, UnknownObject
+from rob1a_vrep.remote_api import SIM_CONSTANTS
+
+__all__ = ["ChildScript", "LuaScriptError"]
+
+
+class LuaScriptError(Rob1aError):
+    """The child script failed: its Lua error message (file and line)."""
+
+
+class ChildScript:
+    """One child script attached to the robot (``sim.handle_self`` is the robot body)."""
+
+    def __init__(self, model: ObjectModel, source: str, *, name: str = "childScript",
+                 log: Callable[[str], None] | None = None) -> None:
+        self.model = model
+        self.name = name
+        self.log = log or model.messages.append
+        self._lua = lupa.LuaRuntime(unpack_returned_tuples=True)
+        self._table = self._lua.table_from
+        g = self._lua.globals()
+        g.sim = self._sim_table()
+        g["rob1a_log_"] = lambda text: self.log(str(text))
+        self._lua.execute("print = function(...) local t = table.pack(...) for i = 1, t.n do "
+                          "t[i] = tostring(t[i]) end rob1a_log_(table.concat(t, '\\t', 1, t.n)) end")
+        self._run(lambda: self._lua.execute(source), "loading")
+        self.initialized = False
+
+    @classmethod
+    def from_file(cls, model: ObjectModel, path: str | Path, **kwargs: Any) -> "ChildScript":
+        """Load a script file."""
+        file = Path(path)
+        if not file.is_file():
+            raise LuaScriptError(f"Lua script {str(file)!r} not found")
+        return cls(model, file.read_text(encoding="utf-8"), name=file.name, **kwargs)
+
+    # -- the sim table ------------------------------------------------------------------
+
+    def _vector(self, values: Any) -> Any:
+        return self._table(list(values))
+
+    def _list(self, table: Any) -> list[float] | None:
+        if table is None:
+            return None
+        if lupa.lua_type(table) != "table":
+            raise Rob1aError(f"expected a table of numbers, got {table!r}")
+        return [float(table[i]) for i in range(1, len(table) + 1)]
+
+    def _sim_table(self) -> Any:
+        m = self.model
+
+        def get_handle(name: Any) -> int:
+            name = str(name)
+            obj = m.find(name)
+            if obj is None:
+                raise UnknownObject(f"object does not exist: {name!r}")
+            return obj.handle
+
+        def rel(handle: Any) -> int:
+            return HANDLE_WORLD if handle is None else int(handle)
+
+        def read_proximity(handle: Any) -> tuple[Any, ...]:
+            result, distance, point, obj, normal = m.read_proximity_sensor(int(handle))
+            return result, distance, self._vector(point), obj, self._vector(normal)
+
+        def add_drawing_object(kind: Any, size: Any = 1.0, tolerance: Any = 0.0, parent: Any = -1,
+                               max_items: Any = 0, *rest: Any) -> int:
+            return m.add_drawing_object(int(kind), float(size), int(max_items or 0))
+
+        functions: dict[str, Any] = {
+            "getObjectHandle": get_handle,
+            "getObject": get_handle,
+            "getObjectAssociatedWithScript": lambda handle=-4: m.body.handle,
+            "getObjectParent": lambda h: m.parent(int(h)),
+            "getObjectChild": lambda h, i: m.child(int(h), int(i)),
+            "getObjectType": lambda h: m.get(int(h)).type,
+            "getObjectName": lambda h: m.get(int(h)).name,
+            "getObjectAlias": lambda h, options=-1: m.get(int(h)).alias,
+            "readProximitySensor": read_proximity,
+            "setJointTargetVelocity": lambda h, v, *rest: m.set_joint_target_velocity(int(h), float(v)),
+            "getJointTargetVelocity": lambda h: m.joint_target_velocity(int(h)),
+            "getJointPosition": lambda h: m.joint_position(int(h)),
+            "getObjectPosition": lambda h, r=None: self._vector(m.position(int(h), rel(r))),
+            "getObjectOrientation": lambda h, r=None: self._vector(m.orientation(int(h), rel(r))),
+            "getSimulationTime": lambda: m.time,
+            "getSimulationTimeStep": lambda: m.tick_period,
+            "getSimulationState": m.simulation_state,
+            "stopSimulation": lambda *a: m.stop(),
+            "addDrawingObject": add_drawing_object,
+            "addDrawingObjectItem": lambda h, data=None: m.add_drawing_object_item(int(h), self._list(data)),
+            "removeDrawingObject": lambda h: m.remove_drawing_object(int(h)),
+            "addStatusbarMessage": lambda text: self.log(str(text)),
+            "addLog": lambda level, text: self.log(str(text)),
+        }
+        table = self._lua.table_from(functions)
+        for key, value in SIM_CONSTANTS.items():
+            table[key] = value
+        return table
+
+    # -- the script's life ----------------------------------------------------------------
+
+    def _run(self, fn: Callable[[], Any], phase: str) -> Any:
+        try:
+            return fn()
+        except (lupa.LuaError, Rob1aError) as exc:  # Lua's own errors and the sim calls' (unknown names)
+            message = str(exc).strip().splitlines()[0] if str(exc).strip() else "error"
+            raise LuaScriptError(f"{self.name}: {phase}: {message}") from None
+
+    def _call(self, function: str) -> Any:
+        fn = self._lua.globals()[function]
+        if fn is None:
+            return None
+        return self._run(fn, function)
+
+    def init(self) -> None:
+        """sysCall_init, once."""
+        self._call("sysCall_init")
+        self.initialized = True
+
+    def tick(self) -> bool:
+        """sysCall_actuation, one simulation step, sysCall_sensing; False once the run is over."""
+        if not self.initialized:
+            self.init()
+        if not self.model.running:
+            return False
+        self._call("sysCall_actuation")
+        if not self.model.step():
+            return False
+        self._call("sysCall_sensing")
+        return True
+
+    def cleanup(self) -> None:
+        """sysCall_cleanup, at the end."""
+        self._call("sysCall_cleanup")
+
+    def run(self) -> None:
+        """init, ticks until the run is over, cleanup (for tests and batch runs)."""
+        self.init()
+        try:
+            while self.tick():
+                pass
+        finally:
+            self.cleanup()
