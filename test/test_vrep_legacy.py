@@ -72,11 +72,13 @@ def test_streaming_answers_novalue_first_then_buffer_reads_the_latest(vrep: tupl
     assert v.simxPauseCommunication(cid, True) == v.simx_return_ok
     assert v.simxSetJointTargetVelocity(cid, left, 10.0, v.simx_opmode_oneshot) == v.simx_return_novalue_flag
     assert v.simxSetJointTargetVelocity(cid, right, 10.0, v.simx_opmode_oneshot) == v.simx_return_novalue_flag
+    assert v.simxGetPingTime(cid)[0] == v.simx_return_ok
     assert model.joint_target_velocity(left) == 0.0  # held while paused
     v.simxPauseCommunication(cid, False)
-    assert (model.joint_target_velocity(left), model.joint_target_velocity(right)) == (10.0, 10.0)
+    v.simxSynchronousTrigger(cid)  # both go in the trigger's message: applied at the same step
+    assert model.link.readings().wheel_speeds == (10.0, 10.0)
     distances = []
-    for k in range(1, 81):
+    for k in range(2, 81):
         assert v.simxSynchronousTrigger(cid) == v.simx_return_ok
         assert model.time == pytest.approx(k * 0.05)
         rc, valid, point, obj, _ = v.simxReadProximitySensor(cid, sensor, v.simx_opmode_buffer)

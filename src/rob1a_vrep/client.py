@@ -29,6 +29,7 @@ CLIENT_POLL_BUDGET = 200
 the session steps the simulation one tick, so a busy loop still advances, deterministically."""
 
 _monotonic = _time.monotonic  # the real clock, whatever a sim-time patch does later
+_zmq_send = zmq.Socket.send  # the real send, whatever the launcher wraps later
 
 
 class RemoteError(Exception):
@@ -71,7 +72,7 @@ class Client:
             request.update(ver=2, lang="python", timeout=int(self.timeout_s))
         self._sent += 1
         socket = self._socket
-        socket.send(cbor2.dumps(request))
+        _zmq_send(socket, cbor2.dumps(request))
         limit = self.timeout_s if timeout_s is None else timeout_s
         while True:
             if not socket.poll(int(limit * 1000), zmq.POLLIN):
@@ -79,7 +80,7 @@ class Client:
                 raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")
             reply = cbor2.loads(socket.recv())
             if isinstance(reply, dict) and reply.get("func") == "_*wait*_":
-                socket.send(cbor2.dumps({"func": "_*executed*_", "args": [], "uuid": self._uuid}))
+                _zmq_send(socket, cbor2.dumps({"func": "_*executed*_", "args": [], "uuid": self._uuid}))
                 continue
             break
         if not isinstance(reply, dict):
@@ -108,12 +109,21 @@ class Client:
         self._socket.close(0)
 
 
-class Session:
-    """The process's view of one run: its client, the queued set commands, the step count.
+_Key = tuple[Any, ...]
 
-    ``generation`` goes up whenever this session made the simulation step; buffered values
-    read in an older generation are stale. :meth:`poll` counts polls towards
-    :data:`CLIENT_POLL_BUDGET`.
+foreign_sends = 0
+"""Requests sent by other clients in this process (the launcher counts the official
+client's); while it has not changed, the sim time this session last saw is still true."""
+
+
+class Session:
+    """The process's view of one run: its client, the queued set commands, the streamed
+    reads and the step count.
+
+    ``generation`` goes up whenever this session made the simulation step. Streamed reads
+    (:attr:`streams`) are fetched in the same round trip as the step, so a legacy program's
+    tick costs one round trip; :attr:`values` holds them with their generation. :meth:`poll`
+    counts polls towards :data:`CLIENT_POLL_BUDGET`.
     """
 
     def __init__(self, endpoint: str) -> None:
@@ -124,49 +134,74 @@ class Session:
         self.polls = 0
         self.poll_budget = CLIENT_POLL_BUDGET
         self.running = True
+        self.streams: dict[_Key, list[Any]] = {}
+        self.values: dict[_Key, tuple[int, bool, Any]] = {}
+        self._time: float | None = None
+        self._time_mark = (-1, -1)
 
-    def flush(self) -> None:
-        """Send the queued set commands (unless communication is paused)."""
-        if self.pending and not self.paused:
-            calls, self.pending = self.pending, []
-            self.client.call_raw("rob1a.fetch", [calls])
-
-    def fetch(self, calls: list[list[Any]]) -> list[list[Any]]:
-        """Run several ``sim.*`` calls in one round trip: [[0, value] | [1, error], ...]."""
+    def _batch(self, calls: list[list[Any]]) -> list[list[Any]]:
+        """Queued sets (unless paused), then ``calls``, in one round trip; their results."""
+        skip = 0
         if self.pending and not self.paused:
             calls = self.pending + calls
             skip = len(self.pending)
             self.pending = []
-        else:
-            skip = 0
         ret = self.client.call_raw("rob1a.fetch", [calls])
+        self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
         return list(ret[1])[skip:]
 
-    def _advanced(self, ret: list[Any]) -> float:
+    def flush(self) -> None:
+        """Send the queued set commands now (unless communication is paused)."""
+        if self.pending and not self.paused:
+            self._batch([])
+
+    def fetch(self, calls: list[list[Any]]) -> list[list[Any]]:
+        """Several calls in one round trip (queued sets first): [[0, value] | [1, error], ...]."""
+        return self._batch(calls)
+
+    def refresh_streams(self) -> None:
+        """Fetch every streamed read now."""
+        keys = list(self.streams)
+        if keys:
+            self._store(keys, self._batch([self.streams[k] for k in keys]))
+
+    def _store(self, keys: list[_Key], results: list[list[Any]]) -> None:
+        for key, (failed, value) in zip(keys, results):
+            self.values[key] = (self.generation, not failed, value)
+
+    def _advance(self, call: list[Any]) -> float:
+        keys = list(self.streams)
+        results = self._batch([call] + [self.streams[k] for k in keys])
+        failed, value = results[0]
+        if failed:
+            raise RemoteError(str(value))
         self.generation += 1
         self.polls = 0
-        now, self.running = float(ret[0]), bool(ret[1])
+        self._store(keys, results[1:])
+        now, self.running = float(value[0]), bool(value[1])
+        self._time, self._time_mark = now, (self.generation, foreign_sends)
         if not self.running:
             raise RunFinished()
         return now
 
     def sleep(self, seconds: float) -> float:
-        """Step until the first tick at or after now + ``seconds``; returns the sim time."""
+        """Step until the first tick at or after now + ``seconds``; returns the sim time.
+        ``sleep(0)`` is a poll."""
         if seconds == 0:
-            self.poll()
-            return float(self.client.call_raw("rob1a.time", [])[0])
-        self.flush()
-        return self._advanced(self.client.call_raw("rob1a.sleepFor", [float(seconds)]))
+            return self.time()
+        return self._advance(["rob1a.sleepFor", [float(seconds)]])
 
     def step(self) -> float:
         """One tick."""
-        self.flush()
-        return self._advanced(self.client.call_raw("rob1a.advance", [1]))
+        return self._advance(["rob1a.advance", [1]])
 
     def time(self) -> float:
-        """The sim time now (counts as a poll)."""
+        """The sim time now (counts as a poll; no round trip while nothing could have stepped)."""
         self.poll()
-        return float(self.client.call_raw("rob1a.time", [])[0])
+        if self._time is None or self._time_mark != (self.generation, foreign_sends):
+            self._time = float(self.client.call_raw("rob1a.time", [])[0])
+            self._time_mark = (self.generation, foreign_sends)
+        return self._time
 
     def poll(self) -> None:
         """One poll without waiting; the budget's last one steps the simulation a tick."""

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import zmq
 
+from rob1a_vrep import client as _client
 from rob1a_vrep.client import ENDPOINT_ENV, get_session
 from rob1a_vrep.transport import DEFAULT_PORT
 
@@ -37,13 +38,20 @@ def legacy_folder() -> Path:
 
 
 def redirect_default_port(endpoint: str) -> None:
-    """Make every zmq connect to the official client's default address reach ``endpoint``."""
-    original = zmq.Socket.connect
+    """Make every zmq connect to the official client's default address reach ``endpoint``,
+    and count the requests other clients send (the session's sim time is stale after one)."""
+    original_connect = zmq.Socket.connect
+    original_send = zmq.Socket.send
 
     def connect(self: zmq.Socket, addr: str) -> object:
-        return original(self, endpoint if addr in _DEFAULT_ADDRESSES else addr)
+        return original_connect(self, endpoint if addr in _DEFAULT_ADDRESSES else addr)
+
+    def send(self: zmq.Socket, *args: object, **kwargs: object) -> object:
+        _client.foreign_sends += 1
+        return original_send(self, *args, **kwargs)  # type: ignore[arg-type]
 
     zmq.Socket.connect = connect  # type: ignore[method-assign]
+    zmq.Socket.send = send  # type: ignore[method-assign]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -7,13 +7,13 @@ modules (see ``legacy_const``), spoken to rob1a's remote API server through
 - ``simx_opmode_blocking`` (= ``oneshot_wait``): one round trip, the value now;
 - ``simx_opmode_streaming`` (and ``oneshot`` for reads): the command is sent and the
   previous reply returned, so the first call answers ``simx_return_novalue_flag``; from then
-  on ``simx_opmode_buffer`` reads return the latest value (all streamed values are fetched
-  together, once per tick, at the first buffered read after the simulation stepped);
+  on ``simx_opmode_buffer`` reads return the latest value (all streamed values travel
+  together with the step that makes them, so a legacy tick costs one round trip);
 - ``simx_opmode_buffer`` on a command never streamed: ``simx_return_novalue_flag``;
 - set commands (``simxSetJointTargetVelocity``) are queued and sent with the next round
   trip, so they take effect at the next step; ``simxPauseCommunication(id, True)`` holds
-  them until ``simxPauseCommunication(id, False)`` sends them together; a non-blocking set
-  answers ``novalue`` the first time (no reply yet) and ``ok`` after;
+  them, ``simxPauseCommunication(id, False)`` lets them go, all in one message; a
+  non-blocking set answers ``novalue`` the first time (no reply yet) and ``ok`` after;
 - an unknown object name or handle gives ``simx_return_remote_error_flag``, never an exception;
 - ``simxSynchronousTrigger`` steps exactly one tick.
 """
@@ -45,10 +45,7 @@ _Key = tuple[Any, ...]
 @dataclass
 class _Connection:
     session: Session
-    streams: dict[_Key, list[Any]] = field(default_factory=dict)    # key -> [sim func, args]
-    values: dict[_Key, tuple[int, int, Any]] = field(default_factory=dict)  # key -> (generation, ok?, value)
     sets_seen: set[_Key] = field(default_factory=set)
-    last_cmd_time: float = 0.0
     open: bool = True
 
 
@@ -111,48 +108,38 @@ def _blocking(conn: _Connection, func: str, args: list[Any]) -> tuple[int, Any]:
     return (C.simx_return_remote_error_flag, None) if failed else (C.simx_return_ok, value)
 
 
-def _refresh(conn: _Connection) -> None:
-    keys = list(conn.streams)
-    if not keys:
-        return
-    session = conn.session
-    results = session.fetch([conn.streams[k] for k in keys])
-    generation = session.generation
-    for key, (failed, value) in zip(keys, results):
-        conn.values[key] = (generation, 0 if failed else 1, value)
-
-
 def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int, Any]:
     conn = _conn(client_id)
     if conn is None:
         return C.simx_return_initialize_error_flag, None
+    session = conn.session
     mode = opmode & 0xFF0000
     key: _Key = (func, *args)
     if mode == C.simx_opmode_blocking:
         rc, value = _blocking(conn, func, args)
-        conn.values.pop(key, None)
+        session.values.pop(key, None)
         return rc, value
     if mode in _STREAMED:
-        known = key in conn.streams
-        conn.streams[key] = [func, args]
-        if not known and key not in conn.values:
+        known = key in session.streams
+        session.streams[key] = [func, args]
+        if not known and key not in session.values:
             return C.simx_return_novalue_flag, None
     elif mode == C.simx_opmode_discontinue:
-        conn.streams.pop(key, None)
+        session.streams.pop(key, None)
     elif mode == C.simx_opmode_remove:
-        conn.values.pop(key, None)
+        session.values.pop(key, None)
         return C.simx_return_ok, None
     elif mode != C.simx_opmode_buffer:
         return C.simx_return_illegal_opmode_flag, None
-    conn.session.poll()
-    cached = conn.values.get(key)
-    if key in conn.streams and (cached is None or cached[0] != conn.session.generation):
-        _refresh(conn)
-        cached = conn.values.get(key)
+    session.poll()
+    cached = session.values.get(key)
+    if key in session.streams and (cached is None or cached[0] != session.generation):
+        session.refresh_streams()
+        cached = session.values.get(key)
     if cached is None:
         return C.simx_return_novalue_flag, None
     if mode == C.simx_opmode_discontinue:
-        conn.values.pop(key, None)
+        session.values.pop(key, None)
     return (C.simx_return_ok, cached[2]) if cached[1] else (C.simx_return_remote_error_flag, None)
 
 
@@ -302,9 +289,7 @@ def simxPauseCommunication(clientID: int, pause: bool) -> int:
     conn = _conn(clientID)
     if conn is None:
         return C.simx_return_initialize_error_flag
-    conn.session.paused = bool(pause)
-    if not pause:
-        conn.session.flush()
+    conn.session.paused = bool(pause)  # unpaused: the held commands go together with the next round trip
     return C.simx_return_ok
 
 
