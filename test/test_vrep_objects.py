@@ -117,3 +117,12 @@ def test_rob1a_model() -> None:
     model = ObjectModel(SimulationLink("rob1a", "basic", seed=1))
     assert model.get(model.handle("/Rob1A/sonar_front")).sonar == "front"
     assert model.handle("Rob1A_leftMotor") == model.handle("/Rob1A/leftMotor")
+
+
+def test_the_package_imports_no_rclpy() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, rob1a_vrep, rob1a_vrep.lua_host, rob1a_vrep.legacy_api, rob1a_vrep.launch, "
+            "rob1a_vrep.serve, rob1a_vrep.sim_time, rob1a_v02; assert 'rclpy' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -56,7 +56,7 @@ def redirect_default_port(endpoint: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the program; returns its exit code."""
-    parser = argparse.ArgumentParser(prog="python -m rob1a_vrep.launch", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m rob1a_vrep.launch", description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--endpoint", default=os.environ.get(ENDPOINT_ENV), help="the run's remote API endpoint")
     parser.add_argument("--wall-clock", action="store_true", help="keep the real clock (no sim-time patch)")
     parser.add_argument("program")

@@ -116,6 +116,7 @@ def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int,
     mode = opmode & 0xFF0000
     key: _Key = (func, *args)
     if mode == C.simx_opmode_blocking:
+        session.poll()  # a loop of blocking reads that never sleeps still advances
         rc, value = _blocking(conn, func, args)
         session.values.pop(key, None)
         return rc, value

@@ -37,9 +37,9 @@ class ChildScript:
         self.model = model
         self.name = name
         self.log = log or model.messages.append
-        self._lua = lupa.LuaRuntime(unpack_returned_tuples=True)
+        self._lua: Any = lupa.LuaRuntime(unpack_returned_tuples=True)  # type: ignore[call-arg]
         self._table = self._lua.table_from
-        g = self._lua.globals()
+        g: Any = self._lua.globals()
         g.sim = self._sim_table()
         g["rob1a_log_"] = lambda text: self.log(str(text))
         self._lua.execute("print = function(...) local t = table.pack(...) for i = 1, t.n do "
@@ -113,7 +113,7 @@ class ChildScript:
             "addStatusbarMessage": lambda text: self.log(str(text)),
             "addLog": lambda level, text: self.log(str(text)),
         }
-        table = self._lua.table_from(functions)
+        table: Any = self._lua.table_from(functions)
         for key, value in SIM_CONSTANTS.items():
             table[key] = value
         return table
@@ -128,7 +128,8 @@ class ChildScript:
             raise LuaScriptError(f"{self.name}: {phase}: {message}") from None
 
     def _call(self, function: str) -> Any:
-        fn = self._lua.globals()[function]
+        g: Any = self._lua.globals()
+        fn = g[function]
         if fn is None:
             return None
         return self._run(fn, function)

@@ -166,7 +166,7 @@ class ObjectModel:
                       local_xyz=(sonar.x, sonar.y, _SONAR_Z - _BODY_Z), local_yaw=sonar.angle, pitch=math.pi / 2)
         self.walls = self._add("Walls", "/Walls", "Walls", OBJECT_SHAPE, HANDLE_WORLD, "walls")
         self.body = body
-        self._sonar_handles = {o.sonar: o.handle for o in self.objects if o.role == "sonar"}
+        self._sonar_handles = {o.sonar: o.handle for o in self.objects if o.sonar is not None}
         self._next_drawing = 1000
 
     def _add(self, name: str, path: str, alias: str, kind: int, parent: int, role: str, **extra: object) -> SceneObject:

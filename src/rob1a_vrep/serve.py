@@ -1,0 +1,77 @@
+"""A standalone ZMQ remote API server over the simulator core (no ROS), for trying a
+program by hand or running one with the launcher.
+
+``python -m rob1a_vrep.serve [--robot p3dx] [--scene basic] [--seed 0] [--port 23000]
+[--realtime] [--time-limit S]``
+
+Without ``--realtime`` the simulation advances only when a client steps or sleeps
+(lockstep: pair it with ``python -m rob1a_vrep.launch``). With ``--realtime`` it also
+advances with the wall clock while no client is in stepping mode, as V-REP does, so an
+unpatched program (``python lab.py``) runs on the real clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from rob1a_interfaces.errors import Rob1aError
+from rob1a_vrep.link import SimulationLink
+from rob1a_vrep.objects import ObjectModel
+from rob1a_vrep.remote_api import RemoteApiHandler
+from rob1a_vrep.transport import DEFAULT_PORT, ZmqServer
+
+__all__ = ["main", "serve_realtime"]
+
+
+def serve_realtime(server: ZmqServer, handler: RemoteApiHandler, *, rtf: float = 1.0) -> None:
+    """Serve, stepping the simulation whenever the wall clock passes the next tick and no
+    client is in stepping mode; ends when the run is over."""
+    model = handler.model
+    start_wall, start_sim = time.monotonic(), model.time
+    while model.running:
+        due = start_wall + (model.time - start_sim + model.tick_period) / rtf
+        server.poll(max(0, int((due - time.monotonic()) * 1000)))
+        if handler.stepping:
+            start_wall, start_sim = time.monotonic(), model.time
+        elif time.monotonic() >= due:
+            model.step()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Serve one run until it is over (or Ctrl-C)."""
+    parser = argparse.ArgumentParser(prog="python -m rob1a_vrep.serve", description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--robot", default="p3dx")
+    parser.add_argument("--scene", default="basic")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT)
+    parser.add_argument("--realtime", action="store_true", help="advance with the wall clock too")
+    parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor with --realtime")
+    parser.add_argument("--time-limit", type=float, help="sim seconds before the run is over")
+    ns = parser.parse_args(argv)
+    try:
+        model = ObjectModel(SimulationLink(ns.robot, ns.scene, ns.seed, time_limit=ns.time_limit))
+    except Rob1aError as exc:
+        print(f"rob1a_vrep.serve: error: {exc}", file=sys.stderr)
+        return 2
+    handler = RemoteApiHandler(model, log=print)
+    server = ZmqServer(handler, f"tcp://{ns.host}:{ns.port}")
+    print(f"serving {ns.robot} in {ns.scene} (seed {ns.seed}) at {server.endpoint}", flush=True)
+    try:
+        if ns.realtime:
+            serve_realtime(server, handler, rtf=ns.rtf)
+        else:
+            server.serve(until=lambda: not model.running)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    pose = model.link.readings().pose
+    print(f"run over at t = {model.time:.2f} s, pose x {pose[0]:+.3f} y {pose[1]:+.3f} yaw {pose[2]:+.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
