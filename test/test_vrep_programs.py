@@ -103,3 +103,15 @@ def test_the_run_ending_ends_the_program_with_0(tmp_path: Path) -> None:
     proc, link, _ = run_program(program, robot="rob1a", time_limit=2.0)
     assert proc.returncode == 0, proc.stderr
     assert link.readings().time == pytest.approx(2.0)
+
+
+def test_report_003_style_task_list_program() -> None:
+    proc, link, model = run_program(PROGRAMS / "legacy_task_list.py")
+    assert proc.returncode == 0, proc.stderr
+    done = [line.split()[0] for line in proc.stdout.splitlines()]
+    assert done == ["task_turn", "task_move", "task_wall_follow", "task_stop"]
+    assert model.stop_requested  # simxStopSimulation ended the run
+    assert link.simulation.readings.collisions == 0
+    xs = [p[0] for p in link.trace]
+    ys = [p[1] for p in link.trace]
+    assert max(ys) > 2.0 and min(xs) < -2.0 and min(ys) < -2.0  # north, west and south walls followed
