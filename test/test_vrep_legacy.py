@@ -114,3 +114,21 @@ def test_no_server_gives_minus_one(monkeypatch: pytest.MonkeyPatch) -> None:
     assert sim.simxStart("127.0.0.1", 19997, True, True, 300, 5) == -1
     assert sim.simxGetObjectHandle(-1, "x", sim.simx_opmode_blocking)[0] == sim.simx_return_initialize_error_flag
     sys.modules.pop("sim", None)
+
+
+def test_vrep_files_copies_the_modules(tmp_path: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]) -> None:
+    import subprocess
+    from pathlib import Path
+
+    from rob1a_bringup.cli import main
+
+    folder = Path(str(tmp_path)) / "lab"
+    assert main(["vrep-files", str(folder)]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["sim.py", "simConst.py", "vrep.py", "vrepConst.py"]
+    code = "import vrep, sim, vrepConst; assert vrep.simxStart and sim.simx_opmode_buffer == 0x060000"
+    subprocess.run([sys.executable, "-c", code], cwd=folder, check=True)
+    assert main(["vrep-files", str(folder / "vrep.py")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    import site
+    for root in site.getsitepackages():
+        assert not (Path(root) / "vrep.py").exists() and not (Path(root) / "sim.py").exists()
