@@ -8,6 +8,7 @@ from ``$ROB1A_VREP_ENDPOINT`` (the launcher sets it).
 
 from __future__ import annotations
 
+import atexit
 import os
 import time as _time
 import uuid
@@ -219,4 +220,16 @@ def get_session(endpoint: str | None = None) -> Session:
     session = _sessions.get(key)
     if session is None:
         session = _sessions[key] = Session(key)
+        atexit.register(_flush_at_exit, session)
     return session
+
+
+def _flush_at_exit(session: Session) -> None:
+    """A program's last commands (e.g. ``rb.stop()``) still reach the robot."""
+    session.paused = False
+    try:
+        if session.pending:
+            session.client.call_raw("rob1a.fetch", [session.pending], timeout_s=2.0)
+            session.pending = []
+    except (RemoteError, ServerUnreachable):
+        pass

@@ -17,6 +17,9 @@ from rob1a_vrep.client import get_session
 
 __all__ = ["Rob1A", "Rob1AError"]
 
+_CONNECT_TIMEOUT_S = 10.0
+_READINGS = ("rob1a.readings",)
+
 
 class Rob1AError(Rob1aError):
     """A call the robot cannot do (speed out of range, unknown sonar, no compass)."""
@@ -27,21 +30,21 @@ class Rob1A:
 
     def __init__(self, endpoint: str | None = None) -> None:
         self._session = get_session(endpoint)
-        info = self._session.client.call("rob1a.robot")
+        info = self._session.client.call_raw("rob1a.robot", [], timeout_s=_CONNECT_TIMEOUT_S)[0]
         self._sonars: tuple[str, ...] = tuple(info["sonars"])
         self._min_range = float(info.get("sonar_min_range", 0.0))
         self._has_compass = bool(info["has_compass"])
-        self._cache_generation = -1
-        self._readings: dict[str, Any] = {}
+        # the readings travel with every step (one round trip per tick)
+        self._session.streams[_READINGS] = ["rob1a.readings", []]
 
     def _now(self) -> dict[str, Any]:
         session = self._session
         session.poll()
-        if self._cache_generation != session.generation:
-            session.flush()
-            self._readings = session.client.call("rob1a.readings")
-            self._cache_generation = session.generation
-        return self._readings
+        cached = session.values.get(_READINGS)
+        if cached is None or cached[0] != session.generation:
+            session.refresh_streams()
+            cached = session.values[_READINGS]
+        return cached[2]
 
     @staticmethod
     def _check_speed(value: Any, wheel: str) -> float:
@@ -54,8 +57,8 @@ class Rob1A:
     def set_speed(self, left: float, right: float) -> None:
         """Wheel speeds in % of full speed, -100..100 (applied from the next tick)."""
         l_pct, r_pct = self._check_speed(left, "left"), self._check_speed(right, "right")
+        # queued: it goes with the next round trip (a sleep, a read), before the next step
         self._session.pending.append(["rob1a.setSpeedPercent", [l_pct, r_pct]])
-        self._session.flush()
 
     def stop(self) -> None:
         """Both wheels to 0."""
