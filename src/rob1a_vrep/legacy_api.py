@@ -15,7 +15,9 @@ modules (see ``legacy_const``), spoken to rob1a's remote API server through
   them, ``simxPauseCommunication(id, False)`` lets them go, all in one message; a
   non-blocking set answers ``novalue`` the first time (no reply yet) and ``ok`` after;
 - an unknown object name or handle gives ``simx_return_remote_error_flag``, never an exception;
-- ``simxSynchronousTrigger`` steps exactly one tick.
+- ``simxSynchronousTrigger`` steps exactly one tick;
+- ``simxGetObjectHandle``, ``simxGetObjectChild``/``Parent``, ``simxGetObjects`` and
+  ``simxGetObjectGroupData`` answer at once whatever the operation mode (as blocking).
 """
 
 from __future__ import annotations

@@ -41,7 +41,13 @@ class LinkReadings(NamedTuple):
 
 @runtime_checkable
 class RobotLink(Protocol):
-    """One robot in lockstep: read the tick's readings, set the wheels, step one tick."""
+    """One robot in lockstep: read the tick's readings, set the wheels, step one tick.
+
+    The object model calls :meth:`readings` many times per tick (once per sensor read):
+    an implementation should return the same object until the next :meth:`step`.
+    :meth:`set_wheel_speeds` is called at most once per tick, just before :meth:`step`,
+    and only when the targets changed.
+    """
 
     @property
     def robot(self) -> RobotSpec:
