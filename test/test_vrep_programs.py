@@ -115,3 +115,10 @@ def test_report_003_style_task_list_program() -> None:
     xs = [p[0] for p in link.trace]
     ys = [p[1] for p in link.trace]
     assert max(ys) > 2.0 and min(xs) < -2.0 and min(ys) < -2.0  # north, west and south walls followed
+
+
+def test_official_client_without_stepping_follows_the_programs_sleeps() -> None:
+    proc, link, _ = run_program(PROGRAMS / "zmq_sleep_loop.py", time_limit=10.0)
+    assert proc.returncode == 0, proc.stderr
+    assert "slept 40 ticks, sim time 2.0" in proc.stdout
+    assert link.readings().wheel_speeds == (2.0, 2.0)
