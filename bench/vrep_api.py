@@ -108,13 +108,13 @@ def bench_core(ticks: int) -> float:
     return ticks * TICK / (time.perf_counter() - start)
 
 
-def bench_subprocess(code: str, ticks: int) -> float:
+def bench_subprocess(code: str, ticks: int, spin_us: int = 0) -> float:
     server = ZmqServer(RemoteApiHandler(ObjectModel(_link(ticks))), "tcp://127.0.0.1:0")
     port = server.endpoint.rsplit(":", 1)[1]
     proc = subprocess.Popen([sys.executable, "-c", code, port, str(ticks), str(legacy_folder())],
                             stdout=subprocess.PIPE, text=True)
     try:
-        server.serve(until=lambda: proc.poll() is not None, timeout_s=600, poll_ms=5)
+        server.serve(until=lambda: proc.poll() is not None, timeout_s=600, poll_ms=5, spin_us=spin_us)
         out, _ = proc.communicate(timeout=30)
     finally:
         server.close()

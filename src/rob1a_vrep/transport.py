@@ -59,17 +59,28 @@ class ZmqServer:
         return handled
 
     def serve(self, until: Callable[[], bool] = lambda: False, *, timeout_s: float | None = None,
-              poll_ms: int = 50) -> None:
-        """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed."""
+              poll_ms: int = 50, spin_us: int = 0) -> None:
+        """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed.
+        ``spin_us`` > 0 keeps polling without sleeping that long after each reply (a client
+        in a tight loop sends its next request within a round trip), which saves the
+        server's wake-up at the price of a busy CPU."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         socket = self._socket
         handler = self.handler
+        clock = time.perf_counter
         while not until():
             if deadline is not None and time.monotonic() > deadline:
                 return
             if socket.poll(poll_ms, zmq.POLLIN):
                 socket.send(handler.handle(socket.recv()))
                 self.requests += 1
+                if spin_us:
+                    end = clock() + spin_us * 1e-6
+                    while clock() < end:
+                        if socket.poll(0, zmq.POLLIN):
+                            socket.send(handler.handle(socket.recv()))
+                            self.requests += 1
+                            end = clock() + spin_us * 1e-6
 
     def close(self) -> None:
         """Close the socket (and the context if this server made it)."""
