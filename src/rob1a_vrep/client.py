@@ -1,0 +1,235 @@
+"""rob1a's own small client of the ZMQ remote API (same CBOR protocol as the official one).
+
+The legacy ``vrep``/``sim`` modules, ``rob1a_v02`` and the sim-time patch of a program all
+go through one :class:`Session` per endpoint and process, so they share the socket and
+know when the simulation stepped (:attr:`Session.generation`). The endpoint of a run comes
+from ``$ROB1A_VREP_ENDPOINT`` (the launcher sets it).
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import time as _time
+import uuid
+from typing import Any
+
+import cbor2
+import zmq
+
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = [
+    "CLIENT_POLL_BUDGET", "ENDPOINT_ENV", "Client", "RemoteError", "RunFinished", "ServerUnreachable", "Session",
+    "default_endpoint", "get_session",
+]
+
+ENDPOINT_ENV = "ROB1A_VREP_ENDPOINT"
+CLIENT_POLL_BUDGET = 200
+"""Consecutive polls (time reads, buffered sensor reads) without a sleep or step after which
+the session steps the simulation one tick, so a busy loop still advances, deterministically."""
+
+_monotonic = _time.monotonic  # the real clock, whatever a sim-time patch does later
+_zmq_send = zmq.Socket.send  # the real send, whatever the launcher wraps later
+
+
+class RemoteError(Exception):
+    """The server answered ``{err: ...}``: its message, unchanged."""
+
+
+class ServerUnreachable(Rob1aError):
+    """No remote API server answered at the endpoint within the timeout."""
+
+
+class RunFinished(SystemExit):
+    """The run is over (time limit, stop): ends a program cleanly with exit code 0."""
+
+    def __init__(self) -> None:
+        super().__init__(0)
+
+
+def default_endpoint() -> str:
+    """``$ROB1A_VREP_ENDPOINT``, else the official client's default ``tcp://127.0.0.1:23000``."""
+    return os.environ.get(ENDPOINT_ENV) or "tcp://127.0.0.1:23000"
+
+
+class Client:
+    """A REQ socket speaking the remote API protocol: ``call(func, args) -> ret list``."""
+
+    def __init__(self, endpoint: str, *, timeout_s: float = 600.0) -> None:
+        self.endpoint = endpoint
+        self._context = zmq.Context.instance()
+        self._socket = self._context.socket(zmq.REQ)
+        self._socket.setsockopt(zmq.LINGER, 0)
+        self._socket.connect(endpoint)
+        self._uuid = str(uuid.uuid4())
+        self._sent = 0
+        self.timeout_s = timeout_s
+
+    def call_raw(self, func: str, args: list[Any], *, timeout_s: float | None = None) -> list[Any]:
+        """Send one request, return the reply's ``ret`` list; raises :class:`RemoteError`."""
+        request: dict[str, Any] = {"func": func, "args": args, "argsL": len(args), "uuid": self._uuid}
+        if self._sent == 0:
+            request.update(ver=2, lang="python", timeout=int(self.timeout_s))
+        self._sent += 1
+        socket = self._socket
+        _zmq_send(socket, cbor2.dumps(request))
+        limit = self.timeout_s if timeout_s is None else timeout_s
+        while True:
+            if not socket.poll(int(limit * 1000), zmq.POLLIN):
+                self._reset()
+                raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")
+            reply = cbor2.loads(socket.recv())
+            if isinstance(reply, dict) and reply.get("func") == "_*wait*_":
+                _zmq_send(socket, cbor2.dumps({"func": "_*executed*_", "args": [], "uuid": self._uuid}))
+                continue
+            break
+        if not isinstance(reply, dict):
+            raise RemoteError(f"unexpected reply {reply!r}")
+        if "err" in reply:
+            raise RemoteError(str(reply["err"]))
+        ret = reply.get("ret", [])
+        return ret if isinstance(ret, list) else [ret]
+
+    def call(self, func: str, *args: Any) -> Any:
+        """Like the official client: no value -> None, one -> it, several -> a tuple."""
+        ret = self.call_raw(func, list(args))
+        if not ret:
+            return None
+        return ret[0] if len(ret) == 1 else tuple(ret)
+
+    def _reset(self) -> None:
+        self._socket.close(0)
+        self._socket = self._context.socket(zmq.REQ)
+        self._socket.setsockopt(zmq.LINGER, 0)
+        self._socket.connect(self.endpoint)
+        self._sent = 0
+
+    def close(self) -> None:
+        """Close the socket."""
+        self._socket.close(0)
+
+
+_Key = tuple[Any, ...]
+
+foreign_sends = 0
+"""Requests sent by other clients in this process (the launcher counts the official
+client's); while it has not changed, the sim time this session last saw is still true."""
+
+
+class Session:
+    """The process's view of one run: its client, the queued set commands, the streamed
+    reads and the step count.
+
+    ``generation`` goes up whenever this session made the simulation step. Streamed reads
+    (:attr:`streams`) are fetched in the same round trip as the step, so a legacy program's
+    tick costs one round trip; :attr:`values` holds them with their generation. :meth:`poll`
+    counts polls towards :data:`CLIENT_POLL_BUDGET`.
+    """
+
+    def __init__(self, endpoint: str) -> None:
+        self.client = Client(endpoint)
+        self.generation = 0
+        self.pending: list[list[Any]] = []
+        self.paused = False
+        self.polls = 0
+        self.poll_budget = CLIENT_POLL_BUDGET
+        self.running = True
+        self.streams: dict[_Key, list[Any]] = {}
+        self.values: dict[_Key, tuple[int, bool, Any]] = {}
+        self._time: float | None = None
+        self._time_mark = (-1, -1)
+
+    def _batch(self, calls: list[list[Any]]) -> list[list[Any]]:
+        """Queued sets (unless paused), then ``calls``, in one round trip; their results."""
+        skip = 0
+        if self.pending and not self.paused:
+            calls = self.pending + calls
+            skip = len(self.pending)
+            self.pending = []
+        ret = self.client.call_raw("rob1a.fetch", [calls])
+        self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
+        return list(ret[1])[skip:]
+
+    def flush(self) -> None:
+        """Send the queued set commands now (unless communication is paused)."""
+        if self.pending and not self.paused:
+            self._batch([])
+
+    def fetch(self, calls: list[list[Any]]) -> list[list[Any]]:
+        """Several calls in one round trip (queued sets first): [[0, value] | [1, error], ...]."""
+        return self._batch(calls)
+
+    def refresh_streams(self) -> None:
+        """Fetch every streamed read now."""
+        keys = list(self.streams)
+        if keys:
+            self._store(keys, self._batch([self.streams[k] for k in keys]))
+
+    def _store(self, keys: list[_Key], results: list[list[Any]]) -> None:
+        for key, (failed, value) in zip(keys, results):
+            self.values[key] = (self.generation, not failed, value)
+
+    def _advance(self, call: list[Any]) -> float:
+        keys = list(self.streams)
+        results = self._batch([call] + [self.streams[k] for k in keys])
+        failed, value = results[0]
+        if failed:
+            raise RemoteError(str(value))
+        self.generation += 1
+        self.polls = 0
+        self._store(keys, results[1:])
+        now, self.running = float(value[0]), bool(value[1])
+        self._time, self._time_mark = now, (self.generation, foreign_sends)
+        if not self.running:
+            raise RunFinished()
+        return now
+
+    def sleep(self, seconds: float) -> float:
+        """Step until the first tick at or after now + ``seconds``; returns the sim time.
+        ``sleep(0)`` is a poll."""
+        if seconds == 0:
+            return self.time()
+        return self._advance(["rob1a.sleepFor", [float(seconds)]])
+
+    def step(self) -> float:
+        """One tick."""
+        return self._advance(["rob1a.advance", [1]])
+
+    def time(self) -> float:
+        """The sim time now (counts as a poll; no round trip while nothing could have stepped)."""
+        self.poll()
+        if self._time is None or self._time_mark != (self.generation, foreign_sends):
+            self._time = float(self.client.call_raw("rob1a.time", [])[0])
+            self._time_mark = (self.generation, foreign_sends)
+        return self._time
+
+    def poll(self) -> None:
+        """One poll without waiting; the budget's last one steps the simulation a tick."""
+        self.polls += 1
+        if self.polls >= self.poll_budget:
+            self.step()
+
+
+_sessions: dict[str, Session] = {}
+
+
+def get_session(endpoint: str | None = None) -> Session:
+    """The process's session for ``endpoint`` (default: :func:`default_endpoint`)."""
+    key = endpoint or default_endpoint()
+    session = _sessions.get(key)
+    if session is None:
+        session = _sessions[key] = Session(key)
+        atexit.register(_flush_at_exit, session)
+    return session
+
+
+def _flush_at_exit(session: Session) -> None:
+    """A program's last commands (e.g. ``rb.stop()``) still reach the robot."""
+    session.paused = False
+    try:
+        if session.pending:
+            session.client.call_raw("rob1a.fetch", [session.pending], timeout_s=2.0)
+            session.pending = []
+    except (RemoteError, ServerUnreachable):
+        pass
