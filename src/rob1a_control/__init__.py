@@ -17,6 +17,7 @@ from rob1a_control.errors import ControlError, ScenarioError
 from rob1a_control.kinematics import DiffDrive, cap_pair
 from rob1a_control.observation import Observation, WheelCommand
 from rob1a_control.odometry import OdometryTracker
+from rob1a_control.outcome import RunOutcome, judge_collisions
 from rob1a_control.realtime_pacing import RealtimeSchedule
 from rob1a_control.runner import RunnerStep, ScenarioResult, ScenarioRunner, TaskReport
 from rob1a_control.scenario import Scenario, TaskSpec, build_tasks, load_scenario, parse_scenario
@@ -52,6 +53,7 @@ __all__ = [
     "PID",
     "Proportional",
     "RealtimeSchedule",
+    "RunOutcome",
     "Repeat",
     "RunnerStep",
     "Scenario",
@@ -76,6 +78,7 @@ __all__ = [
     "circular_mean_deg",
     "compass_from_yaw",
     "heading_error_deg",
+    "judge_collisions",
     "load_scenario",
     "make_controller",
     "parse_scenario",

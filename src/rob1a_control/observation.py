@@ -23,6 +23,7 @@ class Observation(NamedTuple):
     heading: float | None          # compass degrees 0..360, 0 = North, 90 = East (clockwise); None if no compass
     ticks_left: int                # cumulative wheel ticks (count down backwards)
     ticks_right: int
+    pose: tuple[float, float, float] | None = None   # ground truth (x, y, yaw), when a task needs it
 
 
 class WheelCommand(NamedTuple):

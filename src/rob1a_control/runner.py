@@ -94,6 +94,11 @@ class ScenarioResult:
         }
 
 
+def _needs_ground_truth(task: Task) -> bool:
+    body = getattr(task, "body", ())   # a repeat's body: factories of fresh tasks
+    return bool(task.needs_ground_truth) or any(_needs_ground_truth(make()) for make in body)
+
+
 class ScenarioRunner:
     """Steps through the tasks of a scenario."""
 
@@ -108,6 +113,11 @@ class ScenarioRunner:
         self.start_time: float | None = None
         self.result: ScenarioResult | None = None
         self.last_step: RunnerStep | None = None
+
+    @property
+    def needs_ground_truth(self) -> bool:
+        """True when a task reads the ground-truth pose: observations must then carry ``pose``."""
+        return any(_needs_ground_truth(task) for task in self.tasks)
 
     @property
     def done(self) -> bool:

@@ -5,6 +5,7 @@ Format (YAML, see docs/control.md for every task and field)::
     name: square                 # optional, one word
     robot: rob1a                 # optional: a name under config/robots, or a path (relative to this file)
     period: 0.05                 # optional, control period in seconds, (0, 1] (default 0.05)
+    max_collisions: 0            # optional: a run with more wall contacts than this fails
     tasks:                       # required, at least one
       - move: {distance: 1.0, speed: 50}
       - turn: {by_deg: 90, using: odometry}
@@ -55,7 +56,7 @@ __all__ = [
 ]
 
 DEFAULT_PERIOD = 0.05
-_TOP_LEVEL = ("name", "description", "robot", "period", "tasks")
+_TOP_LEVEL = ("name", "description", "robot", "period", "max_collisions", "tasks")
 
 
 # --- field checkers ----------------------------------------------------------------------
@@ -242,12 +243,15 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "far_limit": number(above=0.0),
         "lost_hold": number(minimum=0.0),
         "front_hold": number(minimum=0.0),
+        "speed_gain": number(above=0.0),
+        "speed_sonars": sonar_weights,
         "until": mapping_of({
             "front_below": number(above=0.0),
             "dead_end_spin": number(above=0.0, maximum=360.0),
             "distance": number(above=0.0),
             "duration": number(above=0.0),
-            "back_at_start": mapping_of({"radius": number(above=0.0), "after": number(minimum=0.0)}),
+            "back_at_start": mapping_of({"radius": number(above=0.0), "after": number(minimum=0.0),
+                                         "using": choice("odometry", "ground_truth")}),
         }),
     },
     "free_direction": {
@@ -324,6 +328,8 @@ def _cross_checks(kind: str, fields: dict[str, Any], at: _Where) -> None:
         if "far_limit" in fields and fields["far_limit"] <= fields["set_point"]:
             raise at.child("far_limit").error(
                 f"must be above set_point ({fields['set_point']!r}), got {fields['far_limit']!r}")
+        if "speed_sonars" in fields and "speed_gain" not in fields:
+            raise at.child("speed_sonars").error("go with speed_gain (the report-003 speed law): give speed_gain too")
         until = fields["until"]
         if "dead_end_spin" in until and "corner_turn" not in fields:
             raise at.child("until").child("dead_end_spin").error(
@@ -378,6 +384,7 @@ class Scenario:
     period: float
     tasks: tuple[TaskSpec, ...]
     description: str = ""
+    max_collisions: int | None = None   # None = collisions are reported but never fail the run
 
     def robot_path(self) -> Path | None:
         """The scenario's robot file: a bare name is looked up in config/robots, a
@@ -419,11 +426,14 @@ def parse_scenario(data: Any, *, source: str = "<memory>") -> Scenario:
             raise root.child("robot").error(f"must be a robot name or a path, got {robot_value!r}")
         robot = robot_value.strip()
     period = number(above=0.0, maximum=1.0)(data["period"], root.child("period")) if "period" in data else DEFAULT_PERIOD
+    max_collisions = (integer(minimum=0)(data["max_collisions"], root.child("max_collisions"))
+                      if "max_collisions" in data else None)
     raw_tasks = data.get("tasks")
     if not isinstance(raw_tasks, list) or not raw_tasks:
         raise root.child("tasks").error(f"must be a non-empty list of tasks, got {raw_tasks!r}")
     tasks = tuple(parse_task(entry, index, source) for index, entry in enumerate(raw_tasks))
-    return Scenario(source=source, name=name, robot=robot, period=period, tasks=tasks, description=description)
+    return Scenario(source=source, name=name, robot=robot, period=period, tasks=tasks, description=description,
+                    max_collisions=max_collisions)
 
 
 def parse_task(entry: Any, index: int, source: str) -> TaskSpec:
@@ -499,6 +509,13 @@ def build_task(spec: TaskSpec, robot: RobotSpec, *, source: str = "<memory>") ->
         if "back_at_start" in until:
             kwargs["back_at_start_radius"] = until["back_at_start"].get("radius", 0.15)
             kwargs["back_at_start_after"] = until["back_at_start"].get("after", 10.0)
+            kwargs["back_at_start_using"] = until["back_at_start"].get("using", "odometry")
+        if "speed_sonars" in kwargs:
+            speed_sonars = kwargs["speed_sonars"]
+            if isinstance(speed_sonars, dict):
+                _sonar_names(tuple(speed_sonars), robot, at.child("speed_sonars"))
+            else:
+                kwargs["speed_sonars"] = _sonar_names(speed_sonars, robot, at.child("speed_sonars"))
         if (kwargs.get("front_below") is not None or kwargs.get("corner_turn") is not None) and not robot.direction_group("front"):
             raise at.child("until").error(f"robot {robot.name!r} has no front sonar")
 

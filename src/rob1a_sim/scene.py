@@ -77,6 +77,7 @@ class Scene:
     description: str = ""
     challenge: str = ""   # basic, qualify1, qualify2, lite, advanced
     points: float = 0.0   # the challenge's points (Q1 2, Q2 2, lite 8, advanced 6)
+    robot: str | None = None  # the robot the scene is made for (a name or a path); None = rob1a
 
 
 def load_scene(name_or_path: str | Path) -> Scene:
@@ -110,10 +111,14 @@ def parse_scene(data: dict, file: str | Path = "<scene>") -> Scene:
     noise = _noise(top.sub("noise", required=False))
     challenge = top.text("challenge", "basic", choices=("basic", "qualify1", "qualify2", "lite", "advanced"))
     points = top.number("points", 0.0, minimum=0)
+    robot = top.raw("robot", None)
+    if robot is not None and (not isinstance(robot, str) or not robot.strip()):
+        raise top.error("robot", f"must be a robot name or a path, got {robot!r}")
     top.raw("generator", None)  # how a generated track was made (seed, parameters): information only
     top.finish()
     return Scene(name=name, file=str(file), walls=tuple(walls), start=start, waypoints=tuple(waypoints),
-                 noise=noise, description=str(description), challenge=challenge, points=points)
+                 noise=noise, description=str(description), challenge=challenge, points=points,
+                 robot=robot.strip() if robot is not None else None)
 
 
 def _walls(w: Fields) -> list[Wall]:

@@ -76,6 +76,8 @@ class Task(ABC):
 
     kind: ClassVar[str] = "task"
     default_timeout: ClassVar[float] = 60.0
+    needs_ground_truth: bool = False
+    """True when the task reads ``Observation.pose`` (the runner then asks for ground truth)."""
 
     def __init__(self, robot: RobotSpec, *, timeout: float | None = None, name: str | None = None) -> None:
         self.robot = robot

@@ -40,7 +40,24 @@ State machine::
     any --front < until.front_below--> SUCCEEDED (obstacle ahead)
     any --path length >= until.distance--> SUCCEEDED
     any --elapsed >= until.duration--> SUCCEEDED
-    any --elapsed >= until.back_at_start.after and odometry within radius of the start--> SUCCEEDED
+    any --elapsed >= until.back_at_start.after and within radius of the start--> SUCCEEDED
+
+``back_at_start`` measures the distance to where the wall following started by odometry
+(``using: odometry``) or by the ground-truth pose (``using: ground_truth``, what report 003
+read with ``simxGetObjectPosition``: the task then sets ``needs_ground_truth`` and fails at
+once if the observations carry no pose).
+
+Speed law (report 003): with ``speed_gain`` the forward speed is not constant but
+``speed_gain`` x a figure of the ``speed_sonars`` (m/s): in ``min`` mode the nearest
+reading, in ``weighted`` mode the weighted sum of the readings (each capped at the sonar
+range, no detection = the range), so with report 003's Table I weights (in radians) and
+gains (min 1.3 / 1.6, weighted 6.1 / 7.5) the robot slows down where walls come near and
+speeds up along clear walls as the report's did, up to ``speed`` (the cap, as the report
+capped at the datasheet's top speed). The steering stays the controller's.
+
+Metrics: ``navigation_error_cm`` is report 003's navigation error, the sum over control
+ticks of |distance - set point| (cm); ``loop_closure_m`` the distance to the start at the
+end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``.
 
 ``front_hold`` (s): the front must read below ``corner_turn`` (or ``until.front_below``)
 that long without a break before the spin starts (or the task ends), so that an outlier
@@ -164,6 +181,9 @@ class WallFollow(Task):
         duration: float | None = None,
         back_at_start_radius: float | None = None,
         back_at_start_after: float = 10.0,
+        back_at_start_using: str = "odometry",
+        speed_gain: float | None = None,
+        speed_sonars: Sequence[str] | Mapping[str, float] | None = None,
         front_hold: float = 0.0,
         far_limit: float | None = None,
         lost_hold: float = 0.0,
@@ -185,6 +205,8 @@ class WallFollow(Task):
             self.controller = make_controller(controller)
         self._mode = mode
         self._sonars = sonars
+        self._speed_sonars = speed_sonars
+        self._speed_weights: dict[str, float] = {}
         self.measurement: WallMeasurement | None = None
         if side != "auto":
             self._choose_side(side)
@@ -204,6 +226,18 @@ class WallFollow(Task):
         self.duration = duration
         self.back_radius = back_at_start_radius
         self.back_after = back_at_start_after
+        if back_at_start_using not in ("odometry", "ground_truth"):
+            raise ValueError(f"back_at_start using must be 'odometry' or 'ground_truth', got {back_at_start_using!r}")
+        self.back_using = back_at_start_using
+        self.needs_ground_truth = back_at_start_using == "ground_truth" and back_at_start_radius is not None
+        self._start_pose: tuple[float, float, float] | None = None
+        self._last_pose: tuple[float, float, float] | None = None
+        if speed_gain is not None and not speed_gain > 0:
+            raise ValueError(f"speed_gain must be > 0, got {speed_gain!r}")
+        self.speed_gain = speed_gain
+        if speed_sonars is not None and speed_gain is None:
+            raise ValueError("speed_sonars go with speed_gain: give speed_gain too")
+        self.navigation_error_m = 0.0
         self.front_hold = max(0.0, float(front_hold))
         if far_limit is not None and not far_limit > set_point:
             raise ValueError(f"far_limit must be above the set point ({set_point:g} m), got {far_limit!r}")
@@ -226,10 +260,13 @@ class WallFollow(Task):
             on_side = set(self.robot.side_sonars(side))
             weights = {name: w for name, w in weights.items() if name in on_side} or weights
         self.measurement = WallMeasurement(self.robot, self._mode, weights)
+        speed = self._speed_sonars if self._speed_sonars is not None else weights
+        self._speed_weights = dict(speed) if isinstance(speed, Mapping) else {name: 1.0 for name in speed}
 
     def on_start(self, obs: Observation) -> None:
         self.state = "following"
         self.controller.reset()
+        self._start_pose = obs.pose
         if self.side == "auto":
             # The wall to follow is on the side whose sonars read nearer (ties: right).
             left = nearest_range(obs.sonars, self.robot.side_sonars("left"))
@@ -245,7 +282,39 @@ class WallFollow(Task):
         elapsed = (self.last_time or 0.0) - (self.start_time or 0.0)
         data["average_speed_m_s"] = round(self.odometry.path_length / elapsed, 4) if elapsed > 0 else 0.0
         data["wall_lost_ticks"] = self.lost_count
+        data["loop_time_s"] = round(elapsed, 4)
+        data["navigation_error_cm"] = round(100.0 * self.navigation_error_m, 2)
+        closure = self._distance_from_start()
+        if closure is not None:
+            data["loop_closure_m"] = round(closure, 4)
+            data["loop_closure_using"] = self.back_using
         return data
+
+    def _distance_from_start(self) -> float | None:
+        """How far the robot is from where the task started, by the back-at-start method."""
+        if self.back_using == "odometry":
+            return self.odometry.distance_from_start if self.start_time is not None else None
+        if self._start_pose is None or self._last_pose is None:
+            return None
+        return math.hypot(self._last_pose[0] - self._start_pose[0], self._last_pose[1] - self._start_pose[1])
+
+    def forward_speed(self, sonars: Mapping[str, float]) -> float:
+        """The forward speed (% of full speed): ``speed``, or the report-003 speed law."""
+        if self.speed_gain is None:
+            return self.speed
+        reach = self.robot.sonar_max_range
+        values = {}
+        for name in self._speed_weights:
+            value = sonars.get(name)
+            if value is None or math.isnan(value) or value > reach:
+                value = reach
+            values[name] = max(value, 0.0)
+        if self._mode == "min":
+            figure = min(values.values())
+        else:
+            figure = sum(w * values[name] for name, w in self._speed_weights.items())
+        metres_per_s = self.speed_gain * figure
+        return min(self.speed, 100.0 * metres_per_s / self.drive.max_linear_speed)
 
     def _held(self, key: str, holds: bool, now: float) -> bool:
         """True once a front condition has held for ``front_hold`` seconds without a break."""
@@ -265,16 +334,14 @@ class WallFollow(Task):
         elapsed = self.elapsed(obs)
         if self.duration is not None and elapsed >= self.duration - 1e-9:
             return self.succeed(f"followed the wall for {elapsed:.1f} s")
-        if (
-            self.back_radius is not None
-            and elapsed >= self.back_after
-            and self.odometry.path_length > 2.0 * self.back_radius
-            and self.odometry.distance_from_start <= self.back_radius
-        ):
-            return self.succeed(
-                f"back at the start ({self.odometry.distance_from_start:.3f} m away by odometry) "
-                f"after {elapsed:.1f} s and {self.odometry.path_length:.2f} m"
-            )
+        if self.back_radius is not None and elapsed >= self.back_after \
+                and self.odometry.path_length > 2.0 * self.back_radius:
+            away = self._distance_from_start()
+            if away is not None and away <= self.back_radius:
+                by = "by odometry" if self.back_using == "odometry" else "by ground truth"
+                return self.succeed(
+                    f"back at the start ({away:.3f} m away {by}) after {elapsed:.1f} s and "
+                    f"{self.odometry.path_length:.2f} m")
         return None
 
 
@@ -294,6 +361,13 @@ class WallFollow(Task):
         return obs._replace(sonars=sonars)
 
     def update(self, obs: Observation) -> TaskStep:
+        if self.needs_ground_truth:
+            if obs.pose is None:
+                return self.fail("back_at_start using ground_truth, but the observations carry no pose "
+                                 "(the control node must subscribe the ground truth)")
+            if self._start_pose is None:
+                self._start_pose = obs.pose
+            self._last_pose = obs.pose
         obs = self._bridge_dropouts(obs)
         front = nearest_range(obs.sonars, self.front)
         finished = self._exit(obs, front)
@@ -325,6 +399,7 @@ class WallFollow(Task):
         if self.far_limit is not None:
             measured = min(measured, self.far_limit)
         error = self.set_point - measured
+        self.navigation_error_m += abs(error)
         if lost:
             self.lost_count += 1
         self.state = "wall_lost" if lost else "following"
@@ -335,4 +410,5 @@ class WallFollow(Task):
             self._last_update_time = obs.time
             self.errors.add(error)
         delta = self.sign * self._delta
-        return self.running(WheelCommand.capped(self.speed + delta, self.speed - delta))
+        speed = self.forward_speed(obs.sonars)
+        return self.running(WheelCommand.capped(speed + delta, speed - delta))
