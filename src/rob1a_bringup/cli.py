@@ -181,7 +181,25 @@ def main(argv: list[str] | None = None) -> int:
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
 
+    # rob1a compare: report 003's Table II over method x gain x seed (no ROS; rob1a_bringup.compare)
+    comp = sub.add_parser("compare", help="report 003's Table II: wall-follow variants method x gain x seed")
+    comp.add_argument("--scene", default="p3dx_arena", help="scene name or file (default p3dx_arena)")
+    comp.add_argument("--methods", default="min,weighted", help="sensing methods (default min,weighted)")
+    comp.add_argument("--gains", help="speed gains per method, e.g. 'min:1.3,1.6;weighted:6.1,7.5' (the default)")
+    comp.add_argument("--seeds", default="1", help="seeds of the random turn and direction, e.g. 1,2,5-7")
+    comp.add_argument("--direction", choices=("seeded", "cw", "ccw"), default="cw", help="default cw, as the report")
+    comp.add_argument("--sim-seed", type=int, default=1, help="the simulator's seed (sonar noise)")
+    comp.add_argument("--jobs", type=int, default=1, help="runs at a time")
+    comp.add_argument("-o", "--out", default="compare", help="folder for table.csv, table.md, traces.png, scenarios/")
+
     args = parser.parse_args(argv)
+    if args.command == "compare":
+        from rob1a_bringup.compare import CompareError, main_compare
+        try:
+            return main_compare(args)
+        except CompareError as exc:
+            print(f"rob1a compare: error: {exc}", file=sys.stderr)
+            return 2
     handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}
     return handlers[args.command](args)
 

@@ -240,6 +240,7 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "corner_turn": number(above=0.0),
         "corner_clear": number(above=0.0),
         "turn_speed": SPEED,
+        "corner_pivot": boolean,
         "far_limit": number(above=0.0),
         "lost_hold": number(minimum=0.0),
         "front_hold": number(minimum=0.0),

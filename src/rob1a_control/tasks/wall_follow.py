@@ -35,7 +35,8 @@ front-half sonars (so one weight table can serve both sides).
 State machine::
 
     following <--> wall_lost        (no detection on the chosen sonars)
-    following --front < corner_turn--> corner (spin away from the wall until front > corner_clear)
+    following --front < corner_turn--> corner (spin away from the wall until front > corner_clear;
+                                              with corner_pivot: about the inner wheel)
     corner --spun until.dead_end_spin degrees, front never > corner_clear--> SUCCEEDED (dead end)
     any --front < until.front_below--> SUCCEEDED (obstacle ahead)
     any --path length >= until.distance--> SUCCEEDED
@@ -174,6 +175,7 @@ class WallFollow(Task):
         sonars: Sequence[str] | Mapping[str, float] | None = None,
         corner_turn: float | None = None,
         turn_speed: float = 30.0,
+        corner_pivot: bool = False,
         corner_clear: float | None = None,
         dead_end_spin: float | None = None,
         front_below: float | None = None,
@@ -221,6 +223,7 @@ class WallFollow(Task):
         self.dead_end_spin = dead_end_spin
         self._corner_start = 0.0
         self.turn_speed = turn_speed
+        self.corner_pivot = bool(corner_pivot)
         self.front_below = front_below
         self.distance = distance
         self.duration = duration
@@ -316,6 +319,17 @@ class WallFollow(Task):
         metres_per_s = self.speed_gain * figure
         return min(self.speed, 100.0 * metres_per_s / self.drive.max_linear_speed)
 
+    def _corner_command(self, front: float | None) -> WheelCommand:
+        """Turn away from the wall: in place, or (``corner_pivot``) about the inner wheel, so
+        that the long rear of a P3-DX does not swing into the wall being left; a pivot moves
+        the nose forward, so it is used only while the front reads more than 3/4 of
+        ``corner_turn`` (closer: in place)."""
+        room = front is None or self.corner_turn is None or front > 0.75 * self.corner_turn
+        if not self.corner_pivot or not room:
+            return spin_command(self.turn_speed, self.sign)
+        speed = 2.0 * abs(self.turn_speed)   # same turn rate as the spin
+        return WheelCommand(speed, 0.0) if self.sign > 0 else WheelCommand(0.0, speed)
+
     def _held(self, key: str, holds: bool, now: float) -> bool:
         """True once a front condition has held for ``front_hold`` seconds without a break."""
         if not holds:
@@ -383,13 +397,13 @@ class WallFollow(Task):
                         return self.succeed(
                             f"dead end: the corner spin turned {spun:.0f} deg and the front never read more "
                             f"than {self.corner_clear:g} m (front {front:.2f} m)")
-                    return self.running(spin_command(self.turn_speed, self.sign))
+                    return self.running(self._corner_command(front))
                 self.controller.reset()
                 self._last_measure = None
                 self.state = "following"
             elif self._held("corner", is_obstacle(front, self.corner_turn), obs.time):
                 self._corner_start = self.odometry.heading_change_deg
-                return self.running(spin_command(self.turn_speed, self.sign), "corner")
+                return self.running(self._corner_command(front), "corner")
 
         assert self.measurement is not None
         measured = self.measurement.measure(obs.sonars)
