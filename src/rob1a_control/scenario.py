@@ -272,6 +272,18 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "tolerance_deg": number(above=0.0),
         "grid_deg": number(above=0.0, maximum=360.0),
     },
+    "maze_explore": {
+        "cell": number(above=0.0),
+        "speed": SPEED,
+        "turn_speed": SPEED,
+        "open_beyond": number(above=0.0),
+        "settle_time": number(minimum=0.0),
+        "buffer": integer(minimum=1),
+        "kp": number(minimum=0.0),
+        "ki": number(minimum=0.0),
+        "heading_gain": number(minimum=0.0),
+        "hand": choice("right", "left"),
+    },
     "wander": {
         "seed": integer(),
         "max_turn_deg": number(minimum=0.0, maximum=180.0),
@@ -485,8 +497,8 @@ def build_task(spec: TaskSpec, robot: RobotSpec, *, source: str = "<memory>") ->
             kwargs["sensors"] = _sonar_names(kwargs["sensors"], robot, at.child("sensors"))
         elif "until_front" in kwargs and not robot.direction_group("front"):
             raise at.child("until_front").error(f"robot {robot.name!r} has no front sonar")
-    if spec.kind in ("free_direction", "turn_side", "wander"):
-        needed = ("left", "right") if spec.kind == "turn_side" else ("front",)
+    if spec.kind in ("free_direction", "turn_side", "wander", "maze_explore"):
+        needed = {"turn_side": ("left", "right"), "maze_explore": ("front", "left", "right")}.get(spec.kind, ("front",))
         for direction in needed:
             if not robot.direction_group(direction):
                 raise at.error(f"robot {robot.name!r} has no {direction} sonar")

@@ -2,6 +2,7 @@
 
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskResult, TaskStep, dead_end_ranges
 from rob1a_control.tasks.explore import FreeDirection, TurnSide, Wander, choose_free_direction
+from rob1a_control.tasks.maze_explore import CircularErrorBuffer, MazeExplore
 from rob1a_control.tasks.move import Move
 from rob1a_control.tasks.repeat import Repeat
 from rob1a_control.tasks.stop import Stop
@@ -9,11 +10,13 @@ from rob1a_control.tasks.turn import Turn
 from rob1a_control.tasks.wall_follow import ErrorStats, WallFollow, WallMeasurement
 
 TASK_TYPES: dict[str, type[Task]] = {
-    cls.kind: cls for cls in (Turn, Move, Stop, WallFollow, FreeDirection, TurnSide, Wander, Repeat)
+    cls.kind: cls for cls in (Turn, Move, Stop, WallFollow, FreeDirection, TurnSide, Wander, Repeat, MazeExplore)
 }
 """Task classes by their scenario name."""
 
 __all__ = [
+    "CircularErrorBuffer",
+    "MazeExplore",
     "ErrorStats",
     "FreeDirection",
     "Move",
