@@ -49,11 +49,14 @@ def _seeds(text: str) -> list[int]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("what", nargs="*", choices=("maze", "loop"), default=None)
+    parser.add_argument("what", nargs="*", help="maze, loop or both (default both)")
     parser.add_argument("--seeds", default=None, help="maze seeds (default 100-119) / loop seeds (default 100-104)")
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args(argv)
     what = args.what or ["maze", "loop"]
+    unknown = [w for w in what if w not in ("maze", "loop")]
+    if unknown:
+        parser.error(f"unknown sweep {unknown[0]!r} (known: maze, loop)")
     ok = True
     if "maze" in what:
         t0 = time.perf_counter()

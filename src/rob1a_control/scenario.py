@@ -284,6 +284,18 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "heading_gain": number(minimum=0.0),
         "hand": choice("right", "left"),
     },
+    "subsumption": {
+        "duration": number(above=0.0),
+        "speed": SPEED,
+        "avoid_below": number(above=0.0),
+        "follow_within": number(above=0.0),
+        "set_point": number(above=0.0),
+        "kp": number(minimum=0.0),
+        "ki": number(minimum=0.0),
+        "kd": number(minimum=0.0),
+        "gain": number(above=0.0),
+        "seed": integer(),
+    },
     "wander": {
         "seed": integer(),
         "max_turn_deg": number(minimum=0.0, maximum=180.0),
@@ -497,8 +509,9 @@ def build_task(spec: TaskSpec, robot: RobotSpec, *, source: str = "<memory>") ->
             kwargs["sensors"] = _sonar_names(kwargs["sensors"], robot, at.child("sensors"))
         elif "until_front" in kwargs and not robot.direction_group("front"):
             raise at.child("until_front").error(f"robot {robot.name!r} has no front sonar")
-    if spec.kind in ("free_direction", "turn_side", "wander", "maze_explore"):
-        needed = {"turn_side": ("left", "right"), "maze_explore": ("front", "left", "right")}.get(spec.kind, ("front",))
+    if spec.kind in ("free_direction", "turn_side", "wander", "maze_explore", "subsumption"):
+        needed = {"turn_side": ("left", "right"), "maze_explore": ("front", "left", "right"),
+                  "subsumption": ("front", "left", "right")}.get(spec.kind, ("front",))
         for direction in needed:
             if not robot.direction_group(direction):
                 raise at.error(f"robot {robot.name!r} has no {direction} sonar")

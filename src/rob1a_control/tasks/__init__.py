@@ -6,17 +6,20 @@ from rob1a_control.tasks.maze_explore import CircularErrorBuffer, MazeExplore
 from rob1a_control.tasks.move import Move
 from rob1a_control.tasks.repeat import Repeat
 from rob1a_control.tasks.stop import Stop
+from rob1a_control.tasks.subsumption import LayerOutput, Subsumption
 from rob1a_control.tasks.turn import Turn
 from rob1a_control.tasks.wall_follow import ErrorStats, WallFollow, WallMeasurement
 
 TASK_TYPES: dict[str, type[Task]] = {
-    cls.kind: cls for cls in (Turn, Move, Stop, WallFollow, FreeDirection, TurnSide, Wander, Repeat, MazeExplore)
+    cls.kind: cls for cls in (Turn, Move, Stop, WallFollow, FreeDirection, TurnSide, Wander, Repeat, MazeExplore, Subsumption)
 }
 """Task classes by their scenario name."""
 
 __all__ = [
     "CircularErrorBuffer",
+    "LayerOutput",
     "MazeExplore",
+    "Subsumption",
     "ErrorStats",
     "FreeDirection",
     "Move",
