@@ -1,0 +1,108 @@
+"""MapperNode (``rob1a-mapper``): sonar ranges + a pose -> ``nav_msgs/OccupancyGrid`` on ``map``.
+
+Subscribes ``sonar/<name>`` (``sensor_msgs/Range``; ``filtered/sonar/<name>`` with
+``use_filtered``) for every sonar of the robot, and the pose from ``ground_truth``
+(``geometry_msgs/PoseStamped``) or ``odom`` (``nav_msgs/Odometry``), chosen by the
+``pose_source`` parameter; each range updates the grid at the latest pose (the pure
+:class:`rob1a_mapping.grid.OccupancyGrid`). The grid is published (latched) every
+``publish_every`` range messages. Only message conversion lives here.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid as GridMsg
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Range
+
+from rob1a_interfaces import topics
+from rob1a_interfaces.heading import quaternion_to_yaw
+from rob1a_interfaces.robot import load_robot
+from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.entry import run_node
+from rob1a_interfaces.ros.params import ParamSpec, declare_parameters
+from rob1a_mapping.grid import GridSpec, OccupancyGrid
+
+__all__ = ["MapperNode", "PARAMETERS", "main"]
+
+PARAMETERS = (
+    ParamSpec("robot", "p3dx", "robot name or file (its sonar mounts)", read_only=True),
+    ParamSpec("pose_source", "ground_truth", "where the pose comes from", read_only=True,
+              choices=("ground_truth", "odom")),
+    ParamSpec("use_filtered", False, "subscribe filtered/sonar/<name> instead of sonar/<name>", read_only=True),
+    ParamSpec("resolution", 0.05, "cell size (m)", read_only=True, minimum=0.01, maximum=1.0),
+    ParamSpec("origin_x", -1.0, "world x of the grid's lower-left corner (m)", read_only=True),
+    ParamSpec("origin_y", -1.0, "world y of the grid's lower-left corner (m)", read_only=True),
+    ParamSpec("width", 10.0, "grid width (m)", read_only=True, minimum=0.0, exclusive_minimum=True),
+    ParamSpec("height", 10.0, "grid height (m)", read_only=True, minimum=0.0, exclusive_minimum=True),
+    ParamSpec("publish_every", 160, "publish the map after this many range messages", minimum=1),
+)
+
+
+class MapperNode(Node):
+    """Builds the occupancy grid from sonar ranges and the chosen pose; publishes it on ``map``."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("mapper", **kwargs)
+        self.params = declare_parameters(self, PARAMETERS)
+        self.robot = load_robot(self.params["robot"])
+        res = float(self.params["resolution"])
+        self.grid = OccupancyGrid(GridSpec(float(self.params["origin_x"]), float(self.params["origin_y"]),
+                                           max(1, round(self.params["width"] / res)),
+                                           max(1, round(self.params["height"] / res)), res))
+        self.pose: tuple[float, float, float] | None = None
+        self._count = 0
+        self.map_pub = self.create_publisher(GridMsg, "map", qos.STATUS)
+        if self.params["pose_source"] == "ground_truth":
+            self.create_subscription(PoseStamped, topics.GROUND_TRUTH, self._on_pose_stamped, qos.SENSOR)
+        else:
+            self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos.SENSOR)
+        for spec in self.robot.sonars:
+            topic = topics.sonar(spec.name)
+            if self.params["use_filtered"]:
+                topic = topics.filtered(topic)
+            self.create_subscription(Range, topic, lambda msg, s=spec: self._on_range(s, msg), qos.SENSOR)
+
+    def _on_pose_stamped(self, msg: PoseStamped) -> None:
+        o = msg.pose.orientation
+        self.pose = (msg.pose.position.x, msg.pose.position.y, quaternion_to_yaw(o.x, o.y, o.z, o.w))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        self.pose = (p.x, p.y, quaternion_to_yaw(o.x, o.y, o.z, o.w))
+
+    def _on_range(self, spec, msg: Range) -> None:
+        if self.pose is None:
+            return
+        self.grid.update_cone(spec, self.pose, float(msg.range))
+        self._count += 1
+        if self._count % int(self.params["publish_every"]) == 0:
+            self.publish_map(msg.header.stamp)
+
+    def publish_map(self, stamp=None) -> None:
+        """Publish the grid now (0-100 per cell, -1 unknown)."""
+        spec = self.grid.spec
+        msg = GridMsg()
+        msg.header.frame_id = "map"
+        if stamp is not None:
+            msg.header.stamp = stamp
+        msg.info.resolution = float(spec.resolution)
+        msg.info.width = spec.width
+        msg.info.height = spec.height
+        msg.info.origin.position.x = float(spec.x0)
+        msg.info.origin.position.y = float(spec.y0)
+        msg.info.origin.orientation.w = 1.0
+        msg.data = self.grid.occupancy_values()
+        self.map_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """``rob1a-mapper``: run the mapper until Ctrl-C; a bad parameter exits 2 with one line."""
+    return run_node("rob1a-mapper", MapperNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
