@@ -35,17 +35,32 @@ def test_arena_is_a_15_m2_p3dx_room(arena):
     assert _floor_area(arena) == pytest.approx(15.0, abs=0.5)
 
 
-@pytest.mark.parametrize("method, setting", [(m, s) for m in DEFAULT_GAINS for s in (0, 1)],
-                         ids=[f"{m}-{'slow' if s == 0 else 'fast'}" for m in DEFAULT_GAINS for s in (0, 1)])
-def test_reference_loop_closes_within_7_cm_without_collisions(tmp_path, arena, method, setting):
-    variant = LoopVariant(method, DEFAULT_GAINS[method][setting], seed=3)
-    rows = compare([variant], tmp_path, scene="p3dx_arena")
-    row = rows[0].values
+@pytest.fixture(scope="module")
+def table(tmp_path_factory):
+    """Table II of the reference: both methods at both speeds, seed 3 (turn and direction drawn)."""
+    variants = [LoopVariant(m, DEFAULT_GAINS[m][k], seed=3, setting=("slow", "fast")[k])
+                for m in DEFAULT_GAINS for k in (0, 1)]
+    rows = compare(variants, tmp_path_factory.mktemp("table"), scene="p3dx_arena", jobs=2)
+    return {(r.values["method"], r.values["setting"]): r.values for r in rows}
+
+
+@pytest.mark.parametrize("method", list(DEFAULT_GAINS))
+@pytest.mark.parametrize("setting", ["slow", "fast"])
+def test_reference_loop_closes_within_7_cm_without_collisions(table, method, setting):
+    row = table[(method, setting)]
     assert row["result"] == "succeeded", row["reason"]
     assert row["collisions"] == 0
     assert row["loop_closure_m"] <= 0.07
     assert row["distance_m"] > 15.0          # a whole loop round the room, not a shortcut
     assert row["navigation_error_cm"] > 0
+
+
+def test_weighted_beats_min_at_the_fast_setting_as_report_003_found(table):
+    fast_min, fast_weighted = table[("min", "fast")], table[("weighted", "fast")]
+    assert fast_weighted["navigation_error_cm"] < fast_min["navigation_error_cm"]
+    # and the fast setting is faster than the slow one for each method
+    for method in DEFAULT_GAINS:
+        assert table[(method, "fast")]["loop_time_s"] < table[(method, "slow")]["loop_time_s"]
 
 
 def test_shipped_loop_scenario_closes_counter_clockwise_too(tmp_path, arena):

@@ -57,7 +57,9 @@ speeds up along clear walls as the report's did, up to ``speed`` (the cap, as th
 capped at the datasheet's top speed). The steering stays the controller's.
 
 Metrics: ``navigation_error_cm`` is report 003's navigation error, the sum over control
-ticks of |distance - set point| (cm); ``loop_closure_m`` the distance to the start at the
+ticks of |distance - set point| (cm), where the distance is, as in the report for both its
+methods, the nearest reading of the front-half sonars (the P3-DX's 8 front ones; no
+detection = the sonar range), so that methods are compared on one measure; ``loop_closure_m`` the distance to the start at the
 end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``.
 
 ``front_hold`` (s): the front must read below ``corner_turn`` (or ``until.front_below``)
@@ -301,6 +303,13 @@ class WallFollow(Task):
             return None
         return math.hypot(self._last_pose[0] - self._start_pose[0], self._last_pose[1] - self._start_pose[1])
 
+    def _nearest_ahead(self, sonars: Mapping[str, float]) -> float:
+        """The nearest reading of the front-half sonars (report 003's distance), capped at the range."""
+        reach = self.robot.sonar_max_range
+        values = [sonars.get(s.name) for s in self.robot.sonars if s.x >= 0.0]
+        finite = [max(v, 0.0) for v in values if v is not None and not math.isnan(v) and v < reach]
+        return min(finite, default=reach)
+
     def forward_speed(self, sonars: Mapping[str, float]) -> float:
         """The forward speed (% of full speed): ``speed``, or the report-003 speed law."""
         if self.speed_gain is None:
@@ -413,7 +422,7 @@ class WallFollow(Task):
         if self.far_limit is not None:
             measured = min(measured, self.far_limit)
         error = self.set_point - measured
-        self.navigation_error_m += abs(error)
+        self.navigation_error_m += abs(self.set_point - self._nearest_ahead(obs.sonars))
         if lost:
             self.lost_count += 1
         self.state = "wall_lost" if lost else "following"
