@@ -36,7 +36,7 @@ from rob1a_interfaces.config import resolve_config
 from rob1a_sim import load_scene, parse_scene
 from rob1a_sim.tracks import generate_track
 
-__all__ = ["CHALLENGES", "Challenge", "RunRecord", "StackSettings", "format_table", "run_once",
+__all__ = ["CHALLENGES", "Challenge", "FILTER_DEFAULTS", "RunRecord", "StackSettings", "format_table", "run_once",
            "stack_settings", "sweep"]
 
 @dataclass(frozen=True)

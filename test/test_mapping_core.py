@@ -20,16 +20,19 @@ def test_hits_of_true_ranges_lie_on_the_walls():
     pose = sim.pose
     hits = sonar_hits(P3DX, (pose.x, pose.y, pose.yaw), sim.true_sonar_ranges())
     assert hits, "the start pose sees at least one wall"
-    from rob1a_sim.tracks import _point_segment_distances
-    import numpy as np
+    def wall_distance(x: float, y: float) -> float:
+        best = math.inf
+        for w in scene.walls:
+            (ax, ay), (bx, by) = w.a, w.b
+            t = max(0.0, min(1.0, ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / ((bx - ax) ** 2 + (by - ay) ** 2)))
+            best = min(best, math.hypot(x - ax - t * (bx - ax), y - ay - t * (by - ay)))
+        return best
 
-    starts = np.array([w.a for w in scene.walls])
-    ends = np.array([w.b for w in scene.walls])
     for h in hits:
         # a cone reports its nearest ray: the point on its axis is off the wall by at most
         # range x sin(half the cone) (plus half a wall's thickness)
         off = h.range_m * math.sin(P3DX.sonar(h.sonar).fov / 2) + 0.03
-        assert float(_point_segment_distances(h.x, h.y, starts, ends).min()) < off, h
+        assert wall_distance(h.x, h.y) < off, h
 
 
 def test_hit_geometry_uses_mount_angle_and_pose():

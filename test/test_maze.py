@@ -46,9 +46,12 @@ def test_generated_mazes_are_valid_with_dead_ends_and_an_exit(seed):
 
 
 def _blocked(scene, a, b) -> bool:
-    from rob1a_sim.tracks import _segments_cross
+    """True when a wall crosses the segment a-b (an independent orientation test)."""
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
 
-    return any(_segments_cross(a, b, w.a, w.b) for w in scene.walls)
+    return any(orient(w.a, w.b, a) * orient(w.a, w.b, b) < 0 and orient(a, b, w.a) * orient(a, b, w.b) < 0
+               for w in scene.walls)
 
 
 def test_check_maze_names_a_closed_exit_and_crossing_walls():

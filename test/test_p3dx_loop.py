@@ -5,7 +5,6 @@ scene fields fail with located one-line errors; ``rob1a compare`` writes Table I
 from __future__ import annotations
 
 import csv
-import math
 
 import pytest
 
