@@ -97,3 +97,19 @@ def test_explorer_reaches_the_exit_of_every_shipped_maze(maze):
     assert record.collisions == 0
     explore = record.tasks[0]["metrics"]
     assert explore["cells"] >= len(maze_path(scene)) - 1
+
+
+@pytest.mark.parametrize("text, message", [
+    ("tasks:\n  - maze_explore: {cell: 0}", "tasks[0].maze_explore.cell: must be > 0, got 0"),
+    ("tasks:\n  - maze_explore: {hand: up}", "tasks[0].maze_explore.hand: must be one of right, left; got 'up'"),
+    ("tasks:\n  - maze_explore: {buffer: 0}", "tasks[0].maze_explore.buffer: must be >= 1, got 0"),
+    ("tasks:\n  - subsumption: {layers: 3}", "tasks[0].subsumption.layers: unknown field"),
+])
+def test_maze_and_subsumption_fields_fail_with_located_errors(tmp_path, text, message):
+    from rob1a_control import ScenarioError, load_scenario
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert str(info.value).startswith(f"{path}: {message}")
