@@ -1,4 +1,5 @@
-"""Scenes: walls, start pose, waypoints and noise settings, from config/scenes/*.yaml."""
+"""Scenes: walls, start pose, waypoints, noise settings and the robot they are made for, from
+config/scenes/*.yaml."""
 
 from __future__ import annotations
 
