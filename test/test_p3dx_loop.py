@@ -52,6 +52,7 @@ def test_reference_loop_closes_within_7_cm_without_collisions(table, method, set
     assert row["loop_closure_m"] <= 0.07
     assert row["distance_m"] > 15.0          # a whole loop round the room, not a shortcut
     assert row["navigation_error_cm"] > 0
+    assert row["loop_collisions"] == 0        # the wall-follow task's own count (ground truth)
 
 
 def test_weighted_beats_min_at_the_fast_setting_as_report_003_found(table):

@@ -48,7 +48,8 @@ SET_POINT = 0.23       # report 003's minimum wall distance (m)
 CLOSE_RADIUS = 0.07    # loop closed within 7 cm of the start ...
 CLOSE_AFTER = 5.0      # ... after a 5 s delay
 COLUMNS = ("variant", "method", "gain", "setting", "seed", "direction", "turn_deg", "result", "loop_time_s",
-           "average_speed_m_s", "distance_m", "navigation_error_cm", "collisions", "loop_closure_m", "reason")
+           "average_speed_m_s", "distance_m", "navigation_error_cm", "collisions", "loop_collisions", "loop_closure_m",
+           "reason")
 
 
 class CompareError(Rob1aError):
@@ -151,7 +152,8 @@ def _run_variant(variant: LoopVariant, scene_name: str, folder: str, sim_seed: i
         "result": record.final_result, "loop_time_s": follow.get("duration_s"),
         "average_speed_m_s": metrics.get("average_speed_m_s"), "distance_m": metrics.get("distance_m"),
         "navigation_error_cm": metrics.get("navigation_error_cm"), "collisions": record.collisions,
-        "loop_closure_m": metrics.get("loop_closure_m"), "reason": record.final_reason,
+        "loop_closure_m": metrics.get("loop_closure_m"), "loop_collisions": metrics.get("collisions"),
+        "reason": record.final_reason,
     }
     return CompareRow(values, tuple((p.x, p.y) for _, p, _, _ in trace[::4]))
 

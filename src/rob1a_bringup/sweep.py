@@ -199,7 +199,8 @@ def run_once(scene, scenario_path: str | Path, seed: int, settings: StackSetting
             step = runner.step(Observation(time=stamp / NS_PER_S, sonars=dict(sonars), heading=heading,
                                            ticks_left=round(float(r.ticks[0])),
                                            ticks_right=round(float(r.ticks[1])),
-                                           pose=(r.pose.x, r.pose.y, r.pose.yaw) if ground_truth else None))
+                                           pose=(r.pose.x, r.pose.y, r.pose.yaw) if ground_truth else None,
+                                           collisions=r.collisions if ground_truth else None))
             if trace is not None:
                 trace.append((r.time, r.pose, step.state_text, dict(sonars)))
             v, omega = drive.percent_to_twist(step.command.left, step.command.right)

@@ -24,6 +24,7 @@ class Observation(NamedTuple):
     ticks_left: int                # cumulative wheel ticks (count down backwards)
     ticks_right: int
     pose: tuple[float, float, float] | None = None   # ground truth (x, y, yaw), when a task needs it
+    collisions: int | None = None                    # ground truth: the sim's wall contacts so far, with pose
 
 
 class WheelCommand(NamedTuple):

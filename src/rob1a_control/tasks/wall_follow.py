@@ -60,7 +60,8 @@ Metrics: ``navigation_error_cm`` is report 003's navigation error, the sum over 
 ticks of |distance - set point| (cm), where the distance is, as in the report for both its
 methods, the nearest reading of the front-half sonars (the P3-DX's 8 front ones; no
 detection = the sonar range), so that methods are compared on one measure; ``loop_closure_m`` the distance to the start at the
-end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``.
+end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``;
+``collisions`` (wall contacts during the task) when the observations carry them.
 
 ``front_hold`` (s): the front must read below ``corner_turn`` (or ``until.front_below``)
 that long without a break before the spin starts (or the task ends), so that an outlier
@@ -236,6 +237,7 @@ class WallFollow(Task):
         self.back_using = back_at_start_using
         self.needs_ground_truth = back_at_start_using == "ground_truth" and back_at_start_radius is not None
         self._start_pose: tuple[float, float, float] | None = None
+        self._collisions: tuple[int | None, int | None] = (None, None)   # (at the start, latest)
         self._last_pose: tuple[float, float, float] | None = None
         if speed_gain is not None and not speed_gain > 0:
             raise ValueError(f"speed_gain must be > 0, got {speed_gain!r}")
@@ -272,6 +274,7 @@ class WallFollow(Task):
         self.state = "following"
         self.controller.reset()
         self._start_pose = obs.pose
+        self._collisions = (obs.collisions, obs.collisions)
         if self.side == "auto":
             # The wall to follow is on the side whose sonars read nearer (ties: right).
             left = nearest_range(obs.sonars, self.robot.side_sonars("left"))
@@ -289,6 +292,9 @@ class WallFollow(Task):
         data["wall_lost_ticks"] = self.lost_count
         data["loop_time_s"] = round(elapsed, 4)
         data["navigation_error_cm"] = round(100.0 * self.navigation_error_m, 2)
+        first, last = self._collisions
+        if first is not None and last is not None:
+            data["collisions"] = last - first
         closure = self._distance_from_start()
         if closure is not None:
             data["loop_closure_m"] = round(closure, 4)
@@ -391,6 +397,7 @@ class WallFollow(Task):
             if self._start_pose is None:
                 self._start_pose = obs.pose
             self._last_pose = obs.pose
+            self._collisions = (self._collisions[0], obs.collisions)
         obs = self._bridge_dropouts(obs)
         front = nearest_range(obs.sonars, self.front)
         finished = self._exit(obs, front)
