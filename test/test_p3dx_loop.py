@@ -92,6 +92,9 @@ def test_compare_cli_rejects_a_bad_method_in_one_line(capsys):
     assert main(["compare", "--methods", "max", "-o", "/tmp/never"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown method 'max'" in err
+    assert main(["compare", "--scene", "nowhere", "-o", "/tmp/never"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("rob1a compare: error: unknown scene 'nowhere'")
 
 
 def test_ground_truth_loop_without_pose_fails_with_a_reason():

@@ -7,6 +7,7 @@
 - ``rob1a track``: write a new lab track from a seed.
 - ``rob1a record``, ``rob1a bag info|repair``, ``rob1a plot``: recording tools.
 - ``rob1a grade``: the batch grader.
+- ``rob1a compare``: report 003's Table II over wall-follow variants (no ROS; :mod:`rob1a_bringup.compare`).
 
 Every bad input gives one line naming what is wrong and exit code 2, no traceback.
 """
@@ -194,10 +195,11 @@ def main(argv: list[str] | None = None) -> int:
 
     args = parser.parse_args(argv)
     if args.command == "compare":
-        from rob1a_bringup.compare import CompareError, main_compare
+        from rob1a_bringup.compare import main_compare
+        from rob1a_interfaces.errors import Rob1aError
         try:
             return main_compare(args)
-        except CompareError as exc:
+        except Rob1aError as exc:
             print(f"rob1a compare: error: {exc}", file=sys.stderr)
             return 2
     handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}
