@@ -9,6 +9,7 @@
 - ``rob1a grade``: the batch grader.
 - ``rob1a topic|node|param``: ros2cli look-alikes (``rob1a_bringup.ros_tools``).
 - ``rob1a view [bag]``: the live web view of a running stack, or a bag's replay.
+- ``rob1a compare``: report 003's Table II over wall-follow variants (no ROS; :mod:`rob1a_bringup.compare`).
 
 Every bad input gives one line naming what is wrong and exit code 2, no traceback.
 """
@@ -199,7 +200,26 @@ def main(argv: list[str] | None = None) -> int:
     vrep_files = sub.add_parser("vrep-files", help="copy the legacy vrep.py / sim.py modules into a folder")
     vrep_files.add_argument("dir", help="folder to copy them into (created if missing)")
 
+    # rob1a compare: report 003's Table II over method x gain x seed (no ROS; rob1a_bringup.compare)
+    comp = sub.add_parser("compare", help="report 003's Table II: wall-follow variants method x gain x seed")
+    comp.add_argument("--scene", default="p3dx_arena", help="scene name or file (default p3dx_arena)")
+    comp.add_argument("--methods", default="min,weighted", help="sensing methods (default min,weighted)")
+    comp.add_argument("--gains", help="speed gains per method, e.g. 'min:1.3,1.6;weighted:6.1,7.5' (the default)")
+    comp.add_argument("--seeds", default="1", help="seeds of the random turn and direction, e.g. 1,2,5-7")
+    comp.add_argument("--direction", choices=("seeded", "cw", "ccw"), default="cw", help="default cw, as the report")
+    comp.add_argument("--sim-seed", type=int, default=1, help="the simulator's seed (sonar noise)")
+    comp.add_argument("--jobs", type=int, default=1, help="runs at a time")
+    comp.add_argument("-o", "--out", default="compare", help="folder for table.csv, table.md, traces.png, scenarios/")
+
     args = parser.parse_args(argv)
+    if args.command == "compare":
+        from rob1a_bringup.compare import main_compare
+        from rob1a_interfaces.errors import Rob1aError
+        try:
+            return main_compare(args)
+        except Rob1aError as exc:
+            print(f"rob1a compare: error: {exc}", file=sys.stderr)
+            return 2
     if args.command == "vrep-files":
         from rob1a_interfaces.errors import Rob1aError
         from rob1a_vrep.files import copy_legacy_files

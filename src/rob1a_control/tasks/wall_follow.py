@@ -35,12 +35,33 @@ front-half sonars (so one weight table can serve both sides).
 State machine::
 
     following <--> wall_lost        (no detection on the chosen sonars)
-    following --front < corner_turn--> corner (spin away from the wall until front > corner_clear)
+    following --front < corner_turn--> corner (spin away from the wall until front > corner_clear;
+                                              with corner_pivot: about the inner wheel)
     corner --spun until.dead_end_spin degrees, front never > corner_clear--> SUCCEEDED (dead end)
     any --front < until.front_below--> SUCCEEDED (obstacle ahead)
     any --path length >= until.distance--> SUCCEEDED
     any --elapsed >= until.duration--> SUCCEEDED
-    any --elapsed >= until.back_at_start.after and odometry within radius of the start--> SUCCEEDED
+    any --elapsed >= until.back_at_start.after and within radius of the start--> SUCCEEDED
+
+``back_at_start`` measures the distance to where the wall following started by odometry
+(``using: odometry``) or by the ground-truth pose (``using: ground_truth``, what report 003
+read with ``simxGetObjectPosition``: the task then sets ``needs_ground_truth`` and fails at
+once if the observations carry no pose).
+
+Speed law (report 003): with ``speed_gain`` the forward speed is not constant but
+``speed_gain`` x a figure of the ``speed_sonars`` (m/s): in ``min`` mode the nearest
+reading, in ``weighted`` mode the weighted sum of the readings (each capped at the sonar
+range, no detection = the range), so with report 003's Table I weights (in radians) and
+gains (min 1.3 / 1.6, weighted 6.1 / 7.5) the robot slows down where walls come near and
+speeds up along clear walls as the report's did, up to ``speed`` (the cap, as the report
+capped at the datasheet's top speed). The steering stays the controller's.
+
+Metrics: ``navigation_error_cm`` is report 003's navigation error, the sum over control
+ticks of |distance - set point| (cm), where the distance is, as in the report for both its
+methods, the nearest reading of the front-half sonars (the P3-DX's 8 front ones; no
+detection = the sonar range), so that methods are compared on one measure; ``loop_closure_m`` the distance to the start at the
+end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``;
+``collisions`` (wall contacts during the task) when the observations carry them.
 
 ``front_hold`` (s): the front must read below ``corner_turn`` (or ``until.front_below``)
 that long without a break before the spin starts (or the task ends), so that an outlier
@@ -157,6 +178,7 @@ class WallFollow(Task):
         sonars: Sequence[str] | Mapping[str, float] | None = None,
         corner_turn: float | None = None,
         turn_speed: float = 30.0,
+        corner_pivot: bool = False,
         corner_clear: float | None = None,
         dead_end_spin: float | None = None,
         front_below: float | None = None,
@@ -164,6 +186,9 @@ class WallFollow(Task):
         duration: float | None = None,
         back_at_start_radius: float | None = None,
         back_at_start_after: float = 10.0,
+        back_at_start_using: str = "odometry",
+        speed_gain: float | None = None,
+        speed_sonars: Sequence[str] | Mapping[str, float] | None = None,
         front_hold: float = 0.0,
         far_limit: float | None = None,
         lost_hold: float = 0.0,
@@ -185,6 +210,8 @@ class WallFollow(Task):
             self.controller = make_controller(controller)
         self._mode = mode
         self._sonars = sonars
+        self._speed_sonars = speed_sonars
+        self._speed_weights: dict[str, float] = {}
         self.measurement: WallMeasurement | None = None
         if side != "auto":
             self._choose_side(side)
@@ -199,11 +226,25 @@ class WallFollow(Task):
         self.dead_end_spin = dead_end_spin
         self._corner_start = 0.0
         self.turn_speed = turn_speed
+        self.corner_pivot = bool(corner_pivot)
         self.front_below = front_below
         self.distance = distance
         self.duration = duration
         self.back_radius = back_at_start_radius
         self.back_after = back_at_start_after
+        if back_at_start_using not in ("odometry", "ground_truth"):
+            raise ValueError(f"back_at_start using must be 'odometry' or 'ground_truth', got {back_at_start_using!r}")
+        self.back_using = back_at_start_using
+        self.needs_ground_truth = back_at_start_using == "ground_truth" and back_at_start_radius is not None
+        self._start_pose: tuple[float, float, float] | None = None
+        self._collisions: tuple[int | None, int | None] = (None, None)   # (at the start, latest)
+        self._last_pose: tuple[float, float, float] | None = None
+        if speed_gain is not None and not speed_gain > 0:
+            raise ValueError(f"speed_gain must be > 0, got {speed_gain!r}")
+        self.speed_gain = speed_gain
+        if speed_sonars is not None and speed_gain is None:
+            raise ValueError("speed_sonars go with speed_gain: give speed_gain too")
+        self.navigation_error_m = 0.0
         self.front_hold = max(0.0, float(front_hold))
         if far_limit is not None and not far_limit > set_point:
             raise ValueError(f"far_limit must be above the set point ({set_point:g} m), got {far_limit!r}")
@@ -226,10 +267,14 @@ class WallFollow(Task):
             on_side = set(self.robot.side_sonars(side))
             weights = {name: w for name, w in weights.items() if name in on_side} or weights
         self.measurement = WallMeasurement(self.robot, self._mode, weights)
+        speed = self._speed_sonars if self._speed_sonars is not None else weights
+        self._speed_weights = dict(speed) if isinstance(speed, Mapping) else {name: 1.0 for name in speed}
 
     def on_start(self, obs: Observation) -> None:
         self.state = "following"
         self.controller.reset()
+        self._start_pose = obs.pose
+        self._collisions = (obs.collisions, obs.collisions)
         if self.side == "auto":
             # The wall to follow is on the side whose sonars read nearer (ties: right).
             left = nearest_range(obs.sonars, self.robot.side_sonars("left"))
@@ -245,7 +290,60 @@ class WallFollow(Task):
         elapsed = (self.last_time or 0.0) - (self.start_time or 0.0)
         data["average_speed_m_s"] = round(self.odometry.path_length / elapsed, 4) if elapsed > 0 else 0.0
         data["wall_lost_ticks"] = self.lost_count
+        data["loop_time_s"] = round(elapsed, 4)
+        data["navigation_error_cm"] = round(100.0 * self.navigation_error_m, 2)
+        first, last = self._collisions
+        if first is not None and last is not None:
+            data["collisions"] = last - first
+        closure = self._distance_from_start()
+        if closure is not None:
+            data["loop_closure_m"] = round(closure, 4)
+            data["loop_closure_using"] = self.back_using
         return data
+
+    def _distance_from_start(self) -> float | None:
+        """How far the robot is from where the task started, by the back-at-start method."""
+        if self.back_using == "odometry":
+            return self.odometry.distance_from_start if self.start_time is not None else None
+        if self._start_pose is None or self._last_pose is None:
+            return None
+        return math.hypot(self._last_pose[0] - self._start_pose[0], self._last_pose[1] - self._start_pose[1])
+
+    def _nearest_ahead(self, sonars: Mapping[str, float]) -> float:
+        """The nearest reading of the front-half sonars (report 003's distance), capped at the range."""
+        reach = self.robot.sonar_max_range
+        values = [sonars.get(s.name) for s in self.robot.sonars if s.x >= 0.0]
+        finite = [max(v, 0.0) for v in values if v is not None and not math.isnan(v) and v < reach]
+        return min(finite, default=reach)
+
+    def forward_speed(self, sonars: Mapping[str, float]) -> float:
+        """The forward speed (% of full speed): ``speed``, or the report-003 speed law."""
+        if self.speed_gain is None:
+            return self.speed
+        reach = self.robot.sonar_max_range
+        values = {}
+        for name in self._speed_weights:
+            value = sonars.get(name)
+            if value is None or math.isnan(value) or value > reach:
+                value = reach
+            values[name] = max(value, 0.0)
+        if self._mode == "min":
+            figure = min(values.values())
+        else:
+            figure = sum(w * values[name] for name, w in self._speed_weights.items())
+        metres_per_s = self.speed_gain * figure
+        return min(self.speed, 100.0 * metres_per_s / self.drive.max_linear_speed)
+
+    def _corner_command(self, front: float | None) -> WheelCommand:
+        """Turn away from the wall: in place, or (``corner_pivot``) about the inner wheel, so
+        that the long rear of a P3-DX does not swing into the wall being left; a pivot moves
+        the nose forward, so it is used only while the front reads more than 3/4 of
+        ``corner_turn`` (closer: in place)."""
+        room = front is None or self.corner_turn is None or front > 0.75 * self.corner_turn
+        if not self.corner_pivot or not room:
+            return spin_command(self.turn_speed, self.sign)
+        speed = 2.0 * abs(self.turn_speed)   # same turn rate as the spin
+        return WheelCommand(speed, 0.0) if self.sign > 0 else WheelCommand(0.0, speed)
 
     def _held(self, key: str, holds: bool, now: float) -> bool:
         """True once a front condition has held for ``front_hold`` seconds without a break."""
@@ -265,16 +363,14 @@ class WallFollow(Task):
         elapsed = self.elapsed(obs)
         if self.duration is not None and elapsed >= self.duration - 1e-9:
             return self.succeed(f"followed the wall for {elapsed:.1f} s")
-        if (
-            self.back_radius is not None
-            and elapsed >= self.back_after
-            and self.odometry.path_length > 2.0 * self.back_radius
-            and self.odometry.distance_from_start <= self.back_radius
-        ):
-            return self.succeed(
-                f"back at the start ({self.odometry.distance_from_start:.3f} m away by odometry) "
-                f"after {elapsed:.1f} s and {self.odometry.path_length:.2f} m"
-            )
+        if self.back_radius is not None and elapsed >= self.back_after \
+                and self.odometry.path_length > 2.0 * self.back_radius:
+            away = self._distance_from_start()
+            if away is not None and away <= self.back_radius:
+                by = "by odometry" if self.back_using == "odometry" else "by ground truth"
+                return self.succeed(
+                    f"back at the start ({away:.3f} m away {by}) after {elapsed:.1f} s and "
+                    f"{self.odometry.path_length:.2f} m")
         return None
 
 
@@ -294,6 +390,14 @@ class WallFollow(Task):
         return obs._replace(sonars=sonars)
 
     def update(self, obs: Observation) -> TaskStep:
+        if self.needs_ground_truth:
+            if obs.pose is None:
+                return self.fail("back_at_start using ground_truth, but the observations carry no pose "
+                                 "(the control node must subscribe the ground truth)")
+            if self._start_pose is None:
+                self._start_pose = obs.pose
+            self._last_pose = obs.pose
+            self._collisions = (self._collisions[0], obs.collisions)
         obs = self._bridge_dropouts(obs)
         front = nearest_range(obs.sonars, self.front)
         finished = self._exit(obs, front)
@@ -309,13 +413,13 @@ class WallFollow(Task):
                         return self.succeed(
                             f"dead end: the corner spin turned {spun:.0f} deg and the front never read more "
                             f"than {self.corner_clear:g} m (front {front:.2f} m)")
-                    return self.running(spin_command(self.turn_speed, self.sign))
+                    return self.running(self._corner_command(front))
                 self.controller.reset()
                 self._last_measure = None
                 self.state = "following"
             elif self._held("corner", is_obstacle(front, self.corner_turn), obs.time):
                 self._corner_start = self.odometry.heading_change_deg
-                return self.running(spin_command(self.turn_speed, self.sign), "corner")
+                return self.running(self._corner_command(front), "corner")
 
         assert self.measurement is not None
         measured = self.measurement.measure(obs.sonars)
@@ -325,6 +429,7 @@ class WallFollow(Task):
         if self.far_limit is not None:
             measured = min(measured, self.far_limit)
         error = self.set_point - measured
+        self.navigation_error_m += abs(self.set_point - self._nearest_ahead(obs.sonars))
         if lost:
             self.lost_count += 1
         self.state = "wall_lost" if lost else "following"
@@ -335,4 +440,5 @@ class WallFollow(Task):
             self._last_update_time = obs.time
             self.errors.add(error)
         delta = self.sign * self._delta
-        return self.running(WheelCommand.capped(self.speed + delta, self.speed - delta))
+        speed = self.forward_speed(obs.sonars)
+        return self.running(WheelCommand.capped(speed + delta, speed - delta))
