@@ -33,6 +33,8 @@ __all__ = ["Pose2D", "Simulation", "SimulationError", "TickReadings", "NS_PER_S"
 NS_PER_S = 1_000_000_000
 _ROBOT_TYPE = 1
 _WALL_TYPE = 2
+_HUGE = 1e100
+"""Twist components above this are scaled before use (far above any wheel limit, far below overflow)."""
 
 
 class SimulationError(Rob1aError):
@@ -211,8 +213,9 @@ class Simulation:
         return self._sonars
 
     def command_wheels(self, left: float, right: float) -> tuple[float, float]:
-        """Set the wheel joint speeds (rad/s); each is clamped to the robot's limit.
-        Returns the speeds actually commanded. Non-finite values are refused."""
+        """Set the wheel joint speeds (rad/s); each is clamped to the robot's limit, so any
+        finite value is taken (1e308 is full speed). Returns the speeds actually commanded.
+        Non-finite values are refused."""
         if not (math.isfinite(left) and math.isfinite(right)):
             raise SimulationError(f"wheel speeds must be finite, got ({left}, {right})")
         limit = self.robot.wheels.max_speed
@@ -221,15 +224,30 @@ class Simulation:
 
     def command_percent(self, left: float, right: float) -> tuple[float, float]:
         """The lab's ``set_speed(left %, right %)``: percent of full wheel speed, clamped to +-100."""
+        if not (math.isfinite(left) and math.isfinite(right)):
+            raise SimulationError(f"wheel speeds must be finite, got ({left} %, {right} %)")
         limit = self.robot.wheels.max_speed
+        left, right = (max(-100.0, min(100.0, float(v))) for v in (left, right))
         return self.command_wheels(left / 100.0 * limit, right / 100.0 * limit)
 
     def command_twist(self, linear: float, angular: float) -> tuple[float, float]:
         """Set a body velocity (m/s, rad/s). When a wheel would exceed its limit both are
-        scaled down together, so the commanded curvature is kept."""
+        scaled down together, so the commanded curvature is kept. Any finite value is taken:
+        huge ones are scaled before the wheel speeds are formed, so nothing overflows."""
         if not (math.isfinite(linear) and math.isfinite(angular)):
             raise SimulationError(f"twist must be finite, got ({linear}, {angular})")
         w = self.robot.wheels
+        size = max(abs(linear), abs(angular))
+        if size > _HUGE:
+            # Wheel speeds of (linear/size, angular/size), times size, which the cap
+            # below then removes again: only their ratio (the curvature) survives.
+            left = (linear / size - angular / size * w.track / 2.0) / w.radius
+            right = (linear / size + angular / size * w.track / 2.0) / w.radius
+            biggest = max(abs(left), abs(right))
+            if biggest == 0.0:
+                return self.command_wheels(0.0, 0.0)
+            scale = w.max_speed / biggest
+            return self.command_wheels(left * scale, right * scale)
         left = (linear - angular * w.track / 2.0) / w.radius
         right = (linear + angular * w.track / 2.0) / w.radius
         biggest = max(abs(left), abs(right))
