@@ -20,7 +20,10 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["main"]
+__all__ = ["MAX_SEED", "main"]
+
+MAX_SEED = 2**31 - 1
+"""The largest seed a run, a track or a grade accepts (the sim's seed parameter is an int32)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,6 +41,7 @@ def _drive(args: argparse.Namespace) -> int:
 
     from rob1a_bringup.runner import pick_domain_id
     from rob1a_bringup.square_driver_node import SquareDriver
+    from rob1a_interfaces.errors import Rob1aError
     from rob1a_interfaces.ros.entry import events_executor
     from rob1a_sim.node import SimNode
 
@@ -49,7 +53,7 @@ def _drive(args: argparse.Namespace) -> int:
                 Parameter("scene", value=args.scene), Parameter("robot", value="rob1a"),
                 Parameter("seed", value=args.seed), Parameter("mode", value="fast"),
                 Parameter("lockstep", value=True)])
-        except ValueError as exc:
+        except (ValueError, Rob1aError) as exc:
             print(f"rob1a drive: error: {exc}", file=sys.stderr)
             return 2
         driver = SquareDriver(context=context, side=args.side, robot=sim.sim.robot)
@@ -85,6 +89,9 @@ def _track(args: argparse.Namespace) -> int:
 
     from rob1a_sim.tracks import TrackError, generate_track
 
+    if not 0 <= args.seed <= MAX_SEED:
+        print(f"rob1a track: error: --seed must be an integer in [0, {MAX_SEED}], got {args.seed}", file=sys.stderr)
+        return 2
     try:
         data = generate_track(args.challenge, args.seed, name=args.name)
     except TrackError as exc:
@@ -106,11 +113,12 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from rob1a_bringup.lab_run import LabRunError, run_lab
+    from rob1a_bringup.lab_run import run_lab
+    from rob1a_interfaces.errors import Rob1aError
 
     try:
         return run_lab(args)
-    except LabRunError as exc:
+    except Rob1aError as exc:
         print(f"rob1a run: error: {exc}", file=sys.stderr)
         return 2
 
@@ -119,14 +127,15 @@ _RECORDING_COMMANDS = {"record": "main_record", "bag": "main_bag", "plot": "main
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from rob1a_bringup.grader import GradeError, main_grade
+    from rob1a_bringup.grader import main_grade
+    from rob1a_interfaces.errors import Rob1aError
 
     if args.jobs is not None and args.jobs < 1:
         print(f"rob1a grade: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2
     try:
         return main_grade(args)
-    except GradeError as exc:
+    except Rob1aError as exc:
         print(f"rob1a grade: error: {exc}", file=sys.stderr)
         return 2
 
@@ -180,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     grade.add_argument("--jobs", type=int, help="runs at a time (default: one per core)")
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
+    grade.add_argument("--resume", action="store_true", help="the -o folder holds an earlier batch: keep its "
+                       "finished runs, run the others (without it such a folder is refused)")
 
     args = parser.parse_args(argv)
     handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade}

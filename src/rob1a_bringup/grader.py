@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 import threading
@@ -22,9 +23,15 @@ from pathlib import Path
 from typing import Sequence
 
 import yaml
+
+from rob1a_bringup.output_folder import make_output_folder
 from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["GradeError", "GradeRow", "TrackJob", "grade", "main_grade"]
+
+
+MAX_SEED = 2**31 - 1
+"""The largest sim seed (an int32 parameter)."""
 
 
 class GradeError(Rob1aError):
@@ -61,8 +68,12 @@ class GradeRow:
 
 
 def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, timeout: float,
-             extra: Sequence[str]) -> GradeRow:
+             extra: Sequence[str], resume: bool = False) -> GradeRow:
     folder = out / "runs" / f"{job.label}-seed{job.seed}"
+    if resume and (folder / "summary.json").is_file():
+        return _row_from_summary(job, folder, wall=0.0)
+    if folder.exists():
+        shutil.rmtree(folder)  # an unfinished run of an earlier batch (--resume): run it again
     cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(job.scene), "--scenario", scenario,
            "--run", run, "--seed", str(job.seed), "--quiet", "-o", str(folder), *extra]
     # Each worker slot has its own ROS domain: parallel runs never hear each other.
@@ -81,7 +92,11 @@ def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, ti
         return GradeRow(job.label, job.seed, "crashed", f"exit code {proc.returncode}: "
                         f"{lines[-1] if lines else 'no output'}", wall_time=wall, run_folder=str(folder),
                         points=_points(job.scene))
-    s = json.loads(summary_file.read_text())
+    return _row_from_summary(job, folder, wall=wall)
+
+
+def _row_from_summary(job: TrackJob, folder: Path, *, wall: float) -> GradeRow:
+    s = json.loads((folder / "summary.json").read_text())
     return GradeRow(track=job.label, seed=job.seed, result=s["result"], reason=s.get("reason", ""),
                     marks=s.get("marks", {}), score=float(s.get("score") or 0.0),
                     points=float(s.get("points") or _points(job.scene)), sim_time=s.get("sim_time_s"),
@@ -102,8 +117,9 @@ def _points(scene: Path) -> float:
 
 
 def grade(jobs: Sequence[TrackJob], *, scenario: str, run: str, out: Path, workers: int = 2,
-          timeout: float = 300.0, extra: Sequence[str] = (), progress=None) -> list[GradeRow]:
-    """Run every job, ``workers`` at a time; rows in job order."""
+          timeout: float = 300.0, extra: Sequence[str] = (), progress=None, resume: bool = False) -> list[GradeRow]:
+    """Run every job, ``workers`` at a time; rows in job order. With ``resume``, a run whose
+    folder already holds a summary keeps it; any other is run (again)."""
     out.mkdir(parents=True, exist_ok=True)
     free_slots = list(range(workers))
     lock = threading.Lock()
@@ -114,7 +130,7 @@ def grade(jobs: Sequence[TrackJob], *, scenario: str, run: str, out: Path, worke
             slot = free_slots.pop()
         try:
             return index, _run_one(job, scenario=scenario, run=run, out=out, slot=slot, timeout=timeout,
-                                   extra=extra)
+                                   extra=extra, resume=resume)
         except Exception as exc:  # the batch goes on whatever happens to one run
             return index, GradeRow(job.label, job.seed, "crashed", f"grader error: {exc}", points=_points(job.scene))
         finally:
@@ -199,8 +215,8 @@ def _parse_seeds(text: str) -> list[int]:
                 seeds.append(int(part))
         except ValueError:
             raise GradeError(f"seeds must look like 1,2,5-9, got {text!r}") from None
-    if any(s < 0 for s in seeds) or not seeds:
-        raise GradeError(f"seeds must be whole numbers >= 0, got {text!r}")
+    if any(s < 0 or s > MAX_SEED for s in seeds) or not seeds:
+        raise GradeError(f"seeds must be whole numbers in [0, {MAX_SEED}], got {text!r}")
     return seeds
 
 
@@ -235,26 +251,43 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
 
 def main_grade(args) -> int:
     """The ``rob1a grade`` command."""
-    from rob1a_bringup.lab_run import LabRunError, check_inputs
+    from rob1a_bringup.lab_run import LabRunError, check_inputs, run_variables
+    from rob1a_bringup.run_description import load_run_description
+    from rob1a_interfaces.config import ConfigError
 
     out = Path(args.out)
+    resume = bool(getattr(args, "resume", False))
+    check_grade_folder(out, resume=resume)
     jobs = build_jobs(args, out)
     scenario = args.scenario or args.challenge
     run = args.run or ("lab" if not _has_run(args.challenge) else args.challenge)
     try:
-        check_inputs(str(jobs[0].scene), "rob1a", scenario)
-    except LabRunError as exc:
+        inputs = check_inputs(str(jobs[0].scene), "rob1a", scenario)
+        load_run_description(run, run_variables(inputs, seed=jobs[0].seed))
+    except (LabRunError, ConfigError) as exc:
         raise GradeError(str(exc)) from None
+    make_output_folder(out, "grade folder", may_hold_files=True)
     workers = args.jobs or max(1, os.cpu_count() or 1)
     print(f"grading scenario {scenario!r} (run {run!r}) on {len(jobs)} runs, {workers} at a time -> {out}",
           file=sys.stderr)
     started = time.monotonic()
     rows = grade(jobs, scenario=scenario, run=run, out=out, workers=workers, timeout=args.timeout,
-                 progress=_progress_bar(sys.stderr))
+                 progress=_progress_bar(sys.stderr), resume=resume)
     elapsed = time.monotonic() - started
     print(markdown_table(rows))
     print(f"\n{len(rows)} runs in {elapsed:.1f} s wall; tables: {out / 'marks.csv'}, {out / 'marks.md'}")
     return 0
+
+
+def check_grade_folder(out: Path, *, resume: bool) -> None:
+    """Refuse a file, and a folder holding an earlier batch's runs unless ``resume``."""
+    if out.exists() and not out.is_dir():
+        raise GradeError(f"grade folder {out} is a file, not a folder: choose another with -o/--out")
+    runs = out / "runs"
+    earlier = sorted(p.name for p in runs.iterdir()) if runs.is_dir() else []
+    if earlier and not resume:
+        raise GradeError(f"grade folder {out} already holds {len(earlier)} run folder(s) of an earlier batch: "
+                         f"choose another -o, remove it, or give --resume to keep its finished runs and run the rest")
 
 
 def _has_run(challenge: str) -> bool:

@@ -15,6 +15,8 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from rob1a_bringup.output_folder import make_output_folder
+from rob1a_bringup.run_checks import RunCheckError, check_overrides, check_participants
 from rob1a_bringup.run_description import load_run_description, parse_override
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
 from rob1a_interfaces.errors import Rob1aError
@@ -27,20 +29,25 @@ class LabRunError(Rob1aError):
 
 
 def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
-    """Load scene, robot and scenario once, so a bad one is reported before anything starts."""
-    from rob1a_control.errors import ControlError
-    from rob1a_control.scenario import load_scenario
+    """Load scene, robot and scenario once, so a bad one is reported before anything starts:
+    the robot must start clear of the scene's walls, and the scenario's tasks are built
+    against the robot (its own robot, if it names one, must exist; so must every sonar)."""
+    from rob1a_control.scenario import build_tasks, load_scenario
     from rob1a_interfaces.config import resolve_config
-    from rob1a_interfaces.config import ConfigError
     from rob1a_interfaces.robot import load_robot
     from rob1a_sim.scene import load_scene
+    from rob1a_sim.start_check import check_start_clear
 
     try:
         scene_obj = load_scene(scene)
         robot_obj = load_robot(robot)
+        check_start_clear(scene_obj, robot_obj)
         scenario_path = resolve_config("scenarios", scenario)
         scenario_obj = load_scenario(scenario_path)
-    except (ConfigError, ControlError) as exc:
+        if scenario_obj.robot is not None:
+            load_robot(scenario_obj.robot_path())
+        build_tasks(scenario_obj, robot_obj)
+    except Rob1aError as exc:
         raise LabRunError(str(exc)) from None
     return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
 
@@ -80,10 +87,14 @@ def run_lab(args) -> int:
         description = load_run_description(args.run, variables, overrides)
     except ConfigError as exc:
         raise LabRunError(str(exc)) from None
+    try:
+        check_overrides(description, overrides)
+        check_participants(description)
+    except RunCheckError as exc:
+        raise LabRunError(str(exc)) from None
     out = Path(args.out) if args.out else Path("runs") / (
         f"{inputs['scene'].name}-{inputs['scenario'].name}-seed{args.seed}-{datetime.now():%Y%m%d-%H%M%S}")
-    if out.exists() and any(out.iterdir()):
-        raise LabRunError(f"run folder {out} exists and is not empty: choose another with --out")
+    make_output_folder(out, "run folder")
     status = None if args.quiet or not sys.stderr.isatty() else _status_printer()
     metadata = {"scene": str(inputs["scene"].file), "robot": inputs["robot"].name,
                 "scenario": str(inputs["scenario_path"]), "seed": str(args.seed),

@@ -36,8 +36,15 @@ class RepairReport:
     message_count: int
     dropped_bytes: int
     problem: str | None
+    metadata_skipped: str | None = None   # why metadata.yaml was not written, if it was not
 
     def describe(self) -> str:
+        text = self._what()
+        if self.metadata_skipped:
+            text = text.replace("; wrote metadata.yaml", "") + f"; no metadata.yaml written ({self.metadata_skipped})"
+        return text
+
+    def _what(self) -> str:
         if self.action == "none":
             return f"{self.folder}: complete already ({self.message_count} messages), nothing to repair"
         if self.action == "metadata":
@@ -50,9 +57,10 @@ def repair_bag(path: str | os.PathLike[str]) -> RepairReport:
     """Repair the bag at ``path`` (folder or .mcap file); raises BagError if it is no bag."""
     loc = locate_bag(path)
     info = read_bag_info(path)
+    skip = _metadata_not_ours(loc.folder, loc.mcap)
     if info.complete:
-        if info.has_metadata_yaml:
-            return RepairReport(loc.folder, loc.mcap, "none", info.message_count, 0, None)
+        if info.has_metadata_yaml or skip:
+            return RepairReport(loc.folder, loc.mcap, "none", info.message_count, 0, None, skip)
         topics = [TopicRecord(t.name, t.type, t.type_hash, load_qos_profiles(t.offered_qos_profiles),
                               t.serialization_format, t.message_count) for t in info.topics]
         write_metadata_yaml(loc.folder, bagfile_information(
@@ -96,6 +104,21 @@ def repair_bag(path: str | os.PathLike[str]) -> RepairReport:
         raise
     os.replace(tmp, loc.mcap)
     assert info_out is not None
-    write_metadata_yaml(loc.folder, info_out)
+    if not skip:
+        write_metadata_yaml(loc.folder, info_out)
     dropped = info.file_size - state.readable_bytes
-    return RepairReport(loc.folder, loc.mcap, "rewritten", writer.message_count, dropped, state.problem)
+    return RepairReport(loc.folder, loc.mcap, "rewritten", writer.message_count, dropped, state.problem, skip)
+
+
+def _metadata_not_ours(folder: Path, mcap: Path) -> str | None:
+    """Why ``folder/metadata.yaml`` must not describe ``mcap`` (a loose file among other
+    bags' files), or None when the folder is this file's bag."""
+    others = sorted(p.name for p in folder.glob("*.mcap") if p.name != mcap.name)
+    if not others:
+        return None
+    try:
+        if locate_bag(folder).mcap.resolve() == mcap.resolve():
+            return None  # the folder's metadata.yaml names this file
+    except BagError:
+        pass
+    return f"{folder} also holds {', '.join(others[:3])}{' ...' if len(others) > 3 else ''}"

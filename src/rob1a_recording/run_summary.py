@@ -251,11 +251,17 @@ def summarize_bag(bag: str | os.PathLike[str], *, namespace: str = "") -> dict[s
 
 
 def trajectory_rows(run: RunData) -> list[dict[str, Any]]:
-    """One row per ground-truth sample: CSV_COLUMNS (odometry in the odom frame, matched by
-    stamp; task = the control state in force at that time)."""
+    """One row per tick: CSV_COLUMNS (odometry in the odom frame, matched by stamp; task =
+    the control state in force at that time). A tick the sim re-sent while it waited for
+    the nodes repeats its stamp and pose: only its first sample is a row."""
     odom = {round(p.t, 6): p for p in run.odom}
     rows = []
+    seen: set[float] = set()
     for p in run.truth:
+        stamp = round(p.t, 9)
+        if stamp in seen:
+            continue
+        seen.add(stamp)
         o = odom.get(round(p.t, 6))
         s = run.task_at(p.t)
         rows.append({
