@@ -69,8 +69,10 @@ def delivery_cost(n: int = 8000, *, raw: bool = False) -> float:
 
     from rob1a_interfaces.ros import qos
 
+    from rob1a_interfaces.ros.domain import process_domain
+
     context = Context()
-    rclpy.init(args=[], context=context, domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0") or 0))
+    rclpy.init(args=[], context=context, domain_id=process_domain(use_exported=False).domain_id)
     try:
         a = Node("bench_ping", context=context)
         b = Node("bench_pong", context=context)
@@ -119,8 +121,11 @@ def realtime_period_errors(scene: str, scenario: str, seconds: float, out: Path)
 
     from rob1a_interfaces.ros import qos
 
-    domain = 180 + os.getpid() % 40
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    from rob1a_interfaces.ros.domain import process_domain
+
+    claim = process_domain(use_exported=False)   # held here; the run below uses it, unclaimed
+    domain = claim.domain_id
+    env = claim.pass_to(dict(os.environ))
     cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", scene, "--scenario", scenario,
            "--processes", "--mode", "realtime", "--max-time", str(seconds), "--quiet", "-o", str(out)]
     context = Context()
@@ -131,7 +136,8 @@ def realtime_period_errors(scene: str, scenario: str, seconds: float, out: Path)
         probe.create_subscription(Twist, "cmd_vel", lambda m: arrivals.append(time.monotonic()), qos.COMMAND)
         executor = EventsExecutor(context=context)
         executor.add_node(probe)
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                pass_fds=() if claim.fd is None else (claim.fd,))
         while proc.poll() is None:
             executor.spin_once(timeout_sec=0.05)
         executor.shutdown()

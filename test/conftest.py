@@ -1,19 +1,23 @@
 """Shared pytest set-up: ROS isolation and an in-process rclpy context per test.
 
-Every test session gets a private ROS domain id and localhost-only discovery before rclpy
-is imported anywhere, so parallel test runs (and anything else on the machine) never hear
-each other.
+Every test session (every pytest-xdist worker) claims a free ROS domain id of its own
+(:mod:`rob1a_interfaces.ros.domain`, never the caller's exported ``ROS_DOMAIN_ID``) and
+uses localhost-only discovery, before rclpy is imported anywhere: the suite passes while
+other ROS 2 processes, test runs or rob1a runs use the machine. Subprocesses of the tests
+inherit the claimed domain and do not claim another.
 """
 
 from __future__ import annotations
 
 import os
-import random
 import sys
 from pathlib import Path
 
+from rob1a_interfaces.ros.domain import process_domain
+
 # Isolation must happen before the first rclpy import.
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
+SESSION_DOMAIN = process_domain(use_exported=False)
+SESSION_DOMAIN.pass_to(os.environ)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 
@@ -37,7 +41,7 @@ def ros_context():
     from rclpy.context import Context
 
     context = Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=SESSION_DOMAIN.domain_id)
     try:
         yield context
     finally:

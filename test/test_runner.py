@@ -115,9 +115,9 @@ def test_sigint_stops_a_run_with_its_node_processes_and_keeps_a_complete_bag(tmp
     while time.monotonic() < deadline and sum(f.stat().st_size for f in (out / "bag").glob("*.mcap")) < 40_000:
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
-    stdout, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 1
-    assert "interrupted" in stdout
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert stderr.startswith("interrupted at t = ") and "bag closed" in stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["result"] == "interrupted"
     assert (out / "bag" / "metadata.yaml").is_file()

@@ -8,7 +8,9 @@
 - ``rob1a record``, ``rob1a bag info|repair``, ``rob1a plot``: recording tools.
 - ``rob1a grade``: the batch grader.
 
-Every bad input gives one line naming what is wrong and exit code 2, no traceback.
+Every bad input gives one line naming what is wrong and exit code 2, no traceback. A run
+stopped by Ctrl-C or SIGTERM exits 130 (its folder written from what was recorded); a run
+made void by foreign ROS traffic in its domain exits 3.
 """
 
 from __future__ import annotations
@@ -141,6 +143,19 @@ def _grade(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``rob1a`` command; returns the exit code. A Ctrl-C before a run has taken over
+    the signals (e.g. during imports) ends it quietly with exit code 130."""
+    from rob1a_interfaces.children import watch_parent
+
+    watch_parent()  # started by a grader: end with it
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("rob1a: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in _RECORDING_COMMANDS:
         # The recording commands parse their own arguments (and --ros-args for record).

@@ -1,7 +1,7 @@
 """``rob1a grade``: the lab's automatic marking, in batch.
 
 Runs a scenario over a set of tracks x seeds, each run a ``rob1a run`` in its own
-process (fast lockstep, headless, its own ROS domain), several at once to use every core.
+process (fast lockstep, headless, its own claimed ROS domain), several at once to use every core.
 A run that hangs past its wall-clock budget or crashes is marked 0 with its reason and
 the batch goes on. Writes ``marks.csv`` and ``marks.md`` (one row per run: track, seed,
 marks per waypoint, score, time, result) and keeps each run's folder (bag, log, plot).
@@ -25,7 +25,9 @@ from typing import Sequence
 import yaml
 
 from rob1a_bringup.output_folder import make_output_folder
+from rob1a_interfaces.children import ParentPipe, start_child
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_interfaces.ros.domain import claim_domain
 
 __all__ = ["GradeError", "GradeRow", "TrackJob", "grade", "main_grade"]
 
@@ -76,19 +78,29 @@ def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, ti
         shutil.rmtree(folder)  # an unfinished run of an earlier batch (--resume): run it again
     cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(job.scene), "--scenario", scenario,
            "--run", run, "--seed", str(job.seed), "--quiet", "-o", str(folder), *extra]
-    # Each worker slot has its own ROS domain: parallel runs never hear each other.
-    env = dict(os.environ, ROS_DOMAIN_ID=str(slot_domain(slot)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # Each run claims its own ROS domain, held here for the run's life and handed to it:
+    # runs and batches side by side never share one. The run dies with the grader.
+    claim = claim_domain(use_exported=False)
+    env = claim.pass_to(dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
     started = time.monotonic()
+    pipe = ParentPipe()
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
-                              stdin=subprocess.DEVNULL)
-    except subprocess.TimeoutExpired:
-        return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall", wall_time=timeout,
-                        run_folder=str(folder), points=_points(job.scene))
+        proc = start_child(cmd, pipe=pipe, pass_fds=() if claim.fd is None else (claim.fd,), env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall",
+                            wall_time=timeout, run_folder=str(folder), points=_points(job.scene))
+    finally:
+        pipe.close()
+        claim.release()
     wall = time.monotonic() - started
     summary_file = folder / "summary.json"
     if not summary_file.exists():
-        lines = [l for l in (proc.stderr or proc.stdout).splitlines() if l.strip()]
+        lines = [l for l in (stderr or stdout).splitlines() if l.strip()]
         return GradeRow(job.label, job.seed, "crashed", f"exit code {proc.returncode}: "
                         f"{lines[-1] if lines else 'no output'}", wall_time=wall, run_folder=str(folder),
                         points=_points(job.scene))
@@ -101,12 +113,6 @@ def _row_from_summary(job: TrackJob, folder: Path, *, wall: float) -> GradeRow:
                     marks=s.get("marks", {}), score=float(s.get("score") or 0.0),
                     points=float(s.get("points") or _points(job.scene)), sim_time=s.get("sim_time_s"),
                     wall_time=wall, run_folder=str(folder))
-
-
-def slot_domain(slot: int) -> int:
-    """ROS domain id of a worker slot: distinct per slot, away from the default 0."""
-    base = int(os.environ.get("ROB1A_GRADE_DOMAIN_BASE", "150"))
-    return base + slot
 
 
 def _points(scene: Path) -> float:

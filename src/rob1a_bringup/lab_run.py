@@ -15,13 +15,19 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from rob1a_bringup.interrupts import StopRequests
 from rob1a_bringup.output_folder import make_output_folder
 from rob1a_bringup.run_checks import RunCheckError, check_overrides, check_participants
 from rob1a_bringup.run_description import load_run_description, parse_override
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
+EXIT_INTERRUPTED = 130
+"""Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)."""
+EXIT_VOID = 3
+"""Exit code of a run made void by foreign ROS traffic in its domain."""
+
+__all__ = ["EXIT_INTERRUPTED", "EXIT_VOID", "LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
 
 
 class LabRunError(Rob1aError):
@@ -99,20 +105,31 @@ def run_lab(args) -> int:
     metadata = {"scene": str(inputs["scene"].file), "robot": inputs["robot"].name,
                 "scenario": str(inputs["scenario_path"]), "seed": str(args.seed),
                 "layout": "processes" if args.processes else "one process", "mode": args.mode}
-    settings = RunSettings(description=description, out_dir=out, processes=args.processes, run_metadata=metadata,
-                           max_wall=max(60.0, args.max_time / (args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                           status=status, verbose=args.verbose, realtime=args.mode == "realtime")
-    outcome = execute_run(settings)
-    if status:
-        sys.stderr.write("\r" + " " * 100 + "\r")
-    if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
-        # A node refused its parameters: that is bad input too.
-        raise LabRunError(outcome.reason)
-    summary = summarize_run(outcome, inputs, args)
-    write_run_folder(out, outcome, summary)
-    print(format_summary(summary))
-    print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
-    return 0 if summary["result"] == "succeeded" else 1
+    with StopRequests() as stop:
+        # From here on Ctrl-C and SIGTERM only ask the run to stop: the run folder is
+        # written in full whatever comes, and a second signal changes nothing.
+        settings = RunSettings(description=description, out_dir=out, processes=args.processes,
+                               run_metadata=metadata, max_wall=max(60.0, args.max_time / (
+                                   args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
+                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop)
+        outcome = execute_run(settings)
+        if status:
+            sys.stderr.write("\r" + " " * 100 + "\r")
+        if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
+            # A node refused its parameters: that is bad input too.
+            raise LabRunError(outcome.reason)
+        summary = summarize_run(outcome, inputs, args)
+        written = write_run_folder(out, outcome, summary)
+        if outcome.result == "interrupted":
+            print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
+        print(format_summary(summary))
+        print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
+        if outcome.result == "void":
+            print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
+            return EXIT_VOID
+        return 0 if summary["result"] == "succeeded" else 1
 
 
 def _status_printer():
@@ -154,6 +171,8 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
     result = outcome.result
     if result == "succeeded" and not control:
         result = "failed"
+    if result == "void":
+        marks = {}  # what it saw may be another run's: no marks at all
     summary = {
         "result": result,
         "reason": outcome.reason,
@@ -241,9 +260,10 @@ def format_summary(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> None:
-    """run.log, summary.json, trajectory.csv and plot.png next to the bag."""
-    from rob1a_recording import plot_bag, write_trajectory_csv
+def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> list[str]:
+    """run.log, summary.json, and from the bag trajectory.csv and plot.png, when it holds a
+    trajectory (a run stopped at once may not); returns the names of the files written."""
+    from rob1a_recording import BagError, load_run, plot_bag, write_trajectory_csv
 
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# rob1a run log, written {datetime.now().isoformat(timespec='seconds')}",
@@ -255,9 +275,21 @@ def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) ->
                  + (f" ({summary['reason']})" if summary["reason"] else ""))
     if summary["marks"]:
         lines.append(f"{outcome.sim_time:9.2f} s  marks: {summary['score']:.2f} / {summary['points']:g}")
+    written = ["run.log", "summary.json"]
+    run = None
+    if outcome.bag is not None and outcome.bag.exists():
+        try:
+            run = load_run(outcome.bag)
+        except BagError as exc:
+            lines.append(f"{outcome.sim_time:9.2f} s  bag unreadable: {exc}")
+        if run is not None and not run.truth:
+            lines.append(f"{outcome.sim_time:9.2f} s  no trajectory recorded: no trajectory.csv, no plot.png")
+            run = None
     (out / "run.log").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if outcome.bag is not None and outcome.bag.exists():
-        write_trajectory_csv(outcome.bag, out / "trajectory.csv")
+    if run is not None and outcome.bag is not None:
+        write_trajectory_csv(run, out / "trajectory.csv")
         plot_bag(outcome.bag, out / "plot.png", title=f"{summary['scenario']} on {summary['scene']}, "
                  f"seed {summary['seed']}: {summary['result']}")
+        written += ["trajectory.csv", "plot.png"]
+    return written

@@ -5,15 +5,18 @@ Two layouts give the same run for the same seed (the lockstep sees to it):
 - ``processes``: each node in its own ``python -m <module>`` process over DDS, as a
   learner starts them in three terminals; the recorder and the monitor stay here.
 
-Each run gets its own ROS domain id and localhost-only discovery, so parallel runs
-(a batch grader, parallel tests) never hear each other.
+Each run claims its own ROS domain id (:mod:`rob1a_interfaces.ros.domain`) and uses
+localhost-only discovery, so parallel runs (a batch grader, parallel tests) never hear each
+other; a node that is not the run's own and publishes on its topics makes the run void
+(:mod:`rob1a_bringup.foreign_traffic`). Node processes die with the runner whatever kills
+it (:mod:`rob1a_interfaces.children`). Ctrl-C and SIGTERM stop the run without raising
+anywhere (:mod:`rob1a_bringup.interrupts`).
 """
 
 from __future__ import annotations
 
 import gc
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -24,8 +27,11 @@ from typing import Any, Callable
 
 import yaml
 
+from rob1a_bringup.interrupts import StopRequests
 from rob1a_bringup.run_description import RunDescription
+from rob1a_interfaces.children import ParentPipe, start_child
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_interfaces.ros.domain import DomainClaim, process_domain
 
 __all__ = ["RunOutcome", "RunSettings", "execute_run", "pick_domain_id"]
 
@@ -45,13 +51,15 @@ class RunSettings:
     realtime: bool = False           # paced by the wall clock (lowers this process's priority
                                      # below the node processes' with --processes)
     run_metadata: dict[str, str] = field(default_factory=dict)   # stored in the bag
+    stop: StopRequests | None = None  # Ctrl-C / SIGTERM noted by the caller (else by the run itself)
+    foreign_check_period: float = 1.0  # wall seconds between looks for foreign traffic
 
 
 @dataclass
 class RunOutcome:
     """How a run ended and what the monitor saw."""
 
-    result: str                       # succeeded | failed | interrupted | crashed | timeout
+    result: str                       # succeeded | failed | interrupted | crashed | timeout | void
     reason: str
     sim_time: float
     wall_time: float
@@ -64,18 +72,21 @@ class RunOutcome:
     exit_problem: str = ""
     subscribers: dict[str, int] = field(default_factory=dict)   # per topic, at the end of the run
     running_real_time_factor: float | None = None   # first tick to result, start-up left out
+    domain_id: int | None = None
 
 
 def pick_domain_id() -> int:
-    """A domain id for one run: ROS_DOMAIN_ID when set, else a random one in 1..100."""
-    env = os.environ.get("ROS_DOMAIN_ID")
-    if env and env.isdigit():
-        return int(env)
-    return random.SystemRandom().randint(1, 100)
+    """The domain id of this process's run, claimed for the process's life: the exported
+    ROS_DOMAIN_ID when no other rob1a run holds it, else a free one (said in one line)."""
+    return _claim().domain_id
 
 
-class _Interrupted(Exception):
-    pass
+def _claim() -> DomainClaim:
+    claim = process_domain()
+    if claim.note:
+        print(claim.note, file=sys.stderr)
+        claim.note = ""
+    return claim
 
 
 class _NodeRefused(Exception):
@@ -94,18 +105,27 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
+    from rob1a_bringup.foreign_traffic import find_foreign_traffic
     from rob1a_bringup.monitor_node import RunMonitorNode
     from rob1a_interfaces.ros.entry import events_executor
     from rob1a_recording.recorder_node import RecorderNode
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    domain_id = settings.domain_id if settings.domain_id is not None else pick_domain_id()
+    if settings.stop is None:
+        with StopRequests() as stop:
+            settings.stop = stop
+            try:
+                return execute_run(settings)
+            finally:
+                settings.stop = None
+    stop = settings.stop
+    claim = _claim() if settings.domain_id is None else DomainClaim(settings.domain_id)
+    domain_id = claim.domain_id
     settings.out_dir.mkdir(parents=True, exist_ok=True)
     context = Context()
     # Without --verbose only warnings and errors: the run log and the summary say the rest.
     ros_args = [] if settings.verbose else ["--ros-args", "--log-level", "warn"]
     rclpy.init(args=ros_args, context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-    previous_term = signal.signal(signal.SIGTERM, _raise_interrupt)
     nodes: list[Any] = []
     children: list[tuple[str, subprocess.Popen, Path]] = []
     recorder = None
@@ -115,6 +135,8 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     monitor = None
     problem = ""
     subscribers: dict[str, int] = {}
+    own_names = ["run_monitor"]
+    pipe = ParentPipe() if settings.processes else None
     try:
         monitor = RunMonitorNode(context=context)
         executor.add_node(monitor)
@@ -128,10 +150,13 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                                     wait_for_nodes=[n.name for n in description.nodes] if settings.processes
                                     else None)
             executor.add_node(recorder)
+            own_names.append(recorder.get_name())
             description = _with_participant(description, "recorder")
         if settings.processes:
-            children = _start_children(description, settings.out_dir, domain_id, settings.verbose,
-                                       settings.realtime)
+            assert pipe is not None
+            own_names += [n.name for n in description.nodes]
+            _start_children(children, description, settings.out_dir, claim, pipe, settings.verbose,
+                            settings.realtime)
             if settings.realtime:
                 # The monitor and the recorder are not in the control chain: let the node
                 # processes have the cores first, so the wall-clock period stays regular.
@@ -146,8 +171,10 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                     # A node refused its parameters or files: bad input, said in one line.
                     raise _NodeRefused(f"node {node.name}: {exc}") from None
                 nodes.append(instance)
+                own_names.append(instance.get_name())
                 executor.add_node(instance)
         last_status = 0.0
+        next_foreign_check = time.monotonic() + settings.foreign_check_period
         spin_once = executor.spin_once
         # Everything built so far lives as long as the run: keep it out of the garbage
         # collector's scans (as each node process does, rob1a_interfaces.ros.entry).
@@ -165,6 +192,15 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 outcome_result = str(monitor.result.get("result", "failed"))
                 reason = str(monitor.result.get("reason", ""))
                 break
+            if stop.requested:
+                outcome_result, reason = "interrupted", f"stopped by the user ({stop.names[0]})"
+                break
+            if now >= next_foreign_check:
+                next_foreign_check = now + settings.foreign_check_period
+                foreign = find_foreign_traffic(monitor, own_names, domain_id)
+                if foreign:
+                    outcome_result, reason = "void", foreign
+                    break
             if now - started > settings.max_wall:
                 break
             if monitor.sim_finished_at is not None and now - monitor.sim_finished_at > 1.0:
@@ -181,20 +217,23 @@ def execute_run(settings: RunSettings) -> RunOutcome:
             if settings.status and now - last_status > 0.2:
                 last_status = now
                 settings.status(_status_line(monitor, now - started))
-        # Let the final marks and the last messages in flight arrive.
+        # Let the final marks and the last messages in flight arrive (not after a Ctrl-C:
+        # a result that came stays, but nothing more is waited for).
         deadline = time.monotonic() + 2.0
-        while time.monotonic() < deadline and not (monitor.marks.final or not monitor.marks.values):
+        while time.monotonic() < deadline and not (monitor.marks.final or not monitor.marks.values) \
+                and not stop.requested:
             executor.spin_once(timeout_sec=0.02)
         _spin_for(executor, 0.1)
         subscribers = {topic: monitor.count_subscribers(topic) for topic, _ in monitor.get_topic_names_and_types()}
-    except (KeyboardInterrupt, _Interrupted):
-        outcome_result, reason = "interrupted", "stopped by the user (Ctrl-C or SIGTERM)"
+    except KeyboardInterrupt:  # a Ctrl-C from before the StopRequests were installed
+        outcome_result, reason = "interrupted", "stopped by the user (SIGINT)"
     except _NodeRefused as exc:
         outcome_result, reason, problem = "refused", str(exc), str(exc)
     finally:
         gc.unfreeze()  # the run's objects can be collected again once it is over
-        signal.signal(signal.SIGTERM, previous_term)
         _stop_children(children)
+        if pipe is not None:
+            pipe.close()
         if recorder is not None:
             try:
                 _spin_for(executor, 0.05)
@@ -218,7 +257,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         status=dict(monitor.status) if monitor else {}, log=list(monitor.log) if monitor else [],
         bag=(settings.out_dir / "bag") if settings.record else None, subscribers=subscribers,
         running_real_time_factor=monitor.running_real_time_factor if monitor else None,
-        exit_problem=problem,
+        exit_problem=problem, domain_id=domain_id,
     )
 
 
@@ -235,10 +274,6 @@ def _with_participant(description: RunDescription, name: str) -> RunDescription:
             params["lockstep_start_participants"] = [*start, name]
         nodes.append(NodeDescription(node.name, node.entry, params))
     return RunDescription(description.name, description.file, tuple(nodes))
-
-
-def _raise_interrupt(signum, frame):
-    raise _Interrupted()
 
 
 def _spin_for(executor, seconds: float) -> None:
@@ -265,33 +300,34 @@ def _raise_priority() -> None:
         pass
 
 
-def _start_children(description: RunDescription, out_dir: Path, domain_id: int, verbose: bool,
-                    realtime: bool = False):
+def _start_children(children: list, description: RunDescription, out_dir: Path, claim: DomainClaim,
+                    pipe: ParentPipe, verbose: bool, realtime: bool = False) -> None:
+    """Start each node in its own process, appending it to ``children`` at once (so a
+    Ctrl-C half-way still stops those already started). Each dies with this process."""
     params_dir = out_dir / "params"
     logs_dir = out_dir / "logs"
     params_dir.mkdir(parents=True, exist_ok=True)
     logs_dir.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONUNBUFFERED="1")
-    children = []
+    env = claim.pass_to(dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1"))
+    lock_fds = () if claim.fd is None else (claim.fd,)
     for node in description.nodes:
         log_args = [] if verbose else ["--log-level", "warn"]
         params_file = params_dir / f"{node.name}.yaml"
         params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(node.parameters)}}, sort_keys=False))
         log = logs_dir / f"{node.name}.log"
         with open(log, "w") as handle:
-            proc = subprocess.Popen(  # noqa: S603 - our own modules
+            proc = start_child(
                 [sys.executable, "-m", node.module, "--ros-args", "-r", f"__node:={node.name}",
                  "--params-file", str(params_file), *log_args],
-                stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                pipe=pipe, pass_fds=lock_fds, env=env, then=_raise_priority if realtime else None,
+                stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                 start_new_session=True,  # Ctrl-C reaches the runner, which stops them in order
-                preexec_fn=_raise_priority if realtime else None,
             )
         children.append((node.name, proc, log))
-    return children
 
 
 def _stop_children(children) -> None:
+    """SIGINT each child, wait up to 5 s in all, then SIGKILL those left."""
     for _, proc, _ in children:
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)

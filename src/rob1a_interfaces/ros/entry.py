@@ -46,6 +46,9 @@ def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = No
     """Run one node until Ctrl-C or shutdown; returns the process exit code."""
     from rclpy.exceptions import ParameterException
 
+    from rob1a_interfaces.children import watch_parent
+
+    watch_parent()  # started by a runner: end with it
     argv = sys.argv if args is None else args
     for flag, path in zip(argv, argv[1:]):
         if flag == "--params-file" and not os.path.isfile(path):
