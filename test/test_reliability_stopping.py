@@ -1,0 +1,155 @@
+"""Stopping cleanly (issue 12): node processes die with their runner whatever kills it,
+and Ctrl-C / SIGTERM of ``rob1a run`` at any moment give one line, exit 130 and every file
+that can be written from what was recorded, never a traceback or a downgraded result."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+FILES = ("run.log", "summary.json", "trajectory.csv", "plot.png", "bag/metadata.yaml")
+
+
+def start_run(out: Path, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "-o", str(out), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+
+
+def node_processes(out: Path) -> list[int]:
+    """Pids of the processes started with a parameter file of this run folder (from /proc)."""
+    marker = f"{out}/params/".encode()
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes()
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if marker in cmdline and state != "Z":
+            pids.append(int(entry.name))
+    return pids
+
+
+def wait_for(condition, timeout: float, step: float = 0.02) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(step)
+    return condition()
+
+
+def bag_bytes(out: Path) -> int:
+    return sum(f.stat().st_size for f in (out / "bag").glob("*.mcap")) if (out / "bag").is_dir() else 0
+
+
+def assert_interrupted(proc: subprocess.Popen, out: Path, *, files=FILES) -> str:
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "FATAL" not in err and "BagError" not in err, err
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("[WARN]")]
+    assert len(lines) == 1 and "interrupted" in lines[0], err   # (a busy machine may add overrun warnings)
+    for name in files:
+        assert (out / name).is_file(), name
+    return lines[0]
+
+
+def test_sigkill_of_a_run_with_node_processes_leaves_no_node_process(tmp_path):
+    out = tmp_path / "killed"
+    proc = start_run(out, "--scenario", "wall_follow_basic", "--processes", "--mode", "realtime")
+    try:
+        assert wait_for(lambda: len(node_processes(out)) == 3, 120), node_processes(out)
+        assert wait_for(lambda: bag_bytes(out) > 10_000, 120)   # the run is under way
+    finally:
+        proc.kill()
+        proc.communicate()
+    assert wait_for(lambda: not node_processes(out), 10), node_processes(out)
+
+
+@pytest.mark.parametrize("children_before_ctrl_c", [1, 2, 3])
+def test_ctrl_c_during_start_up_with_node_processes_leaves_none(tmp_path, children_before_ctrl_c):
+    out = tmp_path / "startup"
+    proc = start_run(out, "--processes")
+    try:
+        assert wait_for(lambda: len(node_processes(out)) >= children_before_ctrl_c, 120, step=0.005)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err, err
+    assert wait_for(lambda: not node_processes(out), 10), node_processes(out)
+
+
+def test_ctrl_c_of_a_realtime_run_then_a_second_one_keeps_every_file(tmp_path):
+    out = tmp_path / "twice"
+    proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1", "--mode", "realtime", "--rtf", "2")
+    assert wait_for(lambda: bag_bytes(out) > 20_000, 180)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    line = assert_interrupted(proc, out)
+    assert line.startswith("interrupted at t = ") and ", bag closed" in line
+    t = float(line.split("t = ")[1].split(" s")[0])
+    assert t > 0
+    assert json.loads((out / "summary.json").read_text())["result"] == "interrupted"
+    assert "end of run: interrupted" in (out / "run.log").read_text()
+
+
+def test_sigint_then_sigterm_still_ends_as_interrupted(tmp_path):
+    out = tmp_path / "int_term"
+    proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1", "--mode", "realtime", "--rtf", "2")
+    assert wait_for(lambda: bag_bytes(out) > 20_000, 180)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.1)
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    assert_interrupted(proc, out)
+
+
+def test_ctrl_c_after_the_result_never_downgrades_it(tmp_path):
+    out = tmp_path / "finished"
+    proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1", "--seed", "3")
+    # summary.json is written once the result is in: Ctrl-C while the rest is written.
+    assert wait_for(lambda: (out / "summary.json").is_file(), 180, step=0.005)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    stdout, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    assert json.loads((out / "summary.json").read_text())["result"] == "succeeded"
+    assert "result                  succeeded" in stdout
+    for name in FILES:
+        assert (out / name).is_file(), name
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.4, 0.8, 1.5])
+def test_ctrl_c_during_imports_and_right_after_start_gives_no_traceback(tmp_path, delay):
+    out = tmp_path / "early"
+    proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1")
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == -signal.SIGINT:
+        pytest.skip("the signal came before Python had started (its default action ended the process)")
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "BagError" not in err and "FATAL" not in err, err
+    assert len([line for line in err.splitlines() if line.strip() and not line.startswith("[WARN]")]) == 1, err
+    if (out / "summary.json").exists():
+        assert json.loads((out / "summary.json").read_text())["result"] == "interrupted"
