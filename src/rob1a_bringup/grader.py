@@ -273,6 +273,9 @@ def main_grade(args) -> int:
     except (LabRunError, ConfigError) as exc:
         raise GradeError(str(exc)) from None
     make_output_folder(out, "grade folder", may_hold_files=True)
+    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
+
+    clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
     workers = args.jobs or max(1, os.cpu_count() or 1)
     print(f"grading scenario {scenario!r} (run {run!r}) on {len(jobs)} runs, {workers} at a time -> {out}",
           file=sys.stderr)

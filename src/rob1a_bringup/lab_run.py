@@ -105,6 +105,9 @@ def run_lab(args) -> int:
     metadata = {"scene": str(inputs["scene"].file), "robot": inputs["robot"].name,
                 "scenario": str(inputs["scenario_path"]), "seed": str(args.seed),
                 "layout": "processes" if args.processes else "one process", "mode": args.mode}
+    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
+
+    clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
     with StopRequests() as stop:
         # From here on Ctrl-C and SIGTERM only ask the run to stop: the run folder is
         # written in full whatever comes, and a second signal changes nothing.

@@ -1,0 +1,86 @@
+"""Stale Fast DDS shared-memory files of dead processes are cleaned at start-up, live ones
+never touched (issue 12)."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from rob1a_interfaces.ros.shm_cleanup import SHM_DIR, clean_stale_shm, lock_is_held
+
+pytestmark = pytest.mark.ros
+
+NODE = """
+import sys, time, rclpy
+from rclpy.node import Node
+from std_msgs.msg import String
+rclpy.init()
+node = Node("shm_owner")
+pub = node.create_publisher(String, "shm_probe", 10)
+node.create_subscription(String, "shm_probe", lambda m: None, 10)
+print("up", flush=True)
+time.sleep(600)
+"""
+
+
+def lock_files() -> set[str]:
+    return {p.name for p in SHM_DIR.iterdir() if p.name.startswith("fastrtps_") and p.name.endswith(("_el", "_sl"))}
+
+
+def killed_node_files() -> set[str]:
+    """The shared-memory lock files of a node process that was SIGKILLed (so left behind)."""
+    before = lock_files()
+    proc = subprocess.Popen([sys.executable, "-c", NODE], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "up"
+        deadline = time.monotonic() + 10
+        while not (lock_files() - before) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.5)
+        mine = lock_files() - before
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert mine, "the node made no shared-memory files"
+    return mine
+
+
+@pytest.mark.skipif(not SHM_DIR.is_dir(), reason="no /dev/shm")
+def test_files_of_a_killed_process_are_removed_and_live_ones_kept(ros_context):
+    from rclpy.node import Node
+    from std_msgs.msg import String
+
+    live = Node("shm_live", context=ros_context)
+    live.create_publisher(String, "shm_probe", 10)
+    live.create_subscription(String, "shm_probe", lambda m: None, 10)
+    time.sleep(0.5)
+    stale = killed_node_files()
+    held_before = {n for n in lock_files() - stale if lock_is_held(SHM_DIR / n)}
+    assert held_before   # this process's own, at least
+    report = clean_stale_shm()
+    after = lock_files()
+    assert not (stale & after), sorted(stale & after)
+    for name in stale:
+        assert not (SHM_DIR / name[:-3]).exists()
+        if name.startswith("fastrtps_port"):
+            assert not (SHM_DIR / f"sem.{name[:-3]}_mutex").exists()
+    assert report.segments + report.ports >= len(stale)
+    # Every file a live process held (this one's among them) is still there.
+    assert held_before <= after
+    assert all((SHM_DIR / n[:-3]).exists() for n in held_before)
+    live.destroy_node()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not SHM_DIR.is_dir(), reason="no /dev/shm")
+def test_rob1a_run_cleans_stale_files_at_start(tmp_path: Path):
+    stale = killed_node_files()
+    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "--max-time", "1", "--quiet",
+                           "-o", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode in (0, 1), proc.stderr
+    assert not (stale & lock_files())
