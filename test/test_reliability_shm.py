@@ -32,6 +32,19 @@ def lock_files() -> set[str]:
     return {p.name for p in SHM_DIR.iterdir() if p.name.startswith("fastrtps_") and p.name.endswith(("_el", "_sl"))}
 
 
+def own_shm_files() -> set[str]:
+    """The /dev/shm files this process has open (its own participant's), from /proc/self/fd."""
+    names = set()
+    for fd in Path("/proc/self/fd").iterdir():
+        try:
+            target = Path(fd.readlink())
+        except OSError:
+            continue
+        if target.parent == SHM_DIR:
+            names.add(target.name)
+    return names
+
+
 def killed_node_files() -> set[str]:
     """The shared-memory lock files of a node process that was SIGKILLed (so left behind)."""
     before = lock_files()
@@ -46,6 +59,8 @@ def killed_node_files() -> set[str]:
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+    # (Other processes on the machine may have made files meanwhile: only those unheld now.)
+    mine = {n for n in mine if not lock_is_held(SHM_DIR / n)}
     assert mine, "the node made no shared-memory files"
     return mine
 
@@ -60,8 +75,8 @@ def test_files_of_a_killed_process_are_removed_and_live_ones_kept(ros_context):
     live.create_subscription(String, "shm_probe", lambda m: None, 10)
     time.sleep(0.5)
     stale = killed_node_files()
-    held_before = {n for n in lock_files() - stale if lock_is_held(SHM_DIR / n)}
-    assert held_before   # this process's own, at least
+    held_before = own_shm_files() & lock_files()
+    assert held_before and all(lock_is_held(SHM_DIR / n) for n in held_before)
     report = clean_stale_shm()
     after = lock_files()
     assert not (stale & after), sorted(stale & after)
@@ -70,7 +85,7 @@ def test_files_of_a_killed_process_are_removed_and_live_ones_kept(ros_context):
         if name.startswith("fastrtps_port"):
             assert not (SHM_DIR / f"sem.{name[:-3]}_mutex").exists()
     assert report.segments + report.ports >= len(stale)
-    # Every file a live process held (this one's among them) is still there.
+    # Every file this live process holds is still there.
     assert held_before <= after
     assert all((SHM_DIR / n[:-3]).exists() for n in held_before)
     live.destroy_node()
