@@ -15,7 +15,6 @@ import os
 import shutil
 import subprocess
 import sys
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -69,7 +68,7 @@ class GradeRow:
         return self.points > 0 and abs(self.score - self.points) < 1e-6
 
 
-def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, timeout: float,
+def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, timeout: float,
              extra: Sequence[str], resume: bool = False) -> GradeRow:
     folder = out / "runs" / f"{job.label}-seed{job.seed}"
     if resume and (folder / "summary.json").is_file():
@@ -127,21 +126,14 @@ def grade(jobs: Sequence[TrackJob], *, scenario: str, run: str, out: Path, worke
     """Run every job, ``workers`` at a time; rows in job order. With ``resume``, a run whose
     folder already holds a summary keeps it; any other is run (again)."""
     out.mkdir(parents=True, exist_ok=True)
-    free_slots = list(range(workers))
-    lock = threading.Lock()
     rows: dict[int, GradeRow] = {}
 
     def work(index: int, job: TrackJob) -> tuple[int, GradeRow]:
-        with lock:
-            slot = free_slots.pop()
         try:
-            return index, _run_one(job, scenario=scenario, run=run, out=out, slot=slot, timeout=timeout,
+            return index, _run_one(job, scenario=scenario, run=run, out=out, timeout=timeout,
                                    extra=extra, resume=resume)
         except Exception as exc:  # the batch goes on whatever happens to one run
             return index, GradeRow(job.label, job.seed, "crashed", f"grader error: {exc}", points=_points(job.scene))
-        finally:
-            with lock:
-                free_slots.append(slot)
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(work, i, job) for i, job in enumerate(jobs)]
