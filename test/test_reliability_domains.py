@@ -149,3 +149,23 @@ def test_a_stray_publisher_in_the_runs_domain_makes_it_void(tmp_path):
            "the run is void" in err
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["result"] == "void" and summary["score"] is None and summary["marks"] == {}
+
+
+@pytest.mark.slow
+def test_a_sim_started_by_hand_in_the_runs_domain_makes_it_void(tmp_path):
+    probe = claim_domain(use_exported=False)
+    domain = probe.domain_id
+    probe.release()
+    env = unclaimed_env(domain)
+    stray = subprocess.Popen([sys.executable, "-m", "rob1a_sim.node", "--ros-args", "-p", "scene:=qualify2"],
+                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3.0)
+        code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--quiet", "-o", "run"], tmp_path, env),
+                              timeout=300)
+    finally:
+        stray.kill()
+        stray.wait()
+    assert code == 3, err
+    assert f"foreign ROS traffic on domain {domain}: " in err and "the run is void" in err
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["result"] == "void"

@@ -147,7 +147,9 @@ def test_ctrl_c_during_imports_and_right_after_start_gives_no_traceback(tmp_path
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     if proc.returncode == -signal.SIGINT:
-        pytest.skip("the signal came before Python had started (its default action ended the process)")
+        # The signal came before Python had started: its default action ended the process.
+        assert err == ""
+        return
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "BagError" not in err and "FATAL" not in err, err
     assert len([line for line in err.splitlines() if line.strip() and not line.startswith("[WARN]")]) == 1, err
