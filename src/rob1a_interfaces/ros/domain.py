@@ -29,7 +29,7 @@ from typing import IO, MutableMapping
 from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["CLAIMED_ENV", "DEFAULT_DOMAINS", "DOMAINS_ENV", "DomainClaim", "DomainError", "claim_domain",
-           "domain_pool", "process_domain"]
+           "domain_pool", "lock_dir", "process_domain"]
 
 CLAIMED_ENV = "ROB1A_CLAIMED_DOMAIN"
 """Set for children of a claimer: the domain id their parent holds for them."""
@@ -72,8 +72,9 @@ class DomainClaim:
 
 
 def lock_dir() -> Path:
-    """Where the lock files are: one folder per user."""
-    return Path(os.environ.get("TMPDIR", "/tmp")) / f"rob1a-domains-{os.getuid()}"
+    """Where the lock files are: one folder per user, in /tmp whatever TMPDIR says (every
+    shell of the user must find the same locks)."""
+    return Path("/tmp") / f"rob1a-domains-{os.getuid()}"
 
 
 def domain_pool(text: str | None = None) -> tuple[int, ...]:
