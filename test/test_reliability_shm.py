@@ -45,8 +45,26 @@ def own_shm_files() -> set[str]:
     return names
 
 
-def killed_node_files() -> set[str]:
-    """The shared-memory lock files of a node process that was SIGKILLed (so left behind)."""
+def inodes(names: set[str]) -> dict[str, int]:
+    found = {}
+    for name in names:
+        try:
+            found[name] = (SHM_DIR / name).stat().st_ino
+        except OSError:
+            pass
+    return found
+
+
+def still_there(stale: dict[str, int]) -> set[str]:
+    """Those of ``stale`` that are still the same files (not made again since by a new
+    process: port files are named by port number, and ports are reused)."""
+    now = inodes(set(stale))
+    return {name for name, ino in stale.items() if now.get(name) == ino}
+
+
+def killed_node_files() -> dict[str, int]:
+    """The shared-memory lock files (and their inodes) of a node process that was SIGKILLed
+    (so left behind)."""
     before = lock_files()
     proc = subprocess.Popen([sys.executable, "-c", NODE], stdout=subprocess.PIPE, text=True)
     try:
@@ -62,7 +80,7 @@ def killed_node_files() -> set[str]:
     # (Other processes on the machine may have made files meanwhile: only those unheld now.)
     mine = {n for n in mine if not lock_is_held(SHM_DIR / n)}
     assert mine, "the node made no shared-memory files"
-    return mine
+    return inodes(mine)
 
 
 @pytest.mark.skipif(not SHM_DIR.is_dir(), reason="no /dev/shm")
@@ -79,11 +97,10 @@ def test_files_of_a_killed_process_are_removed_and_live_ones_kept(ros_context):
     assert held_before and all(lock_is_held(SHM_DIR / n) for n in held_before)
     report = clean_stale_shm()
     after = lock_files()
-    assert not (stale & after), sorted(stale & after)
+    assert not still_there(stale), sorted(still_there(stale))
     for name in stale:
-        assert not (SHM_DIR / name[:-3]).exists()
-        if name.startswith("fastrtps_port"):
-            assert not (SHM_DIR / f"sem.{name[:-3]}_mutex").exists()
+        if name.startswith("fastrtps_") and name not in after and not name.startswith("fastrtps_port"):
+            assert not (SHM_DIR / name[:-3]).exists()   # the segment went with its lock
     assert report.segments + report.ports >= len(stale)
     # Every file this live process holds is still there.
     assert held_before <= after
@@ -98,4 +115,4 @@ def test_rob1a_run_cleans_stale_files_at_start(tmp_path: Path):
     proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "--max-time", "1", "--quiet",
                            "-o", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
     assert proc.returncode in (0, 1), proc.stderr
-    assert not (stale & lock_files())
+    assert not still_there(stale), sorted(still_there(stale))

@@ -150,6 +150,10 @@ def test_ctrl_c_during_imports_and_right_after_start_gives_no_traceback(tmp_path
         # The signal came before Python had started: its default action ended the process.
         assert err == ""
         return
+    if "init_import_site" in err:
+        # The signal came while Python itself started (the venv's .pth files), before any
+        # rob1a code could run: out of rob1a's reach (Python prints its own fatal error).
+        return
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "BagError" not in err and "FATAL" not in err, err
     assert len([line for line in err.splitlines() if line.strip() and not line.startswith("[WARN]")]) == 1, err
