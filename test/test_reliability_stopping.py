@@ -159,3 +159,38 @@ def test_ctrl_c_during_imports_and_right_after_start_gives_no_traceback(tmp_path
     assert len([line for line in err.splitlines() if line.strip() and not line.startswith("[WARN]")]) == 1, err
     if (out / "summary.json").exists():
         assert json.loads((out / "summary.json").read_text())["result"] == "interrupted"
+
+
+PARENT = """
+import subprocess, sys, time
+from rob1a_interfaces.children import ParentPipe, start_child
+pipe = ParentPipe()
+child = start_child([sys.executable, "-c", sys.argv[1]], pipe=pipe)
+print(child.pid, flush=True)
+time.sleep(600)
+"""
+CHILD_WITHOUT_PDEATHSIG = """
+import ctypes, time
+ctypes.CDLL(None).prctl(1, 0, 0, 0, 0)   # PR_SET_PDEATHSIG 0: only the pipe is left
+from rob1a_interfaces.children import watch_parent
+watch_parent()
+time.sleep(600)
+"""
+
+
+def test_the_parent_pipe_alone_ends_a_child_whose_parent_was_killed():
+    parent = subprocess.Popen([sys.executable, "-c", PARENT, CHILD_WITHOUT_PDEATHSIG], stdout=subprocess.PIPE,
+                              text=True)
+    child = int(parent.stdout.readline())
+    time.sleep(1.0)   # the child is watching
+    assert Path(f"/proc/{child}").exists()
+    parent.kill()
+    parent.wait()
+
+    def gone() -> bool:
+        try:
+            state = Path(f"/proc/{child}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return True
+        return state == "Z"
+    assert wait_for(gone, 10)
