@@ -11,7 +11,9 @@
 - ``rob1a view [bag]``: the live web view of a running stack, or a bag's replay.
 - ``rob1a compare``: report 003's Table II over wall-follow variants (no ROS; :mod:`rob1a_bringup.compare`).
 
-Every bad input gives one line naming what is wrong and exit code 2, no traceback.
+Every bad input gives one line naming what is wrong and exit code 2, no traceback. A run
+stopped by Ctrl-C or SIGTERM exits 130 (its folder written from what was recorded); a run
+made void by foreign ROS traffic in its domain exits 3.
 """
 
 from __future__ import annotations
@@ -23,7 +25,10 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["main"]
+__all__ = ["MAX_SEED", "main"]
+
+MAX_SEED = 2**31 - 1
+"""The largest seed a run, a track or a grade accepts (the sim's seed parameter is an int32)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,6 +46,7 @@ def _drive(args: argparse.Namespace) -> int:
 
     from rob1a_bringup.runner import pick_domain_id
     from rob1a_bringup.square_driver_node import SquareDriver
+    from rob1a_interfaces.errors import Rob1aError
     from rob1a_interfaces.ros.entry import events_executor
     from rob1a_sim.node import SimNode
 
@@ -52,7 +58,7 @@ def _drive(args: argparse.Namespace) -> int:
                 Parameter("scene", value=args.scene), Parameter("robot", value="rob1a"),
                 Parameter("seed", value=args.seed), Parameter("mode", value="fast"),
                 Parameter("lockstep", value=True)])
-        except ValueError as exc:
+        except (ValueError, Rob1aError) as exc:
             print(f"rob1a drive: error: {exc}", file=sys.stderr)
             return 2
         driver = SquareDriver(context=context, side=args.side, robot=sim.sim.robot)
@@ -88,6 +94,9 @@ def _track(args: argparse.Namespace) -> int:
 
     from rob1a_sim import TrackError, generate_track
 
+    if not 0 <= args.seed <= MAX_SEED:
+        print(f"rob1a track: error: --seed must be an integer in [0, {MAX_SEED}], got {args.seed}", file=sys.stderr)
+        return 2
     try:
         data = generate_track(args.challenge, args.seed, name=args.name)
     except TrackError as exc:
@@ -109,11 +118,12 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from rob1a_bringup.lab_run import LabRunError, run_lab
+    from rob1a_bringup.lab_run import run_lab
+    from rob1a_interfaces.errors import Rob1aError
 
     try:
         return run_lab(args)
-    except LabRunError as exc:
+    except Rob1aError as exc:
         print(f"rob1a run: error: {exc}", file=sys.stderr)
         return 2
 
@@ -122,19 +132,33 @@ _RECORDING_COMMANDS = {"record": "main_record", "bag": "main_bag", "plot": "main
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from rob1a_bringup.grader import GradeError, main_grade
+    from rob1a_bringup.grader import main_grade
+    from rob1a_interfaces.errors import Rob1aError
 
     if args.jobs is not None and args.jobs < 1:
         print(f"rob1a grade: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2
     try:
         return main_grade(args)
-    except GradeError as exc:
+    except Rob1aError as exc:
         print(f"rob1a grade: error: {exc}", file=sys.stderr)
         return 2
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``rob1a`` command; returns the exit code. A Ctrl-C before a run has taken over
+    the signals (e.g. during imports) ends it quietly with exit code 130."""
+    from rob1a_interfaces.children import watch_parent
+
+    watch_parent()  # started by a grader: end with it
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("rob1a: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in _RECORDING_COMMANDS:
         # The recording commands parse their own arguments (and --ros-args for record).
@@ -152,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
 
     run = sub.add_parser("run", help="a whole lab run: sim + filters + control, recorded and summarised")
     run.add_argument("--scene", default="basic", help="scene name or file (default basic)")
-    run.add_argument("--robot", default="rob1a", help="rob1a, p3dx or a robot file")
+    run.add_argument("--robot", help="rob1a, p3dx or a robot file (default: the scene's robot, else rob1a)")
     run.add_argument("--scenario", default="square", help="scenario name or file (default square)")
     run.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     run.add_argument("--mode", choices=("fast", "realtime"), default="fast")
@@ -191,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     grade.add_argument("--jobs", type=int, help="runs at a time (default: one per core)")
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
+    grade.add_argument("--resume", action="store_true", help="the -o folder holds an earlier batch: keep its "
+                       "finished runs, run the others (without it such a folder is refused)")
 
     # rob1a view: the live web view of a running stack, or the replay of a bag (docs/view.md).
     from rob1a_bringup.view.view_cli import add_view_arguments, main_view

@@ -1,7 +1,7 @@
 """``rob1a grade``: the lab's automatic marking, in batch.
 
 Runs a scenario over a set of tracks x seeds, each run a ``rob1a run`` in its own
-process (fast lockstep, headless, its own ROS domain), several at once to use every core.
+process (fast lockstep, headless, its own claimed ROS domain), several at once to use every core.
 A run that hangs past its wall-clock budget or crashes is marked 0 with its reason and
 the batch goes on. Writes ``marks.csv`` and ``marks.md`` (one row per run: track, seed,
 marks per waypoint, score, time, result) and keeps each run's folder (bag, log, plot).
@@ -12,9 +12,9 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -22,9 +22,17 @@ from pathlib import Path
 from typing import Sequence
 
 import yaml
+
+from rob1a_bringup.output_folder import make_output_folder
+from rob1a_interfaces.children import ParentPipe, start_child
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_interfaces.ros.domain import claim_domain
 
 __all__ = ["GradeError", "GradeRow", "TrackJob", "grade", "main_grade"]
+
+
+MAX_SEED = 2**31 - 1
+"""The largest sim seed (an int32 parameter)."""
 
 
 class GradeError(Rob1aError):
@@ -60,38 +68,50 @@ class GradeRow:
         return self.points > 0 and abs(self.score - self.points) < 1e-6
 
 
-def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, slot: int, timeout: float,
-             extra: Sequence[str]) -> GradeRow:
+def _run_one(job: TrackJob, *, scenario: str, run: str, out: Path, timeout: float,
+             extra: Sequence[str], resume: bool = False) -> GradeRow:
     folder = out / "runs" / f"{job.label}-seed{job.seed}"
+    if resume and (folder / "summary.json").is_file():
+        return _row_from_summary(job, folder, wall=0.0)
+    if folder.exists():
+        shutil.rmtree(folder)  # an unfinished run of an earlier batch (--resume): run it again
     cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(job.scene), "--scenario", scenario,
            "--run", run, "--seed", str(job.seed), "--quiet", "-o", str(folder), *extra]
-    # Each worker slot has its own ROS domain: parallel runs never hear each other.
-    env = dict(os.environ, ROS_DOMAIN_ID=str(slot_domain(slot)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # Each run claims its own ROS domain, held here for the run's life and handed to it:
+    # runs and batches side by side never share one. The run dies with the grader.
+    claim = claim_domain(use_exported=False)
+    env = claim.pass_to(dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
     started = time.monotonic()
+    pipe = ParentPipe()
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
-                              stdin=subprocess.DEVNULL)
-    except subprocess.TimeoutExpired:
-        return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall", wall_time=timeout,
-                        run_folder=str(folder), points=_points(job.scene))
+        proc = start_child(cmd, pipe=pipe, pass_fds=() if claim.fd is None else (claim.fd,), env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall",
+                            wall_time=timeout, run_folder=str(folder), points=_points(job.scene))
+    finally:
+        pipe.close()
+        claim.release()
     wall = time.monotonic() - started
     summary_file = folder / "summary.json"
     if not summary_file.exists():
-        lines = [line for line in (proc.stderr or proc.stdout).splitlines() if line.strip()]
+        lines = [line for line in (stderr or stdout).splitlines() if line.strip()]
         return GradeRow(job.label, job.seed, "crashed", f"exit code {proc.returncode}: "
                         f"{lines[-1] if lines else 'no output'}", wall_time=wall, run_folder=str(folder),
                         points=_points(job.scene))
-    s = json.loads(summary_file.read_text())
+    return _row_from_summary(job, folder, wall=wall)
+
+
+def _row_from_summary(job: TrackJob, folder: Path, *, wall: float) -> GradeRow:
+    s = json.loads((folder / "summary.json").read_text())
     return GradeRow(track=job.label, seed=job.seed, result=s["result"], reason=s.get("reason", ""),
                     marks=s.get("marks", {}), score=float(s.get("score") or 0.0),
                     points=float(s.get("points") or _points(job.scene)), sim_time=s.get("sim_time_s"),
                     wall_time=wall, run_folder=str(folder))
-
-
-def slot_domain(slot: int) -> int:
-    """ROS domain id of a worker slot: distinct per slot, away from the default 0."""
-    base = int(os.environ.get("ROB1A_GRADE_DOMAIN_BASE", "150"))
-    return base + slot
 
 
 def _points(scene: Path) -> float:
@@ -102,24 +122,18 @@ def _points(scene: Path) -> float:
 
 
 def grade(jobs: Sequence[TrackJob], *, scenario: str, run: str, out: Path, workers: int = 2,
-          timeout: float = 300.0, extra: Sequence[str] = (), progress=None) -> list[GradeRow]:
-    """Run every job, ``workers`` at a time; rows in job order."""
+          timeout: float = 300.0, extra: Sequence[str] = (), progress=None, resume: bool = False) -> list[GradeRow]:
+    """Run every job, ``workers`` at a time; rows in job order. With ``resume``, a run whose
+    folder already holds a summary keeps it; any other is run (again)."""
     out.mkdir(parents=True, exist_ok=True)
-    free_slots = list(range(workers))
-    lock = threading.Lock()
     rows: dict[int, GradeRow] = {}
 
     def work(index: int, job: TrackJob) -> tuple[int, GradeRow]:
-        with lock:
-            slot = free_slots.pop()
         try:
-            return index, _run_one(job, scenario=scenario, run=run, out=out, slot=slot, timeout=timeout,
-                                   extra=extra)
+            return index, _run_one(job, scenario=scenario, run=run, out=out, timeout=timeout,
+                                   extra=extra, resume=resume)
         except Exception as exc:  # the batch goes on whatever happens to one run
             return index, GradeRow(job.label, job.seed, "crashed", f"grader error: {exc}", points=_points(job.scene))
-        finally:
-            with lock:
-                free_slots.append(slot)
 
     with ThreadPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(work, i, job) for i, job in enumerate(jobs)]
@@ -199,8 +213,8 @@ def _parse_seeds(text: str) -> list[int]:
                 seeds.append(int(part))
         except ValueError:
             raise GradeError(f"seeds must look like 1,2,5-9, got {text!r}") from None
-    if any(s < 0 for s in seeds) or not seeds:
-        raise GradeError(f"seeds must be whole numbers >= 0, got {text!r}")
+    if any(s < 0 or s > MAX_SEED for s in seeds) or not seeds:
+        raise GradeError(f"seeds must be whole numbers in [0, {MAX_SEED}], got {text!r}")
     return seeds
 
 
@@ -234,26 +248,46 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
 
 def main_grade(args) -> int:
     """The ``rob1a grade`` command."""
-    from rob1a_bringup.lab_run import LabRunError, check_inputs
+    from rob1a_bringup.lab_run import LabRunError, check_inputs, run_variables
+    from rob1a_bringup.run_description import load_run_description
+    from rob1a_interfaces.config import ConfigError
 
     out = Path(args.out)
+    resume = bool(getattr(args, "resume", False))
+    check_grade_folder(out, resume=resume)
     jobs = build_jobs(args, out)
     scenario = args.scenario or args.challenge
     run = args.run or ("lab" if not _has_run(args.challenge) else args.challenge)
     try:
-        check_inputs(str(jobs[0].scene), "rob1a", scenario)
-    except LabRunError as exc:
+        inputs = check_inputs(str(jobs[0].scene), None, scenario)
+        load_run_description(run, run_variables(inputs, seed=jobs[0].seed))
+    except (LabRunError, ConfigError) as exc:
         raise GradeError(str(exc)) from None
+    make_output_folder(out, "grade folder", may_hold_files=True)
+    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
+
+    clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
     workers = args.jobs or max(1, os.cpu_count() or 1)
     print(f"grading scenario {scenario!r} (run {run!r}) on {len(jobs)} runs, {workers} at a time -> {out}",
           file=sys.stderr)
     started = time.monotonic()
     rows = grade(jobs, scenario=scenario, run=run, out=out, workers=workers, timeout=args.timeout,
-                 progress=_progress_bar(sys.stderr))
+                 progress=_progress_bar(sys.stderr), resume=resume)
     elapsed = time.monotonic() - started
     print(markdown_table(rows))
     print(f"\n{len(rows)} runs in {elapsed:.1f} s wall; tables: {out / 'marks.csv'}, {out / 'marks.md'}")
     return 0
+
+
+def check_grade_folder(out: Path, *, resume: bool) -> None:
+    """Refuse a file, and a folder holding an earlier batch's runs unless ``resume``."""
+    if out.exists() and not out.is_dir():
+        raise GradeError(f"grade folder {out} is a file, not a folder: choose another with -o/--out")
+    runs = out / "runs"
+    earlier = sorted(p.name for p in runs.iterdir()) if runs.is_dir() else []
+    if earlier and not resume:
+        raise GradeError(f"grade folder {out} already holds {len(earlier)} run folder(s) of an earlier batch: "
+                         f"choose another -o, remove it, or give --resume to keep its finished runs and run the rest")
 
 
 def _has_run(challenge: str) -> bool:

@@ -15,31 +15,49 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from rob1a_bringup.interrupts import StopRequests
+from rob1a_bringup.output_folder import make_output_folder
+from rob1a_bringup.run_checks import RunCheckError, check_overrides, check_participants
 from rob1a_bringup.run_description import load_run_description, parse_override
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
+EXIT_INTERRUPTED = 130
+"""Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)."""
+EXIT_VOID = 3
+"""Exit code of a run made void by foreign ROS traffic in its domain."""
+
+__all__ = ["EXIT_INTERRUPTED", "EXIT_VOID", "LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
 
 
 class LabRunError(Rob1aError):
     """Bad input to a run: unknown or malformed scene, robot, scenario or override."""
 
 
-def check_inputs(scene: str, robot: str, scenario: str) -> dict[str, Any]:
-    """Load scene, robot and scenario once, so a bad one is reported before anything starts."""
-    from rob1a_control import ControlError, load_scenario
+def check_inputs(scene: str, robot: str | None, scenario: str) -> dict[str, Any]:
+    """Load scene, robot and scenario once, so a bad one is reported before anything starts:
+    the robot (``robot``, else the scene's, else the scenario's, else rob1a) must start clear
+    of the scene's walls, a scenario written for another robot is refused, and the
+    scenario's tasks are built against the robot (so every sonar it names must exist)."""
+    from rob1a_control import build_tasks, load_scenario
     from rob1a_interfaces.config import resolve_config
-    from rob1a_interfaces.config import ConfigError
     from rob1a_interfaces.robot import load_robot
-    from rob1a_sim import load_scene
+    from rob1a_sim import check_start_clear, load_scene
 
     try:
         scene_obj = load_scene(scene)
-        robot_obj = load_robot(robot)
         scenario_path = resolve_config("scenarios", scenario)
         scenario_obj = load_scenario(scenario_path)
-    except (ConfigError, ControlError) as exc:
+        scenario_robot_path = scenario_obj.robot_path()
+        scenario_robot = load_robot(scenario_robot_path) if scenario_robot_path is not None else None
+        robot_obj = load_robot(robot or scene_obj.robot or (scenario_robot.file if scenario_robot else "rob1a"))
+        if scenario_robot is not None and scenario_robot.name != robot_obj.name:
+            raise LabRunError(f"scenario {scenario_obj.name!r} ({scenario_path}) is written for robot "
+                              f"{scenario_robot.name!r}, and this run's robot is {robot_obj.name!r} (from "
+                              f"{'--robot' if robot else 'the scene'}): choose a scenario for {robot_obj.name!r}")
+        check_start_clear(scene_obj, robot_obj)
+        build_tasks(scenario_obj, robot_obj)
+    except Rob1aError as exc:
         raise LabRunError(str(exc)) from None
     return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
 
@@ -79,34 +97,46 @@ def run_lab(args) -> int:
         description = load_run_description(args.run, variables, overrides)
     except ConfigError as exc:
         raise LabRunError(str(exc)) from None
+    try:
+        check_overrides(description, overrides)
+        check_participants(description)
+    except RunCheckError as exc:
+        raise LabRunError(str(exc)) from None
     out = Path(args.out) if args.out else Path("runs") / (
         f"{inputs['scene'].name}-{inputs['scenario'].name}-seed{args.seed}-{datetime.now():%Y%m%d-%H%M%S}")
-    if out.exists() and any(out.iterdir()):
-        raise LabRunError(f"run folder {out} exists and is not empty: choose another with --out")
+    make_output_folder(out, "run folder")
     status = None if args.quiet or not sys.stderr.isatty() else _status_printer()
     metadata = {"scene": str(inputs["scene"].file), "robot": inputs["robot"].name,
                 "scenario": str(inputs["scenario_path"]), "seed": str(args.seed),
                 "layout": "processes" if args.processes else "one process", "mode": args.mode}
-    settings = RunSettings(description=description, out_dir=out, processes=args.processes, run_metadata=metadata,
-                           max_wall=max(60.0, args.max_time / (args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                           status=status, verbose=args.verbose, realtime=args.mode == "realtime",
-                           attach=_live_view(args) if getattr(args, "view", False) else None)
-    from rob1a_bringup.view import ViewError
+    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
 
-    try:
+    clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
+    with StopRequests() as stop:
+        # From here on Ctrl-C and SIGTERM only ask the run to stop: the run folder is
+        # written in full whatever comes, and a second signal changes nothing.
+        settings = RunSettings(description=description, out_dir=out, processes=args.processes,
+                               run_metadata=metadata, max_wall=max(60.0, args.max_time / (
+                                   args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
+                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop)
         outcome = execute_run(settings)
-    except ViewError as exc:  # the live view could not start (port in use)
-        raise LabRunError(str(exc)) from None
-    if status:
-        sys.stderr.write("\r" + " " * 100 + "\r")
-    if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
-        # A node refused its parameters: that is bad input too.
-        raise LabRunError(outcome.reason)
-    summary = summarize_run(outcome, inputs, args)
-    write_run_folder(out, outcome, summary)
-    print(format_summary(summary))
-    print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
-    return 0 if summary["result"] == "succeeded" else 1
+        if status:
+            sys.stderr.write("\r" + " " * 100 + "\r")
+        if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
+            # A node refused its parameters: that is bad input too.
+            raise LabRunError(outcome.reason)
+        summary = summarize_run(outcome, inputs, args)
+        written = write_run_folder(out, outcome, summary)
+        if outcome.result == "interrupted":
+            print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
+        print(format_summary(summary))
+        print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
+        if outcome.result == "void":
+            print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
+            return EXIT_VOID
+        return 0 if summary["result"] == "succeeded" else 1
 
 
 def _live_view(args):
@@ -129,6 +159,7 @@ def _status_printer():
 
 def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str, Any]:
     """Everything the summary table and summary.json show."""
+    from rob1a_control import TaskResult, judge_collisions
     from rob1a_recording import summarize_bag
 
     bag: dict[str, Any] = {}
@@ -156,12 +187,19 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
             nav_error_kind = "mean |set point - wall distance| while wall following"
     loop = control.get("loop", {})
     marks = outcome.marks
-    result = outcome.result
+    result, reason = outcome.result, outcome.reason
     if result == "succeeded" and not control:
         result = "failed"
+    if result == "void":
+        marks = {}  # what it saw may be another run's: no marks at all
+    collisions = int(outcome.status.get("collisions", bag.get("collisions", 0)) or 0)
+    if result in ("succeeded", "failed"):
+        # Collisions are part of the result: over the scenario's limit a run fails.
+        judged = judge_collisions(TaskResult(result), reason, collisions, inputs["scenario"].max_collisions)
+        result, reason = judged.result.value, judged.reason
     summary = {
         "result": result,
-        "reason": outcome.reason,
+        "reason": reason,
         "scene": scene.name,
         "robot": inputs["robot"].name,
         "scenario": inputs["scenario"].name,
@@ -179,7 +217,7 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
         "average_speed_m_s": (round(distance / sim_time, 4) if distance is not None and sim_time > 0 else None),
         "navigation_error_m": None if nav_error is None else round(nav_error, 4),
         "navigation_error_is": nav_error_kind,
-        "collisions": int(outcome.status.get("collisions", bag.get("collisions", 0)) or 0),
+        "collisions": collisions,
         "control_overruns": loop.get("overruns"),
         "control_loop": loop,
         "battery": _float(outcome.status.get("battery")),
@@ -246,9 +284,10 @@ def format_summary(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> None:
-    """run.log, summary.json, trajectory.csv and plot.png next to the bag."""
-    from rob1a_recording import plot_bag, write_trajectory_csv
+def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> list[str]:
+    """run.log, summary.json, and from the bag trajectory.csv and plot.png, when it holds a
+    trajectory (a run stopped at once may not); returns the names of the files written."""
+    from rob1a_recording import BagError, load_run, plot_bag, write_trajectory_csv
 
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# rob1a run log, written {datetime.now().isoformat(timespec='seconds')}",
@@ -260,9 +299,21 @@ def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) ->
                  + (f" ({summary['reason']})" if summary["reason"] else ""))
     if summary["marks"]:
         lines.append(f"{outcome.sim_time:9.2f} s  marks: {summary['score']:.2f} / {summary['points']:g}")
+    written = ["run.log", "summary.json"]
+    run = None
+    if outcome.bag is not None and outcome.bag.exists():
+        try:
+            run = load_run(outcome.bag)
+        except BagError as exc:
+            lines.append(f"{outcome.sim_time:9.2f} s  bag unreadable: {exc}")
+        if run is not None and not run.truth:
+            lines.append(f"{outcome.sim_time:9.2f} s  no trajectory recorded: no trajectory.csv, no plot.png")
+            run = None
     (out / "run.log").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if outcome.bag is not None and outcome.bag.exists():
-        write_trajectory_csv(outcome.bag, out / "trajectory.csv")
+    if run is not None and outcome.bag is not None:
+        write_trajectory_csv(run, out / "trajectory.csv")
         plot_bag(outcome.bag, out / "plot.png", title=f"{summary['scenario']} on {summary['scene']}, "
                  f"seed {summary['seed']}: {summary['result']}")
+        written += ["trajectory.csv", "plot.png"]
+    return written

@@ -17,21 +17,20 @@ does not reach the loop's period. Without lockstep a timer runs the loop at the 
 from __future__ import annotations
 
 import functools
-import math
 import time
 from typing import Any
 
-from geometry_msgs.msg import Twist
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, Twist
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import String
 
-from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import Observation
 from rob1a_control.realtime_pacing import RealtimeSchedule
-from rob1a_control.ros_inputs import InputDecoders, typed_wheel_positions
+from rob1a_control.ros_inputs import ControlInputs
 from rob1a_control.parameters import PARAMETERS
 from rob1a_control.runner import ProgressLog, RunnerStep, ScenarioRunner, result_document
 from rob1a_control.scenario import load_scenario
@@ -43,7 +42,7 @@ from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.params import ParameterError, declare_parameters
-from rob1a_interfaces.ros.serialized import MessageTemplate, header_stamp_ns
+from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_interfaces.ros.sim_clock import take_clock_raw
 from rob1a_interfaces.speed_layers import enabled
 
@@ -92,21 +91,21 @@ class ControlNode(Node):
             self, participant=p["participant"], on_complete=self._on_complete, run_id=p["run_id"],
             sources=[topics.LOCKSTEP_TICK] + ([topics.FILTERS_TICK] if self.use_filtered else []),
             period_ns=round(self.period * NS_PER_S), command_publisher=self._cmd_pub)
-        self._decode = InputDecoders()
-        self._sonars: dict[str, float] = {}
-        self._stamps: dict[str, int] = {}
-        self._heading: float | None = None
-        self._ticks: tuple[int, int] | None = None
+        self.inputs = inputs = ControlInputs(self.get_logger())
         source = topics.filtered if self.use_filtered else (lambda raw: raw)
         subscribe = self.participant.subscribe if self.lockstep else functools.partial(self._plain_subscription)
         self._sonar_topic = {m.name: subscribe(Range, source(topics.sonar(m.name)),
-                                               functools.partial(self._on_sonar, m.name), raw=True).topic_name
+                                               functools.partial(inputs.on_sonar, m.name), raw=True).topic_name
                              for m in robot.sonars}
-        self._heading_topic = (subscribe(Imu, source(topics.HEADING), self._on_heading, raw=True).topic_name
+        self._heading_topic = (subscribe(Imu, source(topics.HEADING), inputs.on_heading, raw=True).topic_name
                                if robot.has_compass else "")
         raw_ticks = enabled("learned_ticks")  # speed layer: wheel_ticks read from the bytes
-        self._ticks_topic = subscribe(JointState, topics.WHEEL_TICKS, self._on_ticks if raw_ticks
-                                      else self._on_typed_ticks, raw=raw_ticks).topic_name
+        self._ticks_topic = subscribe(JointState, topics.WHEEL_TICKS, inputs.on_ticks if raw_ticks
+                                      else inputs.on_typed_ticks, raw=raw_ticks).topic_name
+        # Tasks that read the ground truth (report 003's loop closes on the true position).
+        if self.runner.needs_ground_truth:
+            subscribe(PoseStamped, topics.GROUND_TRUTH, inputs.on_pose, raw=True)
+            self.create_subscription(DiagnosticStatus, topics.SIM_STATUS, inputs.on_status, qos.STATUS)
         self.result_json: str | None = None
         self.last_step: RunnerStep | None = None
         self.iterations = 0
@@ -139,36 +138,6 @@ class ControlNode(Node):
         return self.create_subscription(msg_type, topic, callback, qos.SENSOR, raw=raw)
 
     # --- inputs (bytes; only the newest stamp counts) -----------------------------------
-    def _newest(self, key: str, stamp: int) -> bool:
-        if stamp < self._stamps.get(key, -1):
-            return False
-        self._stamps[key] = stamp
-        return True
-
-    def _on_sonar(self, name: str, data: bytes) -> None:
-        if self._newest(name, header_stamp_ns(data)):
-            self._sonars[name] = self._decode.range.decode(data)[0]
-
-    def _on_heading(self, data: bytes) -> None:
-        if self._newest("/heading", header_stamp_ns(data)):
-            self._heading = compass_from_quaternion(*self._decode.orientation.decode(data))
-
-    def _on_typed_ticks(self, msg: JointState) -> bool:
-        stamp = msg.header.stamp
-        return self._take_ticks(typed_wheel_positions(msg), stamp.sec * NS_PER_S + stamp.nanosec)
-
-    def _on_ticks(self, data: bytes) -> bool:
-        return self._take_ticks(self._decode.wheels.decode(data), header_stamp_ns(data))
-
-    def _take_ticks(self, positions: tuple[float, ...] | str, stamp: int) -> bool:
-        if isinstance(positions, str):
-            self.get_logger().warning(f"ignored wheel_ticks: {positions}", throttle_duration_sec=5.0)
-            return False
-        left, right = positions
-        if math.isfinite(left) and math.isfinite(right) and self._newest("/wheel_ticks", stamp):
-            self._ticks = (round(left), round(right))
-        return True
-
     # --- the loop ----------------------------------------------------------------------
     def _on_complete(self, stamp: int) -> bool:
         """A tick is complete: iterate if it is due (now, or at its moment in realtime), ack."""
@@ -203,10 +172,7 @@ class ControlNode(Node):
 
     def observation(self, time_s: float) -> Observation | None:
         """The latest data as an Observation, or None before the first wheel ticks."""
-        if self._ticks is None:
-            return None
-        return Observation(time=time_s, sonars=dict(self._sonars), heading=self._heading,
-                           ticks_left=self._ticks[0], ticks_right=self._ticks[1])
+        return self.inputs.observation(time_s)
 
     def _iterate(self, time_s: float) -> None:
         obs = self.observation(time_s)
@@ -226,9 +192,10 @@ class ControlNode(Node):
 
     def _warn_missing_inputs(self) -> None:
         """Two seconds in, say which inputs never delivered (e.g. a sonar the filter node skips)."""
-        missing = [self._sonar_topic[m.name] for m in self.robot.sonars if m.name not in self._sonars]
-        missing += [self._heading_topic] if self.robot.has_compass and self._heading is None else []
-        missing += [self._ticks_topic] if self._ticks is None else []
+        inputs = self.inputs
+        missing = [self._sonar_topic[m.name] for m in self.robot.sonars if m.name not in inputs.sonars]
+        missing += [self._heading_topic] if self.robot.has_compass and inputs.heading is None else []
+        missing += [self._ticks_topic] if inputs.ticks is None else []
         if missing:
             hint = " (is the filter node filtering them? see its 'sonars' parameter)" if self.use_filtered else ""
             self.get_logger().warning(f"no message yet on {', '.join(missing)}{hint}")

@@ -9,11 +9,21 @@ later one is checked against it.
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Imu, JointState, Range
 
-from rob1a_interfaces.ros.serialized import LearnedLayout, MessageLayout
+from rob1a_control.angles import compass_from_quaternion
+from rob1a_control.observation import Observation
+from rob1a_interfaces.heading import quaternion_to_yaw
+from rob1a_interfaces.ros.serialized import LearnedLayout, MessageLayout, header_stamp_ns
 
-__all__ = ["InputDecoders", "joint_state_numbers", "typed_wheel_positions", "wheel_position_fields"]
+NS_PER_S = 1_000_000_000
+
+__all__ = ["ControlInputs", "InputDecoders", "joint_state_numbers", "typed_wheel_positions", "wheel_position_fields"]
 
 
 def wheel_position_fields(msg: JointState) -> list[str] | str:
@@ -45,6 +55,8 @@ class InputDecoders:
         self.range = MessageLayout(Range, ["range"])
         self.orientation = MessageLayout(Imu, ["orientation.x", "orientation.y", "orientation.z", "orientation.w"])
         self.wheels = LearnedLayout(JointState, wheel_position_fields, varying=joint_state_numbers)
+        self.pose = MessageLayout(PoseStamped, ["pose.position.x", "pose.position.y", "pose.orientation.x",
+                                                "pose.orientation.y", "pose.orientation.z", "pose.orientation.w"])
 
 
 def typed_wheel_positions(msg: JointState) -> tuple[float, float] | str:
@@ -55,3 +67,63 @@ def typed_wheel_positions(msg: JointState) -> tuple[float, float] | str:
         return fields
     left, right = (int(f[len("position["):-1]) for f in fields)
     return float(msg.position[left]), float(msg.position[right])
+
+
+class ControlInputs:
+    """The latest of each control input, read from the bytes (or the typed message) as they
+    come; only a newer stamp replaces a value. :meth:`observation` is what a task sees."""
+
+    def __init__(self, logger: Any) -> None:
+        self._logger = logger
+        self._decode = InputDecoders()
+        self._stamps: dict[str, int] = {}
+        self.sonars: dict[str, float] = {}
+        self.heading: float | None = None
+        self.ticks: tuple[int, int] | None = None
+        self.pose: tuple[float, float, float] | None = None
+        self.collisions: int | None = None
+
+    def observation(self, time_s: float) -> Observation | None:
+        """The latest data as an Observation, or None before the first wheel ticks."""
+        if self.ticks is None:
+            return None
+        return Observation(time_s, dict(self.sonars), self.heading, self.ticks[0], self.ticks[1], self.pose,
+                           self.collisions)
+
+    def _newest(self, key: str, stamp: int) -> bool:
+        if stamp < self._stamps.get(key, -1):
+            return False
+        self._stamps[key] = stamp
+        return True
+
+    def on_sonar(self, name: str, data: bytes) -> None:
+        if self._newest(name, header_stamp_ns(data)):
+            self.sonars[name] = self._decode.range.decode(data)[0]
+
+    def on_heading(self, data: bytes) -> None:
+        if self._newest("/heading", header_stamp_ns(data)):
+            self.heading = compass_from_quaternion(*self._decode.orientation.decode(data))
+
+    def on_pose(self, data: bytes) -> None:
+        x, y, qx, qy, qz, qw = self._decode.pose.decode(data)
+        self.pose = (x, y, quaternion_to_yaw(qx, qy, qz, qw))
+
+    def on_status(self, msg: DiagnosticStatus) -> None:
+        counts = [kv.value for kv in msg.values if kv.key == "collisions"]
+        self.collisions = int(counts[0]) if counts and counts[0].isdigit() else self.collisions
+
+    def on_typed_ticks(self, msg: JointState) -> bool:
+        stamp = msg.header.stamp
+        return self._take_ticks(typed_wheel_positions(msg), stamp.sec * NS_PER_S + stamp.nanosec)
+
+    def on_ticks(self, data: bytes) -> bool:
+        return self._take_ticks(self._decode.wheels.decode(data), header_stamp_ns(data))
+
+    def _take_ticks(self, positions: tuple[float, ...] | str, stamp: int) -> bool:
+        if isinstance(positions, str):
+            self._logger.warning(f"ignored wheel_ticks: {positions}", throttle_duration_sec=5.0)
+            return False
+        left, right = positions
+        if math.isfinite(left) and math.isfinite(right) and self._newest("/wheel_ticks", stamp):
+            self.ticks = (round(left), round(right))
+        return True

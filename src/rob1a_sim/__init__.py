@@ -11,9 +11,11 @@ from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
 from rob1a_sim.session import Note, SimSession
 from rob1a_sim.tracks import CHALLENGES, TrackError, check_track, generate_track
 from rob1a_sim.scene_description import describe_scene
+from rob1a_sim.start_check import check_start_clear
 
 __all__ = [
     "CHALLENGES",
+    "check_start_clear",
     "Note",
     "SimSession",
     "TrackError",
