@@ -11,7 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import LockstepDriver, spin_until
+from ros_helpers import LockstepDriver, spin_for, spin_until
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError
 from rob1a_sim.node import SimNode
@@ -182,3 +182,32 @@ def test_bad_parameter_on_the_command_line_exits_2_without_traceback(ros_args, m
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_acks_of_another_run_never_step_the_sim(ros_context):
+    """Two runs on one ROS domain: the sim steps only on acks that carry its own run id."""
+    from std_msgs.msg import Header
+
+    from rob1a_interfaces import topics as names
+    from rob1a_interfaces.lockstep import format_ack, parse_manifest
+
+    sim = make_sim(ros_context, mode="fast", lockstep=True, run_id="runa", lockstep_resend=0.05)
+    probe = Node("stranger", context=ros_context)
+    ack_pub = probe.create_publisher(Header, names.LOCKSTEP_ACK, qos.LOCKSTEP)
+    seen: list[str] = []
+    probe.create_subscription(Header, names.LOCKSTEP_TICK, lambda m: seen.append(m.frame_id), qos.LOCKSTEP)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(probe)
+    try:
+        assert spin_until(executor, lambda: bool(seen), timeout=10.0)
+        assert parse_manifest(seen[-1]).run == "runa"
+        ack_pub.publish(Header(frame_id=format_ack("runb", "control", 0)))   # stamp 0, another run
+        spin_for(executor, 0.5)
+        assert sim.sim.readings.tick == 0                                   # not stepped
+        ack_pub.publish(Header(frame_id=format_ack("runa", "control", 0)))
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= 1, timeout=5.0)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        sim.destroy_node()

@@ -148,10 +148,10 @@ def _grade(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     """The ``rob1a`` command; returns the exit code. A Ctrl-C before a run has taken over
     the signals (e.g. during imports) ends it quietly with exit code 130."""
-    from rob1a_interfaces.children import watch_parent
-
-    watch_parent()  # started by a grader: end with it
     try:
+        from rob1a_interfaces.children import watch_parent
+
+        watch_parent()  # started by a grader: end with it
         return _main(argv)
     except KeyboardInterrupt:
         print("rob1a: interrupted", file=sys.stderr)

@@ -118,8 +118,14 @@ def run_lab(args) -> int:
         settings = RunSettings(description=description, out_dir=out, processes=args.processes,
                                run_metadata=metadata, max_wall=max(60.0, args.max_time / (
                                    args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop)
-        outcome = execute_run(settings)
+                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop,
+                               attach=_live_view(args) if getattr(args, "view", False) else None)
+        from rob1a_bringup.view import ViewError
+
+        try:
+            outcome = execute_run(settings)
+        except ViewError as exc:  # the live view could not start (port in use)
+            raise LabRunError(str(exc)) from None
         if status:
             sys.stderr.write("\r" + " " * 100 + "\r")
         if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):

@@ -1,1 +1,9 @@
-"""rclpy-side helpers shared by the thin node wrappers: QoS, parameters and main()."""
+"""The rclpy side shared by the thin node wrappers: QoS (:mod:`.qos`), described and
+validated parameters (:mod:`.params`), the Jazzy ``main()`` (:mod:`.entry`), per-tick
+messages as bytes (:mod:`.serialized`), the lockstep adapters (:mod:`.lockstep`), the
+helper that makes your own node a lockstep participant (:mod:`.controller`), claimed ROS
+domains (:mod:`.domain`) and stale shared-memory clean-up (:mod:`.shm_cleanup`).
+
+Import the submodules you need; nothing is imported here, so that importing one does not
+pull in the others.
+"""
