@@ -230,3 +230,17 @@ def test_record_bad_input_in_a_process(tmp_path, run_bag, args, message):
     assert proc.returncode == 2, proc.stderr
     assert message.format(**fill) in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+def test_the_plot_title_says_when_a_bag_started_after_the_run():
+    from pathlib import Path as _Path
+
+    from rob1a_recording.plot import plot_title
+    from rob1a_recording.run_summary import Pose, RunData
+
+    summary = {"scene": "basic", "sim_duration_s": 9.0, "distance_m": 1.0, "average_speed_m_s": 0.1,
+               "collisions": 0, "control_result": None, "marks": {}}
+    late = RunData(bag=_Path("bag"), complete=True, run_metadata={}, counts={}, truth=[Pose(1.0, 0.186, 0.0, 0.0)])
+    assert "recording started late: the first true pose is at t = 1.00 s" in plot_title(late, summary)
+    on_time = RunData(bag=_Path("bag"), complete=True, run_metadata={}, counts={}, truth=[Pose(0.0, 0.0, 0.0, 0.0)])
+    assert "late" not in plot_title(on_time, summary)

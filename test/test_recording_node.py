@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import LockstepDriver, spin_until
+from ros_helpers import LockstepDriver, spin_for, spin_until
 from rob1a_recording.bag_reader import locate_bag
 from rob1a_recording.recorder_node import RecorderNode, subscription_qos
 from rob1a_recording.run_summary import load_run, summarize_run, write_trajectory_csv
@@ -214,3 +214,32 @@ def test_bad_parameters_are_one_clear_error(ros_context, tmp_path, values, messa
     with pytest.raises(ParameterError) as err:
         RecorderNode(context=ros_context, parameter_overrides=params(output=str(tmp_path / "x"), **values))
     assert message in str(err.value)
+
+
+def test_a_sim_started_by_hand_waits_for_its_recorder_so_the_bag_starts_at_tick_0(ros_context, tmp_path):
+    """A realtime sim without lockstep, told to wait for a recorder (lockstep_start_participants),
+    holds tick 0 until ``rob1a record``'s recorder listens: the bag's first true pose is t = 0."""
+    from rob1a_recording import load_run
+    from rob1a_recording.recorder_node import RecorderNode
+    from rob1a_sim.node import SimNode
+    from rclpy.parameter import Parameter
+    from rob1a_interfaces.ros.entry import events_executor
+
+    sim = SimNode(context=ros_context, parameter_overrides=[
+        Parameter("mode", value="realtime"), Parameter("real_time_factor", value=4.0),
+        Parameter("lockstep_start_participants", value=["recorder"]), Parameter("lockstep_resend", value=0.05)])
+    executor = events_executor(context=ros_context)
+    executor.add_node(sim)
+    spin_for(executor, 1.0)
+    assert sim.sim.time == 0.0 and sim.stalls > 0            # held at tick 0: nobody records yet
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "bag", lockstep_participant="recorder")
+    executor.add_node(recorder)
+    try:
+        assert spin_until(executor, lambda: sim.sim.time >= 1.0, timeout=20.0)
+    finally:
+        recorder.close()
+        executor.shutdown()
+        recorder.destroy_node()
+        sim.destroy_node()
+    run = load_run(tmp_path / "bag")
+    assert run.truth and run.truth[0].t == 0.0 and run.truth[0].x == 0.0

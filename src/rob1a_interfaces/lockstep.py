@@ -318,6 +318,11 @@ class LockstepServer:
             expected += ack[1]
         return self.commands_received >= expected
 
+    def started(self) -> bool:
+        """True when every start participant acknowledged tick 0 (a sim that does not wait
+        for its participants still holds tick 0 until its recorder listens)."""
+        return all(self._acks.get(n, (None,))[0] == 0 for n in self.start_participants)
+
     def sent(self, wall_now: float) -> None:
         """The current tick (or its re-send) went out at ``wall_now``."""
         self._sent_at = wall_now

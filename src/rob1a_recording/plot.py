@@ -144,6 +144,10 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
     return out
 
 
+LATE_START = 0.2
+"""Sim seconds: a bag whose first true pose is later than this started after the run did."""
+
+
 def plot_title(run: RunData, s: dict[str, Any], note: str = "") -> str:
     """The title :func:`plot_run` draws: the run in numbers, its result and marks (the sim's own
     figures, two decimals), what is missing. ``s`` is :func:`summarize_run` of ``run``."""
@@ -159,6 +163,9 @@ def plot_title(run: RunData, s: dict[str, Any], note: str = "") -> str:
         lines.append(f"marks: {marks}")
     if not run.complete:
         lines.append("bag incomplete (recorder killed): plotted up to its last chunk")
+    if run.truth and run.truth[0].t > LATE_START:
+        lines.append(f"recording started late: the first true pose is at t = {run.truth[0].t:.2f} s (start, "
+                     "distance and odometry are counted from there)")
     if note:
         lines.append(note)
     return "\n".join(lines)

@@ -55,8 +55,8 @@ PARAMETERS = (
               read_only=True),
     ParamSpec("lockstep_participants", ["control"], "Participant names whose ack each tick waits for",
               read_only=True),
-    ParamSpec("lockstep_start_participants", [""], "Names whose ack only the first tick waits for (a "
-              "recorder: the run starts once it listens, then it never slows the run)", read_only=True),
+    ParamSpec("lockstep_start_participants", [""], "Names whose ack only the first tick waits for, with or "
+              "without lockstep (a recorder: the run starts once it listens, then it never slows it)", read_only=True),
     ParamSpec("lockstep_resend", 0.25, "Wall seconds after which an unacknowledged tick is published again",
               minimum=0.01, maximum=60.0),
     ParamSpec("run_id", "", "This run's identity in every tick (one word); empty: a fresh random one. "
@@ -101,7 +101,7 @@ class SimNode(Node):
             run_id=p["run_id"] or new_run_id(), participants=p["lockstep_participants"],
             start_participants=[n for n in p["lockstep_start_participants"] if n], resend_after=p["lockstep_resend"])
         self._endpoint = ServerEndpoint(self, self.lockstep,
-                                        on_ack=self._advance_if_acked if self._fast and self.waits else None)
+                                        on_ack=self._advance_if_acked if self._fast else None)
         self._messages = SimTemplates(self, self.sim, ground_truth=p["publish_ground_truth"])
         self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATUS)
         self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATUS)
@@ -112,8 +112,7 @@ class SimNode(Node):
         # The end of a run (the controller's result) freezes the marks.
         self.create_subscription(String, topics.CONTROL_RESULT, self._on_control_result, qos.STATUS)
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)
-        self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
-        self._odometry = TickOdometry(robot.wheels)
+        self._twist, self._odometry = MessageTemplate(Twist(), ["linear.x", "angular.z"]), TickOdometry(robot.wheels)
         self._last_messages: list[tuple[Any, bytes]] = []
         self._marks_published = False
         self.stalls = 0
@@ -122,8 +121,8 @@ class SimNode(Node):
         if not self._fast:
             self.create_timer(self.sim.tick_period / p["real_time_factor"], self._on_realtime_timer)
         elif not self.waits:
-            self.create_timer(0.0, self._advance)
-        if self.waits:
+            self.create_timer(0.0, self._advance_if_acked)
+        if self.waits or self.lockstep.start_participants:
             self.create_timer(min(p["lockstep_resend"], 0.05), self._maybe_resend)
         self.get_logger().info(
             f"{robot.name} in scene {scene.name!r}, seed {self.sim.seed}: battery {self.sim.battery:.3f}, "
@@ -165,10 +164,12 @@ class SimNode(Node):
 
     def acked(self) -> bool:
         """True when every participant acknowledged the current tick and its commands arrived."""
-        return not self.waits or self.lockstep.acked(self.sim.time_ns)
+        if not self.waits:  # only the start participants hold tick 0 (a recorder started by hand)
+            return self.sim.time_ns > 0 or self.lockstep.started()
+        return self.lockstep.acked(self.sim.time_ns)
 
     def _advance_if_acked(self) -> None:
-        if self.lockstep.acked(self.sim.time_ns):
+        if self.acked():
             self._advance()
 
     def _on_realtime_timer(self) -> None:
@@ -191,7 +192,7 @@ class SimNode(Node):
 
     def _maybe_resend(self) -> None:
         now = time.monotonic()
-        if self.session.finished or self.lockstep.acked(self.sim.time_ns) or not self.lockstep.resend_due(now):
+        if self.session.finished or self.acked() or not self.lockstep.resend_due(now):
             return
         for pub, msg in self._last_messages:
             pub.publish(msg)
