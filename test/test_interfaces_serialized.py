@@ -12,7 +12,6 @@ from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import Header
 
 from rob1a_interfaces.ros.serialized import (
-    LearnedLayout,
     MessageLayout,
     MessageTemplate,
     decode_header,
@@ -127,69 +126,3 @@ def test_a_message_of_another_layout_is_refused():
     data = serialize_message(Imu())  # a header with an empty frame_id, then something else
     with pytest.raises(ValueError, match="a Range of .* bytes does not have the layout"):
         layout.decode(data)
-
-
-def _joint_state(names, positions, velocities=(), frame_id="base_link", stamp_ns=0):
-    msg = JointState()
-    msg.header.frame_id = frame_id
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
-    msg.name = list(names)
-    msg.position = [float(p) for p in positions]
-    msg.velocity = [float(v) for v in velocities]
-    return serialize_message(msg)
-
-
-def _by_name(msg):
-    names = list(msg.name)
-    if "right" not in names:
-        return f"no right among {names}"
-    return [f"position[{names.index('right')}]"]
-
-
-def _numbers(msg):
-    return [f"{a}[{i}]" for a in ("position", "velocity", "effort") for i in range(len(getattr(msg, a)))]
-
-
-def test_learned_layout_reads_joint_positions_by_name_from_the_bytes():
-    layout = LearnedLayout(JointState, _by_name, varying=_numbers)
-    first = _joint_state(["left", "right"], [10, -20], [0.5, 0.25], stamp_ns=50_000_000)
-    assert layout.decode(first) == (-20.0,)
-    # Same names, new numbers and stamp: read from the learnt layout, no new one learnt.
-    for k in range(1, 40):
-        data = _joint_state(["left", "right"], [10 + k, -20 - 3 * k], [k / 7, -k / 3], stamp_ns=k * 50_000_000)
-        assert layout.decode(data) == (-20.0 - 3 * k,)
-    assert layout.learnt == 1
-
-
-@pytest.mark.parametrize("names, positions, expected", [
-    (["right", "left"], [7, 8], (7.0,)),          # other order: same length, other bytes
-    (["left", "middle", "right"], [1, 2, 3], (3.0,)),
-    (["lefty", "right"], [4, 5], (5.0,)),         # a longer name shifts everything after it
-])
-def test_learned_layout_tells_other_layouts_apart(names, positions, expected):
-    layout = LearnedLayout(JointState, _by_name, varying=_numbers)
-    assert layout.decode(_joint_state(["left", "right"], [1, 2])) == (2.0,)
-    assert layout.decode(_joint_state(names, positions)) == expected
-    assert layout.decode(_joint_state(["left", "right"], [1, 9])) == (9.0,)
-
-
-def test_learned_layout_gives_the_reason_for_a_message_without_the_fields():
-    layout = LearnedLayout(JointState, _by_name, varying=_numbers)
-    assert layout.decode(_joint_state(["left", "middle"], [1, 2])) == "no right among ['left', 'middle']"
-    # Remembered as that layout: the same answer without deserializing again.
-    assert layout.decode(_joint_state(["left", "middle"], [5, 6], stamp_ns=10**9)) == "no right among ['left', 'middle']"
-    assert layout.learnt == 1
-
-
-def test_learned_layout_keeps_a_bounded_number_of_layouts():
-    layout = LearnedLayout(JointState, _by_name, varying=_numbers, max_layouts=3)
-    for n in range(10):
-        names = ["x" * (n + 1), "right"]
-        assert layout.decode(_joint_state(names, [0, n])) == (float(n),)
-    assert layout.learnt == 3
-
-
-def test_learned_layout_refuses_bytes_that_are_not_the_type():
-    layout = LearnedLayout(JointState, _by_name, varying=_numbers)
-    answer = layout.decode(b"\x00\x01\x00\x00\x05")
-    assert isinstance(answer, str) and "not a JointState" in answer and layout.learnt == 0

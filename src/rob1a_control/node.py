@@ -43,8 +43,6 @@ from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.params import ParameterError, declare_parameters
 from rob1a_interfaces.ros.serialized import MessageTemplate
-from rob1a_interfaces.ros.sim_clock import take_clock_raw
-from rob1a_interfaces.speed_layers import enabled
 
 __all__ = ["ControlNode", "PARAMETERS", "main"]
 
@@ -55,8 +53,6 @@ class ControlNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(kwargs.pop("node_name", "control"), **kwargs)
-        if enabled("raw_clock"):
-            take_clock_raw(self)  # speed layer: /clock comes every tick in lockstep
         try:
             self._setup(declare_parameters(self, PARAMETERS))
         except BaseException:
@@ -99,9 +95,7 @@ class ControlNode(Node):
                              for m in robot.sonars}
         self._heading_topic = (subscribe(Imu, source(topics.HEADING), inputs.on_heading, raw=True).topic_name
                                if robot.has_compass else "")
-        raw_ticks = enabled("learned_ticks")  # speed layer: wheel_ticks read from the bytes
-        self._ticks_topic = subscribe(JointState, topics.WHEEL_TICKS, inputs.on_ticks if raw_ticks
-                                      else inputs.on_typed_ticks, raw=raw_ticks).topic_name
+        self._ticks_topic = subscribe(JointState, topics.WHEEL_TICKS, inputs.on_ticks, raw=False).topic_name
         # Tasks that read the ground truth (report 003's loop closes on the true position).
         if self.runner.needs_ground_truth:
             subscribe(PoseStamped, topics.GROUND_TRUTH, inputs.on_pose, raw=True)

@@ -1,10 +1,11 @@
-"""The control node's inputs as serialized bytes: what it reads of sonar, compass and wheel ticks.
+"""The control node's inputs: what it reads of sonar, compass, wheel ticks and ground truth.
 
 rclpy's field-by-field conversion of a received message costs more than its delivery
 (see :mod:`rob1a_interfaces.ros.serialized`), so the control node reads the few numbers
-it needs straight from the CDR bytes. ``wheel_ticks`` (``sensor_msgs/JointState``) has a
-variable layout (joint names): its layout is learnt from the first message and every
-later one is checked against it.
+it needs of the fixed-layout messages (Range, Imu, PoseStamped) straight from the CDR
+bytes. ``wheel_ticks`` (``sensor_msgs/JointState``, a variable layout: joint names) is a
+typed message: reading it from learnt byte layouts measured 2-4 % of a whole-stack tick,
+below the 10 % a speed layer must buy (issue 11).
 """
 
 from __future__ import annotations
@@ -19,11 +20,11 @@ from sensor_msgs.msg import Imu, JointState, Range
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.observation import Observation
 from rob1a_interfaces.heading import quaternion_to_yaw
-from rob1a_interfaces.ros.serialized import LearnedLayout, MessageLayout, header_stamp_ns
+from rob1a_interfaces.ros.serialized import MessageLayout, header_stamp_ns
 
 NS_PER_S = 1_000_000_000
 
-__all__ = ["ControlInputs", "InputDecoders", "joint_state_numbers", "typed_wheel_positions", "wheel_position_fields"]
+__all__ = ["ControlInputs", "InputDecoders", "typed_wheel_positions", "wheel_position_fields"]
 
 
 def wheel_position_fields(msg: JointState) -> list[str] | str:
@@ -43,25 +44,18 @@ def wheel_position_fields(msg: JointState) -> list[str] | str:
     return [f"position[{i}]" for i in indices]
 
 
-def joint_state_numbers(msg: JointState) -> list[str]:
-    """Every number of a JointState that may change from one message to the next."""
-    return [f"{array}[{i}]" for array in ("position", "velocity", "effort") for i in range(len(getattr(msg, array)))]
-
-
 class InputDecoders:
     """Decoders of the three input kinds (one instance per node)."""
 
     def __init__(self) -> None:
         self.range = MessageLayout(Range, ["range"])
         self.orientation = MessageLayout(Imu, ["orientation.x", "orientation.y", "orientation.z", "orientation.w"])
-        self.wheels = LearnedLayout(JointState, wheel_position_fields, varying=joint_state_numbers)
         self.pose = MessageLayout(PoseStamped, ["pose.position.x", "pose.position.y", "pose.orientation.x",
                                                 "pose.orientation.y", "pose.orientation.z", "pose.orientation.w"])
 
 
 def typed_wheel_positions(msg: JointState) -> tuple[float, float] | str:
-    """The left and right wheel ticks of a typed ``JointState`` (the public-API path of the
-    speed layer "learned_ticks"), or the reason there are none."""
+    """The left and right wheel ticks of a ``JointState``, or the reason there are none."""
     fields = wheel_position_fields(msg)
     if isinstance(fields, str):
         return fields
@@ -112,14 +106,11 @@ class ControlInputs:
         counts = [kv.value for kv in msg.values if kv.key == "collisions"]
         self.collisions = int(counts[0]) if counts and counts[0].isdigit() else self.collisions
 
-    def on_typed_ticks(self, msg: JointState) -> bool:
-        stamp = msg.header.stamp
-        return self._take_ticks(typed_wheel_positions(msg), stamp.sec * NS_PER_S + stamp.nanosec)
-
-    def on_ticks(self, data: bytes) -> bool:
-        return self._take_ticks(self._decode.wheels.decode(data), header_stamp_ns(data))
-
-    def _take_ticks(self, positions: tuple[float, ...] | str, stamp: int) -> bool:
+    def on_ticks(self, msg: JointState) -> bool:
+        """``wheel_ticks``: the wheels found by joint name; False (not an input) without them."""
+        stamp_msg = msg.header.stamp
+        positions = typed_wheel_positions(msg)
+        stamp = stamp_msg.sec * NS_PER_S + stamp_msg.nanosec
         if isinstance(positions, str):
             self._logger.warning(f"ignored wheel_ticks: {positions}", throttle_duration_sec=5.0)
             return False

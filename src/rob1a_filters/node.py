@@ -36,8 +36,6 @@ from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import RelayEndpoint
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageLayout, header_stamp_ns
-from rob1a_interfaces.ros.sim_clock import take_clock_raw
-from rob1a_interfaces.speed_layers import enabled
 
 __all__ = ["FilterNode", "PARAMETERS", "main"]
 
@@ -78,8 +76,6 @@ class FilterNode(Node):
 
     def __init__(self, node_name: str = "filters", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        if enabled("raw_clock"):
-            take_clock_raw(self)  # speed layer: /clock comes every tick in lockstep
         p = declare_parameters(self, PARAMETERS)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._sonar_spec: ChainSpec = parse_chain_spec(list(p["sonar_chain"]))

@@ -13,10 +13,14 @@ import os
 
 __all__ = ["DISABLED", "LAYERS", "enabled"]
 
-LAYERS = ("raw_clock", "learned_ticks", "pymunk_direct", "fast_writer")
-"""raw_clock: /clock taken as bytes for use_sim_time; learned_ticks: wheel_ticks read from
-the bytes; pymunk_direct: Chipmunk's step called directly; fast_writer: the MCAP writer's
-batched message path."""
+LAYERS = ("fast_writer",)
+"""fast_writer: the MCAP writer's batched message path (``rob1a_recording.fast_mcap``).
+
+Measured this session (issue 11): 60 us a tick for 15 messages against 250 us with the
+stock writer's public ``add_message``, about 40 % of a whole-stack tick; the three other
+layers of that time (``/clock`` as bytes through rclpy's private TimeSource members,
+``wheel_ticks`` read from learnt byte layouts, Chipmunk's step called through pymunk's
+private cffi module) each measured 2-4 % of a tick and were removed for the public APIs."""
 
 DISABLED: set[str] = {name.strip() for name in os.environ.get("ROB1A_WITHOUT", "").split(",") if name.strip()}
 

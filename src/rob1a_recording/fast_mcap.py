@@ -10,6 +10,11 @@ writer's queue) and ``add_grouped`` for messages of one log time (what the recor
 over at each ``/clock``); each chunk's message index is written with one ``pack`` rather
 than two calls per message. It relies on mcap 1.6.0's private attributes (the
 version is pinned); ``test_recording_fast_mcap.py`` checks the files are byte-identical.
+
+Why a private API (measured, issue 11): 15 messages a tick cost 60 us here against 250 us
+through the stock writer's public ``add_message`` (:class:`StockWriter`, the same bytes),
+the difference being about 40 % of a whole-stack tick at 114x real time; ``bench/stack.py
+--ab`` switches it off (``ROB1A_WITHOUT=fast_writer``) to measure it again.
 """
 
 from __future__ import annotations

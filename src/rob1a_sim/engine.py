@@ -18,10 +18,8 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib as _cp  # the speed layer "pymunk_direct", see step()
 
 from rob1a_interfaces.heading import compass_to_yaw, wrap_pi, yaw_to_compass
-from rob1a_interfaces.speed_layers import enabled
 from rob1a_sim.marks import MarkEvent, WaypointMarks
 from rob1a_sim.noise import CompassNoise, SonarNoise
 from rob1a_interfaces.robot import RobotSpec, SonarSpec
@@ -183,9 +181,6 @@ class Simulation:
         space.on_collision(_ROBOT_TYPE, _WALL_TYPE, begin=self._on_begin, separate=self._on_separate)
         self._space = space
         self._body = body
-        self._direct = enabled("pymunk_direct")
-        self._cp_space = space._space if self._direct else None
-        self._cp_body = body._body if self._direct else None
         starts, vectors = wall_edges(polygons)
         self._cones = SonarCones(self._sonars, starts, vectors)
 
@@ -306,17 +301,11 @@ class Simulation:
         elif not self._drive_in_solver:
             body.velocity_func = self._velocity_func
             self._drive_in_solver = True
-        # Speed layer "pymunk_direct": the hot loop calls Chipmunk directly (pymunk 7.4's
-        # own step wrapper only adds bookkeeping for shapes added or removed during a step,
-        # which never happens here); the public Space.step gives the same numbers.
-        dt = self._dt
-        if self._direct:
-            space = self._cp_space
-            for _ in range(self._substeps):
-                _cp.cpSpaceStep(space, dt)
-        else:
-            for _ in range(self._substeps):
-                self._space.step(dt)
+        # pymunk's public step (calling Chipmunk directly measured 2-4 % of a whole-stack
+        # tick, below the 10 % a private API needs: bench/stack.py --ab, issue 11).
+        dt, space = self._dt, self._space
+        for _ in range(self._substeps):
+            space.step(dt)
         self._wheel_angle[0] += left * dt * self._substeps
         self._wheel_angle[1] += right * dt * self._substeps
         self._tick += 1
@@ -347,27 +336,18 @@ class Simulation:
     def _apply_drive(self, body: pymunk.Body) -> None:
         v, omega = self._drive
         # Drive at the mid-step heading: second-order accurate arcs.
-        if self._direct:
-            cp_body = self._cp_body
-            mid = _cp.cpBodyGetAngle(cp_body) + omega * self._dt / 2.0
-            _cp.cpBodySetVelocity(cp_body, (v * math.cos(mid), v * math.sin(mid)))
-            _cp.cpBodySetAngularVelocity(cp_body, omega)
-        else:
-            mid = body.angle + omega * self._dt / 2.0
-            body.velocity = (v * math.cos(mid), v * math.sin(mid))
-            body.angular_velocity = omega
+        mid = body.angle + omega * self._dt / 2.0
+        body.velocity = (v * math.cos(mid), v * math.sin(mid))
+        body.angular_velocity = omega
 
     def _velocity_func(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         self._apply_drive(body)
 
     def _sense(self) -> TickReadings:
         tick = self._tick
-        if self._direct:
-            position = _cp.cpBodyGetPosition(self._cp_body)
-            pose = Pose2D(position.x, position.y, wrap_pi(_cp.cpBodyGetAngle(self._cp_body)))
-        else:
-            x, y = self._body.position
-            pose = Pose2D(x, y, wrap_pi(self._body.angle))
+        body = self._body
+        x, y = body.position
+        pose = Pose2D(x, y, wrap_pi(body.angle))
         fresh_names: tuple[str, ...] = ()
         if self._common_sonar_every:  # every sonar at one rate (the usual case): all or none
             fresh = None if tick % self._common_sonar_every else True

@@ -13,8 +13,6 @@ still sees ordinary messages.
   writes new values into a copy, :meth:`~MessageTemplate.decode` reads them.
 - :class:`MessageLayout`: templates for received messages whose size varies only with
   ``header.frame_id`` (``sensor_msgs/Range``, ``sensor_msgs/Imu``), one per length, cached.
-- :class:`LearnedLayout`: received messages whose strings and sequence lengths repeat
-  (``sensor_msgs/JointState``), their layout learnt from the first one rclpy deserializes.
 - :func:`encode_header` / :func:`decode_header`: ``std_msgs/Header`` itself (the lockstep
   tick and ack): a stamp and one string.
 
@@ -30,7 +28,7 @@ from typing import Any, Iterable, Sequence
 
 from rclpy.serialization import serialize_message
 
-__all__ = ["LearnedLayout", "MessageLayout", "MessageTemplate", "decode_header", "encode_header", "header_stamp_ns"]
+__all__ = ["MessageLayout", "MessageTemplate", "decode_header", "encode_header", "header_stamp_ns"]
 
 NS_PER_S = 1_000_000_000
 _CDR_LE = b"\x00\x01\x00\x00"        # encapsulation: plain CDR, little endian
@@ -211,61 +209,3 @@ class MessageLayout:
     def decode(self, data: bytes) -> tuple[Any, ...]:
         """The values of ``fields`` in ``data``."""
         return self.template_for(data).decode(data)
-
-
-class LearnedLayout:
-    """Read number fields of received messages whose strings and sequence lengths repeat
-    from one message to the next (``sensor_msgs/JointState``: the same joint names every
-    time), without building a Python message each time.
-
-    On first sight of a layout the bytes are deserialized once by rclpy, and
-    ``fields_for(message)`` names the fields to read in that message (e.g. the positions of
-    the joints wanted, found by name) or returns a string saying why it has none. Every
-    later message is checked against that layout, bytes outside the stamp and the
-    ``varying`` number fields being compared (the strings and sequence lengths): same
-    layout, its fields are read straight from the bytes; another one, it is learnt in turn
-    (at most ``max_layouts`` are kept).
-    """
-
-    def __init__(self, message_type: type, fields_for: Any, *, varying: Any, max_layouts: int = 8) -> None:
-        self.message_type = message_type
-        self._fields_for = fields_for
-        self._varying = varying
-        self._max_layouts = max_layouts
-        self._layouts: list[tuple[int, tuple[tuple[int, bytes], ...], Any]] = []
-
-    @property
-    def learnt(self) -> int:
-        """How many layouts are held."""
-        return len(self._layouts)
-
-    def decode(self, data: bytes) -> tuple[Any, ...] | str:
-        """The values of the fields ``fields_for`` named, or its reason why there are none."""
-        for length, constant, reader in self._layouts:
-            if len(data) == length and all(data[start:start + len(part)] == part for start, part in constant):
-                return reader if isinstance(reader, str) else reader.decode(data)
-        return self._learn(data)
-
-    def _learn(self, data: bytes) -> tuple[Any, ...] | str:
-        from rclpy.serialization import deserialize_message
-
-        try:
-            message = deserialize_message(data, self.message_type)
-        except Exception as exc:  # not this type's CDR: say so, learn nothing
-            return f"{len(data)} bytes that are not a {self.message_type.__name__} ({exc})"
-        fields = self._fields_for(message)
-        reader: MessageTemplate | str = fields if isinstance(fields, str) else MessageTemplate(message, fields)
-        varying = MessageTemplate(message, ["header.stamp.sec", "header.stamp.nanosec", *self._varying(message)])
-        # The bytes between the varying fields: strings, sequence lengths, constants.
-        spans = sorted((offset, offset + packer.size) for offset, packer, _ in varying._groups)
-        constant, start = [], 0
-        for begin, end in spans:
-            if begin > start:
-                constant.append((start, data[start:begin]))
-            start = max(start, end)
-        if start < len(data):
-            constant.append((start, data[start:]))
-        if len(self._layouts) >= self._max_layouts:
-            self._layouts.pop(0)
-        self._layouts.append((len(data), tuple(constant), reader))
-        return reader if isinstance(reader, str) else reader.decode(data)
