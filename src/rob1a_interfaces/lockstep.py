@@ -260,6 +260,22 @@ class TickBarrier:
 _NOTHING: frozenset[str] = frozenset()
 
 
+def _take_tick(run: RunIdentity, barrier: TickBarrier, source: str, stamp_ns: int, text: str,
+               answered_ns: int | None) -> tuple[TickEvent, TickManifest | None]:
+    """What a received tick means to a relay or participant (and its manifest when NEW, once
+    recorded in ``barrier``); ``answered_ns`` is the stamp of the last tick it answered."""
+    try:
+        manifest = parse_manifest(text)
+    except ProtocolError:
+        return TickEvent.MALFORMED, None
+    if not run.accepts(manifest.run):
+        return TickEvent.FOREIGN, None
+    if barrier.is_stale(stamp_ns):
+        return (TickEvent.REPEATED if answered_ns == stamp_ns else TickEvent.OLD), None
+    barrier.add_tick(source, stamp_ns, manifest.topics)
+    return TickEvent.NEW, manifest
+
+
 class LockstepServer:
     """The simulator's side: who must acknowledge a tick, and when to re-send it.
 
@@ -391,18 +407,12 @@ class LockstepRelay(Generic[M]):
 
     def take_tick(self, stamp_ns: int, text: str) -> TickEvent:
         """Record the source's tick; NEW means :meth:`pop_release` may find it complete."""
-        try:
-            manifest = parse_manifest(text)
-        except ProtocolError:
-            return TickEvent.MALFORMED
-        if not self.run.accepts(manifest.run):
-            return TickEvent.FOREIGN
-        if self.barrier.is_stale(stamp_ns):
-            last = self.last_release
-            return TickEvent.REPEATED if last is not None and last.stamp_ns == stamp_ns else TickEvent.OLD
-        self._indices[stamp_ns] = manifest.index
-        self.barrier.add_tick(self.source, stamp_ns, manifest.topics)
-        return TickEvent.NEW
+        last = self.last_release
+        event, manifest = _take_tick(self.run, self.barrier, self.source, stamp_ns, text,
+                                     last.stamp_ns if last is not None else None)
+        if manifest is not None:
+            self._indices[stamp_ns] = manifest.index
+        return event
 
     def pop_release(self) -> Release[M] | None:
         """The outputs of the oldest complete tick (sorted by topic) and its manifest, once."""
@@ -442,17 +452,8 @@ class LockstepParticipant:
 
     def take_tick(self, source: str, stamp_ns: int, text: str) -> TickEvent:
         """Record a source's tick; NEW means :meth:`pop_complete` may find a tick complete."""
-        try:
-            manifest = parse_manifest(text)
-        except ProtocolError:
-            return TickEvent.MALFORMED
-        if not self.run.accepts(manifest.run):
-            return TickEvent.FOREIGN
-        if self.barrier.is_stale(stamp_ns):
-            last = self.last_ack
-            return TickEvent.REPEATED if last is not None and last[0] == stamp_ns else TickEvent.OLD
-        self.barrier.add_tick(source, stamp_ns, manifest.topics)
-        return TickEvent.NEW
+        last = self.last_ack
+        return _take_tick(self.run, self.barrier, source, stamp_ns, text, last[0] if last is not None else None)[0]
 
     def take_input(self, topic: str, stamp_ns: int) -> bool:
         """Record an input message; True when it may complete its tick."""
