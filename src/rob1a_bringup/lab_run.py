@@ -11,12 +11,14 @@ from __future__ import annotations
 import json
 import math
 import sys
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 from rob1a_bringup.interrupts import StopRequests
 from rob1a_bringup.output_folder import make_output_folder
+from rob1a_bringup.program_run import check_program
 from rob1a_bringup.run_checks import RunCheckError, check_overrides, check_participants
 from rob1a_bringup.run_description import load_run_description, parse_override
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
@@ -34,11 +36,12 @@ class LabRunError(Rob1aError):
     """Bad input to a run: unknown or malformed scene, robot, scenario or override."""
 
 
-def check_inputs(scene: str, robot: str | None, scenario: str) -> dict[str, Any]:
+def check_inputs(scene: str, robot: str | None, scenario: str | None, program: Path | None = None) -> dict[str, Any]:
     """Load scene, robot and scenario once, so a bad one is reported before anything starts:
     the robot (``robot``, else the scene's, else the scenario's, else rob1a) must start clear
     of the scene's walls, a scenario written for another robot is refused, and the
-    scenario's tasks are built against the robot (so every sonar it names must exist)."""
+    scenario's tasks are built against the robot (so every sonar it names must exist).
+    With a ``program`` (the controller) there is no scenario: the program stands in its place."""
     from rob1a_control import build_tasks, load_scenario
     from rob1a_interfaces.config import resolve_config
     from rob1a_interfaces.robot import load_robot
@@ -46,6 +49,12 @@ def check_inputs(scene: str, robot: str | None, scenario: str) -> dict[str, Any]
 
     try:
         scene_obj = load_scene(scene)
+        if program is not None:
+            robot_obj = load_robot(robot or scene_obj.robot or "rob1a")
+            check_start_clear(scene_obj, robot_obj)
+            return {"scene": scene_obj, "robot": robot_obj, "scenario": ProgramInPlace(program),
+                    "scenario_path": program}
+        assert scenario is not None
         scenario_path = resolve_config("scenarios", scenario)
         scenario_obj = load_scenario(scenario_path)
         scenario_robot_path = scenario_obj.robot_path()
@@ -60,6 +69,18 @@ def check_inputs(scene: str, robot: str | None, scenario: str) -> dict[str, Any]
     except Rob1aError as exc:
         raise LabRunError(str(exc)) from None
     return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
+
+
+@dataclass(frozen=True)
+class ProgramInPlace:
+    """A run's program where a scenario would be (its name in the summary, no collision limit)."""
+
+    path: Path
+    max_collisions: int | None = None
+
+    @property
+    def name(self) -> str:
+        return self.path.name
 
 
 def run_variables(inputs: dict[str, Any], *, seed: int, mode: str = "fast", real_time_factor: float = 1.0,
@@ -81,7 +102,10 @@ def run_lab(args) -> int:
         raise LabRunError(f"--max-time must be a positive number of sim seconds, got {args.max_time}")
     if args.seed < 0 or args.seed > 2**31 - 1:
         raise LabRunError(f"--seed must be an integer in [0, 2147483647], got {args.seed}")
-    inputs = check_inputs(args.scene, args.robot, args.scenario)
+    program = check_program(args.program) if getattr(args, "program", None) else None
+    if program is not None and args.processes:
+        raise LabRunError("--program runs in one process: drop --processes")
+    inputs = check_inputs(args.scene, args.robot, args.scenario, program)
     overrides: dict[str, dict[str, Any]] = {}
     for text in args.param:
         try:
@@ -94,7 +118,7 @@ def run_lab(args) -> int:
     from rob1a_interfaces.config import ConfigError
 
     try:
-        description = load_run_description(args.run, variables, overrides)
+        description = load_run_description(args.run or ("program" if program else "lab"), variables, overrides)
     except ConfigError as exc:
         raise LabRunError(str(exc)) from None
     try:
@@ -118,7 +142,8 @@ def run_lab(args) -> int:
         settings = RunSettings(description=description, out_dir=out, processes=args.processes,
                                run_metadata=metadata, max_wall=max(60.0, args.max_time / (
                                    args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop)
+                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop,
+                               program=program)
         outcome = execute_run(settings)
         if status:
             sys.stderr.write("\r" + " " * 100 + "\r")
@@ -132,11 +157,12 @@ def run_lab(args) -> int:
                   file=sys.stderr)
             return EXIT_INTERRUPTED
         print(format_summary(summary))
-        print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, plot: {out / 'plot.png'})")
+        print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, "
+              f"{'program.log, ' if program else ''}plot: {out / 'plot.png'})")
         if outcome.result == "void":
             print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
             return EXIT_VOID
-        return 0 if summary["result"] == "succeeded" else 1
+        return 0 if summary["result"] in ("succeeded", "finished") else 1
 
 
 def _live_view(args):
@@ -230,6 +256,8 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
         "tasks": control.get("tasks", []),
         "bag": bag,
     }
+    if outcome.program is not None:
+        summary["program"] = outcome.program
     return summary
 
 

@@ -15,6 +15,7 @@ anywhere (:mod:`rob1a_bringup.interrupts`).
 
 from __future__ import annotations
 
+import functools
 import gc
 import os
 import signal
@@ -56,6 +57,7 @@ class RunSettings:
     attach: Callable[[Any, Any], Callable[[], None]] | None = None
     stop: StopRequests | None = None  # Ctrl-C / SIGTERM noted by the caller (else by the run itself)
     foreign_check_period: float = 1.0  # wall seconds between looks for foreign traffic
+    program: Path | None = None      # a student's program as the controller (rob1a_bringup.program_run)
 
 
 @dataclass
@@ -76,6 +78,7 @@ class RunOutcome:
     subscribers: dict[str, int] = field(default_factory=dict)   # per topic, at the end of the run
     running_real_time_factor: float | None = None   # first tick to result, start-up left out
     domain_id: int | None = None
+    program: dict[str, Any] | None = None   # the program's path, exit code, log (with RunSettings.program)
 
 
 def pick_domain_id() -> int:
@@ -141,6 +144,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     subscribers: dict[str, int] = {}
     own_names = ["run_monitor"]
     pipe = ParentPipe() if settings.processes else None
+    program = None
     try:
         monitor = RunMonitorNode(context=context)
         executor.add_node(monitor)
@@ -182,9 +186,12 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 nodes.append(instance)
                 own_names.append(instance.get_name())
                 executor.add_node(instance)
+        turn = functools.partial(executor.spin_once, timeout_sec=0.01)  # idle: checks still every 0.3 s
+        if settings.program is not None:
+            program = _start_program(settings, nodes, executor, stop, started)
+            turn = program.turn
         last_status = 0.0
         next_foreign_check = time.monotonic() + settings.foreign_check_period
-        spin_once = executor.spin_once
         # Everything built so far lives as long as the run: keep it out of the garbage
         # collector's scans (as each node process does, rob1a_interfaces.ros.entry).
         gc.freeze()
@@ -193,7 +200,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
             # few ms of a fast run) rather than after each, which would cost as much as a
             # good part of the callbacks themselves; the result ends the batch at once.
             for _ in range(SPIN_BATCH):
-                spin_once(timeout_sec=0.01)  # idle: the checks still come every 0.3 s
+                turn()
                 if monitor.result is not None:
                     break
             now = time.monotonic()
@@ -203,6 +210,10 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 break
             if stop.requested:
                 outcome_result, reason = "interrupted", f"stopped by the user ({stop.names[0]})"
+                break
+            if program is not None and (end := program.check()) is not None:
+                outcome_result, reason = end.result, end.reason
+                _log_program_end(monitor, program, end)
                 break
             if now >= next_foreign_check:
                 next_foreign_check = now + settings.foreign_check_period
@@ -240,6 +251,8 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         outcome_result, reason, problem = "refused", str(exc), str(exc)
     finally:
         gc.unfreeze()  # the run's objects can be collected again once it is over
+        if program is not None:
+            program.close()
         _stop_children(children)
         if detach is not None:
             detach()
@@ -268,8 +281,34 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         status=dict(monitor.status) if monitor else {}, log=list(monitor.log) if monitor else [],
         bag=(settings.out_dir / "bag") if settings.record else None, subscribers=subscribers,
         running_real_time_factor=monitor.running_real_time_factor if monitor else None,
-        exit_problem=problem, domain_id=domain_id,
+        exit_problem=problem, domain_id=domain_id, program=program.summary() if program is not None else None,
     )
+
+
+def _start_program(settings: RunSettings, nodes: list, executor, stop: StopRequests, started: float):
+    """Start the run's program against its bridge node (the one with ``publish_result``)."""
+    from rob1a_bringup.program_run import ProgramRun
+
+    bridges = [n for n in nodes if hasattr(n, "publish_result") and hasattr(n, "holding")]
+    if not bridges or settings.program is None:
+        raise _NodeRefused(f"run description {settings.description.name!r} has no program bridge node "
+                           "(rob1a_vrep.node:ProgramBridge): use --run program")
+    bridge = bridges[0]
+
+    def keep_waiting() -> bool:
+        return not stop.requested and time.monotonic() - started < settings.max_wall
+
+    return ProgramRun(settings.program, settings.out_dir, bridge,
+                      lambda timeout: executor.spin_once(timeout_sec=timeout), keep_waiting)
+
+
+def _log_program_end(monitor, program, end) -> None:
+    """The program's end: its result to the sim (which freezes the marks), lines to the run log."""
+    from rob1a_bringup.monitor_node import LogLine
+
+    for line in end.log_lines:
+        monitor.log.append(LogLine(monitor.sim_time, line))
+    program.bridge.publish_result(end.result, end.reason)
 
 
 def _with_run(description: RunDescription, run_id: str, recorder: str | None) -> RunDescription:

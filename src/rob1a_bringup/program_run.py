@@ -1,0 +1,174 @@
+"""A student's program as the run's controller (``rob1a run --program PROGRAM``).
+
+The run description ``program`` has the sim and the program bridge
+(:class:`rob1a_vrep.node.ProgramBridge`, the lockstep participant ``control``). Here, in
+the runner's process and thread:
+
+- a ZMQ remote API server (:class:`rob1a_vrep.transport.ZmqServer` over the
+  :class:`rob1a_vrep.objects.ObjectModel` of the bridge) bound to a free localhost port,
+  so parallel runs never share one;
+- the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT PROGRAM``, a child that
+  dies with the runner, in the run folder, its stdout and stderr in ``program.log``;
+- :meth:`ProgramRun.turn`, one turn of the run loop: while the bridge holds a complete
+  tick the sim waits for the program, so block in the server's poll; otherwise spin the
+  executor (a step the program asks for spins it through the bridge);
+- :meth:`ProgramRun.check`, the end: the program exited (0 -> ``finished``, else
+  ``crashed`` with the last lines of its traceback), or the run reached its time limit
+  (``time limit``: the program is stopped, SIGTERM then SIGKILL 2 s later).
+
+No rclpy here: the executor and the bridge come from the runner.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any, Callable
+
+from rob1a_interfaces.children import start_child
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = ["KILL_AFTER_S", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program", "stop_process",
+           "traceback_tail"]
+
+PROGRAM_LOG = "program.log"
+KILL_AFTER_S = 2.0
+"""Seconds between SIGTERM and SIGKILL when a program must be stopped."""
+POLL_MS = 10
+"""Longest wait in the server's poll, so the run loop's checks still come often."""
+
+
+class ProgramError(Rob1aError):
+    """A program that cannot be run (missing, not a Python file)."""
+
+
+def check_program(text: str) -> Path:
+    """The program's path, resolved; a missing file or one that is not ``.py`` is refused."""
+    path = Path(text).expanduser()
+    if not path.exists():
+        raise ProgramError(f"--program {text}: no such file")
+    if not path.is_file() or path.suffix != ".py":
+        raise ProgramError(f"--program {text}: not a Python file (expected a .py file, e.g. advance.py)")
+    return path.resolve()
+
+
+def traceback_tail(log: Path, lines: int = 3) -> list[str]:
+    """The last non-empty lines of ``log`` (a traceback's last frame and its exception)."""
+    try:
+        text = log.read_text(errors="replace")
+    except OSError:
+        return []
+    kept = [line.rstrip() for line in text.splitlines() if line.strip()]
+    return kept[-lines:]
+
+
+def stop_process(proc: subprocess.Popen, grace: float = KILL_AFTER_S) -> None:
+    """SIGTERM ``proc``, then SIGKILL if it still runs ``grace`` seconds later; reaped."""
+    if proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+@dataclass
+class ProgramEnd:
+    """How the program's run ended: ``finished``, ``crashed`` or ``time limit``."""
+
+    result: str
+    reason: str
+    log_lines: list[str] = field(default_factory=list)   # extra run-log lines (the traceback's end)
+
+
+class ProgramRun:
+    """The program, its server and its process, for one run (see the module doc).
+
+    ``bridge`` is the run's :class:`rob1a_vrep.node.ProgramBridge`, ``spin(timeout_s)``
+    runs the executor once, ``keep_waiting()`` is false once the run must stop (Ctrl-C)."""
+
+    def __init__(self, program: Path, out_dir: Path, bridge: Any, spin: Callable[[float], None],
+                 keep_waiting: Callable[[], bool], *, args: tuple[str, ...] = ()) -> None:
+        from rob1a_vrep.objects import ObjectModel
+        from rob1a_vrep.remote_api import RemoteApiHandler
+        from rob1a_vrep.transport import ZmqServer
+
+        self.program = program
+        self.bridge = bridge
+        self._spin = spin
+        bridge.spin = spin
+        bridge.keep_waiting = keep_waiting
+        self.messages: list[str] = []
+        self.model = ObjectModel(bridge)
+        self.handler = RemoteApiHandler(self.model, log=self.messages.append)
+        self.server = ZmqServer(self.handler, "tcp://127.0.0.1:0")
+        self.log_path = out_dir / PROGRAM_LOG
+        self.exit_code: int | None = None
+        self.started = time.monotonic()
+        self._log: IO[bytes] | None = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self.proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
+                                 str(program), *args],
+                                env=env, cwd=str(out_dir), stdout=self._log, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True)
+
+    @property
+    def endpoint(self) -> str:
+        """The run's remote API endpoint."""
+        return self.server.endpoint
+
+    def turn(self) -> None:
+        """One turn of the run loop: serve the program while the sim waits for it, else spin."""
+        if self.bridge.holding is not None and self.proc.poll() is None:
+            self.server.poll(POLL_MS)
+        else:
+            self._spin(0.01)
+
+    def check(self) -> ProgramEnd | None:
+        """The end of the run, once it came: the program exited or the time limit was reached."""
+        code = self.proc.poll()
+        if code is None and self.bridge.time_limit_reached:
+            stop_process(self.proc)
+            self.exit_code = self.proc.returncode
+            return ProgramEnd("time limit", f"the program was still running at the run's time limit "
+                              f"(t = {self._time():g} s, --max-time): stopped")
+        if code is None:
+            return None
+        self.exit_code = code
+        if self.bridge.time_limit_reached:
+            return ProgramEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
+                              f"--max-time); the program ended with exit code {code}")
+        if code == 0:
+            return ProgramEnd("finished", f"the program ended at t = {self._time():.2f} s")
+        tail = traceback_tail(self.log_path, 6)
+        last = tail[-1].strip() if tail else "(no output)"
+        frames = [line.strip() for line in tail if line.strip().startswith('File "')]
+        where = f" ({frames[-1]})" if frames else ""
+        return ProgramEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
+                          [f"program: {line.strip()}" for line in tail])
+
+    def _time(self) -> float:
+        return float(self.bridge.sim_time)
+
+    def close(self) -> None:
+        """Stop the program if it still runs, close the server and the log."""
+        stop_process(self.proc)
+        if self.exit_code is None:
+            self.exit_code = self.proc.returncode
+        self.server.close()
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+    def summary(self) -> dict[str, Any]:
+        """What summary.json says about the program."""
+        return {"path": str(self.program), "exit_code": self.exit_code, "log": PROGRAM_LOG,
+                "steps": self.bridge.steps, "requests": self.server.requests, "endpoint": self.endpoint,
+                "messages": self.messages[-20:]}

@@ -1,0 +1,210 @@
+"""ProgramBridge: a student's program drives the run's robot over ROS (a :class:`RobotLink`).
+
+The bridge is the lockstep participant ``control`` of a run whose controller is a program
+(``rob1a run --program``). It reads the sim's raw topics as the control node does
+(``sonar/<name>``, ``heading``, ``wheel_ticks``, ``ground_truth``: serialized bytes, see
+:mod:`rob1a_control.ros_inputs`) and offers them, tick by tick, as the
+:class:`~rob1a_vrep.link.RobotLink` the V-REP front ends use (the object model, the ZMQ
+remote API server). The runner serves the program's requests while the bridge holds a
+complete tick (:attr:`ProgramBridge.holding`); a request that steps calls :meth:`step`,
+which sends ``cmd_vel``, acknowledges the tick and spins the executor (through
+:attr:`ProgramBridge.spin`, given by the runner: never from inside a callback) until the
+next tick is complete. :meth:`publish_result` ends the run (``control/result``, latched):
+the sim then freezes the marks.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Callable
+
+from geometry_msgs.msg import PoseStamped, Twist
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState, Range
+from std_msgs.msg import String
+
+from rob1a_control.ros_inputs import InputDecoders, joint_state_numbers, wheel_position_fields
+from rob1a_interfaces import topics
+from rob1a_interfaces.errors import Rob1aError
+from rob1a_interfaces.heading import quaternion_to_compass, quaternion_to_yaw
+from rob1a_interfaces.robot import RobotSpec, load_robot
+from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
+from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
+from rob1a_interfaces.ros.serialized import LearnedLayout, MessageTemplate, header_stamp_ns
+from rob1a_vrep.link import LinkFinished, LinkReadings
+
+__all__ = ["PARAMETERS", "ProgramBridge", "wheel_fields"]
+
+NS_PER_S = 1_000_000_000
+
+PARAMETERS = (
+    ParamSpec("robot", "rob1a", "Robot name (robots/<name>.yaml) or path to a robot file: the sim's robot",
+              read_only=True),
+    ParamSpec("participant", "control", "Name in the lockstep acks (one of the sim's lockstep_participants)",
+              read_only=True, validator=one_word),
+    ParamSpec("run_id", "", "The run to take part in (one word); empty: the first run heard", read_only=True,
+              validator=lambda v: v and one_word(v)),
+    ParamSpec("time_limit", 0.0, "Sim seconds at which the run is over (the sim's duration); 0 = none",
+              read_only=True, minimum=0.0, maximum=1e7),
+)
+
+
+def wheel_fields(msg: JointState) -> list[str] | str:
+    """The left and right wheels' position fields of ``wheel_ticks``, then their velocity
+    fields when the message has them; else the reason there are none."""
+    fields = wheel_position_fields(msg)
+    if isinstance(fields, str):
+        return fields
+    velocities = [f.replace("position", "velocity") for f in fields]
+    indices = [int(f[len("velocity["):-1]) for f in velocities]
+    return fields + velocities if max(indices) < len(msg.velocity) else fields
+
+
+class ProgramBridge(Node):
+    """The run's robot as a :class:`~rob1a_vrep.link.RobotLink`, in lockstep as ``control``.
+
+    Set :attr:`spin` (``spin(timeout_s)``: run the executor once) before the first
+    :meth:`step`; :attr:`keep_waiting` (default: always) may end a step that waits for a
+    tick that will not come (the run was stopped)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(kwargs.pop("node_name", "control"), **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self._robot = load_robot(p["robot"] or "rob1a")
+        self._limit_ns = round(p["time_limit"] * NS_PER_S)
+        self.spin: Callable[[float], None] | None = None
+        self.keep_waiting: Callable[[], bool] = lambda: True
+        self.holding: int | None = None   # the complete tick the program sees, not yet acknowledged
+        self.result: dict[str, Any] | None = None
+        self.steps = 0
+        self._readings: LinkReadings | None = None
+        self._twist_values = (0.0, 0.0)
+        self._decode = InputDecoders()
+        self._wheels = LearnedLayout(JointState, wheel_fields, varying=joint_state_numbers)
+        self._sonars: dict[str, float] = {}
+        self._stamps: dict[str, int] = {}
+        self._heading: float | None = None
+        self._ticks = (0, 0)
+        self._speeds = (0.0, 0.0)
+        self._pose = (0.0, 0.0, 0.0)
+        self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
+        self.participant = ParticipantEndpoint(self, participant=p["participant"], on_complete=self._on_complete,
+                                               run_id=p["run_id"], command_publisher=self._cmd_pub)
+        subscribe = self.participant.subscribe
+        for sonar in self._robot.sonars:
+            subscribe(Range, topics.sonar(sonar.name), self._sonar_callback(sonar.name), raw=True)
+        if self._robot.has_compass:
+            subscribe(Imu, topics.HEADING, self._on_heading, raw=True)
+        subscribe(JointState, topics.WHEEL_TICKS, self._on_ticks, raw=True)
+        subscribe(PoseStamped, topics.GROUND_TRUTH, self._on_pose, raw=True)
+        self.participant.start()
+
+    # -- inputs (bytes; only a newer stamp replaces a value) -------------------------------
+
+    def _newest(self, key: str, data: bytes) -> bool:
+        stamp = header_stamp_ns(data)
+        if stamp < self._stamps.get(key, -1):
+            return False
+        self._stamps[key] = stamp
+        return True
+
+    def _sonar_callback(self, name: str) -> Callable[[bytes], None]:
+        def on_sonar(data: bytes) -> None:
+            if self._newest(name, data):
+                self._sonars[name] = float(self._decode.range.decode(data)[0])
+        return on_sonar
+
+    def _on_heading(self, data: bytes) -> None:
+        if self._newest("/heading", data):
+            self._heading = quaternion_to_compass(*self._decode.orientation.decode(data))
+
+    def _on_ticks(self, data: bytes) -> bool:
+        values = self._wheels.decode(data)
+        if isinstance(values, str):
+            self.get_logger().warning(f"ignored wheel_ticks: {values}", throttle_duration_sec=5.0)
+            return False
+        if self._newest("/wheel_ticks", data) and all(math.isfinite(v) for v in values):
+            self._ticks = (round(values[0]), round(values[1]))
+            self._speeds = (float(values[2]), float(values[3])) if len(values) >= 4 else (0.0, 0.0)
+        return True
+
+    def _on_pose(self, data: bytes) -> None:
+        if self._newest("/ground_truth", data):
+            x, y, qx, qy, qz, qw = self._decode.pose.decode(data)
+            self._pose = (float(x), float(y), quaternion_to_yaw(qx, qy, qz, qw))
+
+    def _on_complete(self, stamp: int) -> bool:
+        """Tick ``stamp`` is complete: hold it for the program (pause until :meth:`step`)."""
+        self.holding = stamp
+        self._readings = LinkReadings(stamp / NS_PER_S, dict(self._sonars), self._heading, self._ticks,
+                                      self._pose, self._speeds)
+        return False
+
+    # -- RobotLink ---------------------------------------------------------------------------
+
+    @property
+    def robot(self) -> RobotSpec:
+        return self._robot
+
+    @property
+    def tick_period(self) -> float:
+        # The sim's tick is 50 ms in every run description; the ticks themselves say it too.
+        return 0.05
+
+    @property
+    def sim_time(self) -> float:
+        """Sim time of the latest complete tick (0 before the first)."""
+        return self._readings.time if self._readings is not None else 0.0
+
+    @property
+    def time_limit_reached(self) -> bool:
+        """True once the held tick is at the run's time limit (the sim steps no further)."""
+        return bool(self._limit_ns) and self.holding is not None and self.holding >= self._limit_ns
+
+    @property
+    def finished(self) -> bool:
+        return self.result is not None or self.time_limit_reached
+
+    def readings(self) -> LinkReadings:
+        if self._readings is None:
+            raise Rob1aError("no tick of the run has arrived yet")
+        return self._readings
+
+    def set_wheel_speeds(self, left: float, right: float) -> None:
+        if not (math.isfinite(left) and math.isfinite(right)):
+            raise Rob1aError(f"wheel speeds must be finite numbers, got ({left}, {right})")
+        w = self._robot.wheels
+        # The inverse of the sim's command_twist: left = (v - w t/2) / r, right = (v + w t/2) / r.
+        self._twist_values = (w.radius * (left + right) / 2.0, w.radius * (right - left) / w.track)
+
+    def step(self) -> None:
+        stamp = self.holding
+        if self.finished or stamp is None:
+            raise LinkFinished(f"the run is over at t = {self.readings().time:.3f} s: no more steps")
+        spin = self.spin
+        if spin is None:
+            raise Rob1aError("ProgramBridge.step: no spin function was given (set bridge.spin)")
+        self.participant.send_command(self._twist.encode(self._twist_values))
+        self.participant.ack(stamp)
+        self.holding = None
+        self.steps += 1
+        self.participant.resume()
+        while self.holding is None:
+            if not self.keep_waiting():
+                raise LinkFinished("the run was stopped while the program waited for a tick")
+            spin(0.01)
+
+    # -- the end ---------------------------------------------------------------------------
+
+    def publish_result(self, result: str, reason: str = "", **figures: Any) -> None:
+        """End the run: ``control/result`` (JSON, latched) once, with the sim time of the
+        held tick; the sim freezes the marks (``stop_on_result``)."""
+        if self.result is not None:
+            return
+        time_s = self._readings.time if self._readings is not None else 0.0
+        self.result = {"result": result, "reason": reason, "sim_time_s": round(time_s, 3), **figures}
+        self._result_pub.publish(String(data=json.dumps(self.result)))
