@@ -147,12 +147,14 @@ class ProgramRun:
                               f"--max-time); the program ended with exit code {code}")
         if code == 0:
             return ProgramEnd("finished", f"the program ended at t = {self._time():.2f} s")
-        tail = traceback_tail(self.log_path, 6)
+        tail = traceback_tail(self.log_path, 40)
         last = tail[-1].strip() if tail else "(no output)"
         frames = [line.strip() for line in tail if line.strip().startswith('File "')]
-        where = f" ({frames[-1]})" if frames else ""
+        # The student's own line, not the innermost frame of rob1a's modules.
+        own = [f for f in frames if f.startswith(f'File "{self.program.parent}{os.sep}')]
+        where = f" ({(own or frames)[-1]})" if frames else ""
         return ProgramEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
-                          [f"program: {line.strip()}" for line in tail])
+                          [f"program: {line.strip()}" for line in tail[-6:]])
 
     def _time(self) -> float:
         return float(self.bridge.sim_time)

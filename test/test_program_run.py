@@ -1,0 +1,199 @@
+"""rob1a run --program: a student's program as the controller, in lockstep, marked, with program.log."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from rob1a_bringup.cli import main as rob1a
+
+pytestmark = pytest.mark.ros
+
+PROGRAMS = Path(__file__).parent / "vrep_programs"
+
+# Written from the handout's section 3 only (set_speed, stop, get_odometers, get_sonar,
+# get_multiple_sonars, get_heading) and time.time / time.sleep in the timed loop of 1.3.
+QUALIFY1 = '''
+"""Qualify 1: find the free direction with the 4 sonars, turn by odometry, go, stop at the finish."""
+
+import time
+
+import rob1a_v02 as rob1a
+from settings import STOP_AT, TICKS_QUARTER_TURN
+
+rb = rob1a.Rob1A()
+loopIterationTime = 0.05
+
+
+def wait_rest(t0):
+    execTime = time.time() - t0
+    deltaTime = loopIterationTime - execTime
+    if deltaTime > 0:
+        time.sleep(deltaTime)
+
+
+time.sleep(0.2)  # a first sonar reading
+names = ["front", "left", "right", "back"]
+dists = rb.get_multiple_sonars(names)
+free = max(names, key=lambda n: 10.0 if dists[names.index(n)] == 0 else dists[names.index(n)])
+print("sonars", [round(d, 2) for d in dists], "free:", free, "heading", round(rb.get_heading()))
+sign, ticks = {"front": (0, 0), "left": (-1, TICKS_QUARTER_TURN), "right": (1, TICKS_QUARTER_TURN),
+               "back": (1, 2 * TICKS_QUARTER_TURN)}[free]
+odoLeft0, odoRight0 = rb.get_odometers()
+while ticks > 0:
+    t0 = time.time()
+    odoLeft, odoRight = rb.get_odometers()
+    done = (abs(odoLeft - odoLeft0) + abs(odoRight - odoRight0)) / 2
+    if done >= ticks:
+        break
+    speed = 40 if ticks - done > 30 else 15
+    rb.set_speed(sign * speed, -sign * speed)
+    wait_rest(t0)
+rb.stop()
+time.sleep(0.3)
+while True:
+    t0 = time.time()
+    distFront = rb.get_sonar("front")
+    if distFront != 0 and distFront < STOP_AT:
+        break
+    if distFront != 0 and distFront < 0.6:
+        rb.set_speed(30, 30)
+    else:
+        rb.set_speed(70, 70)
+    wait_rest(t0)
+rb.stop()
+time.sleep(1.0)
+odoLeft, odoRight = rb.get_odometers()
+print("stopped, front", round(rb.get_sonar("front"), 3), "odometers", odoLeft, odoRight,
+      "t", round(time.monotonic(), 2))
+'''
+
+SETTINGS = "TICKS_QUARTER_TURN = 125   # measured: a 90 degree in-place turn\nSTOP_AT = 0.31\n"
+
+NEGATIVE_SLEEP = '''
+import time
+import rob1a_v02 as rob1a
+
+rb = rob1a.Rob1A()
+rb.set_speed(50, 50)
+time.sleep(1.0)
+print("about to sleep a negative time")
+time.sleep(0.05 - 0.2)   # the handout's warning: this stopped the lab's grader
+'''
+
+NEVER_ENDS = '''
+import os
+import signal
+import time
+import rob1a_v02 as rob1a
+
+rb = rob1a.Rob1A()
+signal.signal(signal.SIGTERM, signal.SIG_IGN)   # only SIGKILL stops it
+print("pid", os.getpid(), flush=True)
+while True:
+    try:
+        rb.set_speed(20, -20)
+        time.sleep(0.05)
+    except BaseException:   # even the end of the run
+        pass
+'''
+
+
+def write_program(folder: Path, name: str, text: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(textwrap.dedent(text).lstrip())
+    return path
+
+
+def run_program(tmp_path: Path, program: Path, *args: str, name: str = "run") -> tuple[int, Path, dict]:
+    out = tmp_path / name
+    code = rob1a(["run", "--quiet", "-o", str(out), "--program", str(program), *args])
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
+    return code, out, summary
+
+
+def test_handout_program_gets_its_marks_in_lockstep_the_same_on_every_run(tmp_path, capsys):
+    folder = tmp_path / "student"
+    program = write_program(folder, "advance.py", QUALIFY1)
+    write_program(folder, "settings.py", SETTINGS)  # its own module, next to it
+    runs = [run_program(tmp_path, program, "--scene", "qualify1", "--seed", "1", "--max-time", "60", name=f"run{i}")
+            for i in range(2)]
+    printed = capsys.readouterr().out
+    assert "result                  finished" in printed and "marks                   2.00 / 2" in printed
+    for code, out, summary in runs:
+        assert code == 0
+        assert summary["result"] == "finished" and summary["score"] == 2.0 and summary["collisions"] == 0
+        assert summary["scenario"] == "advance.py" and summary["program"]["exit_code"] == 0
+        for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
+            assert (out / name).is_file(), name
+        log = (out / "program.log").read_text()
+        assert "free: left" in log and "stopped, front 0.3" in log
+        # the program ran in the run folder; its own module came from its folder
+        assert summary["program"]["path"] == str(program.resolve())
+    (_, out1, first), (_, out2, second) = runs
+    assert first["bag"]["end"] == second["bag"]["end"]
+    assert first["marks"] == second["marks"] and first["sim_time_s"] == second["sim_time_s"]
+    assert (out1 / "program.log").read_text() == (out2 / "program.log").read_text()
+    assert (out1 / "trajectory.csv").read_text() == (out2 / "trajectory.csv").read_text()
+    rtf = [s["real_time_factor"] for _, _, s in runs]
+    print(f"\nreal-time factor of the handout program on qualify1 (running): {rtf}")
+    assert all(f is not None and f > 3.0 for f in rtf)  # lockstep, faster than real time
+
+
+def test_a_crashing_program_is_marked_crashed_with_its_exception(tmp_path):
+    program = write_program(tmp_path / "student", "advance.py", NEGATIVE_SLEEP)
+    code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--seed", "2", "--max-time", "30")
+    assert code == 1
+    assert summary["result"] == "crashed"
+    assert "ValueError: sleep length must be non-negative" in summary["reason"]
+    assert "advance.py" in summary["reason"] and "line 8" in summary["reason"]
+    assert summary["program"]["exit_code"] == 1 and summary["marks_final"]
+    run_log = (out / "run.log").read_text()
+    assert "program: ValueError: sleep length must be non-negative" in run_log
+    assert "end of run: crashed" in run_log
+    assert "about to sleep a negative time" in (out / "program.log").read_text()
+    assert summary["sim_time_s"] == pytest.approx(1.0, abs=0.06)  # it crashed at its second sleep
+
+
+def test_a_program_that_never_ends_is_stopped_at_the_time_limit(tmp_path):
+    program = write_program(tmp_path / "student", "advance.py", NEVER_ENDS)
+    code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--max-time", "3")
+    assert code == 1
+    assert summary["result"] == "time limit", summary["reason"]
+    assert summary["run_sim_time_s"] == pytest.approx(3.0)
+    assert summary["program"]["exit_code"] == -9  # SIGTERM ignored: SIGKILL 2 s later
+    pid = int((out / "program.log").read_text().split()[1])
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
+    assert (out / "trajectory.csv").is_file() and (out / "plot.png").is_file()
+
+
+def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
+    folder = tmp_path / "report002"
+    folder.mkdir()
+    program = Path(shutil.copy(PROGRAMS / "legacy_wall_follow.py", folder / "wall_follow.py"))
+    code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "15")
+    assert summary["robot"] == "p3dx"
+    # it loops while connected: the end of the run ends it (exit 0, the next sleep)
+    assert summary["result"] == "time limit" and code == 1
+    assert summary["run_sim_time_s"] == pytest.approx(15.0)
+    assert summary["distance_m"] > 2.0 and summary["collisions"] == 0
+    for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
+        assert (out / name).is_file(), name
+
+
+@pytest.mark.parametrize("name", ["missing.py", "notes.txt", "."])
+def test_a_program_that_cannot_be_run_is_one_line_and_exit_2(tmp_path, capsys, name):
+    (tmp_path / "notes.txt").write_text("not a program")
+    out = tmp_path / "run"
+    code = rob1a(["run", "--quiet", "-o", str(out), "--program", str(tmp_path / name)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("rob1a run: error: --program ")
+    assert not out.exists()
