@@ -186,6 +186,15 @@ def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
     assert summary["distance_m"] > 2.0 and summary["collisions"] == 0
     for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
         assert (out / name).is_file(), name
+    assert summary["program"]["exit_code"] == 0  # ended by itself when the run was over
+
+
+def test_an_official_zmq_client_program_runs_unchanged(tmp_path):
+    program = Path(shutil.copy(PROGRAMS / "zmq_wall_follow.py", tmp_path / "zmq_wall_follow.py"))
+    code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "10")
+    assert summary["result"] == "time limit" and summary["program"]["exit_code"] == 0
+    assert "stopped at 10.0" in (out / "program.log").read_text()
+    assert summary["distance_m"] > 1.0 and (out / "plot.png").is_file()
 
 
 @pytest.mark.parametrize("name", ["missing.py", "notes.txt", "."])

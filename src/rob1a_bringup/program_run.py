@@ -14,7 +14,8 @@ the runner's process and thread:
   executor (a step the program asks for spins it through the bridge);
 - :meth:`ProgramRun.check`, the end: the program exited (0 -> ``finished``, else
   ``crashed`` with the last lines of its traceback), or the run reached its time limit
-  (``time limit``: the program is stopped, SIGTERM then SIGKILL 2 s later).
+  (``time limit``: the program may end by itself within a second, else it is stopped,
+  SIGTERM then SIGKILL 2 s later).
 
 No rclpy here: the executor and the bridge come from the runner.
 """
@@ -39,6 +40,10 @@ __all__ = ["KILL_AFTER_S", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_pro
 PROGRAM_LOG = "program.log"
 KILL_AFTER_S = 2.0
 """Seconds between SIGTERM and SIGKILL when a program must be stopped."""
+END_GRACE_S = 1.0
+"""Wall seconds a program has, once the run is over, to end by itself (its next sleep or
+step tells it: a V-REP loop ``while simxGetConnectionId(c) != -1`` ends there) before it is
+stopped."""
 POLL_MS = 10
 """Longest wait in the server's poll, so the run loop's checks still come often."""
 
@@ -112,6 +117,7 @@ class ProgramRun:
         self.log_path = out_dir / PROGRAM_LOG
         self.exit_code: int | None = None
         self.started = time.monotonic()
+        self._stop_at: float | None = None   # wall time at which a program past the time limit is stopped
         self._log: IO[bytes] | None = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
@@ -135,6 +141,11 @@ class ProgramRun:
         """The end of the run, once it came: the program exited or the time limit was reached."""
         code = self.proc.poll()
         if code is None and self.bridge.time_limit_reached:
+            now = time.monotonic()
+            if self._stop_at is None:
+                self._stop_at = now + END_GRACE_S
+            if now < self._stop_at:
+                return None   # served meanwhile: its next sleep or step says the run is over
             stop_process(self.proc)
             self.exit_code = self.proc.returncode
             return ProgramEnd("time limit", f"the program was still running at the run's time limit "
