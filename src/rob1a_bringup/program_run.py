@@ -8,7 +8,8 @@ the runner's process and thread:
   :class:`rob1a_vrep.objects.ObjectModel` of the bridge) bound to a free localhost port,
   so parallel runs never share one;
 - the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT PROGRAM``, a child that
-  dies with the runner, in the run folder, its stdout and stderr in ``program.log``;
+  dies with the runner, in the run folder, its stdout and stderr in ``program.log``,
+  started once the run's first tick is complete (the sim waits for it from there);
 - :meth:`ProgramRun.turn`, one turn of the run loop: while the bridge holds a complete
   tick the sim waits for the program, so block in the server's poll; otherwise spin the
   executor (a step the program asks for spins it through the bridge);
@@ -118,12 +119,20 @@ class ProgramRun:
         self.exit_code: int | None = None
         self.started = time.monotonic()
         self._stop_at: float | None = None   # wall time at which a program past the time limit is stopped
-        self._log: IO[bytes] | None = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
+        self._out_dir = out_dir
+        self._args = args
+        self._log: IO[bytes] | None = None
+        self.proc: subprocess.Popen | None = None   # started with the first complete tick
+
+    def _start(self) -> subprocess.Popen:
+        """Start the program, now that the run's first tick is there: its first request is
+        answered at once (a legacy ``simxStart`` with a short timeout connects)."""
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
-                                 str(program), *args],
-                                env=env, cwd=str(out_dir), stdout=self._log, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+        return start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
+                            str(self.program), *self._args],
+                           env=env, cwd=str(self._out_dir), stdout=self._log, stderr=subprocess.STDOUT,
+                           stdin=subprocess.DEVNULL, start_new_session=True)
 
     @property
     def endpoint(self) -> str:
@@ -132,13 +141,20 @@ class ProgramRun:
 
     def turn(self) -> None:
         """One turn of the run loop: serve the program while the sim waits for it, else spin."""
-        if self.bridge.holding is not None and self.proc.poll() is None:
+        if self.bridge.holding is None:
+            self._spin(0.01)
+            return
+        if self.proc is None:
+            self.proc = self._start()
+        if self.proc.poll() is None:
             self.server.poll(POLL_MS)
         else:
             self._spin(0.01)
 
     def check(self) -> ProgramEnd | None:
         """The end of the run, once it came: the program exited or the time limit was reached."""
+        if self.proc is None:
+            return None
         code = self.proc.poll()
         if code is None and self.bridge.time_limit_reached:
             now = time.monotonic()
@@ -172,9 +188,12 @@ class ProgramRun:
 
     def close(self) -> None:
         """Stop the program if it still runs, close the server and the log."""
-        stop_process(self.proc)
-        if self.exit_code is None:
-            self.exit_code = self.proc.returncode
+        if self.proc is not None:
+            stop_process(self.proc)
+            if self.exit_code is None:
+                self.exit_code = self.proc.returncode
+        elif not self.log_path.exists():
+            self.log_path.write_text("(the program was not started: the run ended before its first tick)\n")
         self.server.close()
         if self._log is not None:
             self._log.close()
