@@ -73,6 +73,96 @@ print("stopped, front", round(rb.get_sonar("front"), 3), "odometers", odoLeft, o
       "t", round(time.monotonic(), 2))
 '''
 
+LITE = '''
+"""Lite: to each corner with the front sonar, turn to the free side, until the dead end."""
+
+import time
+
+import rob1a_v02 as rob1a
+
+rb = rob1a.Rob1A()
+loopIterationTime = 0.05
+TICKS_QUARTER_TURN = 125
+STOP_AT = 0.31
+
+
+def wait_rest(t0):
+    deltaTime = loopIterationTime - (time.time() - t0)
+    if deltaTime > 0:
+        time.sleep(deltaTime)
+
+
+def median(values):
+    return sorted(values)[len(values) // 2]
+
+
+def look(n=5):
+    seen = {"front": [], "left": [], "right": [], "back": []}
+    for _ in range(n):
+        for name, d in zip(seen, rb.get_multiple_sonars(list(seen))):
+            seen[name].append(d)
+        time.sleep(0.1)
+    return {name: median(v) for name, v in seen.items()}
+
+
+def free(d):
+    return d == 0 or d > 0.48
+
+
+def turn(sign, ticks):
+    l0, r0 = rb.get_odometers()
+    while True:
+        t0 = time.time()
+        l, r = rb.get_odometers()
+        done = (abs(l - l0) + abs(r - r0)) / 2
+        if done >= ticks:
+            break
+        speed = 40 if ticks - done > 30 else 15
+        rb.set_speed(sign * speed, -sign * speed)
+        wait_rest(t0)
+    rb.stop()
+    time.sleep(0.3)
+
+
+def drive_to_wall():
+    fronts = []
+    while True:
+        t0 = time.time()
+        front, left, right = rb.get_multiple_sonars(["front", "left", "right"])
+        fronts = (fronts + [front if front != 0 else 9.0])[-3:]
+        f = median(fronts)
+        if f < STOP_AT:
+            break
+        base = 70 if f > 0.6 else 30
+        corr = 0.0
+        if left != 0 and right != 0 and left < 0.6 and right < 0.6:
+            corr = max(-8.0, min(8.0, 40.0 * (left - right)))
+        rb.set_speed(base - corr, base + corr)
+        wait_rest(t0)
+    rb.stop()
+    time.sleep(0.3)
+
+
+d = look()
+start = max(["front", "left", "right", "back"], key=lambda n: 9.0 if d[n] == 0 else d[n])
+print("start", d, "->", start)
+sign, ticks = {"front": (0, 0), "left": (-1, TICKS_QUARTER_TURN), "right": (1, TICKS_QUARTER_TURN),
+               "back": (1, 2 * TICKS_QUARTER_TURN)}[start]
+if ticks:
+    turn(sign, ticks)
+for corner in range(12):
+    drive_to_wall()
+    d = look()
+    print("corner", corner, d)
+    if not free(d["left"]) and not free(d["right"]):
+        break
+    side = "left" if (d["left"] == 0 or (d["right"] != 0 and d["left"] > d["right"])) else "right"
+    turn(-1 if side == "left" else 1, TICKS_QUARTER_TURN)
+rb.stop()
+time.sleep(1.0)
+print("done at", round(time.monotonic(), 2))
+'''
+
 SETTINGS = "TICKS_QUARTER_TURN = 125   # measured: a 90 degree in-place turn\nSTOP_AT = 0.31\n"
 
 NEGATIVE_SLEEP = '''
@@ -144,6 +234,16 @@ def test_handout_program_gets_its_marks_in_lockstep_the_same_on_every_run(tmp_pa
     rtf = [s["real_time_factor"] for _, _, s in runs]
     print(f"\nreal-time factor of the handout program on qualify1 (running): {rtf}")
     assert all(f is not None and f > 3.0 for f in rtf)  # lockstep, faster than real time
+
+
+def test_handout_program_gets_marks_on_a_lite_track(tmp_path):
+    program = write_program(tmp_path / "student", "advance.py", LITE)
+    code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--seed", "1", "--max-time", "200")
+    assert code == 0 and summary["result"] == "finished" and summary["collisions"] == 0
+    assert summary["score"] >= 4.0 and summary["points"] == 8.0  # 8.00 / 8 today (seed 1)
+    assert summary["marks_final"] and "corner 0" in (out / "program.log").read_text()
+    print(f"\nlite1 seed 1: {summary['score']:.2f} / 8 in {summary['sim_time_s']} s sim, "
+          f"real-time factor {summary['real_time_factor']} running")
 
 
 def test_a_crashing_program_is_marked_crashed_with_its_exception(tmp_path):
