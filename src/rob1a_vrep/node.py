@@ -24,7 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState, Range
 from std_msgs.msg import String
 
-from rob1a_control.ros_inputs import InputDecoders, joint_state_numbers, wheel_position_fields
+from rob1a_control.ros_inputs import InputDecoders, wheel_position_fields
 from rob1a_interfaces import topics
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.heading import quaternion_to_compass, quaternion_to_yaw
@@ -32,10 +32,10 @@ from rob1a_interfaces.robot import RobotSpec, load_robot
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
-from rob1a_interfaces.ros.serialized import LearnedLayout, MessageTemplate, header_stamp_ns
+from rob1a_interfaces.ros.serialized import MessageTemplate, header_stamp_ns
 from rob1a_vrep.link import LinkFinished, LinkReadings
 
-__all__ = ["PARAMETERS", "ProgramBridge", "wheel_fields"]
+__all__ = ["PARAMETERS", "ProgramBridge", "wheel_values"]
 
 NS_PER_S = 1_000_000_000
 
@@ -51,15 +51,17 @@ PARAMETERS = (
 )
 
 
-def wheel_fields(msg: JointState) -> list[str] | str:
-    """The left and right wheels' position fields of ``wheel_ticks``, then their velocity
-    fields when the message has them; else the reason there are none."""
+def wheel_values(msg: JointState) -> tuple[float, ...] | str:
+    """The left and right wheels' positions in ``wheel_ticks``, then their velocities when
+    the message has them; else the reason there are none."""
     fields = wheel_position_fields(msg)
     if isinstance(fields, str):
         return fields
-    velocities = [f.replace("position", "velocity") for f in fields]
-    indices = [int(f[len("velocity["):-1]) for f in velocities]
-    return fields + velocities if max(indices) < len(msg.velocity) else fields
+    indices = [int(f[len("position["):-1]) for f in fields]
+    values = tuple(float(msg.position[i]) for i in indices)
+    if max(indices) < len(msg.velocity):
+        values += tuple(float(msg.velocity[i]) for i in indices)
+    return values
 
 
 class ProgramBridge(Node):
@@ -82,7 +84,6 @@ class ProgramBridge(Node):
         self._readings: LinkReadings | None = None
         self._twist_values = (0.0, 0.0)
         self._decode = InputDecoders()
-        self._wheels = LearnedLayout(JointState, wheel_fields, varying=joint_state_numbers)
         self._sonars: dict[str, float] = {}
         self._stamps: dict[str, int] = {}
         self._heading: float | None = None
@@ -99,14 +100,16 @@ class ProgramBridge(Node):
             subscribe(Range, topics.sonar(sonar.name), self._sonar_callback(sonar.name), raw=True)
         if self._robot.has_compass:
             subscribe(Imu, topics.HEADING, self._on_heading, raw=True)
-        subscribe(JointState, topics.WHEEL_TICKS, self._on_ticks, raw=True)
+        subscribe(JointState, topics.WHEEL_TICKS, self._on_ticks)
         subscribe(PoseStamped, topics.GROUND_TRUTH, self._on_pose, raw=True)
         self.participant.start()
 
     # -- inputs (bytes; only a newer stamp replaces a value) -------------------------------
 
     def _newest(self, key: str, data: bytes) -> bool:
-        stamp = header_stamp_ns(data)
+        return self._newest_stamp(key, header_stamp_ns(data))
+
+    def _newest_stamp(self, key: str, stamp: int) -> bool:
         if stamp < self._stamps.get(key, -1):
             return False
         self._stamps[key] = stamp
@@ -122,12 +125,14 @@ class ProgramBridge(Node):
         if self._newest("/heading", data):
             self._heading = quaternion_to_compass(*self._decode.orientation.decode(data))
 
-    def _on_ticks(self, data: bytes) -> bool:
-        values = self._wheels.decode(data)
+    def _on_ticks(self, msg: JointState) -> bool:
+        values = wheel_values(msg)
         if isinstance(values, str):
             self.get_logger().warning(f"ignored wheel_ticks: {values}", throttle_duration_sec=5.0)
             return False
-        if self._newest("/wheel_ticks", data) and all(math.isfinite(v) for v in values):
+        stamp = msg.header.stamp
+        if self._newest_stamp("/wheel_ticks", stamp.sec * 1_000_000_000 + stamp.nanosec) \
+                and all(math.isfinite(v) for v in values):
             self._ticks = (round(values[0]), round(values[1]))
             self._speeds = (float(values[2]), float(values[3])) if len(values) >= 4 else (0.0, 0.0)
         return True
