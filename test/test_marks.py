@@ -85,3 +85,18 @@ def test_simulator_marks_a_robot_driving_through_a_waypoint():
     texts = [e.text for e in sim.take_mark_events()]
     assert texts[0] == "entered waypoint 1, mark " + texts[0].rsplit(" ", 1)[1]
     assert "entered waypoint 2" in texts[-1]
+
+
+def test_a_robot_parked_inside_a_waypoint_loses_it_and_wins_it_only_by_entering_anew():
+    wp = Waypoint(x=0.5, y=0.0, green_radius=0.1, red_radius=0.5)
+    marks = WaypointMarks([wp], points=2.0)
+    t = drive(marks, [(x / 20, 0.0) for x in range(0, 11)])   # into the green disk, and park there
+    assert marks.marks == [1.0]
+    t = drive(marks, [(0.5, 0.0)] * 110, t0=t)                 # parked more than 5 s: marks lost ...
+    assert marks.marks == [0.0]
+    assert [e.kind for e in marks.events].count("reset") == 1
+    assert not [e for e in marks.events if e.kind == "entered" and e.time > 1.0]  # ... and not re-won
+    t = drive(marks, [(0.5 + x / 20, 0.0) for x in range(1, 21)], t0=t)  # out past the red circle
+    assert marks.marks == [0.0]
+    drive(marks, [(1.5 - x / 20, 0.0) for x in range(0, 21)], t0=t)      # and in again: won anew
+    assert marks.marks == [1.0]

@@ -10,7 +10,8 @@ point to a waypoint's centre,
 A ``pass`` waypoint keeps the best mark of the run (its closest approach); a ``stop``
 waypoint (the finish) is marked where the robot is at the end of the run. A robot that
 stands still for more than ``still_limit`` (5 s in the lab) loses every mark gained so far:
-the waypoints turn red again and can be earned anew.
+the waypoints turn red again and can be earned anew, by entering them anew: a waypoint the
+robot stands in at the reset is won again only after the robot has left its red circle.
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ class WaypointMarks:
         self._still_since: float | None = None
         self._last: tuple[float, float, float, float] | None = None
         self._reset_done_for_stillness = False
+        self._left_to_rewin: set[int] = set()  # waypoints the robot stood in at a reset
         self.finalized = False
         # (index, x, y, green, red) of the waypoints marked on the way ("pass"), read every tick
         self._passes = tuple((i, wp.x, wp.y, wp.green_radius, wp.red_radius)
@@ -94,6 +96,9 @@ class WaypointMarks:
                         if any(self.marks):
                             lost = self.total
                             self.marks = [0.0] * len(self.waypoints)
+                            # Standing inside a waypoint does not win it back at once.
+                            self._left_to_rewin = {i for i, wx, wy, green, red in self._passes
+                                                   if mark_at(math.hypot(x - wx, y - wy), green, red) > 0.0}
                             new.append(MarkEvent(time, "reset", 0, 0.0,
                                                  f"stood still more than {self.still_limit:g} s: "
                                                  f"marks lost ({lost:.2f}), waypoints red again"))
@@ -106,6 +111,10 @@ class WaypointMarks:
             if marks[i] >= 1.0:
                 continue  # full already: nothing to improve
             mark = mark_at(math.hypot(x - wx, y - wy), green, red)
+            if i in self._left_to_rewin:
+                if mark > 0.0:
+                    continue  # still inside the red circle it stood in at the reset
+                self._left_to_rewin.discard(i)
             if mark > self.marks[i] + 1e-12:
                 kind = "entered" if self.marks[i] == 0.0 else "improved"
                 self.marks[i] = mark
