@@ -152,6 +152,30 @@ def test_recorded_run_summary_csv_and_plot_with_a_collision(ros_context, tmp_pat
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
 
 
+def test_a_bag_without_run_metadata_takes_its_scene_from_the_sims_description(ros_context, tmp_path):
+    """Recorded by hand next to a sim (no ``scene`` metadata): the sim's latched ``sim/scene``
+    names the scene, and the plot finds its walls from it."""
+    sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", scene="lite1", duration=1.0))
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "by_hand")
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (sim, recorder):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: sim.finished, timeout=20.0)
+        spin_until(executor, lambda: recorder.counts().get("/sim/scene", 0) >= 1, timeout=5.0)
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+    run = load_run(tmp_path / "by_hand")
+    assert "scene" not in run.run_metadata
+    assert summarize_run(run)["scene"] == "lite1"
+    from rob1a_recording.plot import load_run_scene
+
+    scene, note = load_run_scene(run)
+    assert note == "" and scene is not None and scene.name == "lite1" and len(scene.walls) > 4
+
+
 def test_records_only_the_given_topics(ros_context, tmp_path):
     sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", duration=1.0))
     recorder = RecorderNode(context=ros_context, output=tmp_path / "some", topics=["wheel_ticks", "/clock"])

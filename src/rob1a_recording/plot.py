@@ -32,21 +32,21 @@ _NO_TASK_COLOUR = "#555555"
 
 def load_run_scene(run: RunData, scene: Any = None):
     """The Scene to draw: ``scene`` (a Scene, name or path) if given, else the run's scene
-    by name (run metadata, sim marks, sim log). Returns (scene or None, note)."""
+    (its run metadata ``scene``, else the file the sim's ``sim/scene`` names). Returns
+    (scene or None, note)."""
     from rob1a_sim import Scene, load_scene
 
     if isinstance(scene, Scene):
         return scene, ""
     if scene is not None:
         return load_scene(scene), ""  # ConfigError (a ValueError) names the scene
-    path = run.run_metadata.get("scene_file")
     name = run.scene_name
-    for candidate in (path, name):
-        if candidate:
-            try:
-                return load_scene(candidate), ""
-            except (ValueError, OSError):
-                continue
+    source = run.scene_source
+    if source:
+        try:
+            return load_scene(source), ""
+        except (ValueError, OSError):
+            pass
     if name:
         return None, f"scene {name!r} not found: walls not drawn"
     return None, "scene unknown (no 'scene' in the run metadata): walls not drawn"

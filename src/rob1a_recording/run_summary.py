@@ -12,7 +12,6 @@ import csv
 import json
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,8 +26,6 @@ __all__ = [
 ]
 
 CSV_COLUMNS = ("t", "x", "y", "yaw", "odom_x", "odom_y", "odom_yaw", "task_index", "task", "state")
-
-_SCENE_IN_LOG = re.compile(r" in scene '([^']+)'")
 
 
 @dataclass(frozen=True)
@@ -60,17 +57,30 @@ class RunData:
     states: list[ControlState] = field(default_factory=list)
     status: list[tuple[float, dict[str, str], str]] = field(default_factory=list)  # t, values, hardware_id
     marks: dict[str, str] = field(default_factory=dict)
-    marks_scene: str = ""
     events: list[str] = field(default_factory=list)
     result: dict[str, Any] | None = None
     result_text: str = ""
-    log_scene: str = ""
+    scene_description: dict[str, Any] | None = None  # the sim's latched sim/scene message
     clock_end: float | None = None
 
     @property
     def scene_name(self) -> str:
-        """The scene of the run: run metadata, else the sim's marks or its start-up log line."""
-        return self.run_metadata.get("scene") or self.marks_scene or self.log_scene
+        """The scene's name: from the sim's own description of it (``sim/scene``), else from the
+        one run metadata key ``scene`` (a shipped name or a scene file, as ``rob1a run`` and
+        ``rob1a record --scene`` store it)."""
+        described = (self.scene_description or {}).get("scene") or {}
+        if isinstance(described, dict) and described.get("name"):
+            return str(described["name"])
+        given = self.run_metadata.get("scene", "")
+        return Path(given).stem if given.endswith((".yaml", ".yml")) else given
+
+    @property
+    def scene_source(self) -> str:
+        """What loads the run's scene (``rob1a_sim.load_scene``): the run metadata's ``scene``,
+        else the file the sim said it loaded; empty when the bag names none."""
+        described = (self.scene_description or {}).get("scene") or {}
+        return self.run_metadata.get("scene") or (str(described.get("file") or "")
+                                                  if isinstance(described, dict) else "")
 
     def task_at(self, t: float) -> ControlState | None:
         """The control state in force at sim time ``t`` (latest published at or before t)."""
@@ -103,14 +113,13 @@ def parse_state(text: str, t: float) -> ControlState:
 
 def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
     """Decode the run topics of ``bag`` (ground truth, odom, control state/result, sim
-    status/marks/events, /rosout). Raises BagError for a missing or unreadable bag."""
+    status/marks/events/scene). Raises BagError for a missing or unreadable bag."""
     info = read_bag_info(bag)
     names = {key: _topic(namespace, name) for key, name in {
         "truth": T.GROUND_TRUTH, "odom": T.ODOM, "state": T.CONTROL_STATE, "result": T.CONTROL_RESULT,
-        "status": T.SIM_STATUS, "marks": getattr(T, "SIM_MARKS", "sim/marks"),
-        "events": getattr(T, "SIM_EVENTS", "sim/events")}.items()}
+        "status": T.SIM_STATUS, "marks": T.SIM_MARKS,
+        "events": T.SIM_EVENTS, "scene": T.SIM_SCENE}.items()}
     names["clock"] = T.CLOCK
-    names["rosout"] = "/rosout"
     present = {t.name for t in info.topics}
     run = RunData(bag=info.location.folder, complete=info.complete, run_metadata=dict(info.run_metadata),
                   counts={t.name: t.message_count for t in info.topics})
@@ -141,15 +150,16 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
                 run.status.append((t_log, values, msg.hardware_id))
             elif kind == "marks":
                 run.marks = {kv.key: kv.value for kv in msg.values}
-                run.marks_scene = msg.hardware_id
             elif kind == "events":
                 run.events.append(msg.data)
             elif kind == "clock":
                 run.clock_end = msg.clock.sec + msg.clock.nanosec * 1e-9
-            elif kind == "rosout" and not run.log_scene:
-                found = _SCENE_IN_LOG.search(msg.msg)
-                if found and msg.name.split(".")[-1].endswith("sim"):
-                    run.log_scene = found.group(1)
+            elif kind == "scene" and run.scene_description is None:
+                try:
+                    described = json.loads(msg.data)
+                except json.JSONDecodeError:
+                    described = None  # not the sim's description: the metadata still names the scene
+                run.scene_description = described if isinstance(described, dict) else None
     except BagError:
         raise
     except Exception as exc:  # a schema mcap_ros2 cannot parse, a corrupt message
