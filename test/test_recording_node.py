@@ -162,7 +162,8 @@ def test_a_bag_without_run_metadata_takes_its_scene_from_the_sims_description(ro
         executor.add_node(node)
     try:
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
-        spin_until(executor, lambda: recorder.counts().get("/sim/scene", 0) >= 1, timeout=5.0)
+        # Latched: the recorder gets it whenever its discovery finds the topic.
+        assert spin_until(executor, lambda: recorder.counts().get("/sim/scene", 0) >= 1, timeout=20.0)
         recorder.close()
     finally:
         executor.shutdown()

@@ -72,7 +72,7 @@ def main_record(argv: Sequence[str] | None = None) -> int:
         meta["scene"] = args.scene
     if args.flush_period is not None and not 0.01 <= args.flush_period <= 1.0:
         parser.error(f"argument --flush-period: must be in [0.01, 1] s, got {args.flush_period:g}")
-    from rob1a_recording.recorder_node import run_recorder
+    from rob1a_recording.recorder_main import run_recorder
 
     options = {"output": args.output, "topics": args.topics, "run_metadata": meta or None,
                "flush_period": args.flush_period, "compression": args.compression}

@@ -17,42 +17,41 @@ The bag is written by :class:`~rob1a_recording.bag_writer.BagWriter`: a killed
 recorder loses at most ``flush_period`` wall seconds; ``close()`` (also called by
 ``destroy_node()``) finishes it. Standalone: ``rob1a record --output DIR`` or
 ``python -m rob1a_recording.recorder_node --ros-args -p output:=DIR``; Ctrl-C and
-SIGTERM close the bag cleanly.
+SIGTERM close the bag cleanly (:mod:`rob1a_recording.recorder_main`).
+
+The node's parts, one job each: its parameters (:mod:`~rob1a_recording.recorder_params`),
+the QoS it subscribes with (:mod:`~rob1a_recording.recorder_qos`), the sim-time stamping
+(:mod:`~rob1a_recording.sim_time_inbox`) and the lockstep start gate
+(:mod:`~rob1a_recording.start_gate`); here only discovery, subscriptions and wiring.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import importlib
-import re
-import signal
-import sys
-import threading
 import time
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rob1a_recording.bag_writer import COMPRESSIONS, RUN_METADATA, BagWriter
-from rob1a_recording.errors import RecordingError
+from rob1a_recording.bag_writer import RUN_METADATA, BagWriter
 from rob1a_recording.msgdefs import message_definition
+from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS, declare_string_lists, default_output
+from rob1a_recording.recorder_qos import RECORDER_DEPTH, qos_dict, subscription_qos
+from rob1a_recording.sim_time_inbox import SimTimeInbox, clock_stamp_ns
+from rob1a_recording.start_gate import SETTLE_TIME, ready_to_start
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
-from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_parameters, one_word
-from rob1a_interfaces.ros.serialized import decode_header, encode_header, header_stamp_ns
+from rob1a_interfaces.ros.params import ParameterError, declare_parameters
+from rob1a_interfaces.ros.serialized import decode_header, encode_header
 
-__all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "PRE_CLOCK_WAIT_SUBSCRIBED", "RECORDER_DEPTH", "RecorderNode", "main", "run_recorder"]
-
-RECORDER_DEPTH = 1000
-"""History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
-that falls behind a burst (fast mode, busy executor) loses nothing."""
-
+__all__ = ["LIST_PARAMETERS", "PARAMETERS", "PRE_CLOCK_WAIT", "PRE_CLOCK_WAIT_SUBSCRIBED", "RECORDER_DEPTH",
+           "SETTLE_TIME", "RecorderNode", "clock_stamp_ns", "default_output", "main", "qos_dict", "run_recorder",
+           "subscription_qos"]
 
 PRE_CLOCK_WAIT = 0.5
 """Wall seconds messages wait for the first /clock (sim time) before being logged at 0..."""
@@ -60,128 +59,6 @@ PRE_CLOCK_WAIT = 0.5
 PRE_CLOCK_WAIT_SUBSCRIBED = 5.0
 """...or this long once a /clock publisher was found (its subscription may match later
 than the others' on a busy machine)."""
-
-
-def _string_list(what: str):
-    def check(value: Any) -> str | None:
-        if value is None or (isinstance(value, list) and all(isinstance(v, str) for v in value)):
-            return None
-        return f"must be a list of {what}, got {value!r}"
-    return check
-
-
-def _node_names(value: Any) -> str | None:
-    """ROS node names: a letter or underscore first, then letters, digits, underscores."""
-    reason = _string_list("node names")(value)
-    if reason:
-        return reason
-    bad = [v for v in value or [] if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v)]
-    return f"must be node names (letters, digits, _), got {bad[0]!r}" if bad else None
-
-
-def _metadata_list(value: Any) -> str | None:
-    reason = _string_list("key=value strings")(value)
-    if reason:
-        return reason
-    for item in value or []:
-        if "=" not in item or not item.split("=", 1)[0].strip():
-            return f"entries must be key=value, got {item!r}"
-    return None
-
-
-PARAMETERS = (
-    ParamSpec("output", "", "Bag folder to create (as ros2 bag record -o); empty: rob1a_<date>-<time> in the "
-              "working folder", read_only=True),
-    ParamSpec("all", True, "Record every topic, as ros2 bag record -a (false when topics are given)",
-              read_only=True),
-    ParamSpec("flush_period", 0.5, "Wall seconds between chunk flushes: a killed recorder loses at most this",
-              read_only=True, minimum=0.01, maximum=1.0),
-    ParamSpec("discovery_period", 0.25, "Wall seconds between looks for new topics", minimum=0.01,
-              maximum=60.0, read_only=True),
-    ParamSpec("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSIONS), read_only=True),
-    ParamSpec("lockstep_participant", "", "Take part in the sim's lockstep under this name (add it to the "
-              "sim's lockstep_participants): the run does not start before every topic is subscribed, so "
-              "nothing is missed even across processes; empty: not a participant", read_only=True),
-    ParamSpec("run_id", "", "The run to take part in as a lockstep participant (one word); empty: the "
-              "first run heard", read_only=True, validator=lambda v: v and one_word(v)),
-    ParamSpec("lockstep_start_only", True, "Acknowledge only the first tick (the sim lists the recorder in "
-              "lockstep_start_participants); false: acknowledge every tick", read_only=True),
-)
-
-SETTLE_TIME = 0.1
-"""Wall seconds without a new topic before a lockstep recorder acknowledges the first tick."""
-
-LIST_PARAMETERS = (
-    ParamSpec("topics", [], "Topics to record; unset or empty: every topic", read_only=True,
-              validator=_string_list("topic names")),
-    ParamSpec("run_metadata", [], "key=value pairs stored in the bag (scene, robot, seed, scenario...)",
-              read_only=True, validator=_metadata_list),
-    ParamSpec("wait_for_nodes", [], "Lockstep: node names that must be in the graph, every topic they publish "
-              "subscribed, before the first tick is acknowledged (nodes in other processes may be discovered "
-              "late)", read_only=True, validator=_node_names),
-)
-"""String-list parameters without a default: declared statically typed (an empty list
-default would make rclpy type them as byte arrays)."""
-
-
-def declare_string_lists(node: Node, specs: Sequence[ParamSpec]) -> dict[str, list[str]]:
-    """Declare string-array parameters that may stay unset; unset reads as []."""
-    from rcl_interfaces.msg import ParameterType
-
-    values = {}
-    for spec in specs:
-        given = node._parameter_overrides.get(spec.name)  # as declare_parameters reads them
-        if given is not None and given.type_ != Parameter.Type.NOT_SET:
-            _, reason = check_value(spec, given.value)
-            if reason:
-                raise ParameterError(f"parameter '{spec.name}': {reason}")
-        descriptor = spec.descriptor()
-        descriptor.type = ParameterType.PARAMETER_STRING_ARRAY
-        node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor)
-        param = node.get_parameter_or(spec.name)  # NOT_SET (value None) when not given
-        values[spec.name] = list(param.value or [])
-    return values
-
-
-def default_output(now: _dt.datetime | None = None) -> str:
-    """``rob1a_YYYY_MM_DD-HH_MM_SS``, as rosbag2 names an unnamed bag."""
-    return (now or _dt.datetime.now()).strftime("rob1a_%Y_%m_%d-%H_%M_%S")
-
-
-def clock_stamp_ns(data: bytes) -> int | None:
-    """Time in a serialized ``rosgraph_msgs/Clock`` (CDR: encapsulation, int32 sec, uint32 nsec)."""
-    return header_stamp_ns(data) if len(data) >= 12 else None
-
-
-def qos_dict(profile: QoSProfile) -> dict[str, Any]:
-    """An offered QoS profile as rosbag2 (metadata version 9) writes it."""
-    def t(d) -> dict[str, int]:
-        ns = d.nanoseconds
-        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-    return {
-        "history": profile.history.name.lower(),
-        "depth": int(profile.depth),
-        "reliability": profile.reliability.name.lower(),
-        "durability": profile.durability.name.lower(),
-        "deadline": t(profile.deadline),
-        "lifespan": t(profile.lifespan),
-        "liveliness": profile.liveliness.name.lower(),
-        "liveliness_lease_duration": t(profile.liveliness_lease_duration),
-        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
-    }
-
-
-def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
-    """The stack's QoS (reliable, volatile) adapted to what the publishers offer."""
-    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    base = qos.STATUS if latched else qos.SENSOR
-    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=max(base.depth, RECORDER_DEPTH),
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else base.reliability,
-        durability=base.durability,
-    )
 
 
 def _is_hidden(topic: str) -> bool:
@@ -266,9 +143,7 @@ class RecorderNode(Node):
         # Sim time: messages that arrive before the first /clock (latched history, a sim
         # running already) wait for it and take its time, so the bag starts at the first
         # clock, not at 0. Without a clock for PRE_CLOCK_WAIT wall seconds they go out at 0.
-        self._clock_ns: int | None = None if self._sim_time else 0
-        self._inbox: dict[int, list[bytes]] = {}  # channel -> bytes received since the last /clock
-        self._held_since: float | None = None      # when early messages were first seen waiting
+        self._inbox = SimTimeInbox(self._bag.write_grouped, sim_time=self._sim_time)
         self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
         self._subscriptions_by_topic: dict[str, Any] = {}
         self._channel_of: dict[str, int] = {}
@@ -335,19 +210,12 @@ class RecorderNode(Node):
         self._lockstep.pop_complete()  # no inputs: the tick is complete as it comes
         if not self._started:
             self.discover()
-            now = time.monotonic()
-            wanted = [t for t in parse_manifest(text).topics if self._wanted(t)]
-            subs = self._subscriptions_by_topic
-            # Every announced topic must have its first message in the bag (or held for the
-            # first /clock): a subscription matched on this side may not be matched by the
-            # publisher yet, and the sim re-sends tick 0 with its data until we answer.
-            received = self.counts()
-            held = {channel for channel, items in self._inbox.items() if items}
-            ready = (all(t in subs for t in wanted)
-                     and all(sub.get_publisher_count() > 0 for sub in subs.values())
-                     and all(received.get(t, 0) > 0 or self._channel_of.get(t) in held for t in wanted)
-                     and now - self._last_new_topic >= SETTLE_TIME
-                     and self._nodes_ready())
+            held = self._inbox.held_channels()
+            ready = ready_to_start(
+                announced=[t for t in parse_manifest(text).topics if self._wanted(t)],
+                subscribed={t: sub.get_publisher_count() for t, sub in self._subscriptions_by_topic.items()},
+                recorded=self.counts(), held={t for t, c in self._channel_of.items() if c in held},
+                settled_for=time.monotonic() - self._last_new_topic, nodes_ready=self._nodes_ready())
             if not ready:
                 return
             self._started = True
@@ -412,7 +280,7 @@ class RecorderNode(Node):
         if self._sim_time:
             # The bytes wait in the topic's inbox for the next /clock (see the module doc):
             # a builtin method as the callback, so a message costs no Python frame here.
-            return self._inbox.setdefault(channel, []).append
+            return self._inbox.sink(channel)
         write = self._bag.write
 
         def on_message(data: bytes) -> None:
@@ -420,45 +288,17 @@ class RecorderNode(Node):
         return on_message
 
     def _clock_callback(self, channel: int | None):
-        inbox = self._inbox.setdefault(channel, []) if channel is not None else None
-
-        def on_clock(data: bytes) -> None:
-            stamp = clock_stamp_ns(data)
-            if stamp is not None:
-                # What came before this clock was received under the previous one (the very
-                # first messages, before any clock, take the first clock's time).
-                self._release_inbox(stamp if self._clock_ns is None else self._clock_ns)
-                self._clock_ns = stamp
-            # The clock message itself waits in its inbox like the rest, and goes out with
-            # what arrives under it (its log time is its own time).
-            if inbox is not None:
-                inbox.append(data)
-        return on_clock
-
-    def _release_inbox(self, log_time_ns: int) -> None:
-        """Hand every message waiting in the inboxes to the bag at ``log_time_ns``."""
-        groups = [(channel, items) for channel, items in self._inbox.items() if items]
-        if groups:
-            self._bag.write_grouped(log_time_ns, groups)  # written before it returns
-            for _, items in groups:
-                items.clear()  # the same lists: the subscriptions append to them
-        self._held_since = None
+        return lambda data: self._inbox.on_clock(data, channel)
 
     def _on_flush_timer(self) -> None:
-        if self._clock_ns is not None:
-            self._release_inbox(self._clock_ns)  # a flush must hold what was received
-        elif any(self._inbox.values()):
-            now = time.monotonic()
-            if self._held_since is None:
-                self._held_since = now
-            wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
-            # A lockstep participant knows a sim is coming (the run cannot start without its
-            # ack): it holds early messages for the first /clock however long that takes.
-            if not self._participant and now - self._held_since >= wait:
-                self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
-                                          "(record with use_sim_time:=false for wall-clock times)")
-                self._clock_ns = 0
-                self._release_inbox(0)
+        self._inbox.release_current()  # a flush must hold what was received
+        wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
+        # A lockstep participant knows a sim is coming (the run cannot start without its
+        # ack): it holds early messages for the first /clock however long that takes.
+        if not self._participant and self._inbox.held_for(time.monotonic()) >= wait:
+            self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
+                                      "(record with use_sim_time:=false for wall-clock times)")
+            self._inbox.give_up_waiting()
         self._bag.flush_if_due()
 
     # -- state and shutdown --------------------------------------------------------------
@@ -470,14 +310,12 @@ class RecorderNode(Node):
 
     def counts(self) -> dict[str, int]:
         """Messages recorded so far, per topic (not those still waiting for a first /clock)."""
-        if self._clock_ns is not None:
-            self._release_inbox(self._clock_ns)
+        self._inbox.release_current()
         return self._bag.counts()
 
     @property
     def message_count(self) -> int:
-        if self._clock_ns is not None:
-            self._release_inbox(self._clock_ns)
+        self._inbox.release_current()
         return self._bag.message_count
 
     @property
@@ -500,7 +338,7 @@ class RecorderNode(Node):
         for sub in self._subscriptions_by_topic.values():
             self.destroy_subscription(sub)
         self._subscriptions_by_topic.clear()
-        self._release_inbox(self._clock_ns or 0)
+        self._inbox.release(self._inbox.clock_ns or 0)
         return self._bag.close()
 
     def destroy_node(self) -> None:
@@ -509,64 +347,17 @@ class RecorderNode(Node):
 
 
 def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> int:
-    """Init rclpy, record until SIGINT or SIGTERM, close the bag; returns the exit code.
+    """See :func:`rob1a_recording.recorder_main.run_recorder`."""
+    from rob1a_recording.recorder_main import run_recorder as run
 
-    ``options`` are RecorderNode keyword options; ``args`` the command line (``--ros-args``)."""
-    from rclpy.exceptions import ParameterException
-    from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
-
-    from rob1a_interfaces.ros.entry import check_arguments
-
-    argv = sys.argv if args is None else args
-    answered = check_arguments(prog, argv, "Record topics into a rosbag2 MCAP bag until Ctrl-C or SIGTERM "
-                               "(as ros2 bag record -a).", (*PARAMETERS, *LIST_PARAMETERS))
-    if answered is not None:
-        return answered
-    try:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:
-        print(f"{prog}: error: bad --ros-args: {exc}", file=sys.stderr)
-        return 2
-    stop = threading.Event()
-
-    def on_signal(signum, frame) -> None:  # SIGTERM is handled like Ctrl-C
-        stop.set()
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    node = None
-    executor = None
-    try:
-        try:
-            node = RecorderNode(**options)
-        except (RecordingError, ValueError, ParameterException) as exc:
-            print(f"{prog}: error: {exc}", file=sys.stderr)
-            return 2
-        executor = EventsExecutor()
-        executor.add_node(node)
-        print(f"{prog}: recording to {node.bag_path} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        return 0
-    finally:
-        if node is not None:
-            info = node.close()
-            if info is not None:
-                print(f"{prog}: wrote {node.bag_path}: {info['message_count']} messages on "
-                      f"{len(info['topics_with_message_count'])} topics, "
-                      f"{info['duration']['nanoseconds'] / 1e9:.2f} s", file=sys.stderr, flush=True)
-            if executor is not None:
-                executor.remove_node(node)
-                executor.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    return run(prog, args, **options)
 
 
 def main(args: list[str] | None = None) -> int:
     """``python -m rob1a_recording.recorder_node --ros-args -p output:=DIR``."""
-    return run_recorder("rob1a-record", args)
+    from rob1a_recording.recorder_main import main as record
+
+    return record(args)
 
 
 if __name__ == "__main__":

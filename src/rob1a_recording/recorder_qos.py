@@ -1,0 +1,46 @@
+"""The QoS the recorder subscribes with, and the offered QoS as rosbag2 stores it."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from rob1a_interfaces.ros import qos
+
+__all__ = ["RECORDER_DEPTH", "qos_dict", "subscription_qos"]
+
+RECORDER_DEPTH = 1000
+"""History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
+that falls behind a burst (fast mode, busy executor) loses nothing."""
+
+
+def qos_dict(profile: QoSProfile) -> dict[str, Any]:
+    """An offered QoS profile as rosbag2 (metadata version 9) writes it."""
+    def t(d) -> dict[str, int]:
+        ns = d.nanoseconds
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+    return {
+        "history": profile.history.name.lower(),
+        "depth": int(profile.depth),
+        "reliability": profile.reliability.name.lower(),
+        "durability": profile.durability.name.lower(),
+        "deadline": t(profile.deadline),
+        "lifespan": t(profile.lifespan),
+        "liveliness": profile.liveliness.name.lower(),
+        "liveliness_lease_duration": t(profile.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
+    """The stack's QoS (reliable, volatile) adapted to what the publishers offer."""
+    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    base = qos.STATUS if latched else qos.SENSOR
+    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(base.depth, RECORDER_DEPTH),
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else base.reliability,
+        durability=base.durability,
+    )
