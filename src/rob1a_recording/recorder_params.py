@@ -14,7 +14,7 @@ from typing import Any, Sequence
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, one_word
+from rob1a_interfaces.ros.params import ParameterError, ParamSpec, check_value, declare_given, one_word
 from rob1a_recording.bag_writer import COMPRESSIONS
 
 __all__ = ["LIST_PARAMETERS", "PARAMETERS", "declare_string_lists", "default_output"]
@@ -85,18 +85,20 @@ def declare_string_lists(node: Node, specs: Sequence[ParamSpec]) -> dict[str, li
 
     values = {}
     for spec in specs:
-        given = node._parameter_overrides.get(spec.name)  # as declare_parameters reads them
-        if given is not None and given.type_ != Parameter.Type.NOT_SET:
-            _, reason = check_value(spec, given.value)
+        given = declare_given(node, spec.name, None, lambda: "refused")
+        if given is not None:
+            _, reason = check_value(spec, given)
             if reason:
                 raise ParameterError(f"parameter '{spec.name}': {reason}")
         descriptor = spec.descriptor()
         descriptor.type = ParameterType.PARAMETER_STRING_ARRAY
-        node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor)
+        if given:
+            node.declare_parameter(spec.name, list(given), descriptor, ignore_override=True)
+        else:  # unset (or an empty list, which rclpy cannot type): declared typed, without a value
+            node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, descriptor, ignore_override=True)
         param = node.get_parameter_or(spec.name)  # NOT_SET (value None) when not given
         values[spec.name] = list(param.value or [])
     return values
-
 
 
 def default_output(now: _dt.datetime | None = None) -> str:

@@ -1,11 +1,11 @@
 """Declared, described and validated ROS parameters, with one clear line on bad input.
 
 Each node lists its parameters as :class:`ParamSpec` values. :func:`declare_parameters`
-checks the values given with ``-p`` or ``--params-file`` *before* declaring them, so a
-bad one stops the node with ``parameter 'seed': must be an integer in [0, 2147483647],
-got -1`` instead of rclpy's generic exception; it also registers an on-set callback
-(before declaring, so the initial values go through it too) that applies the same
-checks to runtime changes.
+checks the values given with ``-p`` or ``--params-file`` *before* declaring them for good,
+so a bad one stops the node with ``parameter 'seed': must be an integer in [0, 2147483647],
+got -1`` instead of rclpy's generic exception; it registers an on-set callback (before
+declaring, so the initial values go through it too) that applies the same checks to
+runtime changes. Only rclpy's public API: see :func:`declare_given`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["ParamSpec", "ParameterError", "check_value", "declare_parameters", "one_word"]
+__all__ = ["ParamSpec", "ParameterError", "check_value", "declare_given", "declare_parameters", "one_word"]
 
 
 class ParameterError(Rob1aError):
@@ -121,6 +121,7 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
     """Declare ``specs`` on ``node``; return their values. Raises ParameterError."""
     specs = list(specs)
     by_name = {s.name: s for s in specs}
+    refused: dict[str, str] = {}
 
     def on_set(params: list[Parameter]) -> SetParametersResult:
         for param in params:
@@ -129,24 +130,37 @@ def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]
                 continue
             _, reason = check_value(spec, param.value)
             if reason:
+                refused[param.name] = reason
                 return SetParametersResult(successful=False, reason=f"parameter '{param.name}': {reason}")
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
-    overrides = node._parameter_overrides  # what -p and --params-file gave, before declaring
     values = {}
     for spec in specs:
-        given = overrides.get(spec.name)
-        if given is not None and given.type_ != Parameter.Type.NOT_SET:
-            value, reason = check_value(spec, given.value)
-            if reason:
-                raise ParameterError(f"parameter '{spec.name}': {reason}")
-            if value != given.value or type(value) is not type(given.value):
-                # e.g. -p tick_period:=1 for a float parameter: accept it as 1.0.
-                overrides[spec.name] = Parameter(spec.name, value=value)
-        node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        given = declare_given(node, spec.name, spec.default, lambda: refused.pop(spec.name, "refused"))
+        value, _ = check_value(spec, given)  # it passed on_set: only converted (-p tick_period:=1 is 1.0)
+        node.declare_parameter(spec.name, value, spec.descriptor(), ignore_override=True)
         values[spec.name] = node.get_parameter(spec.name).value
     return values
+
+
+def declare_given(node: Node, name: str, default: Any, why_refused: Callable[[], str]) -> Any:
+    """The value given for ``name`` (``-p``, ``--params-file`` or the node's
+    ``parameter_overrides``; else ``default``), through rclpy's public API only.
+
+    The parameter is declared dynamically typed, so a value of another type reaches the
+    node's own on-set checks and their one clear line (rclpy would refuse it with a generic
+    type error first), and then undeclared again: the caller declares it for good, typed and
+    described, with the checked value and ``ignore_override=True``. An on-set refusal is
+    raised as ParameterError with ``why_refused()``."""
+    from rclpy.exceptions import InvalidParameterValueException
+
+    try:
+        given = node.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True)).value
+    except InvalidParameterValueException:
+        raise ParameterError(f"parameter '{name}': {why_refused()}") from None
+    node.undeclare_parameter(name)
+    return given
 
 
 def _kind(default: Any) -> str:
