@@ -16,7 +16,7 @@ import yaml
 
 from rob1a_interfaces.config import ConfigError, Fields, load_yaml_mapping, parse_yaml, resolve_config
 
-__all__ = ["NodeDescription", "RunDescription", "load_run_description", "parse_override"]
+__all__ = ["NodeDescription", "RunDescription", "load_run_description", "parse_override", "with_run_identity"]
 
 _VARIABLE = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
@@ -123,3 +123,25 @@ def _lookup(name: str, variables: Mapping[str, Any], file: Path, key: str) -> An
     if name not in variables:
         raise ConfigError(file, key, f"unknown variable ${{{name}}} (known: {', '.join(sorted(variables))})")
     return variables[name]
+
+
+def with_run_identity(description: RunDescription, run_id: str, recorder: str | None) -> RunDescription:
+    """The description with the run's identity given to every node that takes a ``run_id``
+    (so its nodes hear this run only) and, with a recorder, its name added to the start
+    participants of the sim node(s): the first tick waits for its ack, the others do not."""
+    nodes = []
+    for node in description.nodes:
+        params = dict(node.parameters)
+        if "run_id" in _parameter_names(node) and not params.get("run_id"):
+            params["run_id"] = run_id
+        if recorder and params.get("lockstep") and "lockstep_participants" in params:
+            start = [n for n in params.get("lockstep_start_participants", []) if n]
+            params["lockstep_start_participants"] = [*start, recorder]
+        nodes.append(NodeDescription(node.name, node.entry, params))
+    return RunDescription(description.name, description.file, tuple(nodes))
+
+
+def _parameter_names(node) -> set[str]:
+    """The names of the parameters a node class declares (its module's PARAMETERS)."""
+    specs = getattr(importlib.import_module(node.module), "PARAMETERS", ())
+    return {spec.name for spec in specs}

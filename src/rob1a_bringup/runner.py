@@ -18,7 +18,6 @@ from __future__ import annotations
 import functools
 import gc
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -26,11 +25,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-import yaml
 
 from rob1a_bringup.interrupts import StopRequests
-from rob1a_bringup.run_description import RunDescription
-from rob1a_interfaces.children import ParentPipe, start_child
+from rob1a_bringup.node_processes import start_node_processes, stop_node_processes
+from rob1a_bringup.run_description import RunDescription, with_run_identity
+from rob1a_bringup.run_watch import RunWatch
+from rob1a_interfaces.children import ParentPipe
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.ros.domain import DomainClaim, process_domain
 
@@ -151,7 +151,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         from rob1a_interfaces.lockstep import new_run_id
 
         run_id = new_run_id()
-        description = _with_run(settings.description, run_id, "recorder" if settings.record else None)
+        description = with_run_identity(settings.description, run_id, "recorder" if settings.record else None)
         if settings.attach is not None:
             detach = settings.attach(context, executor)
         if settings.record:
@@ -168,7 +168,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         if settings.processes:
             assert pipe is not None
             own_names += [n.name for n in description.nodes]
-            _start_children(children, description, settings.out_dir, claim, pipe, settings.verbose,
+            start_node_processes(children, description, settings.out_dir, claim, pipe, settings.verbose,
                             settings.realtime)
             if settings.realtime:
                 # The monitor and the recorder are not in the control chain: let the node
@@ -190,8 +190,11 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         if settings.program is not None:
             program = _start_program(settings, nodes, executor, stop, started)
             turn = program.turn
+        watch = RunWatch(monitor=monitor, stop=stop, started=started, max_wall=settings.max_wall,
+                         find_foreign=lambda: find_foreign_traffic(monitor, own_names, domain_id),
+                         foreign_check_period=settings.foreign_check_period, program=program,
+                         on_program_end=lambda end: _log_program_end(monitor, program, end), children=children)
         last_status = 0.0
-        next_foreign_check = time.monotonic() + settings.foreign_check_period
         # Everything built so far lives as long as the run: keep it out of the garbage
         # collector's scans (as each node process does, rob1a_interfaces.ros.entry).
         gc.freeze()
@@ -204,35 +207,9 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 if monitor.result is not None:
                     break
             now = time.monotonic()
-            if monitor.result is not None:
-                outcome_result = str(monitor.result.get("result", "failed"))
-                reason = str(monitor.result.get("reason", ""))
-                break
-            if stop.requested:
-                outcome_result, reason = "interrupted", f"stopped by the user ({stop.names[0]})"
-                break
-            if program is not None and (end := program.check()) is not None:
+            end = watch.end(now)
+            if end is not None:
                 outcome_result, reason = end.result, end.reason
-                _log_program_end(monitor, program, end)
-                break
-            if now >= next_foreign_check:
-                next_foreign_check = now + settings.foreign_check_period
-                foreign = find_foreign_traffic(monitor, own_names, domain_id)
-                if foreign:
-                    outcome_result, reason = "void", foreign
-                    break
-            if now - started > settings.max_wall:
-                break
-            if monitor.sim_finished_at is not None and now - monitor.sim_finished_at > 1.0:
-                # The sim stopped at its duration (--max-time) and no result came after it.
-                outcome_result = "timeout"
-                reason = f"no result within the run's sim time limit ({monitor.sim_time:g} s)"
-                break
-            dead = [(name, proc, log) for name, proc, log in children if proc.poll() is not None]
-            if dead:
-                name, proc, log = dead[0]
-                outcome_result = "crashed"
-                reason = f"node {name} exited with code {proc.returncode}: {_last_line(log)}"
                 break
             if settings.status and now - last_status > 0.2:
                 last_status = now
@@ -253,7 +230,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         gc.unfreeze()  # the run's objects can be collected again once it is over
         if program is not None:
             program.close()
-        _stop_children(children)
+        stop_node_processes(children)
         if detach is not None:
             detach()
         if pipe is not None:
@@ -311,32 +288,6 @@ def _log_program_end(monitor, program, end) -> None:
     program.bridge.publish_result(end.result, end.reason)
 
 
-def _with_run(description: RunDescription, run_id: str, recorder: str | None) -> RunDescription:
-    """The description with the run's identity given to every node that takes a ``run_id``
-    (so its nodes hear this run only) and, with a recorder, its name added to the start
-    participants of the sim node(s): the first tick waits for its ack, the others do not."""
-    from rob1a_bringup.run_description import NodeDescription
-
-    nodes = []
-    for node in description.nodes:
-        params = dict(node.parameters)
-        if "run_id" in _parameter_names(node) and not params.get("run_id"):
-            params["run_id"] = run_id
-        if recorder and params.get("lockstep") and "lockstep_participants" in params:
-            start = [n for n in params.get("lockstep_start_participants", []) if n]
-            params["lockstep_start_participants"] = [*start, recorder]
-        nodes.append(NodeDescription(node.name, node.entry, params))
-    return RunDescription(description.name, description.file, tuple(nodes))
-
-
-def _parameter_names(node) -> set[str]:
-    """The names of the parameters a node class declares (its module's PARAMETERS)."""
-    import importlib
-
-    specs = getattr(importlib.import_module(node.module), "PARAMETERS", ())
-    return {spec.name for spec in specs}
-
-
 def _spin_for(executor, seconds: float) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
@@ -352,58 +303,3 @@ def _status_line(monitor, wall: float) -> str:
     return f"t={monitor.sim_time:7.2f} s | {state[:48]:48s} | {rtf:6.1f}x{marks}"
 
 
-def _raise_priority() -> None:
-    """In a realtime node process: ask for a higher priority (allowed for root or with
-    CAP_SYS_NICE); without the right the process simply keeps the normal one."""
-    try:
-        os.nice(-5)
-    except OSError:
-        pass
-
-
-def _start_children(children: list, description: RunDescription, out_dir: Path, claim: DomainClaim,
-                    pipe: ParentPipe, verbose: bool, realtime: bool = False) -> None:
-    """Start each node in its own process, appending it to ``children`` at once (so a
-    Ctrl-C half-way still stops those already started). Each dies with this process."""
-    params_dir = out_dir / "params"
-    logs_dir = out_dir / "logs"
-    params_dir.mkdir(parents=True, exist_ok=True)
-    logs_dir.mkdir(parents=True, exist_ok=True)
-    env = claim.pass_to(dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1"))
-    lock_fds = () if claim.fd is None else (claim.fd,)
-    for node in description.nodes:
-        log_args = [] if verbose else ["--log-level", "warn"]
-        params_file = params_dir / f"{node.name}.yaml"
-        params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": dict(node.parameters)}}, sort_keys=False))
-        log = logs_dir / f"{node.name}.log"
-        with open(log, "w") as handle:
-            proc = start_child(
-                [sys.executable, "-m", node.module, "--ros-args", "-r", f"__node:={node.name}",
-                 "--params-file", str(params_file), *log_args],
-                pipe=pipe, pass_fds=lock_fds, env=env, then=_raise_priority if realtime else None,
-                stdout=handle, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                start_new_session=True,  # Ctrl-C reaches the runner, which stops them in order
-            )
-        children.append((node.name, proc, log))
-
-
-def _stop_children(children) -> None:
-    """SIGINT each child, wait up to 5 s in all, then SIGKILL those left."""
-    for _, proc, _ in children:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + 5.0
-    for _, proc, _ in children:
-        try:
-            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
-def _last_line(log: Path) -> str:
-    try:
-        lines = [line for line in log.read_text(errors="replace").splitlines() if line.strip()]
-    except OSError:
-        return "(no output)"
-    return lines[-1] if lines else "(no output)"
