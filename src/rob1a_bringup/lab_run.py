@@ -96,6 +96,10 @@ def run_variables(inputs: dict[str, Any], *, seed: int, mode: str = "fast", real
 
 def run_lab(args) -> int:
     """The ``rob1a run`` command; returns the exit code (0 = scenario succeeded)."""
+    if getattr(args, "node", None) or getattr(args, "node_cmd", None):
+        from rob1a_bringup.node_run import run_node_lab  # a learner's node as the controller
+
+        return run_node_lab(args)
     if not math.isfinite(args.rtf) or args.rtf <= 0 or args.rtf > 1000:
         raise LabRunError(f"--rtf must be a number in (0, 1000], got {args.rtf}")
     if not math.isfinite(args.max_time) or args.max_time <= 0:

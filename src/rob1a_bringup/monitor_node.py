@@ -53,7 +53,7 @@ class RunMonitorNode(Node):
         # /clock comes every tick: read raw, its time straight out of the bytes.
         self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK, raw=True)
         self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
-        self.create_subscription(String, topics.CONTROL_RESULT, self._on_result, qos.STATUS)
+        qos.subscribe_any_publisher(self, String, topics.CONTROL_RESULT, self._on_result)  # any publisher QoS
         self.create_subscription(DiagnosticStatus, topics.SIM_STATUS, self._on_status, qos.STATUS)
         self.create_subscription(DiagnosticStatus, topics.SIM_MARKS, self._on_marks, qos.STATUS)
         self.create_subscription(String, topics.SIM_EVENTS, self._on_event, qos.EVENTS)

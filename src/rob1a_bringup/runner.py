@@ -58,6 +58,7 @@ class RunSettings:
     stop: StopRequests | None = None  # Ctrl-C / SIGTERM noted by the caller (else by the run itself)
     foreign_check_period: float = 1.0  # wall seconds between looks for foreign traffic
     program: Path | None = None      # a student's program as the controller (rob1a_bringup.program_run)
+    node: Any = None                 # a learner's node as the controller (rob1a_bringup.node_run)
 
 
 @dataclass
@@ -154,6 +155,11 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         description = _with_run(settings.description, run_id, "recorder" if settings.record else None)
         if settings.attach is not None:
             detach = settings.attach(context, executor)
+        learner = settings.node
+        if learner is not None:
+            # Before the sim: whether the learner's node takes part in the lockstep decides how it runs.
+            description = _start_learner(learner, settings, description, monitor, executor, claim, run_id, stop)
+            own_names += learner.names
         if settings.record:
             # The recorder acknowledges the first tick once every topic is subscribed: the
             # sim does not start before, so the bag holds the whole run in either layout.
@@ -161,8 +167,9 @@ def execute_run(settings: RunSettings) -> RunOutcome:
             recorder = RecorderNode(context=context, output=settings.out_dir / "bag",
                                     run_metadata={**settings.run_metadata, "run_id": run_id},
                                     lockstep_participant="recorder", run_id=run_id,
-                                    wait_for_nodes=[n.name for n in description.nodes] if settings.processes
-                                    else None)
+                                    wait_for_nodes=([n.name for n in description.nodes] if settings.processes
+                                                    else []) + (learner.names if learner is not None else [])
+                                    or None)
             executor.add_node(recorder)
             own_names.append(recorder.get_name())
         if settings.processes:
@@ -215,6 +222,10 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 outcome_result, reason = end.result, end.reason
                 _log_program_end(monitor, program, end)
                 break
+            if learner is not None and (end := learner.check()) is not None:
+                outcome_result, reason = end.result, end.reason
+                learner.finish(end)
+                break
             if now >= next_foreign_check:
                 next_foreign_check = now + settings.foreign_check_period
                 foreign = find_foreign_traffic(monitor, own_names, domain_id)
@@ -253,6 +264,8 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         gc.unfreeze()  # the run's objects can be collected again once it is over
         if program is not None:
             program.close()
+        if settings.node is not None:
+            settings.node.close()
         _stop_children(children)
         if detach is not None:
             detach()
@@ -300,6 +313,21 @@ def _start_program(settings: RunSettings, nodes: list, executor, stop: StopReque
 
     return ProgramRun(settings.program, settings.out_dir, bridge,
                       lambda timeout: executor.spin_once(timeout_sec=timeout), keep_waiting)
+
+
+def _start_learner(learner, settings: RunSettings, description: RunDescription, monitor, executor,
+                   claim: DomainClaim, run_id: str, stop: StopRequests) -> RunDescription:
+    """Start the learner's node (rob1a_bringup.node_run); the description adapted to it."""
+    from rob1a_bringup.node_run import NodeStart
+
+    env = claim.pass_to(dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1"))
+    try:
+        return learner.start(NodeStart(
+            settings=settings, description=description, monitor=monitor,
+            spin=lambda timeout: executor.spin_once(timeout_sec=timeout), domain_id=claim.domain_id,
+            child_env=dict(env), pass_fds=() if claim.fd is None else (claim.fd,), run_id=run_id, stop=stop))
+    except Rob1aError as exc:   # cannot be built or started: bad input, said in one line
+        raise _NodeRefused(str(exc)) from None
 
 
 def _log_program_end(monitor, program, end) -> None:

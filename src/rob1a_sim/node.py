@@ -110,7 +110,7 @@ class SimNode(Node):
         self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATUS)
         self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
         # The end of a run (the controller's result) freezes the marks.
-        self.create_subscription(String, topics.CONTROL_RESULT, self._on_control_result, qos.STATUS)
+        qos.subscribe_any_publisher(self, String, topics.CONTROL_RESULT, self._on_control_result)  # any QoS
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)
         self._twist, self._odometry = MessageTemplate(Twist(), ["linear.x", "angular.z"]), TickOdometry(robot.wheels)
         self._last_messages: list[tuple[Any, bytes]] = []

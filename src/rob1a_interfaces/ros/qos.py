@@ -54,3 +54,29 @@ EVENTS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """Event lines for the run log: a late subscriber still gets the recent ones."""
+
+RESULT_RELIABLE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""``control/result`` as read by the sim and the runner: volatile, so it matches a latched
+(``STATUS``) publisher and a plain one (``create_publisher(String, topic, 10)``) alike."""
+
+RESULT_BEST_EFFORT = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""The second subscription of ``control/result``: it also matches a best-effort publisher."""
+
+
+def subscribe_any_publisher(node, msg_type, topic: str, callback) -> list:
+    """Subscribe ``topic`` so that a publisher of any QoS is heard: a reliable volatile
+    subscription (reliable delivery from reliable publishers, latched or not) and a
+    best-effort one (best-effort publishers). A reliable publisher reaches both: the
+    callback must take a repeated message (the result's first copy counts)."""
+    return [node.create_subscription(msg_type, topic, callback, profile)
+            for profile in (RESULT_RELIABLE, RESULT_BEST_EFFORT)]
