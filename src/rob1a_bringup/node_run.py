@@ -445,7 +445,8 @@ class _InProcessNode(_LearnerNode):
             except Exception:  # a node already destroyed with its context
                 pass
         if self._context is not None:
-            rclpy.try_shutdown(context=self._context)
+            self._context.try_shutdown()
+            rclpy.try_shutdown()   # and a fresh default context for the next run of this process
 
 
 class _NodeProcess(_LearnerNode):
