@@ -155,6 +155,34 @@ def test_a_plain_node_in_its_own_process_ends_the_run_with_a_volatile_result(tmp
     assert summary["node"]["exit_code"] == 0   # stopped by SIGINT at the end: rclpy's own handler
 
 
+@pytest.mark.ros
+def test_an_exception_in_the_nodes_callback_ends_the_run_as_crashed_with_its_line(tmp_path, monkeypatch):
+    write(tmp_path, "fragile.py", """
+        from geometry_msgs.msg import Twist, Vector3
+        from rclpy.node import Node
+
+
+        class Fragile(Node):
+            def __init__(self):
+                super().__init__("fragile")
+                self.pub = self.create_publisher(Twist, "cmd_vel", 10)
+                self.create_timer(0.05, self.tick)
+
+            def tick(self):
+                self.pub.publish(Twist(linear=Vector3(x=0.1)))
+                if self.get_clock().now().nanoseconds >= 500_000_000:
+                    raise ZeroDivisionError("a bug at 0.5 s")
+        """)
+    monkeypatch.chdir(tmp_path)
+    code, out, summary = run_node(tmp_path, "--scene", "lite1", "--max-time", "20", "--rtf", "10",
+                                  "--node", "fragile:Fragile")
+    assert code == 1 and summary["result"] == "crashed"
+    assert summary["reason"].startswith("the node raised ZeroDivisionError: a bug at 0.5 s (fragile.py, line 14)")
+    # marked when it crashed (a tenth of a wall second later at 10x), not at the time limit
+    assert summary["marks_final"] and summary["run_sim_time_s"] < 5.0
+    assert "node: ZeroDivisionError: a bug at 0.5 s" in (out / "run.log").read_text()
+
+
 BAD_MODULE = "import math\nclass Broken(:\n"
 NOT_A_NODE = "class Helper:\n    pass\n"
 NEEDS_ARGS = ("from rclpy.node import Node\n\n\nclass Driver(Node):\n    def __init__(self, side):\n"

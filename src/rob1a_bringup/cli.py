@@ -207,7 +207,7 @@ def _main(argv: list[str] | None) -> int:
     run.add_argument("--rtf", type=float, default=1.0, help="real-time factor in realtime mode")
     run.add_argument("--max-time", type=float, default=600.0, help="sim seconds before the run is stopped")
     run.add_argument("--processes", action="store_true", help="each node in its own process, over DDS")
-    run.add_argument("--run", help="run description under config/runs (default lab; program with --program)")
+    run.add_argument("--run", help="run description under config/runs (default lab; program with --program, node with --node)")
     run.add_argument("--program", metavar="PROGRAM.py", help="run your own program (rob1a_v02, vrep/sim or the "
                      "ZMQ client) as the controller, in place of the filters and control (docs/programs.md)")
     run.add_argument("--node", metavar="MODULE:CLASS", help="your own rclpy node class as the controller, in this "

@@ -213,7 +213,7 @@ def run_node_controller(request: NodeRunRequest) -> int:
             raise LabRunError(outcome.exit_problem)
         summary = summarize_run(outcome, inputs, _SummaryArgs(request.seed, controller.mode))
         summary["lockstep"] = controller.lockstep
-        summary["node"] = controller.summary()
+        summary["node"] = {**controller.summary(), "result_message": outcome.control_result}
         written = write_run_folder(out, outcome, summary)
         if outcome.result == "interrupted":
             print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",
