@@ -260,3 +260,32 @@ def test_node_specs_name_a_module_or_a_file_and_a_grader_finds_a_submissions_nod
     assert find_node_entry(tmp_path / "bob", "b.py").class_name is None
     with pytest.raises(NodeSpecError, match="is not a class name"):
         parse_node_spec("my_node:My-Node")
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--node", "a:B", "--node-cmd", "python a.py"],
+     "--node and --node-cmd: give one (your node in this process, or its command)"),
+    (["--node", "a:B", "-p", "control.period=0.1"],
+     "-p control.period=0.1: with --node your node is the controller: its parameters are -p node.NAME=VALUE"),
+    (["--node", "a:B", "--processes"], "--node runs your node in this process and --node-cmd in its own: "
+                                       "drop --processes"),
+    (["--node-cmd", "python missing.py"], "--node-cmd 'python missing.py': no such file missing.py"),
+    (["--node-cmd", "python 'unclosed"], "--node-cmd \"python 'unclosed\": No closing quotation"),
+])
+def test_node_options_that_do_not_fit_are_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.chdir(tmp_path)
+    code = rob1a(["run", "--scene", "lite1", "-o", str(tmp_path / "run"), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and err == f"rob1a run: error: {message}\n"
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.ros
+def test_a_node_command_that_exits_before_its_node_starts_is_one_line_and_exit_2(tmp_path, capsys):
+    code = rob1a(["run", "--scene", "lite1", "-o", str(tmp_path / "run"), "--node-cmd",
+                  "python -c \"import sys; print('no ROS here'); sys.exit(1)\""])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith("rob1a run: error: --node-cmd ") and err.endswith(
+        ": exited with code 1 before its node started: no ROS here\n")
+    assert (tmp_path / "run" / "node.log").read_text() == "no ROS here\n"

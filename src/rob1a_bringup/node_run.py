@@ -58,6 +58,8 @@ NODE_START_TIMEOUT_S = 30.0
 """Wall seconds a ``--node-cmd`` process has to put its node in the ROS graph."""
 NO_TICK_TIMEOUT_S = 20.0
 """Wall seconds a lockstep node has, once the sim started, to acknowledge its first tick."""
+PARAM_SERVICE_TIMEOUT_S = 5.0
+"""Wall seconds a discovered node has to offer its parameter services (else it counts as plain)."""
 PARAM_NAMES = ("participant", "lockstep")
 """What tells a lockstep participant (LockstepController, ControlNode) from a plain node."""
 
@@ -80,6 +82,7 @@ class NodeRunRequest:
     out: Path | None = None
     quiet: bool = False
     verbose: bool = False
+    attach: Any = None   # RunSettings.attach (the live view of --view)
 
     @property
     def label(self) -> str:
@@ -130,6 +133,10 @@ def run_node_lab(args: Any) -> int:
         command=parse_node_cmd(args.node_cmd) if args.node_cmd else None,
         node_params=node_params, overrides=overrides, run=args.run, out=Path(args.out) if args.out else None,
         quiet=args.quiet, verbose=args.verbose)
+    if getattr(args, "view", False):
+        from rob1a_bringup.lab_run import _live_view  # the same --view as every run
+
+        request = dataclasses.replace(request, attach=_live_view(args))
     return run_node_controller(request)
 
 
@@ -197,21 +204,23 @@ def run_node_controller(request: NodeRunRequest) -> int:
     out = request.out or Path("runs") / f"{scene.name}-{stem}-seed{request.seed}-{datetime.now():%Y%m%d-%H%M%S}"
     make_output_folder(out, "run folder")
     controller: _LearnerNode = (_InProcessNode(request, cls) if cls is not None else _NodeProcess(request))
+    layout = "one process" if request.node is not None else "node in its own process"
     metadata = {"scene": str(scene.file), "robot": robot.name, "scenario": request.label, "seed": str(request.seed),
-                "layout": "one process", "mode": request.mode, "node": request.label}
+                "layout": layout, "mode": request.mode, "node": request.label}
     status = None if request.quiet or not sys.stderr.isatty() else _status_printer()
     clean_stale_shm()
     with StopRequests() as stop:
         settings = RunSettings(description=description, out_dir=out, run_metadata=metadata, status=status,
                                max_wall=_max_wall(request, realtime=request.mode == "realtime"),
                                verbose=request.verbose, realtime=request.mode == "realtime", stop=stop,
-                               node=controller)
+                               node=controller, attach=request.attach)
         outcome = execute_run(settings)
         if status:
             sys.stderr.write("\r" + " " * 100 + "\r")
         if outcome.exit_problem:
             raise LabRunError(outcome.exit_problem)
         summary = summarize_run(outcome, inputs, _SummaryArgs(request.seed, controller.mode))
+        summary["layout"] = layout
         summary["lockstep"] = controller.lockstep
         summary["node"] = {**controller.summary(), "result_message": outcome.control_result}
         written = write_run_folder(out, outcome, summary)
@@ -459,6 +468,7 @@ class _NodeProcess(_LearnerNode):
         self.proc: subprocess.Popen | None = None
         self._log: Any = None
         self.log_path: Path | None = None
+        self._ours: set[str] = set()
 
     def _launch(self, start: NodeStart, params_file: Path) -> tuple[Any, Any] | None:
         from rob1a_interfaces.children import ParentPipe, start_child
@@ -466,6 +476,10 @@ class _NodeProcess(_LearnerNode):
         self.log_path = log_path = start.settings.out_dir / NODE_LOG
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in close()
         self._pipe = ParentPipe()
+        # The run's own nodes (the monitor, a live view) are in the graph already; the sim,
+        # the filters and the recorder come after the learner's node.
+        self._ours = {f"{ns.rstrip('/')}/{name}" for name, ns in start.monitor.get_node_names_and_namespaces()}
+        self._ours |= {"/recorder", *(f"/{n.name}" for n in start.description.nodes)}
         self.proc = start_child([*self.command.argv, "--ros-args", "--params-file", str(params_file)],
                                 pipe=self._pipe, pass_fds=start.pass_fds, env=start.child_env,
                                 stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -477,8 +491,8 @@ class _NodeProcess(_LearnerNode):
         from rclpy.parameter_client import AsyncParameterClient
 
         monitor = start.monitor
-        ours = {"/run_monitor", "/recorder", *(f"/{n.name}" for n in start.description.nodes)}
         clients: dict[str, tuple[Any, Any]] = {}
+        seen_at: dict[str, float] = {}
         answers: dict[str, tuple[Any, Any]] = {}
         deadline = time.monotonic() + NODE_START_TIMEOUT_S
         first_answer: float | None = None
@@ -497,14 +511,18 @@ class _NodeProcess(_LearnerNode):
                                     f"its output: {self.log_path})")
             for name, ns in monitor.get_node_names_and_namespaces():
                 full = f"{ns.rstrip('/')}/{name}"
-                if full not in ours and full not in clients:
+                if full not in self._ours and full not in clients:
                     clients[full] = (AsyncParameterClient(monitor, full), None)
+                    seen_at[full] = now
                     self.names.append(name)
             for full, (client, future) in list(clients.items()):
                 if full in answers:
                     continue
                 if future is None and client.services_are_ready():
                     clients[full] = (client, client.get_parameters(list(PARAM_NAMES)))
+                elif future is None and now - seen_at[full] > PARAM_SERVICE_TIMEOUT_S:
+                    answers[full] = (None, None)   # no parameter services: not a LockstepController node
+                    first_answer = first_answer or now
                 elif future is not None and future.done():
                     values = future.result().values if future.result() is not None else []
                     answers[full] = tuple(_plain(v) for v in values) if len(values) == 2 else (None, None)
