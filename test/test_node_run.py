@@ -235,6 +235,12 @@ def test_a_node_whose_constructor_raises_is_one_line_and_exit_2(tmp_path, monkey
     assert err.startswith("rob1a run: error: --node bad_param:BadParam: BadParam() raised ValueError: gain must be "
                           "positive, got -1.0 (bad_param.py, line 9)"), err
     assert summary == {}
+    code, out, summary = run_node(tmp_path, "--scene", "lite1", "--node", "bad_param", "-p", "node.gian=2.0",
+                                  name="typo")
+    err = capsys.readouterr().err
+    assert code == 2 and err == ("rob1a run: error: -p node.gian: node bad_param (bad_param:BadParam) has no "
+                                 "parameter 'gian' (its parameters: gain, start_type_description_service, "
+                                 "use_sim_time)\n")
 
 
 def test_node_specs_name_a_module_or_a_file_and_a_grader_finds_a_submissions_node(tmp_path):

@@ -178,6 +178,8 @@ def run_node_controller(request: NodeRunRequest) -> int:
     if not 0 <= request.seed <= 2**31 - 1:
         raise LabRunError(f"--seed must be an integer in [0, 2147483647], got {request.seed}")
     cls = load_node_class(request.node) if request.node is not None else None   # before anything starts
+    if cls is not None and request.node is not None and request.node.class_name is None:
+        request = dataclasses.replace(request, node=dataclasses.replace(request.node, class_name=cls.__name__))
     try:
         scene = load_scene(request.scene)
         robot = load_robot(request.robot or scene.robot or "rob1a")
@@ -412,6 +414,11 @@ class _InProcessNode(_LearnerNode):
             raise NodeSpecError(f"--node {self.request.label}: {self.cls.__name__}() raised "
                                 f"{describe_exception(exc)}") from None
         self.names = [self.node.get_name()]
+        unknown = sorted(name for name in self.request.node_params if not self.node.has_parameter(name))
+        if unknown:
+            names = ", ".join(sorted(self.node.get_parameters_by_prefix("")))
+            raise NodeSpecError(f"-p node.{unknown[0]}: node {self.names[0]} ({self.request.label}) has no "
+                                f"parameter {unknown[0]!r} (its parameters: {names})")
         participant = self.node.get_parameter("participant").value if self.node.has_parameter("participant") else None
         lockstep = self.node.get_parameter("lockstep").value if self.node.has_parameter("lockstep") else None
         self._executor = events_executor(context=self._context)
