@@ -295,3 +295,25 @@ def test_a_node_command_that_exits_before_its_node_starts_is_one_line_and_exit_2
     assert err.startswith("rob1a run: error: --node-cmd ") and err.endswith(
         ": exited with code 1 before its node started: no ROS here\n")
     assert (tmp_path / "run" / "node.log").read_text() == "no ROS here\n"
+
+
+@pytest.mark.ros
+def test_a_node_that_declares_the_participant_but_never_acks_ends_the_run_with_that_reason(tmp_path, monkeypatch):
+    import rob1a_bringup.node_run as node_run
+
+    write(tmp_path, "silent.py", """
+        from rclpy.node import Node
+
+
+        class Silent(Node):
+            def __init__(self):
+                super().__init__("silent")
+                self.declare_parameter("participant", "control")   # but no LockstepController
+        """)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(node_run, "NO_TICK_TIMEOUT_S", 3.0)
+    code, out, summary = run_node(tmp_path, "--scene", "lite1", "--node", "silent:Silent")
+    assert code == 1 and summary["result"] == "crashed" and summary["lockstep"] is True
+    assert summary["reason"] == ("the node declares the lockstep participant 'control' but acknowledged no tick "
+                                 "within 3 s (does its LockstepController get spun?)")
+    assert summary["run_sim_time_s"] == 0.0
