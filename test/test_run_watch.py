@@ -49,11 +49,12 @@ def test_wall_limit_then_the_sims_own_time_limit():
     assert watch(late).end(111.5) == RunEnd("timeout", "no result within the run's sim time limit (30 s)")
 
 
-def test_a_program_end_is_told_then_returned():
+def test_an_outside_controllers_end_is_told_then_returned():
     told = []
     program = SimpleNamespace(check=lambda: SimpleNamespace(result="crashed", reason="ZeroDivisionError: x"))
-    w = watch(monitor(), program=program, on_program_end=told.append)
-    assert w.end(101.0) == RunEnd("crashed", "ZeroDivisionError: x") and told[0].result == "crashed"
+    node = SimpleNamespace(check=lambda: None)
+    w = watch(monitor(), controllers=[(node, told.append), (program, told.append)])
+    assert w.end(101.0) == RunEnd("crashed", "ZeroDivisionError: x") and [e.result for e in told] == ["crashed"]
 
 
 def test_a_dead_node_process_crashes_the_run_with_its_last_log_line(tmp_path):

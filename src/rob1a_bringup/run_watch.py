@@ -26,17 +26,19 @@ class RunEnd:
 
 class RunWatch:
     """Decides when a run is over, checking in this order: the controller's result, a stop
-    request (Ctrl-C, SIGTERM), the program's end, foreign traffic (at most every
+    request (Ctrl-C, SIGTERM), the end of an outside controller (a program, a learner's
+    node: each of ``controllers`` is ``(thing, on_end)``, ``thing.check()`` returns its end
+    or None, ``on_end(end)`` is told it before it is returned), foreign traffic (at most every
     ``foreign_check_period`` s), the wall-time limit, the sim's own time limit without a
     result after it, and a node process that died.
 
     ``find_foreign()`` returns a reason when the run's domain carries foreign traffic, else
-    None or ""; ``on_program_end(end)`` is told the program's end before it is returned.
+    None or "".
     """
 
     def __init__(self, *, monitor: Any, stop: StopRequests, started: float, max_wall: float,
                  find_foreign: Callable[[], str | None], foreign_check_period: float = 1.0,
-                 program: Any = None, on_program_end: Callable[[Any], None] | None = None,
+                 controllers: Sequence[tuple[Any, Callable[[Any], None]]] = (),
                  children: Sequence[NodeProcess] = ()) -> None:
         self._monitor = monitor
         self._stop = stop
@@ -45,8 +47,7 @@ class RunWatch:
         self._find_foreign = find_foreign
         self._foreign_period = foreign_check_period
         self._next_foreign = started + foreign_check_period
-        self._program = program
-        self._on_program_end = on_program_end
+        self._controllers = controllers
         self._children = children
 
     def end(self, now: float) -> RunEnd | None:
@@ -56,10 +57,10 @@ class RunWatch:
             return RunEnd(str(monitor.result.get("result", "failed")), str(monitor.result.get("reason", "")))
         if self._stop.requested:
             return RunEnd("interrupted", f"stopped by the user ({self._stop.names[0]})")
-        if self._program is not None and (program_end := self._program.check()) is not None:
-            if self._on_program_end is not None:
-                self._on_program_end(program_end)
-            return RunEnd(program_end.result, program_end.reason)
+        for controller, on_end in self._controllers:
+            if (own_end := controller.check()) is not None:
+                on_end(own_end)
+                return RunEnd(own_end.result, own_end.reason)
         if now >= self._next_foreign:
             self._next_foreign = now + self._foreign_period
             foreign = self._find_foreign()
