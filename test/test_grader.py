@@ -25,7 +25,12 @@ def test_grade_runs_tracks_times_seeds_and_writes_the_marks_tables(tmp_path):
     assert [(r["track"], r["seed"], r["result"], r["score"]) for r in rows] == [
         ("qualify1", "0", "succeeded", "2.000"), ("qualify1", "1", "succeeded", "2.000"),
         ("qualify1_seed7", "7", "succeeded", "2.000")]
-    assert (tmp_path / "g" / "marks.md").read_text().startswith("| track | seed | marks per waypoint |")
+    marks_md = (tmp_path / "g" / "marks.md").read_text()
+    # the header says what was graded, then the table
+    assert marks_md.startswith("Graded: challenge qualify1, scenario qualify1, run description lab, tracks qualify1, "
+                               "seeds 0,1, generated tracks 7, max time 600 s sim, timeout 300 s wall\n\n"
+                               "| track | seed | marks per waypoint |")
+    assert proc.stdout.startswith("Graded: challenge qualify1, scenario qualify1,")
     assert (tmp_path / "g" / "tracks" / "qualify1_seed7.yaml").is_file()
     for r in rows:  # every run keeps its folder: bag, log, plot
         assert (tmp_path / "g" / "runs" / f"{r['track']}-seed{r['seed']}" / "plot.png").is_file()
@@ -44,7 +49,7 @@ def test_a_run_that_hangs_is_marked_zero_and_the_batch_goes_on(tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["--challenge", "lite", "--tracks", "nowhere"], "rob1a grade: error: unknown scene 'nowhere'"),
-    (["--challenge", "lite", "--generate", "5-1"], "rob1a grade: error: seeds must look like 1,2,5-9, got '5-1'"),
+    (["--challenge", "lite", "--generate", "5-1"], "rob1a grade: error: --generate seeds must look like 1,2,5-9, got '5-1'"),
     (["--challenge", "lite"], "rob1a grade: error: nothing to grade: give --tracks and/or --generate"),
     (["--challenge", "lite", "--tracks", "lite1", "--scenario", "nope"], "rob1a grade: error: unknown scenario 'nope'"),
     (["--challenge", "lite", "--tracks", "lite1", "--jobs", "0"], "rob1a grade: error: --jobs must be >= 1, got 0"),

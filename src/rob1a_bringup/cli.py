@@ -237,7 +237,13 @@ def _main(argv: list[str] | None) -> int:
     grade.add_argument("--generate", help="also generate tracks from these seeds, e.g. 100-119 (the sim "
                        "seed of each run is the track's seed)")
     grade.add_argument("--scenario", help="scenario (default: the challenge's reference scenario)")
-    grade.add_argument("--run", help="run description (default: the challenge's, else lab)")
+    grade.add_argument("--programs", metavar="FOLDER", help="grade the students' programs instead: one "
+                       "sub-folder per student, with the main program (--entry) and its own modules")
+    grade.add_argument("--entry", metavar="NAME.py", help="the main program's file name in each submission "
+                       "(default <challenge>.py, e.g. lite.py)")
+    grade.add_argument("--run", help="run description (default: program with --programs, else the "
+                       "challenge's, else lab)")
+    grade.add_argument("--max-time", type=float, help="sim seconds before a run is stopped (default 600)")
     grade.add_argument("--jobs", type=int, help="runs at a time (default: one per core)")
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")

@@ -8,15 +8,18 @@ the runner's process and thread:
   :class:`rob1a_vrep.objects.ObjectModel` of the bridge) bound to a free localhost port,
   so parallel runs never share one;
 - the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT PROGRAM``, a child that
-  dies with the runner, in the run folder, its stdout and stderr in ``program.log``,
-  started once the run's first tick is complete (the sim waits for it from there);
+  dies with the runner, in the run folder, its stdout and stderr in ``program.log``
+  (capped: :mod:`rob1a_bringup.program_log`), started once the run's first tick is
+  complete (the sim waits for it from there). It reaches the run through the endpoint
+  only: its environment names no ROS domain and turns ROS discovery off, so it cannot
+  reach the run's nodes (the sim's parameters) over ROS by chance;
 - :meth:`ProgramRun.turn`, one turn of the run loop: while the bridge holds a complete
   tick the sim waits for the program, so block in the server's poll; otherwise spin the
   executor (a step the program asks for spins it through the bridge);
 - :meth:`ProgramRun.check`, the end: the program exited (0 -> ``finished``, else
   ``crashed`` with the last lines of its traceback), or the run reached its time limit
   (``time limit``: the program may end by itself within a second, else it is stopped,
-  SIGTERM then SIGKILL 2 s later).
+  SIGTERM then SIGKILL 2 s later, to its whole process group).
 
 No rclpy here: the executor and the bridge come from the runner.
 """
@@ -30,12 +33,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Callable
+from typing import Any, Callable
 
-from rob1a_interfaces.children import start_child
+from rob1a_bringup.program_log import CappedLog
+from rob1a_interfaces.children import PARENT_FD_ENV, start_child
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["KILL_AFTER_S", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program", "stop_process",
+__all__ = ["KILL_AFTER_S", "PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program",
+           "program_environment", "stop_process",
            "traceback_tail"]
 
 PROGRAM_LOG = "program.log"
@@ -73,16 +78,44 @@ def traceback_tail(log: Path, lines: int = 3) -> list[str]:
     return kept[-lines:]
 
 
-def stop_process(proc: subprocess.Popen, grace: float = KILL_AFTER_S) -> None:
-    """SIGTERM ``proc``, then SIGKILL if it still runs ``grace`` seconds later; reaped."""
-    if proc.poll() is not None:
-        return
-    proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(timeout=grace)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+def stop_process(proc: subprocess.Popen, grace: float = KILL_AFTER_S, *, group: bool = False) -> None:
+    """SIGTERM ``proc``, then SIGKILL if it still runs ``grace`` seconds later; reaped. With
+    ``group`` (a process that leads its own session) the signals go to its whole process
+    group, and whatever of the group is left is killed once it ended."""
+    def signal_(sig: int) -> None:
+        try:
+            if group:
+                os.killpg(proc.pid, sig)
+            else:
+                proc.send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+    if proc.poll() is None:
+        signal_(signal.SIGTERM)
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            signal_(signal.SIGKILL)
+            proc.wait()
+    if group:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)   # its children, if any outlived it
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+PROGRAM_ENV_DROPPED = ("ROS_DOMAIN_ID", "ROS_STATIC_PEERS", "ROB1A_CLAIMED_DOMAIN", PARENT_FD_ENV)
+"""Variables of the runner's environment a program does not get: it talks to the run through
+its endpoint only."""
+
+
+def program_environment(base: dict[str, str] | None = None) -> dict[str, str]:
+    """The program's environment: the runner's without the run's ROS domain, with ROS
+    discovery off and unbuffered output."""
+    env = {k: v for k, v in (os.environ if base is None else base).items() if k not in PROGRAM_ENV_DROPPED}
+    env.update(PYTHONUNBUFFERED="1", ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
+    return env
 
 
 @dataclass
@@ -121,18 +154,25 @@ class ProgramRun:
         self._stop_at: float | None = None   # wall time at which a program past the time limit is stopped
         self._out_dir = out_dir
         self._args = args
-        self._log: IO[bytes] | None = None
+        self._log: CappedLog | None = None
         self.proc: subprocess.Popen | None = None   # started with the first complete tick
 
     def _start(self) -> subprocess.Popen:
         """Start the program, now that the run's first tick is there: its first request is
         answered at once (a legacy ``simxStart`` with a short timeout connects)."""
-        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        return start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
-                            str(self.program), *self._args],
-                           env=env, cwd=str(self._out_dir), stdout=self._log, stderr=subprocess.STDOUT,
-                           stdin=subprocess.DEVNULL, start_new_session=True)
+        read_fd, write_fd = os.pipe()
+        try:
+            proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
+                                str(self.program), *self._args],
+                               env=program_environment(), cwd=str(self._out_dir), stdout=write_fd,
+                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+        except BaseException:
+            os.close(read_fd)
+            raise
+        finally:
+            os.close(write_fd)
+        self._log = CappedLog(read_fd, self.log_path)
+        return proc
 
     @property
     def endpoint(self) -> str:
@@ -162,13 +202,15 @@ class ProgramRun:
                 self._stop_at = now + END_GRACE_S
             if now < self._stop_at:
                 return None   # served meanwhile: its next sleep or step says the run is over
-            stop_process(self.proc)
+            stop_process(self.proc, group=True)
             self.exit_code = self.proc.returncode
+            self._close_log()
             return ProgramEnd("time limit", f"the program was still running at the run's time limit "
                               f"(t = {self._time():g} s, --max-time): stopped")
         if code is None:
             return None
         self.exit_code = code
+        self._close_log()   # all it printed, before its traceback is read
         if self.bridge.time_limit_reached:
             return ProgramEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
                               f"--max-time); the program ended with exit code {code}")
@@ -178,8 +220,11 @@ class ProgramRun:
         last = tail[-1].strip() if tail else "(no output)"
         frames = [line.strip() for line in tail if line.strip().startswith('File "')]
         # The student's own line, not the innermost frame of rob1a's modules.
-        own = [f for f in frames if f.startswith(f'File "{self.program.parent}{os.sep}')]
-        where = f" ({(own or frames)[-1]})" if frames else ""
+        folder = f'File "{self.program.parent}{os.sep}'
+        own = [f for f in frames if f.startswith(folder)]
+        # named inside the program's folder (File "lite.py", line 10): the same for every copy of it
+        short = [f.replace(folder, 'File "', 1) for f in own]
+        where = f" ({(short or frames)[-1]})" if frames else ""
         return ProgramEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
                           [f"program: {line.strip()}" for line in tail[-6:]])
 
@@ -189,12 +234,15 @@ class ProgramRun:
     def close(self) -> None:
         """Stop the program if it still runs, close the server and the log."""
         if self.proc is not None:
-            stop_process(self.proc)
+            stop_process(self.proc, group=True)
             if self.exit_code is None:
                 self.exit_code = self.proc.returncode
         elif not self.log_path.exists():
             self.log_path.write_text("(the program was not started: the run ended before its first tick)\n")
         self.server.close()
+        self._close_log()
+
+    def _close_log(self) -> None:
         if self._log is not None:
             self._log.close()
             self._log = None
