@@ -235,6 +235,7 @@ def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(
     assert [(r["student"], r["result"], r["score"]) for r in runs] == [
         ("alice", "finished", "8.000"), ("bob", "crashed", "0.000"), ("carol", "time limit", "0.000")]
     assert (out / "marks.md").read_text().startswith(header + "\n\n| student | track | seed |")
+    assert not any("died by signal" in r["reason"] for r in runs)   # rob1a run never aborts at exit
     # carol ignored SIGTERM: SIGKILL; stopped for sure
     carol = json.loads((out / "runs" / "carol" / "lite1-seed1" / "summary.json").read_text())
     assert carol["program"]["exit_code"] == -9 and carol["run_sim_time_s"] == pytest.approx(100.0)
@@ -325,3 +326,16 @@ def test_program_log_of_a_short_output_is_the_output(tmp_path):
     log = CappedLog(read_fd, tmp_path / "program.log", keep=16 * 1024)
     log.close()
     assert (tmp_path / "program.log").read_bytes() == b"hello\n" * 5000
+
+
+def test_nothing_a_program_can_call_sets_the_simulators_settings():
+    from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink
+
+    handler = RemoteApiHandler(ObjectModel(SimulationLink("rob1a", "lite1", 0)))
+    setters = sorted(n for n in handler.sim_functions if n.startswith(("set", "start", "stop")))
+    # the wheels, the caller's own stepping mode, and asking the run to end: nothing else
+    assert setters == ["setJointTargetVelocity", "setStepping", "startSimulation", "stopSimulation"]
+    assert sorted(n for n in handler.rob1a_functions if n.startswith("set")) == ["setSpeedPercent",
+                                                                                  "setWheelSpeeds"]
+    reply = handler.handle_request({"func": "sim.setFloatParam", "args": [1, 0.5], "uuid": "x"})
+    assert reply == {"err": "No such function: sim.setFloatParam"}

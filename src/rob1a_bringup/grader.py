@@ -29,7 +29,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, Sequence
+from typing import ClassVar, Protocol, Sequence
 
 import yaml
 
@@ -101,12 +101,14 @@ class ProgramSubmission:
     """A student's folder: the ``entry`` program and their own modules (control.py, filt.py).
 
     Each run gets a private copy of the folder (the program cannot change the original or
-    another run's files through it). Only a program that ``finished`` (exit code 0) keeps
-    its marks: crashed, stopped at the time limit or hung is 0."""
+    another run's files through it), run with ``rob1a run`` :attr:`RUN_OPTION` (a student's
+    node is the same with ``--node``: a subclass that changes it). Only a program that
+    ``finished`` (exit code 0) keeps its marks: crashed, stopped at the time limit or hung is 0."""
 
     student: str
     folder: Path
     entry: str
+    RUN_OPTION: ClassVar[str] = "--program"
 
     def missing(self) -> str:
         return "" if (self.folder / self.entry).is_file() else f"no {self.entry}"
@@ -116,7 +118,7 @@ class ProgramSubmission:
             shutil.rmtree(private)
         private.parent.mkdir(parents=True, exist_ok=True)
         shutil.copytree(self.folder, private, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-        return ["--program", str(private / self.entry)]
+        return [self.RUN_OPTION, str(private / self.entry)]
 
     def counts(self, result: str) -> bool:
         return result == "finished"
@@ -448,19 +450,21 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
     return jobs
 
 
-def find_submissions(folder_text: str, entry: str) -> list[ProgramSubmission]:
-    """One :class:`ProgramSubmission` per sub-folder of ``folder_text``, by name; a bad
-    folder or ``entry`` (no .py file name, in no submission at all) is refused."""
+def find_submissions(folder_text: str, entry: str, *, option: str = "--programs",
+                     kind: type[ProgramSubmission] = ProgramSubmission) -> list[ProgramSubmission]:
+    """One ``kind`` of submission per sub-folder of ``folder_text`` (the ``option``'s
+    value), by name; a bad folder or ``entry`` (no .py file name, in no submission at all)
+    is refused."""
     if Path(entry).name != entry or not entry.endswith(".py") or entry == ".py":
         raise GradeError(f"--entry {entry!r}: expected the main program's file name, e.g. lite.py")
     folder = Path(folder_text).expanduser()
     if not folder.is_dir():
-        raise GradeError(f"--programs {folder_text}: no such folder" if not folder.exists() else
-                         f"--programs {folder_text}: not a folder (expected one sub-folder per student)")
-    subs = [ProgramSubmission(p.name, p.resolve(), entry) for p in sorted(folder.iterdir())
+        raise GradeError(f"{option} {folder_text}: no such folder" if not folder.exists() else
+                         f"{option} {folder_text}: not a folder (expected one sub-folder per student)")
+    subs = [kind(p.name, p.resolve(), entry) for p in sorted(folder.iterdir())
             if p.is_dir() and not p.name.startswith((".", "__"))]
     if not subs:
-        raise GradeError(f"--programs {folder_text}: no submissions in it (expected one sub-folder per student, "
+        raise GradeError(f"{option} {folder_text}: no submissions in it (expected one sub-folder per student, "
                          f"each with its {entry})")
     if all(s.missing() for s in subs):
         found = sorted({p.name for s in subs for p in s.folder.glob("*.py")})
@@ -516,7 +520,8 @@ def check_grade_inputs(args, jobs: Sequence[TrackJob], submissions: Sequence[Pro
 def describe_grading(args, *, scenario: str, run: str, submissions: Sequence[ProgramSubmission]) -> str:
     """The tables' first line: what was graded (challenge, scenario or programs, run
     description, tracks, seeds, generated tracks, time limits)."""
-    what = (f"programs {Path(args.programs) / '*' / args.entry} ({len(submissions)} submissions)" if submissions
+    what = (f"programs {Path(args.programs) / '*' / args.entry} ({len(submissions)} submission"
+            f"{'' if len(submissions) == 1 else 's'})" if submissions
             else f"scenario {scenario}")
     parts = [f"challenge {args.challenge}", what, f"run description {run}",
              f"tracks {' '.join(args.tracks) if args.tracks else '-'}",
