@@ -230,6 +230,7 @@ def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(
     assert md.startswith(header + "\n\n| student | lite1 seed 1 | mark | problems |")
     assert "| alice | 8.00 | 8.00 / 8 | - |" in md and "| dave | - | 0.00 / 8 | no lite.py |" in md
     assert "| bob | 0.00 (crashed) | 0.00 / 8 |" in md
+    assert md.endswith("\nmark: the mean score over each student's 1 run, out of 8; 1 of 4 students at full marks\n")
     # the per-run table: a row per run, never "succeeded" for a program
     runs = list(csv.DictReader(open(out / "marks.csv")))
     assert [(r["student"], r["result"], r["score"]) for r in runs] == [

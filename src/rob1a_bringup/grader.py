@@ -39,6 +39,7 @@ from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.ros.domain import claim_domain
 
 __all__ = ["GradeError", "GradeRow", "ProgramSubmission", "ScenarioSubmission", "StudentRow", "Submission",
+           "find_submissions", "students_markdown", "write_student_tables",
            "TrackJob", "grade", "main_grade", "student_rows"]
 
 
@@ -374,6 +375,10 @@ def students_markdown(students: Sequence[StudentRow], jobs: Sequence[TrackJob]) 
                  for k in labels]
         problems = "; ".join(s.problems) or "-"
         lines.append(f"| {s.student} | " + " | ".join(cells) + f" | {s.mark:.2f} / {s.points:g} | {problems} |")
+    points = students[0].points if students else 0.0
+    full = sum(1 for s in students if s.points > 0 and abs(s.mark - s.points) < 1e-6)
+    lines += ["", f"mark: the mean score over each student's {len(jobs)} run{'' if len(jobs) == 1 else 's'}, out "
+              f"of {points:g}; {full} of {len(students)} students at full marks"]
     return "\n".join(lines)
 
 
