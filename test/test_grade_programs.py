@@ -203,7 +203,7 @@ def grade(*args: str, timeout: float = 200) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.ros
-def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(tmp_path):
+def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(tmp_path, capsys):
     subs = submissions(tmp_path / "submissions")
     original = (subs / "bob" / "lite.py").read_text()
     out = tmp_path / "g"
@@ -256,11 +256,12 @@ def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(
     assert "4/4" not in proc.stderr and "3/3" in proc.stderr  # the progress bar: three runs
 
     # the same folder again: refused unless --resume, which keeps every run that ended
-    again = grade(*args, timeout=60)
-    assert again.returncode == 2 and "already holds 3 run folder(s) of an earlier batch" in again.stderr
-    resumed = grade(*args, "--resume", timeout=60)
-    assert resumed.returncode == 0, resumed.stderr
+    capsys.readouterr()
+    assert rob1a(["grade", *args]) == 2
+    assert "already holds 3 run folder(s) of an earlier batch" in capsys.readouterr().err
+    assert rob1a(["grade", *args, "--resume"]) == 0   # nothing to run again: in this process
     assert list(csv.DictReader(open(out / "students.csv"))) == list(students.values())
+    assert "| alice | 8.00 | 8.00 / 8 | - |" in capsys.readouterr().out
 
 
 def _bad(tmp_path: Path, capsys, *args: str) -> str:
