@@ -282,6 +282,8 @@ def _bad(tmp_path: Path, capsys, *args: str) -> str:
     (["--tracks", "lite1", "--programs", "SUBS", "--scenario", "lite"], "--scenario and --programs: give one"),
     (["--tracks", "lite1", "--programs", "NOWHERE"], "no such folder"),
     (["--tracks", "lite1", "--programs", "EMPTY"], "no submissions in it"),
+    (["--tracks", "lite1", "--programs", "ONE"], "--programs ONE: this is one submission (it holds lite.py): give "
+     "the folder that holds one sub-folder per student"),
     (["--tracks", "lite1", "--programs", "SUBS", "--entry", "../lite.py"], "--entry '../lite.py': expected the "
      "main program's file name, e.g. lite.py"),
     (["--tracks", "lite1", "--programs", "SUBS", "--entry", "qualify2.py"], "--entry qualify2.py: none of the 2 "
@@ -297,9 +299,11 @@ def test_bad_grader_input_is_one_line_and_exit_2_before_any_run(tmp_path, capsys
     write(tmp_path / "subs" / "ann", {"lite.py": "print(1)\n"})
     write(tmp_path / "subs" / "ben", {"advance.py": "print(1)\n"})
     (tmp_path / "empty").mkdir()
-    names = {"SUBS": str(tmp_path / "subs"), "NOWHERE": str(tmp_path / "nowhere"), "EMPTY": str(tmp_path / "empty")}
+    names = {"SUBS": str(tmp_path / "subs"), "NOWHERE": str(tmp_path / "nowhere"), "EMPTY": str(tmp_path / "empty"),
+             "ONE": str(tmp_path / "subs" / "ann")}
     args = [names.get(a, a) for a in args]
-    message = message.replace("SUBS", names["SUBS"])
+    for name, path in names.items():
+        message = message.replace(name, path)
     assert message in _bad(tmp_path, capsys, "--challenge", "lite", *args)
 
 

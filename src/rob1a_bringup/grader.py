@@ -468,6 +468,9 @@ def find_submissions(folder_text: str, entry: str, *, option: str = "--programs"
                          f"{option} {folder_text}: not a folder (expected one sub-folder per student)")
     subs = [kind(p.name, p.resolve(), entry) for p in sorted(folder.iterdir())
             if p.is_dir() and not p.name.startswith((".", "__"))]
+    if not subs and (folder / entry).is_file():
+        raise GradeError(f"{option} {folder_text}: this is one submission (it holds {entry}): give the folder "
+                         f"that holds one sub-folder per student")
     if not subs:
         raise GradeError(f"{option} {folder_text}: no submissions in it (expected one sub-folder per student, "
                          f"each with its {entry})")
