@@ -160,8 +160,8 @@ class GradeRow:
 
 def run_folder(out: Path, job: TrackJob, student: str = "") -> Path:
     """Where one run's folder is: ``runs/[<student>/]<track>-seed<N>``."""
-    return out / "runs" / student / f"{job.label}-seed{job.seed}" if student else \
-        out / "runs" / f"{job.label}-seed{job.seed}"
+    runs = out / "runs" / student if student else out / "runs"
+    return runs / f"{job.label}-seed{job.seed}"
 
 
 def _stop(proc: subprocess.Popen, grace: float = STOP_GRACE_S) -> None:
