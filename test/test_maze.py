@@ -104,6 +104,7 @@ def test_explorer_reaches_the_exit_of_every_shipped_maze(maze):
     ("tasks:\n  - maze_explore: {hand: up}", "tasks[0].maze_explore.hand: must be one of right, left; got 'up'"),
     ("tasks:\n  - maze_explore: {buffer: 0}", "tasks[0].maze_explore.buffer: must be >= 1, got 0"),
     ("tasks:\n  - subsumption: {layers: 3}", "tasks[0].subsumption.layers: unknown field"),
+    ("run: 3\ntasks:\n  - stop", "run: must be a run description name or path, got 3"),
 ])
 def test_maze_and_subsumption_fields_fail_with_located_errors(tmp_path, text, message):
     from rob1a_control import ScenarioError, load_scenario

@@ -10,6 +10,7 @@
 - ``rob1a topic|node|param``: ros2cli look-alikes (``rob1a_bringup.ros_tools``).
 - ``rob1a view [bag]``: the live web view of a running stack, or a bag's replay.
 - ``rob1a compare``: report 003's Table II over wall-follow variants (no ROS; :mod:`rob1a_bringup.compare`).
+- ``rob1a map``: report 001's sonar map of a run (no ROS; :mod:`rob1a_bringup.mapping_run`).
 
 Every bad input gives one line naming what is wrong and exit code 2, no traceback. A run
 stopped by Ctrl-C or SIGTERM exits 130 (its folder written from what was recorded); a run
@@ -231,7 +232,8 @@ def _main(argv: list[str] | None) -> int:
     track.add_argument("-o", "--output", default="-", help="file to write (default: standard output)")
 
     grade = sub.add_parser("grade", help="mark a scenario over tracks x seeds, in parallel")
-    grade.add_argument("--challenge", choices=("qualify1", "qualify2", "lite", "advanced"), required=True)
+    grade.add_argument("--challenge", choices=("qualify1", "qualify2", "lite", "advanced", "maze"), required=True,
+                       help="maze: exit reached, time to the exit and collisions per run (P3-DX, report 002)")
     grade.add_argument("--tracks", nargs="*", help="shipped track names or scene files (e.g. lite1 lite2 lite3)")
     grade.add_argument("--seeds", default="0", help="sim seeds for the given tracks, e.g. 0,1,5-9 (default 0)")
     grade.add_argument("--generate", help="also generate tracks from these seeds, e.g. 100-119 (the sim "
@@ -263,6 +265,12 @@ def _main(argv: list[str] | None) -> int:
     comp.add_argument("--jobs", type=int, default=1, help="runs at a time")
     comp.add_argument("-o", "--out", default="compare", help="folder for table.csv, table.md, traces.png, scenarios/")
 
+    # rob1a map: report 001's mapping run without ROS (rob1a_bringup.mapping_run)
+    from rob1a_bringup.mapping_run import add_map_arguments, main_map
+    map_help = ("report 001 without ROS: run a scenario, map its sonar hits (CSV, scatter plot, occupancy grid "
+                "PNG, score against the scene's true walls)")
+    add_map_arguments(sub.add_parser("map", help=map_help, description=map_help))
+
     args = parser.parse_args(argv)
     if args.command == "compare":
         from rob1a_bringup.compare import main_compare
@@ -281,7 +289,7 @@ def _main(argv: list[str] | None) -> int:
             print(f"rob1a vrep-files: error: {exc}", file=sys.stderr)
             return 2
         return 0
-    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade, "view": main_view}
+    handlers = {"run": _run, "drive": _drive, "track": _track, "grade": _grade, "view": main_view, "map": main_map}
     return handlers[args.command](args)
 
 

@@ -221,7 +221,7 @@ def _parse_seeds(text: str) -> list[int]:
 def build_jobs(args, out: Path) -> list[TrackJob]:
     """The runs the command line asks for: shipped tracks x seeds, plus generated tracks."""
     from rob1a_interfaces.config import ConfigError, resolve_config
-    from rob1a_sim import generate_track, load_scene
+    from rob1a_sim import generate_maze, generate_track, load_scene
 
     jobs: list[TrackJob] = []
     seeds = _parse_seeds(args.seeds)
@@ -236,13 +236,21 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
         track_dir = out / "tracks"
         track_dir.mkdir(parents=True, exist_ok=True)
         for seed in _parse_seeds(args.generate):
-            data = generate_track(args.challenge, seed, name=f"{args.challenge}_seed{seed}")
+            if args.challenge == "maze":  # report 002's mazes (rob1a_bringup.maze_grade scores them)
+                data = generate_maze(seed, name=f"maze_seed{seed}")
+            else:
+                data = generate_track(args.challenge, seed, name=f"{args.challenge}_seed{seed}")
             path = track_dir / f"{data['name']}.yaml"
             path.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
             # A generated track is run with its own seed: battery and compass bias vary too.
             jobs.append(TrackJob(data["name"], path, seed))
     if not jobs:
         raise GradeError("nothing to grade: give --tracks and/or --generate")
+    if args.challenge == "maze":
+        from rob1a_bringup.maze_grade import maze_exit
+
+        for job in jobs:
+            maze_exit(job.scene)  # every track must be a maze: refused before any run
     return jobs
 
 
@@ -256,7 +264,7 @@ def main_grade(args) -> int:
     resume = bool(getattr(args, "resume", False))
     check_grade_folder(out, resume=resume)
     jobs = build_jobs(args, out)
-    scenario = args.scenario or args.challenge
+    scenario = args.scenario or {"maze": "maze_explorer"}.get(args.challenge, args.challenge)
     run = args.run or ("lab" if not _has_run(args.challenge) else args.challenge)
     try:
         inputs = check_inputs(str(jobs[0].scene), None, scenario)
@@ -274,7 +282,12 @@ def main_grade(args) -> int:
     rows = grade(jobs, scenario=scenario, run=run, out=out, workers=workers, timeout=args.timeout,
                  progress=_progress_bar(sys.stderr), resume=resume)
     elapsed = time.monotonic() - started
-    print(markdown_table(rows))
+    if args.challenge == "maze":  # exit reached, time to the exit, collisions (not waypoint marks)
+        from rob1a_bringup.maze_grade import maze_rows, write_maze_tables
+
+        print(write_maze_tables(maze_rows(rows, [job.scene for job in jobs]), out))
+    else:
+        print(markdown_table(rows))
     print(f"\n{len(rows)} runs in {elapsed:.1f} s wall; tables: {out / 'marks.csv'}, {out / 'marks.md'}")
     return 0
 

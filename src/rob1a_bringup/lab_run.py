@@ -118,7 +118,8 @@ def run_lab(args) -> int:
     from rob1a_interfaces.config import ConfigError
 
     try:
-        description = load_run_description(args.run or ("program" if program else "lab"), variables, overrides)
+        description = load_run_description(args.run or ("program" if program else getattr(
+            inputs["scenario"], "run", None) or "lab"), variables, overrides)   # a scenario may name its run
     except ConfigError as exc:
         raise LabRunError(str(exc)) from None
     try:
@@ -157,12 +158,15 @@ def run_lab(args) -> int:
             # A node refused its parameters: that is bad input too.
             raise LabRunError(outcome.reason)
         summary = summarize_run(outcome, inputs, args)
+        from rob1a_bringup.map_files import map_line, write_map_files  # a run with a mapper (run mapping)
+        if (mapped := write_map_files(out, outcome.bag, inputs["scene"], inputs["robot"])) is not None:
+            summary["map"] = mapped
         written = write_run_folder(out, outcome, summary)
         if outcome.result == "interrupted":
             print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",
                   file=sys.stderr)
             return EXIT_INTERRUPTED
-        print(format_summary(summary))
+        print(format_summary(summary) + (f"\n{map_line(mapped)}" if mapped else ""))
         print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, "
               f"{'program.log, ' if program else ''}plot: {out / 'plot.png'})")
         if outcome.result == "void":

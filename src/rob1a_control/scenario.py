@@ -6,6 +6,7 @@ Format (YAML, see docs/control.md for every task and field)::
     robot: rob1a                 # optional: a name under config/robots, or a path (relative to this file)
     period: 0.05                 # optional, control period in seconds, (0, 1] (default 0.05)
     max_collisions: 0            # optional: a run with more wall contacts than this fails
+    run: mapping                 # optional: the run description rob1a run uses without --run (default lab)
     tasks:                       # required, at least one
       - move: {distance: 1.0, speed: 50}
       - turn: {by_deg: 90, using: odometry}
@@ -56,7 +57,7 @@ __all__ = [
 ]
 
 DEFAULT_PERIOD = 0.05
-_TOP_LEVEL = ("name", "description", "robot", "period", "max_collisions", "tasks")
+_TOP_LEVEL = ("name", "description", "robot", "period", "max_collisions", "run", "tasks")
 
 
 # --- field checkers ----------------------------------------------------------------------
@@ -410,6 +411,7 @@ class Scenario:
     tasks: tuple[TaskSpec, ...]
     description: str = ""
     max_collisions: int | None = None   # None = collisions are reported but never fail the run
+    run: str | None = None              # the run description it is made for (config/runs); None = lab
 
     def robot_path(self) -> Path | None:
         """The scenario's robot file: a bare name is looked up in config/robots, a
@@ -453,12 +455,18 @@ def parse_scenario(data: Any, *, source: str = "<memory>") -> Scenario:
     period = number(above=0.0, maximum=1.0)(data["period"], root.child("period")) if "period" in data else DEFAULT_PERIOD
     max_collisions = (integer(minimum=0)(data["max_collisions"], root.child("max_collisions"))
                       if "max_collisions" in data else None)
+    run = None
+    if "run" in data:  # the run description it is made for (rob1a run without --run uses it)
+        run = data["run"]
+        if not isinstance(run, str) or not run.strip():
+            raise root.child("run").error(f"must be a run description name or path, got {run!r}")
+        run = run.strip()
     raw_tasks = data.get("tasks")
     if not isinstance(raw_tasks, list) or not raw_tasks:
         raise root.child("tasks").error(f"must be a non-empty list of tasks, got {raw_tasks!r}")
     tasks = tuple(parse_task(entry, index, source) for index, entry in enumerate(raw_tasks))
     return Scenario(source=source, name=name, robot=robot, period=period, tasks=tasks, description=description,
-                    max_collisions=max_collisions)
+                    max_collisions=max_collisions, run=run)
 
 
 def parse_task(entry: Any, index: int, source: str) -> TaskSpec:

@@ -56,6 +56,17 @@ class OccupancyGrid:
         self._cy = spec.y0 + (np.arange(spec.height) + 0.5) * res
         self.updates = 0
 
+    @classmethod
+    def from_values(cls, spec: GridSpec, values: Sequence[int]) -> "OccupancyGrid":
+        """The grid a ``nav_msgs/OccupancyGrid`` carries (row-major 0..100, -1 unknown), e.g. read
+        back from a bag: log-odds from each cell's probability (clamped), unknown cells unobserved."""
+        grid = cls(spec)
+        cells = np.asarray(values, dtype=float).reshape(spec.height, spec.width)
+        grid.observed = cells >= 0
+        p = np.clip(cells / 100.0, 1e-6, 1.0 - 1e-6)
+        grid.log_odds = np.where(grid.observed, np.clip(np.log(p / (1.0 - p)), -grid.clamp, grid.clamp), 0.0)
+        return grid
+
     def update(self, robot: RobotSpec, pose: tuple[float, float, float], sonars: Mapping[str, float]) -> None:
         """Add every sonar reading at ``pose`` (x, y, yaw)."""
         for spec in robot.sonars:

@@ -10,6 +10,7 @@ from rob1a_interfaces.robot import RobotSpec, SonarSpec, load_robot
 from rob1a_sim.scene import Scene, Wall, Waypoint, load_scene, parse_scene
 from rob1a_sim.session import Note, SimSession
 from rob1a_sim.tracks import CHALLENGES, TrackError, check_track, generate_track
+from rob1a_sim.mazes import MazeError, check_maze, generate_maze
 from rob1a_sim.scene_description import describe_scene
 from rob1a_sim.start_check import check_start_clear
 
@@ -21,6 +22,9 @@ __all__ = [
     "TrackError",
     "check_track",
     "generate_track",
+    "MazeError",
+    "check_maze",
+    "generate_maze",
     "ConfigError",
     "NS_PER_S",
     "Pose2D",
