@@ -72,7 +72,7 @@ def test_robot_path_relative_to_the_scenario_file(tmp_path, config_dir):
     [
         ("tasks: []", "tasks", "must be a non-empty list of tasks, got []"),
         ("- stop", "", "a scenario must be a mapping"),
-        ("tasks: [stop]\nspeed: 3", "speed", "unknown field (known fields: name, description, robot, period, max_collisions, tasks)"),
+        ("tasks: [stop]\nspeed: 3", "speed", "unknown field (known fields: name, description, robot, period, max_collisions, run, tasks)"),
         ("period: 0\ntasks: [stop]", "period", "must be > 0, got 0"),
         ("period: fast\ntasks: [stop]", "period", "must be a finite number, got 'fast'"),
         ("tasks: [jump]", "tasks[0]", "unknown task 'jump' (known tasks: turn, move, stop"),
