@@ -71,7 +71,7 @@ def write_map_files(out: Path, bag: Path | None, scene, robot) -> dict[str, Any]
     score = score_map(grid, scene)
     stamp = last.header.stamp
     grid.plot(out / "grid.png", walls=scene.walls,
-              title=f"{scene.name}: recorded map at t = {stamp.sec + stamp.nanosec * 1e-9:.1f} s, walls found "
+              title=f"{scene.name}: the map recorded at t = {stamp.sec + stamp.nanosec * 1e-9:.1f} s\nwalls found "
                     f"{score.walls_found:.1%}, free marked free {score.free_marked_free:.1%}")
     return {"maps_recorded": run.counts.get(map_topic, 0), "map_time_s": round(stamp.sec + stamp.nanosec * 1e-9, 3),
             "hits": len(hits), "walls_found": round(score.walls_found, 4),
