@@ -74,7 +74,7 @@ def plot_hits(hits: Sequence[SonarHit], path: str | Path, *, walls: Sequence = (
                 label="robot path")
     ax.set_aspect("equal")
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=7)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)   # outside: hits line the walls
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
