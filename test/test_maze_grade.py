@@ -55,13 +55,16 @@ def test_grading_a_maze_gives_exit_time_and_collisions(tmp_path):
     # out of the maze: in the exit's disk before the explorer saw no wall ahead and stopped
     assert 30.0 < float(row["exit_time_s"]) < float(row["sim_time_s"])
     assert "1 of 1 mazes exited (100 %), 1 of them without a collision" in proc.stdout
-    assert (tmp_path / "g" / "marks.md").read_text().startswith("| maze | seed | exit reached | time to the exit (s) |")
+    head, _, table = (tmp_path / "g" / "marks.md").read_text().partition("\n\n")
+    assert head.startswith("Graded: challenge maze, scenario maze_explorer, run description lab, tracks maze1, seeds 0")
+    assert table.startswith("| maze | seed | exit reached | time to the exit (s) |")
 
 
 @pytest.mark.parametrize("args, message", [
     (["--challenge", "maze", "--tracks", "lite1"],
      "rob1a grade: error: scene 'lite1' ("),
-    (["--challenge", "maze", "--generate", "3-1"], "rob1a grade: error: seeds must look like 1,2,5-9, got '3-1'"),
+    (["--challenge", "maze", "--generate", "3-1"],
+     "rob1a grade: error: --generate seeds must look like 1,2,5-9, got '3-1'"),
 ])
 def test_bad_maze_grade_input_gives_one_line_and_exit_code_2(tmp_path, args, message):
     proc = grade(tmp_path, *args, timeout=60)
