@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["MAX_SEED", "main"]
+__all__ = ["MAX_SEED", "main", "run_request_from_args"]
 
 MAX_SEED = 2**31 - 1
 """The largest seed a run, a track or a grade accepts (the sim's seed parameter is an int32)."""
@@ -117,12 +117,24 @@ def _track(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_request_from_args(args: argparse.Namespace):
+    """The :class:`~rob1a_bringup.run_request.RunRequest` of ``rob1a run``'s arguments
+    (checked as it is built: a bad value raises LabRunError)."""
+    from rob1a_bringup.run_request import RunRequest
+
+    return RunRequest(scene=args.scene, scenario=args.scenario, program=args.program, robot=args.robot,
+                      seed=args.seed, mode=args.mode, rtf=args.rtf, max_time=args.max_time,
+                      processes=args.processes, run_description=args.run, params=tuple(args.param),
+                      out=Path(args.out) if args.out else None, quiet=args.quiet, verbose=args.verbose,
+                      view=args.view, view_host=args.view_host, view_port=args.view_port)
+
+
 def _run(args: argparse.Namespace) -> int:
     from rob1a_bringup.lab_run import run_lab
     from rob1a_interfaces.errors import Rob1aError
 
     try:
-        return run_lab(args)
+        return run_lab(run_request_from_args(args))
     except Rob1aError as exc:
         print(f"rob1a run: error: {exc}", file=sys.stderr)
         return 2

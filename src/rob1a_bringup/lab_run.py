@@ -14,29 +14,57 @@ import sys
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Callable
 
 from rob1a_bringup.interrupts import StopRequests
 from rob1a_bringup.output_folder import make_output_folder
-from rob1a_bringup.program_run import check_program
 from rob1a_bringup.run_checks import RunCheckError, check_overrides, check_participants
-from rob1a_bringup.run_description import load_run_description, parse_override
+from rob1a_bringup.run_description import RunDescription, load_run_description, parse_override
+from rob1a_bringup.run_request import LabRunError, RunRequest
 from rob1a_bringup.runner import RunOutcome, RunSettings, execute_run
 from rob1a_interfaces.errors import Rob1aError
+
+if TYPE_CHECKING:
+    from rob1a_control import Scenario
+    from rob1a_interfaces.robot import RobotSpec
+    from rob1a_sim import Scene
 
 EXIT_INTERRUPTED = 130
 """Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)."""
 EXIT_VOID = 3
 """Exit code of a run made void by foreign ROS traffic in its domain."""
 
-__all__ = ["EXIT_INTERRUPTED", "EXIT_VOID", "LabRunError", "check_inputs", "format_summary", "run_lab", "run_variables", "summarize_run"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_VOID", "CheckedInputs", "LabRunError", "PreparedRun", "ProgramInPlace",
+           "check_inputs", "exit_code", "execute_lab_run", "format_summary", "prepare_run", "print_run_end",
+           "run_lab", "run_variables", "summarize_run", "write_run_folder"]
 
 
-class LabRunError(Rob1aError):
-    """Bad input to a run: unknown or malformed scene, robot, scenario or override."""
+@dataclass(frozen=True)
+class ProgramInPlace:
+    """A run's program where a scenario would be (its name in the summary, no collision limit)."""
+
+    path: Path
+    max_collisions: int | None = None
+
+    @property
+    def name(self) -> str:
+        return self.path.name
 
 
-def check_inputs(scene: str, robot: str | None, scenario: str | None, program: Path | None = None) -> dict[str, Any]:
+@dataclass(frozen=True)
+class CheckedInputs:
+    """A run's scene, robot and controller, loaded once and checked against each other.
+
+    ``scenario`` is the loaded scenario, or the program in its place; ``scenario_path``
+    the file it came from."""
+
+    scene: Scene
+    robot: RobotSpec
+    scenario: Scenario | ProgramInPlace
+    scenario_path: Path
+
+
+def check_inputs(scene: str, robot: str | None, scenario: str | None, program: Path | None = None) -> CheckedInputs:
     """Load scene, robot and scenario once, so a bad one is reported before anything starts:
     the robot (``robot``, else the scene's, else the scenario's, else rob1a) must start clear
     of the scene's walls, a scenario written for another robot is refused, and the
@@ -52,8 +80,7 @@ def check_inputs(scene: str, robot: str | None, scenario: str | None, program: P
         if program is not None:
             robot_obj = load_robot(robot or scene_obj.robot or "rob1a")
             check_start_clear(scene_obj, robot_obj)
-            return {"scene": scene_obj, "robot": robot_obj, "scenario": ProgramInPlace(program),
-                    "scenario_path": program}
+            return CheckedInputs(scene_obj, robot_obj, ProgramInPlace(program), program)
         assert scenario is not None
         scenario_path = resolve_config("scenarios", scenario)
         scenario_obj = load_scenario(scenario_path)
@@ -68,57 +95,49 @@ def check_inputs(scene: str, robot: str | None, scenario: str | None, program: P
         build_tasks(scenario_obj, robot_obj)
     except Rob1aError as exc:
         raise LabRunError(str(exc)) from None
-    return {"scene": scene_obj, "robot": robot_obj, "scenario": scenario_obj, "scenario_path": scenario_path}
+    return CheckedInputs(scene_obj, robot_obj, scenario_obj, scenario_path)
 
 
-@dataclass(frozen=True)
-class ProgramInPlace:
-    """A run's program where a scenario would be (its name in the summary, no collision limit)."""
-
-    path: Path
-    max_collisions: int | None = None
-
-    @property
-    def name(self) -> str:
-        return self.path.name
-
-
-def run_variables(inputs: dict[str, Any], *, seed: int, mode: str = "fast", real_time_factor: float = 1.0,
+def run_variables(inputs: CheckedInputs, *, seed: int, mode: str = "fast", real_time_factor: float = 1.0,
                   max_sim_time: float = 600.0) -> dict[str, Any]:
     """The ``${...}`` values of a run description for checked inputs (see check_inputs)."""
     return {
-        "scene": str(inputs["scene"].file), "robot": str(inputs["robot"].file),
-        "scenario": str(inputs["scenario_path"]), "seed": int(seed), "mode": mode,
+        "scene": str(inputs.scene.file), "robot": str(inputs.robot.file),
+        "scenario": str(inputs.scenario_path), "seed": int(seed), "mode": mode,
         "real_time_factor": float(real_time_factor), "max_sim_time": float(max_sim_time),
-        "sonars": list(inputs["robot"].sonar_names),
+        "sonars": list(inputs.robot.sonar_names),
     }
 
 
-def run_lab(args) -> int:
-    """The ``rob1a run`` command; returns the exit code (0 = scenario succeeded)."""
-    if not math.isfinite(args.rtf) or args.rtf <= 0 or args.rtf > 1000:
-        raise LabRunError(f"--rtf must be a number in (0, 1000], got {args.rtf}")
-    if not math.isfinite(args.max_time) or args.max_time <= 0:
-        raise LabRunError(f"--max-time must be a positive number of sim seconds, got {args.max_time}")
-    if args.seed < 0 or args.seed > 2**31 - 1:
-        raise LabRunError(f"--seed must be an integer in [0, 2147483647], got {args.seed}")
-    program = check_program(args.program) if getattr(args, "program", None) else None
-    if program is not None and args.processes:
-        raise LabRunError("--program runs in one process: drop --processes")
-    inputs = check_inputs(args.scene, args.robot, args.scenario, program)
+@dataclass(frozen=True)
+class PreparedRun:
+    """A checked request, ready to start: its inputs, its nodes, its (created) run folder."""
+
+    request: RunRequest
+    inputs: CheckedInputs
+    description: RunDescription
+    out: Path
+    metadata: dict[str, str]
+
+
+def prepare_run(request: RunRequest) -> PreparedRun:
+    """Load and check everything a run needs (inputs, overrides, run description), then
+    create its run folder; raises LabRunError before anything starts."""
+    inputs = check_inputs(request.scene, request.robot, request.scenario, request.program)
     overrides: dict[str, dict[str, Any]] = {}
-    for text in args.param:
+    for text in request.params:
         try:
             node, param, value = parse_override(text)
         except ValueError as exc:
             raise LabRunError(str(exc)) from None
         overrides.setdefault(node, {})[param] = value
-    variables = run_variables(inputs, seed=args.seed, mode=args.mode, real_time_factor=args.rtf,
-                              max_sim_time=args.max_time)
+    variables = run_variables(inputs, seed=request.seed, mode=request.mode, real_time_factor=request.rtf,
+                              max_sim_time=request.max_time)
     from rob1a_interfaces.config import ConfigError
 
     try:
-        description = load_run_description(args.run or ("program" if program else "lab"), variables, overrides)
+        description = load_run_description(request.run_description or ("program" if request.program else "lab"),
+                                           variables, overrides)
     except ConfigError as exc:
         raise LabRunError(str(exc)) from None
     try:
@@ -126,57 +145,87 @@ def run_lab(args) -> int:
         check_participants(description)
     except RunCheckError as exc:
         raise LabRunError(str(exc)) from None
-    out = Path(args.out) if args.out else Path("runs") / (
-        f"{inputs['scene'].name}-{inputs['scenario'].name}-seed{args.seed}-{datetime.now():%Y%m%d-%H%M%S}")
+    out = request.out if request.out is not None else Path("runs") / (
+        f"{inputs.scene.name}-{inputs.scenario.name}-seed{request.seed}-{datetime.now():%Y%m%d-%H%M%S}")
     make_output_folder(out, "run folder")
-    status = None if args.quiet or not sys.stderr.isatty() else _status_printer()
-    metadata = {"scene": str(inputs["scene"].file), "robot": inputs["robot"].name,
-                "scenario": str(inputs["scenario_path"]), "seed": str(args.seed),
-                "layout": "processes" if args.processes else "one process", "mode": args.mode}
+    metadata = {"scene": str(inputs.scene.file), "robot": inputs.robot.name,
+                "scenario": str(inputs.scenario_path), "seed": str(request.seed),
+                "layout": request.layout, "mode": request.mode}
+    return PreparedRun(request, inputs, description, out, metadata)
+
+
+def execute_lab_run(prepared: PreparedRun, stop: StopRequests, *, status: Callable[[str], None] | None = None,
+                    attach: Callable[[Any, Any], Callable[[], None]] | None = None) -> RunOutcome:
+    """Start the prepared run and watch it to its end (``stop`` notes Ctrl-C and SIGTERM).
+    A node that refused its parameters, or a live view that could not start, is bad input:
+    LabRunError."""
     from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
 
+    request = prepared.request
     clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
+    settings = RunSettings(description=prepared.description, out_dir=prepared.out, processes=request.processes,
+                           run_metadata=prepared.metadata, max_wall=request.max_wall, status=status,
+                           record=request.record, verbose=request.verbose, realtime=request.realtime, stop=stop,
+                           attach=attach, program=request.program)
+    from rob1a_bringup.view import ViewError
+
+    try:
+        outcome = execute_run(settings)
+    except ViewError as exc:  # the live view could not start (port in use)
+        raise LabRunError(str(exc)) from None
+    if status:
+        sys.stderr.write("\r" + " " * 100 + "\r")
+    if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
+        # A node refused its parameters: that is bad input too.
+        raise LabRunError(outcome.reason)
+    return outcome
+
+
+def exit_code(outcome: RunOutcome, summary: dict[str, Any]) -> int:
+    """``rob1a run``'s exit code: 0 succeeded (or a program finished), 1 failed, 3 void, 130 interrupted."""
+    if outcome.result == "interrupted":
+        return EXIT_INTERRUPTED
+    if outcome.result == "void":
+        return EXIT_VOID
+    return 0 if summary["result"] in ("succeeded", "finished") else 1
+
+
+def print_run_end(prepared: PreparedRun, outcome: RunOutcome, summary: dict[str, Any], written: list[str]) -> int:
+    """What ``rob1a run`` prints at the end (the summary table and the run folder, or the
+    interruption); returns the exit code."""
+    out = prepared.out
+    if outcome.result == "interrupted":
+        print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",
+              file=sys.stderr)
+        return exit_code(outcome, summary)
+    print(format_summary(summary))
+    print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, "
+          f"{'program.log, ' if prepared.request.program else ''}plot: {out / 'plot.png'})")
+    if outcome.result == "void":
+        print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
+    return exit_code(outcome, summary)
+
+
+def run_lab(request: RunRequest) -> int:
+    """The ``rob1a run`` command; returns the exit code (0 = scenario succeeded)."""
+    prepared = prepare_run(request)
+    status = None if request.quiet or not sys.stderr.isatty() else _status_printer()
     with StopRequests() as stop:
         # From here on Ctrl-C and SIGTERM only ask the run to stop: the run folder is
         # written in full whatever comes, and a second signal changes nothing.
-        settings = RunSettings(description=description, out_dir=out, processes=args.processes,
-                               run_metadata=metadata, max_wall=max(60.0, args.max_time / (
-                                   args.rtf if args.mode == "realtime" else 1.0) * 2 + 60),
-                               status=status, verbose=args.verbose, realtime=args.mode == "realtime", stop=stop,
-                               attach=_live_view(args) if getattr(args, "view", False) else None,
-                               program=program)
-        from rob1a_bringup.view import ViewError
-
-        try:
-            outcome = execute_run(settings)
-        except ViewError as exc:  # the live view could not start (port in use)
-            raise LabRunError(str(exc)) from None
-        if status:
-            sys.stderr.write("\r" + " " * 100 + "\r")
-        if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
-            # A node refused its parameters: that is bad input too.
-            raise LabRunError(outcome.reason)
-        summary = summarize_run(outcome, inputs, args)
-        written = write_run_folder(out, outcome, summary)
-        if outcome.result == "interrupted":
-            print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",
-                  file=sys.stderr)
-            return EXIT_INTERRUPTED
-        print(format_summary(summary))
-        print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, "
-              f"{'program.log, ' if program else ''}plot: {out / 'plot.png'})")
-        if outcome.result == "void":
-            print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
-            return EXIT_VOID
-        return 0 if summary["result"] in ("succeeded", "finished") else 1
+        outcome = execute_lab_run(prepared, stop, status=status,
+                                  attach=_live_view(request) if request.view else None)
+        summary = summarize_run(outcome, prepared.inputs, request)
+        written = write_run_folder(prepared.out, outcome, summary)
+        return print_run_end(prepared, outcome, summary, written)
 
 
-def _live_view(args):
+def _live_view(request: RunRequest):
     """``--view``: the live web view next to the run (rob1a_bringup.view, docs/view.md)."""
     def attach(context, executor):
         from rob1a_bringup.view import start_live_view
 
-        url, stop = start_live_view(context, executor, args.view_host, args.view_port)
+        url, stop = start_live_view(context, executor, request.view_host, request.view_port)
         print(f"live view: {url}", flush=True)
         return stop
     return attach
@@ -189,7 +238,7 @@ def _status_printer():
     return show
 
 
-def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str, Any]:
+def summarize_run(outcome: RunOutcome, inputs: CheckedInputs, request: RunRequest) -> dict[str, Any]:
     """Everything the summary table and summary.json show."""
     from rob1a_control import TaskResult, judge_collisions
     from rob1a_recording import summarize_bag
@@ -201,7 +250,7 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
         except Exception as exc:  # the run's own figures still stand
             bag = {"error": f"bag could not be summarised: {exc}"}
     control = outcome.control_result or {}
-    scene = inputs["scene"]
+    scene = inputs.scene
     sim_time = float(control.get("sim_time_s", outcome.sim_time)) if control else outcome.sim_time
     distance = bag.get("distance_m")
     end = bag.get("end")
@@ -227,17 +276,17 @@ def summarize_run(outcome: RunOutcome, inputs: dict[str, Any], args) -> dict[str
     collisions = int(outcome.status.get("collisions", bag.get("collisions", 0)) or 0)
     if result in ("succeeded", "failed"):
         # Collisions are part of the result: over the scenario's limit a run fails.
-        judged = judge_collisions(TaskResult(result), reason, collisions, inputs["scenario"].max_collisions)
+        judged = judge_collisions(TaskResult(result), reason, collisions, inputs.scenario.max_collisions)
         result, reason = judged.result.value, judged.reason
     summary = {
         "result": result,
         "reason": reason,
         "scene": scene.name,
-        "robot": inputs["robot"].name,
-        "scenario": inputs["scenario"].name,
-        "seed": args.seed,
-        "layout": "processes" if args.processes else "one process",
-        "mode": args.mode,
+        "robot": inputs.robot.name,
+        "scenario": inputs.scenario.name,
+        "seed": request.seed,
+        "layout": request.layout,
+        "mode": request.mode,
         "sim_time_s": round(sim_time, 3),
         "run_sim_time_s": round(outcome.sim_time, 3),
         "wall_time_s": round(outcome.wall_time, 3),
