@@ -59,3 +59,13 @@ def test_a_users_own_config_folder_wins(installed, tmp_path):
                            "print(load_scene('mine').file)")
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == str(tmp_path / "config" / "scenes" / "mine.yaml")
+
+
+def test_the_installed_copy_ships_the_public_package_and_its_pytest_plugin(installed, tmp_path):
+    result = run_installed(installed, tmp_path, "-c", "import rob1a, rob1a.testing, rob1a.pytest_plugin; "
+                           "print(rob1a.__file__); print(rob1a.run.__module__)")
+    assert result.returncode == 0, result.stderr
+    where, module = result.stdout.splitlines()
+    assert where.startswith(str(installed)) and module == "rob1a_bringup.api"
+    entry_points = next(installed.glob("rob1a-*.dist-info")) / "entry_points.txt"
+    assert "[pytest11]\nrob1a = rob1a.pytest_plugin" in entry_points.read_text()

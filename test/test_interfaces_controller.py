@@ -11,8 +11,6 @@ from pathlib import Path
 import pytest
 from rclpy.parameter import Parameter
 
-from ros_helpers import spin_until
-from rob1a_interfaces.ros.entry import events_executor
 
 pytestmark = pytest.mark.ros
 
@@ -27,39 +25,28 @@ def load_example():
     return module
 
 
-def test_the_example_node_drives_in_lockstep_and_stops_before_the_wall(ros_context):
-    from rob1a_sim.node import SimNode
-    from std_msgs.msg import String
+def test_the_example_node_drives_in_lockstep_and_stops_before_the_wall(rob1a_sim, ros_context):
     from rclpy.node import Node
+    from std_msgs.msg import String
 
     from rob1a_interfaces import topics
     from rob1a_interfaces.ros import qos
 
     example = load_example()
-    sim = SimNode(context=ros_context, parameter_overrides=[
-        Parameter("scene", value="lite1"), Parameter("seed", value=2), Parameter("mode", value="fast"),
-        Parameter("lockstep", value=True), Parameter("stop_on_result", value=True),
-        Parameter("lockstep_resend", value=0.05)])
-    node = example.StopAtWall(context=ros_context, parameter_overrides=[Parameter("stop_at", value=0.35)])
-    probe = Node("probe", context=ros_context)
+    # The plugin's sim, without its driver: the example node is the control participant.
+    sim = rob1a_sim(scene="lite1", seed=2, driver=False, params={"stop_on_result": True})
+    sim.add_node(example.StopAtWall(context=ros_context, parameter_overrides=[Parameter("stop_at", value=0.35)]))
+    probe = sim.add_node(Node("probe", context=ros_context))
     results: list[str] = []
     probe.create_subscription(String, topics.CONTROL_RESULT, lambda m: results.append(m.data), qos.STATUS)
-    executor = events_executor(context=ros_context)
-    for n in (sim, node, probe):
-        executor.add_node(n)
-    try:
-        assert spin_until(executor, lambda: bool(results) and sim.finished, timeout=60.0)
-        result = json.loads(results[0])
-        assert result["result"] == "succeeded" and "stopped" in result["reason"]
-        # In lockstep the sim waited for every command: the node stopped within one
-        # control period of 0.35 m (0.2 m/s x 0.05 s = 1 cm), on the front sonar's noise.
-        true_front = sim.sim.true_sonar_ranges()["front"]
-        assert 0.30 < true_front < 0.36
-        assert sim.sim.time > 1.0 and sim.stalls == 0
-    finally:
-        executor.shutdown()
-        for n in (sim, node, probe):
-            n.destroy_node()
+    sim.spin_until(lambda: bool(results) and sim.node.finished, timeout=60.0, what="the node's result")
+    result = json.loads(results[0])
+    assert result["result"] == "succeeded" and "stopped" in result["reason"]
+    # In lockstep the sim waited for every command: the node stopped within one
+    # control period of 0.35 m (0.2 m/s x 0.05 s = 1 cm), on the front sonar's noise.
+    true_front = sim.node.sim.true_sonar_ranges()["front"]
+    assert 0.30 < true_front < 0.36
+    assert sim.time_s > 1.0 and sim.node.stalls == 0
 
 
 def test_without_lockstep_the_step_runs_on_a_timer(ros_context):
