@@ -153,3 +153,18 @@ def test_the_docs_example_passes_with_two_workers_side_by_side(tmp_path):
     proc = run_example(tmp_path, "-n", "2")
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     assert re.search(r"\b3 passed\b", proc.stdout)
+
+
+def test_the_stack_fixture_runs_a_scenario_as_rob1a_run_does(rob1a_stack):
+    stack = rob1a_stack(scene="qualify1", scenario="qualify1", seed=3)
+    outcome = stack.run_to_end(timeout=120)
+    testing.assert_succeeded(outcome)
+    assert testing.assert_marks(outcome, at_least=2.0) == 2.0 and outcome.scenario == "qualify1"
+    testing.assert_reached(outcome, "wp1")   # inside its green disk
+    stack.close()   # its nodes share this test's domain: gone before the next run starts
+    reference = rob1a.run(scene="qualify1", scenario="qualify1", seed=3)
+    assert outcome.marks.per_waypoint == reference.marks.per_waypoint
+    # The same lockstep run, tick for tick (the recorder only ever holds tick 0).
+    assert len(outcome.trajectory) == len(reference.trajectory)
+    assert all(math.isclose(a.x, b.x, abs_tol=2e-6) and math.isclose(a.y, b.y, abs_tol=2e-6)
+               for a, b in zip(outcome.trajectory, reference.trajectory))

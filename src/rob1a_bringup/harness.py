@@ -194,6 +194,7 @@ class SimHarness:
         self.driver = (LockstepDriver(context, self.executor, sonars=tuple(self.node.sim.robot.sonar_names),
                                       run_id=self.node.lockstep.run_id) if driver else None)
         self._nodes: list[Any] = []
+        self._closed = False
 
     @property
     def time_s(self) -> float:
@@ -217,7 +218,10 @@ class SimHarness:
                    where=lambda: f"sim time {self.time_s:.2f} s")
 
     def close(self) -> None:
-        """Destroy every node and shut the executor down."""
+        """Destroy every node and shut the executor down (once; later calls do nothing)."""
+        if self._closed:
+            return
+        self._closed = True
         if self.driver is not None:
             self.driver.close()
         for node in [*self._nodes, self.node]:
@@ -266,6 +270,7 @@ class StackHarness:
         self._own_controller = controller
         self.run_id = new_run_id()
         self.context = context
+        self._closed = False
         self.executor = events_executor(context=context)
         self.monitor = RunMonitorNode(context=context)
         self.executor.add_node(self.monitor)
@@ -359,7 +364,12 @@ class StackHarness:
                        summary=summary)
 
     def close(self) -> None:
-        """Destroy every node and shut the executor down."""
+        """Destroy every node and shut the executor down (once; later calls do nothing).
+        Close a stack before another run in the same domain: its control node's latched
+        result would otherwise reach that run's sim."""
+        if self._closed:
+            return
+        self._closed = True
         for node in [*self.nodes.values(), self.monitor]:
             try:
                 self.executor.remove_node(node)
