@@ -65,3 +65,11 @@ def test_bad_arguments_raise_run_error_with_the_cli_message(tmp_path, kwargs, me
     assert message in str(caught.value) and "\n" not in str(caught.value)
     assert isinstance(caught.value, rob1a.Rob1aError)
     assert not (tmp_path / "x").exists()   # refused before anything was made
+
+
+def test_processes_true_is_the_same_run_in_separate_processes():
+    one = rob1a.run(scene="qualify1", scenario="qualify1", seed=3)
+    many = rob1a.run(scene="qualify1", scenario="qualify1", seed=3, processes=True)
+    assert many.summary["layout"] == "processes" and one.summary["layout"] == "one process"
+    assert one.result == many.result == "succeeded"
+    assert one.marks == many.marks and one.trajectory == many.trajectory
