@@ -94,6 +94,13 @@ def test_own_controller_node_in_the_whole_stack(rob1a_stack):
         testing.assert_marks(outcome, 8.0)
 
 
+def test_bad_stack_arguments_are_one_line_run_errors(rob1a_stack):
+    with pytest.raises(rob1a.RunError, match=r"^override for unknown node 'nobody'"):
+        rob1a_stack(scene="basic", params={"nobody.x": 1})
+    with pytest.raises(rob1a.RunError, match=r"^unknown scene 'atlantis'"):
+        rob1a_stack(scene="atlantis")
+
+
 def test_assertion_messages_say_what_happened():
     poses = tuple(rob1a.Pose(t * 0.1, min(t, 50) * 0.01, 0.0, 0.0) for t in range(101))
     outcome = rob1a.Outcome(

@@ -249,6 +249,7 @@ class StackHarness:
         from rob1a_bringup.api import RunError
         from rob1a_bringup.lab_run import check_inputs, run_variables
         from rob1a_bringup.monitor_node import RunMonitorNode
+        from rob1a_bringup.run_checks import check_overrides
         from rob1a_bringup.run_description import load_run_description
         from rob1a_interfaces.errors import Rob1aError
         from rob1a_interfaces.lockstep import new_run_id
@@ -264,6 +265,7 @@ class StackHarness:
                 overrides.setdefault(node_name, {})[param] = value
             description = load_run_description("lab", run_variables(self.inputs, seed=seed, max_sim_time=max_time),
                                                overrides)
+            check_overrides(description, overrides)   # an unknown node or parameter: one line, as -p
         except Rob1aError as exc:
             raise RunError(str(exc)) from None
         self.seed = seed
