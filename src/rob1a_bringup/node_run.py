@@ -148,20 +148,13 @@ class _NodeInPlace:
     max_collisions: int | None = None
 
 
-@dataclass(frozen=True)
-class _SummaryArgs:
-    seed: int
-    mode: str
-    processes: bool = False
-
-
 def run_node_controller(request: NodeRunRequest) -> int:
     """Check everything, run, write the run folder, print the summary; the exit code (0: the
     node's result ``succeeded`` or it ``finished``; 1 otherwise; 2 bad input; 3 void; 130
     interrupted). Bad input raises :class:`~rob1a_interfaces.errors.Rob1aError`."""
     from rob1a_bringup.interrupts import StopRequests
-    from rob1a_bringup.lab_run import (EXIT_INTERRUPTED, EXIT_VOID, LabRunError, format_summary, summarize_run,
-                                       write_run_folder)
+    from rob1a_bringup.lab_run import (EXIT_INTERRUPTED, EXIT_VOID, CheckedInputs, LabRunError, format_summary,
+                                       summarize_run, write_run_folder)
     from rob1a_bringup.output_folder import make_output_folder
     from rob1a_bringup.run_checks import RunCheckError, check_overrides
     from rob1a_bringup.run_description import load_run_description
@@ -186,7 +179,7 @@ def run_node_controller(request: NodeRunRequest) -> int:
         check_start_clear(scene, robot)
     except Rob1aError as exc:
         raise LabRunError(str(exc)) from None
-    inputs = {"scene": scene, "robot": robot, "scenario": _NodeInPlace(request.label), "scenario_path": request.label}
+    inputs = CheckedInputs(scene, robot, _NodeInPlace(request.label), Path(request.label))
     variables = {"scene": str(scene.file), "robot": str(robot.file), "scenario": "", "seed": request.seed,
                  "mode": request.mode, "real_time_factor": float(request.rtf), "max_sim_time": float(request.max_time),
                  "sonars": list(robot.sonar_names)}
@@ -221,8 +214,7 @@ def run_node_controller(request: NodeRunRequest) -> int:
             sys.stderr.write("\r" + " " * 100 + "\r")
         if outcome.exit_problem:
             raise LabRunError(outcome.exit_problem)
-        summary = summarize_run(outcome, inputs, _SummaryArgs(request.seed, controller.mode))
-        summary["layout"] = layout
+        summary = summarize_run(outcome, inputs, seed=request.seed, mode=controller.mode, layout=layout)
         summary["lockstep"] = controller.lockstep
         summary["node"] = {**controller.summary(), "result_message": outcome.control_result}
         written = write_run_folder(out, outcome, summary)
