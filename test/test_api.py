@@ -57,7 +57,10 @@ def test_a_recorded_api_run_leaves_the_run_folder_of_the_cli(tmp_path):
     ({"params": ["control.period"]}, "override must look like node.parameter=value, got 'control.period'"),
     ({"params": {"nobody.x": 1}}, "override for unknown node 'nobody'"),
     ({"program": "missing.py"}, "--program missing.py: no such file"),
-    ({"scenario": "lite", "program": "x.py"}, "give a scenario or a program, not both"),
+    ({"scenario": "lite", "program": "x.py"}, "give one controller, a scenario, a program or a node (got "
+                                              "scenario 'lite' and program 'x.py')"),
+    ({"node": "no_such_module_here:Node"}, "no_such_module_here"),
+    ({"node": "docs/examples/lite_node.py:LiteNode", "processes": True}, "node= runs your node in this process"),
 ])
 def test_bad_arguments_raise_run_error_with_the_cli_message(tmp_path, kwargs, message):
     with pytest.raises(rob1a.RunError) as caught:
@@ -73,3 +76,20 @@ def test_processes_true_is_the_same_run_in_separate_processes():
     assert many.summary["layout"] == "processes" and one.summary["layout"] == "one process"
     assert one.result == many.result == "succeeded"
     assert one.marks == many.marks and one.trajectory == many.trajectory
+
+
+def test_a_learners_node_through_the_api_is_the_cli_run_with_node(tmp_path, capsys):
+    """``rob1a.run(node=...)`` is ``rob1a run --node``: the documented lite node, 8/8 on lite1."""
+    from pathlib import Path
+
+    node = str(Path(__file__).resolve().parents[1] / "docs" / "examples" / "lite_node.py")
+    outcome = rob1a.run(scene="lite1", node=node, seed=1)
+    assert rob1a_cli(["run", "--quiet", "--scene", "lite1", "--node", node, "--seed", "1",
+                      "-o", str(tmp_path / "cli")]) == 0
+    capsys.readouterr()
+    summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert outcome.marks.score == summary["score"] == 8.0 and outcome.summary["lockstep"] is True
+    with open(tmp_path / "cli" / "trajectory.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(p.t, p.x, p.y) for p in outcome.trajectory] == [(float(r["t"]), float(r["x"]), float(r["y"]))
+                                                             for r in rows]

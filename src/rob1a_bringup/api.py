@@ -132,15 +132,17 @@ class Outcome:
 
 
 def run(*, scene: str = "basic", scenario: str | None = None, program: str | Path | None = None,
-        robot: str | None = None, seed: int = 0, mode: str = "fast", rtf: float = 1.0, max_time: float = 600.0,
+        node: str | None = None, robot: str | None = None, seed: int = 0, mode: str = "fast", rtf: float = 1.0, max_time: float = 600.0,
         record: bool = False, output: str | Path | None = None,
         params: Mapping[str, Any] | Sequence[str] = (), processes: bool = False,
         run_description: str | None = None, verbose: bool = False) -> Outcome:
     """Run one lab run and return its :class:`Outcome` (``rob1a run`` as a function).
 
-    ``scene``, ``robot``, ``scenario`` (a name or a file) and ``program`` (a student's
-    program, docs/programs.md) as their options; give a scenario or a program, not both
-    (neither: the scenario ``square``). ``params`` overrides node parameters, as a mapping
+    ``scene``, ``robot``, ``scenario`` (a name or a file), ``program`` (a student's
+    program, docs/programs.md) and ``node`` (``"module:Class"`` or ``"path/file.py:Class"``:
+    your rclpy node as the controller, in this process, docs/own_controller.md; its own
+    parameters are ``node.NAME`` in ``params``) as their options; give one controller
+    (none: the scenario ``square``). ``params`` overrides node parameters, as a mapping
     ``{"control.period": 0.1}`` or ``-p`` texts ``["control.period=0.1"]``. ``record``
     keeps the run folder (bag, run log, trajectory.csv, summary.json, plot) in ``output``
     (giving ``output`` records too; default ``runs/<scene>-<scenario>-seed<N>-<time>``);
@@ -148,14 +150,18 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
     read from it. ``processes=True``: each node in its own process. Raises
     :class:`RunError` for bad input; a Ctrl-C during the run ends it (its folder written in
     full, when recorded) and is raised again as KeyboardInterrupt."""
-    # A node of the user's own (rob1a run --node module:Class) will be a third controller
-    # kind beside scenario and program: one more keyword here, passed to RunRequest.
     from rob1a_bringup import lab_run
     from rob1a_bringup.interrupts import StopRequests
     from rob1a_bringup.run_request import RunRequest
 
-    if scenario is not None and program is not None:
-        raise RunError(f"give a scenario or a program, not both (got scenario {scenario!r} and program {program!r})")
+    given = {k: v for k, v in (("scenario", scenario), ("program", program), ("node", node)) if v is not None}
+    if len(given) > 1:
+        raise RunError("give one controller, a scenario, a program or a node (got "
+                       + " and ".join(f"{k} {v!r}" for k, v in given.items()) + ")")
+    if node is not None:
+        return _run_node(node, scene=scene, robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time,
+                         record=record, output=output, params=params, run_description=run_description,
+                         verbose=verbose, processes=processes)
     keep = record or output is not None
     scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
     try:
@@ -180,6 +186,46 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
                 raise RunError(str(exc)) from None
             summary = lab_run.summarize_run(outcome, prepared.inputs, seed=request.seed, mode=request.mode,
                                             layout=request.layout)
+            if keep:
+                lab_run.write_run_folder(prepared.out, outcome, summary)
+            trajectory = _trajectory(outcome.bag)
+        if outcome.result == "interrupted":
+            raise KeyboardInterrupt(outcome.reason)
+        return _outcome(prepared, outcome, summary, trajectory, keep)
+    finally:
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _run_node(node: str, *, scene: str, robot: str | None, seed: int, mode: str, rtf: float, max_time: float,
+              record: bool, output: str | Path | None, params: Mapping[str, Any] | Sequence[str],
+              run_description: str | None, verbose: bool, processes: bool) -> Outcome:
+    """:func:`run` with a learner's node (rob1a_bringup.node_run), the same parts as ``rob1a run --node``."""
+    from rob1a_bringup import lab_run, node_run
+    from rob1a_bringup.interrupts import StopRequests
+    from rob1a_bringup.node_spec import parse_node_spec
+
+    if processes:
+        raise RunError("node= runs your node in this process: drop processes=True")
+    keep = record or output is not None
+    scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
+    try:
+        try:
+            node_params, overrides = node_run.split_node_params(_override_texts(params))
+            request = node_run.NodeRunRequest(
+                scene=str(scene), node=parse_node_spec(node), robot=robot, seed=seed, mode=mode, rtf=rtf,
+                max_time=max_time, node_params=node_params, overrides=overrides, run=run_description,
+                out=Path(output) if output is not None else (scratch / "run" if scratch is not None else None),
+                quiet=True, verbose=verbose)
+            prepared = node_run.prepare_node_run(request)
+        except Rob1aError as exc:
+            raise RunError(str(exc)) from None
+        in_main = threading.current_thread() is threading.main_thread()
+        with StopRequests() if in_main else contextlib.nullcontext(StopRequests()) as stop:
+            try:
+                outcome, summary = node_run.execute_node_run(prepared, stop)
+            except Rob1aError as exc:
+                raise RunError(str(exc)) from None
             if keep:
                 lab_run.write_run_folder(prepared.out, outcome, summary)
             trajectory = _trajectory(outcome.bag)

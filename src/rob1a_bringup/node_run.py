@@ -105,20 +105,15 @@ def node_run_argv(node: NodeSpec, *, scene: str | Path, seed: int, out: str | Pa
     return [*argv, *extra]
 
 
-def run_node_lab(args: Any) -> int:
-    """``rob1a run --node`` / ``--node-cmd`` from the parsed command line; the exit code."""
+def split_node_params(texts: Sequence[str]) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """``-p`` texts of a node run: ``node.NAME=VALUE`` for the learner's node, the others per
+    node of the run (``sim.X``, ``filters.X``); ``control.X`` is refused (no control node)."""
     from rob1a_bringup.lab_run import LabRunError
     from rob1a_bringup.run_description import parse_override
 
-    if args.node and args.node_cmd:
-        raise LabRunError("--node and --node-cmd: give one (your node in this process, or its command)")
-    if getattr(args, "program", None):
-        raise LabRunError("--program and --node: give one controller")
-    if args.processes:
-        raise LabRunError("--node runs your node in this process and --node-cmd in its own: drop --processes")
     node_params: dict[str, Any] = {}
     overrides: dict[str, dict[str, Any]] = {}
-    for text in args.param:
+    for text in texts:
         try:
             name, param, value = parse_override(text)
         except ValueError as exc:
@@ -127,6 +122,20 @@ def run_node_lab(args: Any) -> int:
             raise LabRunError(f"-p {text}: with --node your node is the controller: its parameters are "
                               "-p node.NAME=VALUE")
         (node_params if name == "node" else overrides.setdefault(name, {}))[param] = value
+    return node_params, overrides
+
+
+def run_node_lab(args: Any) -> int:
+    """``rob1a run --node`` / ``--node-cmd`` from the parsed command line; the exit code."""
+    from rob1a_bringup.lab_run import LabRunError
+
+    if args.node and args.node_cmd:
+        raise LabRunError("--node and --node-cmd: give one (your node in this process, or its command)")
+    if getattr(args, "program", None):
+        raise LabRunError("--program and --node: give one controller")
+    if args.processes:
+        raise LabRunError("--node runs your node in this process and --node-cmd in its own: drop --processes")
+    node_params, overrides = split_node_params(args.param)
     request = NodeRunRequest(
         scene=args.scene, robot=args.robot, seed=args.seed, mode=args.mode, rtf=args.rtf, max_time=args.max_time,
         node=parse_node_spec(args.node) if args.node else None,
@@ -148,20 +157,29 @@ class _NodeInPlace:
     max_collisions: int | None = None
 
 
-def run_node_controller(request: NodeRunRequest) -> int:
-    """Check everything, run, write the run folder, print the summary; the exit code (0: the
-    node's result ``succeeded`` or it ``finished``; 1 otherwise; 2 bad input; 3 void; 130
-    interrupted). Bad input raises :class:`~rob1a_interfaces.errors.Rob1aError`."""
-    from rob1a_bringup.interrupts import StopRequests
-    from rob1a_bringup.lab_run import (EXIT_INTERRUPTED, EXIT_VOID, CheckedInputs, LabRunError, format_summary,
-                                       summarize_run, write_run_folder)
+@dataclass(frozen=True)
+class PreparedNodeRun:
+    """A checked node run, ready to start: its inputs, its nodes (the control node left out),
+    its (created) run folder; the node's class when it runs in this process."""
+
+    request: NodeRunRequest
+    inputs: Any          # rob1a_bringup.lab_run.CheckedInputs, the node standing in the scenario's place
+    description: RunDescription
+    out: Path
+    metadata: dict[str, str]
+    node_class: type | None
+    layout: str
+
+
+def prepare_node_run(request: NodeRunRequest) -> PreparedNodeRun:
+    """Check everything (the node can be built, the scene, robot and run description, the
+    overrides) and create the run folder; raises LabRunError before anything starts."""
+    from rob1a_bringup.lab_run import CheckedInputs, LabRunError
     from rob1a_bringup.output_folder import make_output_folder
     from rob1a_bringup.run_checks import RunCheckError, check_overrides
     from rob1a_bringup.run_description import load_run_description
-    from rob1a_bringup.runner import RunSettings, execute_run
     from rob1a_interfaces.config import ConfigError
     from rob1a_interfaces.robot import load_robot
-    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
     from rob1a_sim import check_start_clear, load_scene
 
     if not math.isfinite(request.rtf) or request.rtf <= 0 or request.rtf > 1000:
@@ -198,25 +216,51 @@ def run_node_controller(request: NodeRunRequest) -> int:
         stem = Path(request.command.argv[-1]).stem
     out = request.out or Path("runs") / f"{scene.name}-{stem}-seed{request.seed}-{datetime.now():%Y%m%d-%H%M%S}"
     make_output_folder(out, "run folder")
-    controller: _LearnerNode = (_InProcessNode(request, cls) if cls is not None else _NodeProcess(request))
     layout = "one process" if request.node is not None else "node in its own process"
     metadata = {"scene": str(scene.file), "robot": robot.name, "scenario": request.label, "seed": str(request.seed),
                 "layout": layout, "mode": request.mode, "node": request.label}
-    status = None if request.quiet or not sys.stderr.isatty() else _status_printer()
+    return PreparedNodeRun(request, inputs, description, out, metadata, cls, layout)
+
+
+def execute_node_run(prepared: PreparedNodeRun, stop: Any, *, status: Any = None) -> tuple[Any, dict[str, Any]]:
+    """Start the prepared run with the learner's node and watch it to its end (``stop``: the
+    StopRequests noting Ctrl-C and SIGTERM); returns the RunOutcome and the summary."""
+    from rob1a_bringup.lab_run import LabRunError, summarize_run
+    from rob1a_bringup.runner import RunSettings, execute_run
+    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
+
+    request = prepared.request
+    controller: _LearnerNode = (_InProcessNode(request, prepared.node_class) if prepared.node_class is not None
+                                else _NodeProcess(request))
     clean_stale_shm()
+    settings = RunSettings(description=prepared.description, out_dir=prepared.out, run_metadata=prepared.metadata,
+                           status=status, max_wall=_max_wall(request, realtime=request.mode == "realtime"),
+                           verbose=request.verbose, realtime=request.mode == "realtime", stop=stop,
+                           node=controller, attach=request.attach)
+    outcome = execute_run(settings)
+    if status:
+        sys.stderr.write("\r" + " " * 100 + "\r")
+    if outcome.exit_problem:
+        raise LabRunError(outcome.exit_problem)
+    summary = summarize_run(outcome, prepared.inputs, seed=request.seed, mode=controller.mode,
+                            layout=prepared.layout)
+    summary["lockstep"] = controller.lockstep
+    summary["node"] = {**controller.summary(), "result_message": outcome.control_result}
+    return outcome, summary
+
+
+def run_node_controller(request: NodeRunRequest) -> int:
+    """Check everything, run, write the run folder, print the summary; the exit code (0: the
+    node's result ``succeeded`` or it ``finished``; 1 otherwise; 2 bad input; 3 void; 130
+    interrupted). Bad input raises :class:`~rob1a_interfaces.errors.Rob1aError`."""
+    from rob1a_bringup.interrupts import StopRequests
+    from rob1a_bringup.lab_run import EXIT_INTERRUPTED, EXIT_VOID, format_summary, write_run_folder
+
+    prepared = prepare_node_run(request)
+    out = prepared.out
+    status = None if request.quiet or not sys.stderr.isatty() else _status_printer()
     with StopRequests() as stop:
-        settings = RunSettings(description=description, out_dir=out, run_metadata=metadata, status=status,
-                               max_wall=_max_wall(request, realtime=request.mode == "realtime"),
-                               verbose=request.verbose, realtime=request.mode == "realtime", stop=stop,
-                               node=controller, attach=request.attach)
-        outcome = execute_run(settings)
-        if status:
-            sys.stderr.write("\r" + " " * 100 + "\r")
-        if outcome.exit_problem:
-            raise LabRunError(outcome.exit_problem)
-        summary = summarize_run(outcome, inputs, seed=request.seed, mode=controller.mode, layout=layout)
-        summary["lockstep"] = controller.lockstep
-        summary["node"] = {**controller.summary(), "result_message": outcome.control_result}
+        outcome, summary = execute_node_run(prepared, stop, status=status)
         written = write_run_folder(out, outcome, summary)
         if outcome.result == "interrupted":
             print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} ({', '.join(written)})",

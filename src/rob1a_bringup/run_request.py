@@ -36,9 +36,10 @@ class RunRequest:
 
     The controller is a ``scenario`` (a task list for rob1a's control node) or a ``program``
     (a student's program, docs/programs.md); with neither, the scenario ``square``. A
-    controller node of the user's own (``rob1a run --node module:Class``) will be a third
-    field beside these two. ``params`` are ``node.param=value`` overrides as on the command
-    line; ``out`` the run folder (None: ``runs/<scene>-<scenario>-seed<N>-<time>``)."""
+    controller node of the user's own (``rob1a run --node module:Class``) has its own
+    request, :class:`rob1a_bringup.node_run.NodeRunRequest`. ``params`` are
+    ``node.param=value`` overrides as on the command line; ``out`` the run folder (None:
+    ``runs/<scene>-<scenario>-seed<N>-<time>``)."""
 
     scene: str = "basic"
     scenario: str | None = None
