@@ -210,6 +210,8 @@ def _main(argv: list[str] | None) -> int:
     run.add_argument("--run", help="run description under config/runs (default lab; program with --program)")
     run.add_argument("--program", metavar="PROGRAM.py", help="run your own program (rob1a_v02, vrep/sim or the "
                      "ZMQ client) as the controller, in place of the filters and control (docs/programs.md)")
+    run.add_argument("--lua", metavar="SCRIPT.lua", help="run a CoppeliaSim child script as the controller "
+                     "(sysCall_init, sysCall_actuation, ...; docs/vrep.md)")
     run.add_argument("-p", "--param", action="append", default=[], metavar="NODE.PARAM=VALUE",
                      help="override a node parameter, e.g. -p control.period=0.1 (repeatable)")
     run.add_argument("-o", "--out", help="run folder (default runs/<scene>-<scenario>-seed<N>-<time>)")

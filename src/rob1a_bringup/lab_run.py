@@ -103,8 +103,11 @@ def run_lab(args) -> int:
     if args.seed < 0 or args.seed > 2**31 - 1:
         raise LabRunError(f"--seed must be an integer in [0, 2147483647], got {args.seed}")
     program = check_program(args.program) if getattr(args, "program", None) else None
+    if getattr(args, "lua", None):  # a child script runs where a program would (rob1a_bringup.lua_run)
+        from rob1a_bringup.lua_run import check_lua
+        program = check_lua(args.lua) if program is None else _both_program_and_lua()
     if program is not None and args.processes:
-        raise LabRunError("--program runs in one process: drop --processes")
+        raise LabRunError(f"--{'lua' if program.suffix == '.lua' else 'program'} runs in one process: drop --processes")
     inputs = check_inputs(args.scene, args.robot, args.scenario, program)
     overrides: dict[str, dict[str, Any]] = {}
     for text in args.param:
@@ -169,6 +172,10 @@ def run_lab(args) -> int:
             print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
             return EXIT_VOID
         return 0 if summary["result"] in ("succeeded", "finished") else 1
+
+
+def _both_program_and_lua() -> Path:
+    raise LabRunError("--program and --lua both name the controller: give one of them")
 
 
 def _live_view(args):

@@ -113,6 +113,7 @@ class ProgramRun:
         bridge.keep_waiting = keep_waiting
         self.messages: list[str] = []
         self.model = ObjectModel(bridge)
+        bridge.drawing_source = self.model.take_new_drawing_points   # drawn points: vrep/drawing
         self.handler = RemoteApiHandler(self.model, log=self.messages.append)
         self.server = ZmqServer(self.handler, "tcp://127.0.0.1:0")
         self.log_path = out_dir / PROGRAM_LOG

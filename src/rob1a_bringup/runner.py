@@ -188,7 +188,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 executor.add_node(instance)
         turn = functools.partial(executor.spin_once, timeout_sec=0.01)  # idle: checks still every 0.3 s
         if settings.program is not None:
-            program = _start_program(settings, nodes, executor, stop, started)
+            program = _start_program(settings, nodes, executor, stop, started, monitor)
             turn = program.turn
         last_status = 0.0
         next_foreign_check = time.monotonic() + settings.foreign_check_period
@@ -285,8 +285,9 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     )
 
 
-def _start_program(settings: RunSettings, nodes: list, executor, stop: StopRequests, started: float):
-    """Start the run's program against its bridge node (the one with ``publish_result``)."""
+def _start_program(settings: RunSettings, nodes: list, executor, stop: StopRequests, started: float, monitor):
+    """Start the run's program (a ``.lua`` child script: rob1a_bringup.lua_run) against its
+    bridge node (the one with ``publish_result``)."""
     from rob1a_bringup.program_run import ProgramRun
 
     bridges = [n for n in nodes if hasattr(n, "publish_result") and hasattr(n, "holding")]
@@ -298,8 +299,16 @@ def _start_program(settings: RunSettings, nodes: list, executor, stop: StopReque
     def keep_waiting() -> bool:
         return not stop.requested and time.monotonic() - started < settings.max_wall
 
-    return ProgramRun(settings.program, settings.out_dir, bridge,
-                      lambda timeout: executor.spin_once(timeout_sec=timeout), keep_waiting)
+    def spin(timeout: float) -> None:
+        executor.spin_once(timeout_sec=timeout)
+
+    if settings.program.suffix == ".lua":
+        from rob1a_bringup.lua_run import LuaRun
+        from rob1a_bringup.monitor_node import LogLine
+
+        return LuaRun(settings.program, settings.out_dir, bridge, spin, keep_waiting,
+                      log=lambda text: monitor.log.append(LogLine(bridge.sim_time, text)))
+    return ProgramRun(settings.program, settings.out_dir, bridge, spin, keep_waiting)
 
 
 def _log_program_end(monitor, program, end) -> None:

@@ -33,6 +33,7 @@ LOCKSTEP_ACK = "lockstep/ack"     # std_msgs/Header from each participant
 
 # Control outputs.
 CONTROL_STATE = "control/state"   # std_msgs/String, "task_index task_name state"
+VREP_DRAWING = "vrep/drawing"     # sensor_msgs/PointCloud2, frame "map": points a program drew
 CONTROL_RESULT = "control/result"  # std_msgs/String (JSON), once, when the scenario ends
 
 

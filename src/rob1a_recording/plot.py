@@ -1,5 +1,5 @@
 """The picture of a recorded run: walls, waypoints, trajectory coloured by task,
-odometry, collisions, start and end.
+odometry, collisions, start and end, and the points a program drew (``vrep/drawing``).
 
 Uses matplotlib's object API with the Agg canvas (no pyplot, no global backend change),
 so it works headless and inside other programs.
@@ -85,6 +85,13 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
         if scene_obj.waypoints:
             handles.append(Circle((0, 0), 1, facecolor="#2ca02c", alpha=0.35, label="waypoint: full mark"))
             handles.append(Circle((0, 0), 1, fill=False, edgecolor="#d62728", label="waypoint: no mark outside"))
+
+    if run.drawing:
+        # Points the program drew (sim.addDrawingObjectItem, vrep/drawing): e.g. a sonar-hit map.
+        ax.scatter([p[0] for p in run.drawing], [p[1] for p in run.drawing], s=2, color="#e6550d", alpha=0.5,
+                   linewidths=0, zorder=5)
+        handles.append(Line2D([], [], linestyle="none", marker="o", markersize=3, color="#e6550d",
+                              label=f"drawn points ({len(run.drawing)})"))
 
     odom = odom_in_map(run)
     xs += [p[0] for p in odom]

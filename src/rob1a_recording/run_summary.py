@@ -66,6 +66,7 @@ class RunData:
     result_text: str = ""
     log_scene: str = ""
     clock_end: float | None = None
+    drawing: list[tuple[float, float]] = field(default_factory=list)  # vrep/drawing points (x, y), map frame
 
     @property
     def scene_name(self) -> str:
@@ -108,7 +109,8 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
     names = {key: _topic(namespace, name) for key, name in {
         "truth": T.GROUND_TRUTH, "odom": T.ODOM, "state": T.CONTROL_STATE, "result": T.CONTROL_RESULT,
         "status": T.SIM_STATUS, "marks": getattr(T, "SIM_MARKS", "sim/marks"),
-        "events": getattr(T, "SIM_EVENTS", "sim/events")}.items()}
+        "events": getattr(T, "SIM_EVENTS", "sim/events"),
+        "drawing": getattr(T, "VREP_DRAWING", "vrep/drawing")}.items()}
     names["clock"] = T.CLOCK
     names["rosout"] = "/rosout"
     present = {t.name for t in info.topics}
@@ -144,6 +146,8 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
                 run.marks_scene = msg.hardware_id
             elif kind == "events":
                 run.events.append(msg.data)
+            elif kind == "drawing":
+                run.drawing += _cloud_xy(msg)
             elif kind == "clock":
                 run.clock_end = msg.clock.sec + msg.clock.nanosec * 1e-9
             elif kind == "rosout" and not run.log_scene:
@@ -155,6 +159,19 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
     except Exception as exc:  # a schema mcap_ros2 cannot parse, a corrupt message
         raise BagError(f"{info.location.mcap}: cannot decode messages ({exc})") from None
     return run
+
+
+def _cloud_xy(msg) -> list[tuple[float, float]]:
+    """The (x, y) of a PointCloud2 whose x and y are little-endian float32 fields."""
+    import struct
+
+    offsets = {f.name: f.offset for f in msg.fields if f.datatype == 7}  # PointField.FLOAT32
+    if "x" not in offsets or "y" not in offsets or msg.is_bigendian or not msg.point_step:
+        return []
+    data = bytes(msg.data)
+    step, ox, oy = int(msg.point_step), offsets["x"], offsets["y"]
+    return [(struct.unpack_from("<f", data, i + ox)[0], struct.unpack_from("<f", data, i + oy)[0])
+            for i in range(0, len(data) - step + 1, step)]
 
 
 def _float(values: dict[str, str], key: str) -> float | None:

@@ -7,12 +7,15 @@ then per tick ``sysCall_actuation`` -> one simulation step -> ``sysCall_sensing`
 (the names of both V-REP 3 and CoppeliaSim 4: ``sim.getObjectHandle``, ``sim.getObject``,
 ``sim.readProximitySensor``, ``sim.setJointTargetVelocity``, ``sim.getObjectPosition``,
 ``sim.getObjectOrientation``, ``sim.addDrawingObject(Item)``, ...). Vectors are Lua
-tables (1-based). ``print`` goes to the ``log`` callback (the run log). An unknown object
-name raises a Lua error naming it, as in CoppeliaSim.
+tables (1-based). ``print`` goes to the ``log`` callback (the run log); with a ``folder``,
+``io.open`` of a relative path opens it there (the run folder). A failing call (an
+unknown object name) raises a Lua error at the script's line, naming the function, as in
+CoppeliaSim; so does a call rob1a does not implement (:data:`LUA_FUNCTIONS` lists those it does).
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any, Callable
 
@@ -22,7 +25,56 @@ from rob1a_interfaces.errors import Rob1aError
 from rob1a_vrep.objects import HANDLE_WORLD, ObjectModel, UnknownObject
 from rob1a_vrep.remote_api import SIM_CONSTANTS
 
-__all__ = ["ChildScript", "LuaScriptError"]
+__all__ = ["ChildScript", "LUA_FUNCTIONS", "LuaScriptError"]
+
+# Each sim.* function is a Python function returning (true, values...) or (false, message),
+# wrapped in Lua so a failure is a Lua error at the script's line (level 2), as CoppeliaSim's own
+# functions raise them.
+_WRAP = """
+local functions, constants = ...
+local error, pack, unpack = error, table.pack, table.unpack   -- a script may reuse these global names
+local function wrap(name, f)
+    return function(...)
+        local r = pack(f(...))
+        if not r[1] then error(r[2] .. " (in function 'sim." .. name .. "')", 2) end
+        return unpack(r, 2, r.n)
+    end
+end
+local sim = {}
+for name, f in pairs(functions) do sim[name] = wrap(name, f) end
+for name, v in pairs(constants) do sim[name] = v end
+return sim
+"""
+# print -> the log callback (tab-separated, as Lua's); io.open of a relative path -> the run folder.
+_HOST = """
+local log, folder = ...
+local pack, concat, tostring = table.pack, table.concat, tostring
+print = function(...)
+    local t = pack(...)
+    for i = 1, t.n do t[i] = tostring(t[i]) end
+    log(concat(t, "\\t", 1, t.n))
+end
+if folder then
+    local open = io.open
+    io.open = function(path, ...)
+        if type(path) == "string" and path:sub(1, 1) ~= "/" then path = folder .. "/" .. path end
+        return open(path, ...)
+    end
+end
+"""
+_FAILURES = (Rob1aError, TypeError, ValueError, KeyError, IndexError)
+"""What a sim.* call raises for bad arguments: answered as a Lua error, never a Python traceback."""
+_UNKNOWN_CALL = re.compile(r"attempt to call a nil value \(field '(\w+)'\)")
+
+
+LUA_FUNCTIONS = (
+    "getObjectHandle", "getObject", "getObjectAssociatedWithScript", "getObjectParent", "getObjectChild",
+    "getObjectType", "getObjectName", "getObjectAlias", "readProximitySensor", "setJointTargetVelocity",
+    "getJointTargetVelocity", "getJointPosition", "getObjectPosition", "getObjectOrientation",
+    "getSimulationTime", "getSimulationTimeStep", "getSimulationState", "stopSimulation", "addDrawingObject",
+    "addDrawingObjectItem", "removeDrawingObject", "addStatusbarMessage", "addLog",
+)
+"""The ``sim.*`` functions a child script can call (docs/vrep.md lists them, tested)."""
 
 
 class LuaScriptError(Rob1aError):
@@ -33,18 +85,17 @@ class ChildScript:
     """One child script attached to the robot (``sim.handle_self`` is the robot body)."""
 
     def __init__(self, model: ObjectModel, source: str, *, name: str = "childScript",
-                 log: Callable[[str], None] | None = None) -> None:
+                 log: Callable[[str], None] | None = None, folder: str | Path | None = None) -> None:
         self.model = model
         self.name = name
         self.log = log or model.messages.append
-        self._lua: Any = lupa.LuaRuntime(unpack_returned_tuples=True)  # type: ignore[call-arg]
+        self._lua: Any = lupa.LuaRuntime(unpack_returned_tuples=True, register_eval=False)  # type: ignore[call-arg]
         self._table = self._lua.table_from
         g: Any = self._lua.globals()
         g.sim = self._sim_table()
-        g["rob1a_log_"] = lambda text: self.log(str(text))
-        self._lua.execute("print = function(...) local t = table.pack(...) for i = 1, t.n do "
-                          "t[i] = tostring(t[i]) end rob1a_log_(table.concat(t, '\\t', 1, t.n)) end")
-        self._run(lambda: self._lua.execute(source), "loading")
+        self._lua.execute(_HOST, lambda text: self.log(str(text)), str(folder) if folder is not None else None,
+                          name="=rob1a")
+        self._run(lambda: self._lua.execute(source, name=f"@{name}"), "loading")
         self.initialized = False
 
     @classmethod
@@ -113,10 +164,21 @@ class ChildScript:
             "addStatusbarMessage": lambda text: self.log(str(text)),
             "addLog": lambda level, text: self.log(str(text)),
         }
-        table: Any = self._lua.table_from(functions)
-        for key, value in SIM_CONSTANTS.items():
-            table[key] = value
-        return table
+        assert set(functions) == set(LUA_FUNCTIONS), "keep LUA_FUNCTIONS in step with the sim table"
+
+        def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
+            def call(*args: Any) -> Any:
+                try:
+                    result = fn(*args)
+                except _FAILURES as exc:
+                    return False, str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc)
+                if isinstance(result, tuple):
+                    return (True, *result)
+                return True, result
+            return call
+
+        return self._lua.execute(_WRAP, self._lua.table_from({k: guarded(f) for k, f in functions.items()}),
+                                 self._lua.table_from(dict(SIM_CONSTANTS)), name="=rob1a")
 
     # -- the script's life ----------------------------------------------------------------
 
@@ -125,6 +187,10 @@ class ChildScript:
             return fn()
         except (lupa.LuaError, Rob1aError) as exc:  # Lua's own errors and the sim calls' (unknown names)
             message = str(exc).strip().splitlines()[0] if str(exc).strip() else "error"
+            message = message.removeprefix("error loading code: ")
+            unknown = _UNKNOWN_CALL.search(message)
+            if unknown and unknown.group(1) not in LUA_FUNCTIONS:
+                message += f" (no function {unknown.group(1)!r} in rob1a's sim table: docs/vrep.md lists the supported calls)"
             raise LuaScriptError(f"{self.name}: {phase}: {message}") from None
 
     def _call(self, function: str) -> Any:

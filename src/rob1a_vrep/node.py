@@ -10,7 +10,14 @@ complete tick (:attr:`ProgramBridge.holding`); a request that steps calls :meth:
 which sends ``cmd_vel``, acknowledges the tick and spins the executor (through
 :attr:`ProgramBridge.spin`, given by the runner: never from inside a callback) until the
 next tick is complete. :meth:`publish_result` ends the run (``control/result``, latched):
-the sim then freezes the marks.
+the sim then freezes the marks. The points the program draws (``sim.addDrawingObjectItem``,
+taken from :attr:`ProgramBridge.drawing_source` at each step) go out on ``vrep/drawing``
+(``sensor_msgs/PointCloud2``, frame ``map``, fields x y z and ``drawing``, the drawing
+object's handle; each message holds the points added during one tick).
+
+With ``live`` (a program started by hand against a sim that paces itself, no lockstep) the
+bridge takes every tick as it comes: the readings follow the sim, ``cmd_vel`` goes out at
+each tick, and :meth:`step` waits for the next tick.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ from typing import Any, Callable
 
 from geometry_msgs.msg import PoseStamped, Twist
 from rclpy.node import Node
-from sensor_msgs.msg import Imu, JointState, Range
+from sensor_msgs.msg import Imu, JointState, PointCloud2, Range
 from std_msgs.msg import String
 
 from rob1a_control.ros_inputs import InputDecoders, wheel_position_fields
@@ -33,6 +40,7 @@ from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageTemplate, header_stamp_ns
+from rob1a_vrep.drawing_msg import drawing_cloud
 from rob1a_vrep.link import LinkFinished, LinkReadings
 
 __all__ = ["PARAMETERS", "ProgramBridge", "wheel_values"]
@@ -48,6 +56,8 @@ PARAMETERS = (
               validator=lambda v: v and one_word(v)),
     ParamSpec("time_limit", 0.0, "Sim seconds at which the run is over (the sim's duration); 0 = none",
               read_only=True, minimum=0.0, maximum=1e7),
+    ParamSpec("live", False, "By hand: follow a sim that paces itself (no lockstep): take every tick as it "
+              "comes, send cmd_vel at each tick", read_only=True),
 )
 
 
@@ -78,6 +88,8 @@ class ProgramBridge(Node):
         self._limit_ns = round(p["time_limit"] * NS_PER_S)
         self.spin: Callable[[float], None] | None = None
         self.keep_waiting: Callable[[], bool] = lambda: True
+        self.drawing_source: Callable[[], list[tuple[int, float, float, float]]] | None = None
+        self.live = bool(p["live"])
         self.holding: int | None = None   # the complete tick the program sees, not yet acknowledged
         self.result: dict[str, Any] | None = None
         self.steps = 0
@@ -92,6 +104,7 @@ class ProgramBridge(Node):
         self._pose = (0.0, 0.0, 0.0)
         self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self._drawing_pub = self.create_publisher(PointCloud2, topics.VREP_DRAWING, qos.EVENTS)
         self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
         self.participant = ParticipantEndpoint(self, participant=p["participant"], on_complete=self._on_complete,
                                                run_id=p["run_id"], command_publisher=self._cmd_pub)
@@ -143,11 +156,23 @@ class ProgramBridge(Node):
             self._pose = (float(x), float(y), quaternion_to_yaw(qx, qy, qz, qw))
 
     def _on_complete(self, stamp: int) -> bool:
-        """Tick ``stamp`` is complete: hold it for the program (pause until :meth:`step`)."""
+        """Tick ``stamp`` is complete: hold it for the program (pause until :meth:`step`);
+        ``live``: take it, send the wheel command, acknowledge, go on."""
         self.holding = stamp
         self._readings = LinkReadings(stamp / NS_PER_S, dict(self._sonars), self._heading, self._ticks,
                                       self._pose, self._speeds)
+        if self.live:
+            self._publish_drawing(stamp)
+            self.participant.send_command(self._twist.encode(self._twist_values))
+            self.participant.ack(stamp)
+            return True
         return False
+
+    def _publish_drawing(self, stamp: int) -> None:
+        source = self.drawing_source
+        points = source() if source is not None else None
+        if points:
+            self._drawing_pub.publish(drawing_cloud(points, stamp))
 
     # -- RobotLink ---------------------------------------------------------------------------
 
@@ -193,6 +218,14 @@ class ProgramBridge(Node):
         spin = self.spin
         if spin is None:
             raise Rob1aError("ProgramBridge.step: no spin function was given (set bridge.spin)")
+        if self.live:  # the sim goes on by itself: wait for its next tick
+            while self.holding == stamp:
+                if not self.keep_waiting():
+                    raise LinkFinished("the bridge was stopped while the program waited for a tick")
+                spin(0.01)
+            self.steps += 1
+            return
+        self._publish_drawing(stamp)
         self.participant.send_command(self._twist.encode(self._twist_values))
         self.participant.ack(stamp)
         self.holding = None
@@ -210,6 +243,8 @@ class ProgramBridge(Node):
         held tick; the sim freezes the marks (``stop_on_result``)."""
         if self.result is not None:
             return
+        if self.holding is not None:
+            self._publish_drawing(self.holding)   # what was drawn after the last step
         time_s = self._readings.time if self._readings is not None else 0.0
         self.result = {"result": result, "reason": reason, "sim_time_s": round(time_s, 3), **figures}
         self._result_pub.publish(String(data=json.dumps(self.result)))

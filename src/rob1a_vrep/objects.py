@@ -168,6 +168,7 @@ class ObjectModel:
         self.body = body
         self._sonar_handles = {o.sonar: o.handle for o in self.objects if o.sonar is not None}
         self._next_drawing = 1000
+        self._new_points: list[tuple[int, float, float, float]] = []
 
     def _add(self, name: str, path: str, alias: str, kind: int, parent: int, role: str, **extra: object) -> SceneObject:
         obj = SceneObject(_FIRST_HANDLE + len(self.objects), name, path, alias, kind, parent, role, **extra)  # type: ignore[arg-type]
@@ -397,6 +398,7 @@ class ObjectModel:
                     break
                 drawing.points.pop(0)
             drawing.points.append((values[i], values[i + 1], values[i + 2]))
+            self._new_points.append((handle, values[i], values[i + 1], values[i + 2]))
             added = 1
         return added
 
@@ -408,6 +410,12 @@ class ObjectModel:
     def drawing_points(self) -> dict[int, list[tuple[float, float, float]]]:
         """Drawing object handle -> its points (world frame), for publishing and plots."""
         return {h: list(d.points) for h, d in self._drawings.items()}
+
+    def take_new_drawing_points(self) -> list[tuple[int, float, float, float]]:
+        """The points added since the last call, as (drawing handle, x, y, z), oldest first
+        (what a run publishes on ``vrep/drawing`` tick by tick)."""
+        points, self._new_points = self._new_points, []
+        return points
 
 
 def _title(name: str) -> str:
