@@ -29,6 +29,10 @@ CLIENT_POLL_BUDGET = 200
 """Consecutive polls (time reads, buffered sensor reads) without a sleep or step after which
 the session steps the simulation one tick, so a busy loop still advances, deterministically."""
 
+STREAM_PERIOD_S = 0.01
+"""On the wall clock (a program started by hand), streamed values older than this are fetched
+again at the next buffered read, as the real legacy client's thread keeps them fresh."""
+
 _monotonic = _time.monotonic  # the real clock, whatever a sim-time patch does later
 _zmq_send = zmq.Socket.send  # the real send, whatever the launcher wraps later
 
@@ -123,8 +127,13 @@ class Session:
 
     ``generation`` goes up whenever this session made the simulation step. Streamed reads
     (:attr:`streams`) are fetched in the same round trip as the step, so a legacy program's
-    tick costs one round trip; :attr:`values` holds them with their generation. :meth:`poll`
+    tick costs one round trip; :attr:`values` holds them with their :meth:`mark`. :meth:`poll`
     counts polls towards :data:`CLIENT_POLL_BUDGET`.
+
+    :attr:`sim_time` is true when the program lives in sim time (:mod:`rob1a_vrep.sim_time`
+    installed, as the launcher does). Otherwise (a program started by hand) the simulation
+    goes on by itself: no poll budget, streamed values are fresh for :data:`STREAM_PERIOD_S`
+    of wall time, and set commands go out at once (unless communication is paused).
     """
 
     def __init__(self, endpoint: str) -> None:
@@ -139,6 +148,11 @@ class Session:
         self.values: dict[_Key, tuple[int, bool, Any]] = {}
         self._time: float | None = None
         self._time_mark = (-1, -1)
+        self.sim_time = False
+
+    def mark(self) -> int:
+        """The freshness of a stored value: the generation in sim time, else a wall-clock slot."""
+        return self.generation if self.sim_time else int(_monotonic() / STREAM_PERIOD_S)
 
     def _batch(self, calls: list[list[Any]]) -> list[list[Any]]:
         """Queued sets (unless paused), then ``calls``, in one round trip; their results."""
@@ -167,8 +181,9 @@ class Session:
             self._store(keys, self._batch([self.streams[k] for k in keys]))
 
     def _store(self, keys: list[_Key], results: list[list[Any]]) -> None:
+        mark = self.mark()
         for key, (failed, value) in zip(keys, results):
-            self.values[key] = (self.generation, not failed, value)
+            self.values[key] = (mark, not failed, value)
 
     def _advance(self, call: list[Any]) -> float:
         keys = list(self.streams)
@@ -199,7 +214,7 @@ class Session:
     def time(self) -> float:
         """The sim time now (counts as a poll; no round trip while nothing could have stepped)."""
         self.poll()
-        if self._time is None or self._time_mark != (self.generation, foreign_sends):
+        if self._time is None or self._time_mark != (self.generation, foreign_sends) or not self.sim_time:
             self._time = float(self.client.call_raw("rob1a.time", [])[0])
             self._time_mark = (self.generation, foreign_sends)
         return self._time
@@ -207,7 +222,7 @@ class Session:
     def poll(self) -> None:
         """One poll without waiting; the budget's last one steps the simulation a tick."""
         self.polls += 1
-        if self.polls >= self.poll_budget:
+        if self.polls >= self.poll_budget and self.sim_time:
             self.step()
 
 

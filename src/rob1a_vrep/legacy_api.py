@@ -22,6 +22,7 @@ modules (see ``legacy_const``), spoken to rob1a's remote API server through
 
 from __future__ import annotations
 
+import atexit
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any
@@ -49,6 +50,7 @@ class _Connection:
     session: Session
     sets_seen: set[_Key] = field(default_factory=set)
     open: bool = True
+    synchronous: bool = False
 
 
 _connections: dict[int, _Connection] = {}
@@ -88,6 +90,9 @@ def simxFinish(clientID: int) -> None:
             try:
                 conn.session.paused = False
                 conn.session.flush()
+                if conn.synchronous:
+                    conn.session.client.call_raw("sim.setStepping", [False], timeout_s=1.0)
+                    conn.synchronous = False
             except (RemoteError, ServerUnreachable, RunFinished):
                 pass
             conn.open = False
@@ -136,7 +141,7 @@ def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int,
         return C.simx_return_illegal_opmode_flag, None
     session.poll()
     cached = session.values.get(key)
-    if key in session.streams and (cached is None or cached[0] != session.generation):
+    if key in session.streams and (cached is None or cached[0] != session.mark()):
         session.refresh_streams()
         cached = session.values.get(key)
     if cached is None:
@@ -154,6 +159,8 @@ def _set(client_id: int, func: str, args: list[Any], opmode: int, key: _Key) -> 
         conn.sets_seen.add(key)
         return _blocking(conn, func, args)[0]
     conn.session.pending.append([func, args])
+    if not conn.session.sim_time:
+        conn.session.flush()  # on the wall clock the sim does not wait for the next round trip
     if key in conn.sets_seen:
         return C.simx_return_ok
     conn.sets_seen.add(key)
@@ -293,12 +300,35 @@ def simxPauseCommunication(clientID: int, pause: bool) -> int:
     if conn is None:
         return C.simx_return_initialize_error_flag
     conn.session.paused = bool(pause)  # unpaused: the held commands go together with the next round trip
+    if not pause and not conn.session.sim_time:
+        conn.session.flush()  # on the wall clock: now
     return C.simx_return_ok
 
 
 def simxSynchronous(clientID: int, enable: bool) -> int:
-    """Stepping mode on/off. Under rob1a the run is in lockstep either way: ok."""
-    return C.simx_return_ok if _conn(clientID) is not None else C.simx_return_initialize_error_flag
+    """Stepping mode on/off. Under rob1a run the run is in lockstep either way; by hand
+    (``rob1a-vrep-bridge``) it holds the sim's ticks for :func:`simxSynchronousTrigger`."""
+    conn = _conn(clientID)
+    if conn is None:
+        return C.simx_return_initialize_error_flag
+    if bool(enable) != conn.synchronous:
+        rc, _ = _blocking(conn, "setStepping", [bool(enable)])
+        if rc != C.simx_return_ok:
+            return rc
+        conn.synchronous = bool(enable)
+    return C.simx_return_ok
+
+
+@atexit.register
+def _release_stepping() -> None:
+    """A program that ends in synchronous mode (even by an exception) lets the sim go on."""
+    for conn in _connections.values():
+        if conn.open and conn.synchronous:
+            try:
+                conn.session.client.call_raw("sim.setStepping", [False], timeout_s=1.0)
+            except (RemoteError, ServerUnreachable):
+                pass
+            conn.synchronous = False
 
 
 def simxSynchronousTrigger(clientID: int) -> int:

@@ -15,9 +15,10 @@ taken from :attr:`ProgramBridge.drawing_source` at each step) go out on ``vrep/d
 (``sensor_msgs/PointCloud2``, frame ``map``, fields x y z and ``drawing``, the drawing
 object's handle; each message holds the points added during one tick).
 
-With ``live`` (a program started by hand against a sim that paces itself, no lockstep) the
-bridge takes every tick as it comes: the readings follow the sim, ``cmd_vel`` goes out at
-each tick, and :meth:`step` waits for the next tick.
+With ``live`` (a program started by hand against a sim that paces itself) the bridge takes
+every tick as it comes (the readings follow the sim, ``cmd_vel`` goes out at each tick, and
+:meth:`step` waits for the next tick), except while :attr:`hold` says so (a client in
+stepping mode): then it holds each tick until :meth:`step`, and a sim in lockstep waits.
 """
 
 from __future__ import annotations
@@ -81,15 +82,19 @@ class ProgramBridge(Node):
     :meth:`step`; :attr:`keep_waiting` (default: always) may end a step that waits for a
     tick that will not come (the run was stopped)."""
 
+    parameters: tuple[ParamSpec, ...] = PARAMETERS
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(kwargs.pop("node_name", "control"), **kwargs)
-        p = declare_parameters(self, PARAMETERS)
+        p = declare_parameters(self, self.parameters)
         self._robot = load_robot(p["robot"] or "rob1a")
         self._limit_ns = round(p["time_limit"] * NS_PER_S)
         self.spin: Callable[[float], None] | None = None
         self.keep_waiting: Callable[[], bool] = lambda: True
         self.drawing_source: Callable[[], list[tuple[int, float, float, float]]] | None = None
         self.live = bool(p["live"])
+        self.hold: Callable[[], bool] | None = None   # live: hold the ticks while this says so (stepping)
+        self._acked: int | None = None
         self.holding: int | None = None   # the complete tick the program sees, not yet acknowledged
         self.result: dict[str, Any] | None = None
         self.steps = 0
@@ -161,10 +166,11 @@ class ProgramBridge(Node):
         self.holding = stamp
         self._readings = LinkReadings(stamp / NS_PER_S, dict(self._sonars), self._heading, self._ticks,
                                       self._pose, self._speeds)
-        if self.live:
+        if self.live and not (self.hold is not None and self.hold()):
             self._publish_drawing(stamp)
             self.participant.send_command(self._twist.encode(self._twist_values))
             self.participant.ack(stamp)
+            self._acked = stamp
             return True
         return False
 
@@ -218,7 +224,7 @@ class ProgramBridge(Node):
         spin = self.spin
         if spin is None:
             raise Rob1aError("ProgramBridge.step: no spin function was given (set bridge.spin)")
-        if self.live:  # the sim goes on by itself: wait for its next tick
+        if self.live and self._acked == stamp:  # the sim goes on by itself: wait for its next tick
             while self.holding == stamp:
                 if not self.keep_waiting():
                     raise LinkFinished("the bridge was stopped while the program waited for a tick")

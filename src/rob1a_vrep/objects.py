@@ -146,6 +146,7 @@ class ObjectModel:
         self.stepping = False
         self.state = SIMULATION_ADVANCING_RUNNING
         self.stop_requested = False
+        self.restartable = False   # by hand: startSimulation after a stopSimulation runs again
         self.messages: list[str] = []
         p3dx = robot.name == "p3dx"
         base3, base4 = ("Pioneer_p3dx", "PioneerP3DX") if p3dx else (_title(robot.name), _title(robot.name))
@@ -341,7 +342,8 @@ class ObjectModel:
 
     def start(self) -> None:
         """sim.startSimulation: the run is already going, so this only resumes after a stop request."""
-        if not self.stop_requested:
+        if not self.stop_requested or self.restartable:
+            self.stop_requested = False
             self.state = SIMULATION_ADVANCING_RUNNING
 
     def stop(self) -> None:
@@ -354,15 +356,20 @@ class ObjectModel:
         """Send the wheel targets and advance one tick; False when the run is over."""
         if not self.running:
             return False
-        targets = (self._targets[0], self._targets[1])
-        if targets != self._sent:
-            self.link.set_wheel_speeds(*targets)
-            self._sent = targets
+        self.send_targets()
         try:
             self.link.step()
         except LinkFinished:
             return False
         return True
+
+    def send_targets(self) -> None:
+        """Give the link the wheel targets now if they changed (:meth:`step` does it too; a
+        program on the wall clock that never steps needs it after its calls)."""
+        targets = (self._targets[0], self._targets[1])
+        if targets != self._sent:
+            self.link.set_wheel_speeds(*targets)
+            self._sent = targets
 
     def step_until(self, t: float) -> float:
         """Step until the first tick at or after sim time ``t``; returns the time reached."""

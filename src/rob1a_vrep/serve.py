@@ -1,8 +1,9 @@
 """A standalone ZMQ remote API server over the simulator core (no ROS), for trying a
-program by hand or running one with the launcher.
+program by hand or running one with the launcher. (With ROS, against ``rob1a-sim``: the
+bridge ``rob1a-vrep-bridge``, :mod:`rob1a_vrep.bridge`.)
 
 ``python -m rob1a_vrep.serve [--robot p3dx] [--scene basic] [--seed 0] [--port 23000]
-[--realtime] [--time-limit S]``
+[--legacy-port 19997] [--realtime] [--time-limit S]``
 
 Without ``--realtime`` the simulation advances only when a client steps or sleeps
 (lockstep: pair it with ``python -m rob1a_vrep.launch``). With ``--realtime`` it also
@@ -25,14 +26,16 @@ from rob1a_vrep.transport import DEFAULT_PORT, ZmqServer
 __all__ = ["main", "serve_realtime"]
 
 
-def serve_realtime(server: ZmqServer, handler: RemoteApiHandler, *, rtf: float = 1.0) -> None:
+def serve_realtime(servers: list[ZmqServer], handler: RemoteApiHandler, *, rtf: float = 1.0) -> None:
     """Serve, stepping the simulation whenever the wall clock passes the next tick and no
     client is in stepping mode; ends when the run is over."""
     model = handler.model
     start_wall, start_sim = time.monotonic(), model.time
     while model.running:
         due = start_wall + (model.time - start_sim + model.tick_period) / rtf
-        server.poll(max(0, int((due - time.monotonic()) * 1000)))
+        wait = max(0, int((due - time.monotonic()) * 1000))
+        for server in servers:
+            server.poll(wait if len(servers) == 1 else min(wait, 1))
         if handler.stepping:
             start_wall, start_sim = time.monotonic(), model.time
         elif time.monotonic() >= due:
@@ -46,7 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", default="basic")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--host", default="127.0.0.1")
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT)
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="ZMQ remote API port (default 23000)")
+    parser.add_argument("--legacy-port", type=int, default=19997,
+                        help="legacy remote API port, simxStart(..., 19997, ...) (default 19997; 0 = none)")
     parser.add_argument("--realtime", action="store_true", help="advance with the wall clock too")
     parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor with --realtime")
     parser.add_argument("--time-limit", type=float, help="sim seconds before the run is over")
@@ -57,17 +62,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rob1a_vrep.serve: error: {exc}", file=sys.stderr)
         return 2
     handler = RemoteApiHandler(model, log=print)
-    server = ZmqServer(handler, f"tcp://{ns.host}:{ns.port}")
-    print(f"serving {ns.robot} in {ns.scene} (seed {ns.seed}) at {server.endpoint}", flush=True)
+    servers = [ZmqServer(handler, f"tcp://{ns.host}:{ns.port}")]
+    if ns.legacy_port:
+        servers.append(ZmqServer(handler, f"tcp://{ns.host}:{ns.legacy_port}"))
+    print(f"serving {ns.robot} in {ns.scene} (seed {ns.seed}) at {', '.join(s.endpoint for s in servers)}",
+          flush=True)
     try:
         if ns.realtime:
-            serve_realtime(server, handler, rtf=ns.rtf)
+            serve_realtime(servers, handler, rtf=ns.rtf)
         else:
-            server.serve(until=lambda: not model.running)
+            while model.running:
+                for server in servers:
+                    server.poll(50 if len(servers) == 1 else 1)
     except KeyboardInterrupt:
         pass
     finally:
-        server.close()
+        for server in servers:
+            server.close()
     pose = model.link.readings().pose
     print(f"run over at t = {model.time:.2f} s, pose x {pose[0]:+.3f} y {pose[1]:+.3f} yaw {pose[2]:+.3f}")
     return 0

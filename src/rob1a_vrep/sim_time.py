@@ -61,6 +61,7 @@ class SimClock:
 def install(session: Session | None = None) -> SimClock:
     """Replace the clock functions of :mod:`time` by the sim clock of ``session``."""
     clock = SimClock(session or get_session())
+    clock.session.sim_time = True
     for name in _NAMES:
         _originals.setdefault(name, getattr(time, name))
     time.time = clock.time

@@ -1,0 +1,203 @@
+"""By hand, in three terminals: rob1a-sim (realtime), rob1a-vrep-bridge, and `python lab.py`
+unchanged on the wall clock (legacy vrep / sim modules, the official ZMQ client)."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+from rob1a_bringup.cli import main as rob1a
+
+pytestmark = pytest.mark.ros
+
+BIN = Path(sys.executable).parent
+
+LEGACY = '''
+import json
+import time
+
+import {module} as vrep
+
+vrep.simxFinish(-1)
+clientID = vrep.simxStart("127.0.0.1", {port}, True, True, 5000, 5)
+assert clientID != -1, "no connection"
+_, left = vrep.simxGetObjectHandle(clientID, "Pioneer_p3dx_leftMotor", vrep.simx_opmode_blocking)
+_, right = vrep.simxGetObjectHandle(clientID, "Pioneer_p3dx_rightMotor", vrep.simx_opmode_blocking)
+_, body = vrep.simxGetObjectHandle(clientID, "Pioneer_p3dx", vrep.simx_opmode_blocking)
+rc_unknown, _ = vrep.simxGetObjectHandle(clientID, "Pioneer_p3dx_camera", vrep.simx_opmode_blocking)
+sensors = [vrep.simxGetObjectHandle(clientID, "Pioneer_p3dx_ultrasonicSensor%d" % i,
+                                    vrep.simx_opmode_blocking)[1] for i in range(1, 17)]
+first = [vrep.simxReadProximitySensor(clientID, s, vrep.simx_opmode_streaming)[0] for s in sensors]
+_, start = vrep.simxGetObjectPosition(clientID, body, -1, vrep.simx_opmode_blocking)
+time.sleep(0.2)
+seen = 0
+t0 = time.time()
+while time.time() - t0 < 2.0:
+    ranges = []
+    for s in sensors:
+        rc, state, point, _, _ = vrep.simxReadProximitySensor(clientID, s, vrep.simx_opmode_buffer)
+        ranges.append(sum(c * c for c in point) ** 0.5 if rc == vrep.simx_return_ok and state else 0.0)
+    seen += sum(1 for r in ranges if r > 0)
+    vrep.simxSetJointTargetVelocity(clientID, left, {speed}, vrep.simx_opmode_oneshot)
+    vrep.simxSetJointTargetVelocity(clientID, right, {speed}, vrep.simx_opmode_oneshot)
+    time.sleep(0.05)
+vrep.simxSetJointTargetVelocity(clientID, left, 0.0, vrep.simx_opmode_blocking)
+vrep.simxSetJointTargetVelocity(clientID, right, 0.0, vrep.simx_opmode_blocking)
+_, end = vrep.simxGetObjectPosition(clientID, body, -1, vrep.simx_opmode_blocking)
+vrep.simxFinish(clientID)
+print(json.dumps({{"first": first, "unknown": rc_unknown, "seen": seen, "start": start, "end": end}}))
+'''
+
+LEGACY_SYNCHRONOUS = '''
+import json
+import time
+
+import vrep
+
+clientID = vrep.simxStart("127.0.0.1", {port}, True, True, 5000, 5)
+vrep.simxSynchronous(clientID, True)
+vrep.simxSynchronousTrigger(clientID)
+t0 = vrep.simxGetLastCmdTime(clientID)
+time.sleep(0.5)   # the sim waits for the trigger (lockstep), whatever the wall clock does
+t_wait = vrep.simxGetLastCmdTime(clientID)
+for _ in range(20):
+    vrep.simxSynchronousTrigger(clientID)
+t1 = vrep.simxGetLastCmdTime(clientID)
+vrep.simxFinish(clientID)
+print(json.dumps({{"t0": t0, "t_wait": t_wait, "t1": t1}}))
+'''
+
+ZMQ = '''
+import json
+
+from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+
+client = RemoteAPIClient("localhost", {port})
+sim = client.require("sim")
+left = sim.getObject("/PioneerP3DX/leftMotor")
+right = sim.getObject("/PioneerP3DX/rightMotor")
+robot = sim.getObject("/PioneerP3DX")
+sonars = [sim.getObject("/PioneerP3DX/ultrasonicSensor[%d]" % i) for i in range(16)]
+try:
+    sim.getObject("/PioneerP3DX/camera")
+    unknown = ""
+except Exception as exc:
+    unknown = str(exc)
+try:
+    sim.getVisionSensorImg(1)   # not in the server's zmqRemoteApi.info: the client has no such attribute
+    unsupported = ""
+except AttributeError as exc:
+    unsupported = str(exc)
+try:
+    client.call("sim.getVisionSensorImg", [1])
+    no_such = ""
+except Exception as exc:
+    no_such = str(exc)
+sim.setStepping(True)
+sim.startSimulation()
+start, t0 = sim.getObjectPosition(robot, sim.handle_world), sim.getSimulationTime()
+seen = 0
+for _ in range(40):
+    readings = [sim.readProximitySensor(s) for s in sonars]
+    seen += sum(1 for r in readings if r[0] > 0)
+    sim.setJointTargetVelocity(left, 4.0)
+    sim.setJointTargetVelocity(right, 4.0)
+    sim.step()
+t1 = sim.getSimulationTime()
+sim.setJointTargetVelocity(left, 0.0)
+sim.setJointTargetVelocity(right, 0.0)
+sim.step()
+end = sim.getObjectPosition(robot, sim.handle_world)
+sim.setStepping(False)
+print(json.dumps({{"seen": seen, "start": start, "end": end, "elapsed": t1 - t0, "unknown": unknown,
+                  "unsupported": unsupported, "no_such": no_such}}))
+'''
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture()
+def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
+    """Terminal 1 and 2: the realtime sim and the bridge, as a learner starts them."""
+    zmq_port, legacy_port = free_port(), free_port()
+    sim = subprocess.Popen([str(BIN / "rob1a-sim"), "--ros-args", "-p", "scene:=p3dx_arena", "-p", "lockstep:=true",
+                            "-p", "seed:=3"], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "sim.err", "w"),
+                           stdin=subprocess.DEVNULL)
+    bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", "-p", f"zmq_port:={zmq_port}",
+                               "-p", f"legacy_port:={legacy_port}"], stdout=open(tmp_path / "bridge.out", "w"),
+                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while "serving" not in (tmp_path / "bridge.out").read_text() and time.monotonic() < deadline:
+            assert bridge.poll() is None, (tmp_path / "bridge.out").read_text()
+            time.sleep(0.1)
+        yield zmq_port, legacy_port
+    finally:
+        stop(bridge)
+        stop(sim)
+
+
+def run_by_hand(folder: Path, text: str) -> dict:
+    """Terminal 3: ``python lab.py`` in its folder, nothing of rob1a's launcher."""
+    (folder / "lab.py").write_text(textwrap.dedent(text).lstrip())
+    env = {k: v for k, v in os.environ.items() if k != "ROB1A_VREP_ENDPOINT"}
+    result = subprocess.run([sys.executable, "lab.py"], cwd=folder, capture_output=True, text=True, timeout=60,
+                            env=env, stdin=subprocess.DEVNULL)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def moved(out: dict) -> float:
+    return ((out["end"][0] - out["start"][0]) ** 2 + (out["end"][1] - out["start"][1]) ** 2) ** 0.5
+
+
+def test_legacy_and_zmq_programs_by_hand_against_sim_and_bridge(sim_and_bridge, tmp_path, capsys):
+    zmq_port, legacy_port = sim_and_bridge
+    folder = tmp_path / "lab"
+    assert rob1a(["vrep-files", str(folder)]) == 0   # vrep.py, sim.py next to the program, as in V-REP
+    capsys.readouterr()
+
+    started = time.monotonic()
+    out = run_by_hand(folder, LEGACY.format(module="vrep", port=legacy_port, speed=4.0))
+    wall = time.monotonic() - started
+    assert out["first"] == [1] * 16          # simx_return_novalue_flag on the first streaming read
+    assert out["unknown"] == 8               # simx_return_remote_error_flag for an unknown name
+    assert out["seen"] > 30                  # buffered sonar reads came with detections (the wall 0.9 m north)
+    assert 0.5 < moved(out) < 1.0            # 2 s of wall clock at 0.39 m/s: the sim ran in real time
+    assert out["end"][0] > out["start"][0] + 0.5 and wall < 20   # forwards: east
+
+    out = run_by_hand(folder, LEGACY.format(module="sim", port=legacy_port, speed=-4.0))  # CoppeliaSim's name
+    assert out["first"] == [1] * 16 and out["end"][0] < out["start"][0] - 0.5   # backwards
+
+    out = run_by_hand(folder, LEGACY_SYNCHRONOUS.format(port=legacy_port))
+    assert out["t_wait"] == out["t0"] and out["t1"] - out["t0"] == 20 * 50   # 20 triggers = 20 ticks (ms)
+
+    out = run_by_hand(folder, ZMQ.format(port=zmq_port))
+    assert out["elapsed"] == pytest.approx(2.0)   # 40 steps = 40 ticks of 50 ms, exactly
+    assert out["seen"] > 40 and 0.5 < moved(out) < 1.0
+    assert "object does not exist" in out["unknown"] and "/PioneerP3DX/camera" in out["unknown"]
+    assert "getVisionSensorImg" in out["unsupported"]   # as against CoppeliaSim, whose info lacks it too
+    assert out["no_such"] == "No such function: sim.getVisionSensorImg"
