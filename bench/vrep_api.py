@@ -1,25 +1,42 @@
-"""Speed of the V-REP front ends over SimulationLink, as a multiple of real time.
+"""Speed of the V-REP front ends, as a multiple of real time: over ROS, and alone.
 
 One 50 ms tick = 16 sonar reads + 2 wheel commands + 1 position read + 1 step, through:
-- the official ZMQ client (``coppeliasim-zmqremoteapi-client``) in a subprocess, in
-  stepping mode, against the server in this process (20 requests per tick);
-- the legacy ``vrep`` module in a subprocess (streaming + buffer reads, paused
-  communication for the two wheels, ``simxSynchronousTrigger``);
-- a Lua child script in this process (reads in ``sysCall_sensing``, commands in
-  ``sysCall_actuation``).
-Targets (DESIGN.md): ZMQ >= 20x, legacy and Lua >= 50x. Also printed: the simulator core
-alone and the raw REQ/REP round trip between two processes on this machine (the floor
-under every remote call). The lead re-measures over ROS.
+- the official ZMQ client (``coppeliasim-zmqremoteapi-client``) in stepping mode (20
+  requests per tick);
+- the legacy ``vrep`` module (streaming + buffer reads, paused communication for the two
+  wheels, ``simxSynchronousTrigger``);
+- a Lua child script (reads in ``sysCall_sensing``, commands in ``sysCall_actuation``).
 
-    python bench/vrep_api.py [--ticks 400]
+Over ROS (the real paths, the figures the targets are about): each front end as the
+controller of a whole ``rob1a run`` in fast lockstep (sim node, program bridge, recorder,
+monitor; ``--program`` for the ZMQ and legacy programs, a child process; ``--lua`` for the
+script), on p3dx_arena for ``--sim-time`` sim seconds. Printed: the run's running real-time
+factor (first tick to result, from summary.json), for the programs also their own steady
+rate (wall clock read with ``os.times``, which the sim-time patch leaves alone, from their
+20th tick on), and, measured in the same invocation, the same stack with the stock control
+node (``p3dx_wall_follow``) as the reference: the ratio to it says what the front end costs
+whatever the machine's load.
+
+Alone (``SimulationLink``, no ROS): the server in this process, the clients in a child;
+the simulator core alone and the raw REQ/REP round trip between two processes (the floor
+under every remote call).
+
+Targets (DESIGN.md): ZMQ >= 20x, legacy and Lua >= 50x.
+
+    python bench/vrep_api.py [--ticks 400] [--sim-time 60] [--no-ros]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import resource
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import zmq
 
@@ -74,6 +91,59 @@ for i in range(ticks):
     vrep.simxGetObjectPosition(cid, body, -1, vrep.simx_opmode_buffer)
     vrep.simxSynchronousTrigger(cid)
 print(time.perf_counter() - start)
+"""
+
+# The same ticks as programs of a rob1a run: they loop until the run is over and print their
+# own steady rate (ticks per wall second from their 20th tick, os.times: not sim time).
+ZMQ_PROGRAM = """
+import os
+from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+sim = RemoteAPIClient().require("sim")
+left, right = sim.getObject("/PioneerP3DX/leftMotor"), sim.getObject("/PioneerP3DX/rightMotor")
+body = sim.getObject("/PioneerP3DX")
+sonars = [sim.getObject(f"/PioneerP3DX/ultrasonicSensor[{i}]") for i in range(16)]
+sim.setStepping(True)
+ticks, t20 = 0, None
+while sim.getSimulationState() != sim.simulation_stopped:
+    z = [sim.readProximitySensor(h)[1] for h in sonars]
+    sim.setJointTargetVelocity(left, 0.0)
+    sim.setJointTargetVelocity(right, 0.0)
+    sim.getObjectPosition(body, -1)
+    sim.step()
+    ticks += 1
+    if ticks == 20:
+        t20 = os.times().elapsed
+print("steady", (ticks - 20) * 0.05 / (os.times().elapsed - t20), flush=True)
+"""
+
+LEGACY_PROGRAM = """
+import os
+import vrep
+cid = vrep.simxStart("127.0.0.1", 19997, True, True, 5000, 5)
+_, left = vrep.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", vrep.simx_opmode_blocking)
+_, right = vrep.simxGetObjectHandle(cid, "Pioneer_p3dx_rightMotor", vrep.simx_opmode_blocking)
+_, body = vrep.simxGetObjectHandle(cid, "Pioneer_p3dx", vrep.simx_opmode_blocking)
+sonars = [vrep.simxGetObjectHandle(cid, f"Pioneer_p3dx_ultrasonicSensor{i}", vrep.simx_opmode_blocking)[1]
+          for i in range(1, 17)]
+for h in sonars:
+    vrep.simxReadProximitySensor(cid, h, vrep.simx_opmode_streaming)
+vrep.simxGetObjectPosition(cid, body, -1, vrep.simx_opmode_streaming)
+vrep.simxSynchronous(cid, True)
+ticks, t20 = 0, None
+try:
+    while vrep.simxGetConnectionId(cid) != -1:
+        z = [vrep.simxReadProximitySensor(cid, h, vrep.simx_opmode_buffer) for h in sonars]
+        vrep.simxPauseCommunication(cid, True)
+        vrep.simxSetJointTargetVelocity(cid, left, 0.0, vrep.simx_opmode_oneshot)
+        vrep.simxSetJointTargetVelocity(cid, right, 0.0, vrep.simx_opmode_oneshot)
+        vrep.simxPauseCommunication(cid, False)
+        vrep.simxGetObjectPosition(cid, body, -1, vrep.simx_opmode_buffer)
+        vrep.simxSynchronousTrigger(cid)
+        ticks += 1
+        if ticks == 20:
+            t20 = os.times().elapsed
+finally:
+    print("steady", (ticks - 20) * 0.05 / (os.times().elapsed - t20), flush=True)
 """
 
 LUA_SCRIPT = """
@@ -147,10 +217,77 @@ def raw_round_trip_us(count: int = 1000) -> float:
     return float(out)
 
 
+SHORT_RUN_S = 3.0
+"""Sim seconds of the short run whose CPU time (start-up, shutdown, summary, plot) is taken
+off the long run's, so the CPU figure is the steady state's."""
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)   # every reaped descendant: runner and program
+    return usage.ru_utime + usage.ru_stime
+
+
+def bench_run(folder: Path, name: str, args: list[str], sim_time: float) -> tuple[float, float | None, float]:
+    """A whole ``rob1a run`` in fast lockstep (a child process, as a user starts it), once for
+    ``sim_time`` and once for :data:`SHORT_RUN_S`: (running real-time factor from summary.json,
+    the program's own steady rate or None, sim seconds per CPU second of the steady state)."""
+    figures: list[tuple[float, float | None, float]] = []
+    for label, limit in ((name, sim_time), (f"{name}-short", SHORT_RUN_S)):
+        out = folder / label
+        cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "--scene", "p3dx_arena", "--seed", "1",
+               "--max-time", str(limit), "-o", str(out), *args]
+        cpu = _children_cpu()
+        subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=900, check=False)
+        cpu = _children_cpu() - cpu
+        summary = json.loads((out / "summary.json").read_text())
+        steady = None
+        log = out / "program.log"
+        if log.is_file():
+            lines = [line for line in log.read_text().splitlines() if line.startswith("steady ")]
+            steady = float(lines[-1].split()[1]) if lines else None
+        figures.append((float(summary["real_time_factor"] or 0.0), steady, cpu))
+    (rtf, steady, cpu_long), (_, _, cpu_short) = figures
+    return rtf, steady, (sim_time - SHORT_RUN_S) / max(1e-9, cpu_long - cpu_short)
+
+
+def bench_ros(sim_time: float) -> None:
+    """The front ends over ROS, with the stock control node's run as the reference."""
+    with tempfile.TemporaryDirectory(prefix="rob1a-bench-vrep-") as tmp:
+        folder = Path(tmp)
+        (folder / "zmq_tick.py").write_text(ZMQ_PROGRAM)
+        (folder / "legacy_tick.py").write_text(LEGACY_PROGRAM)
+        (folder / "lua_tick.lua").write_text(LUA_SCRIPT)
+        print(f"over ROS: rob1a run --scene p3dx_arena --max-time {sim_time:g}, fast lockstep, one process, recorded")
+        print("  wall: the run's running real-time factor (and the program's own steady rate); cpu: sim seconds")
+        print("  per CPU second of the steady state (runner + program), what one free core would give")
+        reference = bench_run(folder, "reference", ["--scenario", "p3dx_wall_follow"], sim_time)
+        print(f"  {'reference: stock control node':30s} wall {reference[0]:6.1f}x               "
+              f"cpu {reference[2]:6.1f}x")
+        runs = {
+            "zmq (official client)": bench_run(folder, "zmq", ["--program", str(folder / "zmq_tick.py")], sim_time),
+            "legacy vrep module": bench_run(folder, "legacy", ["--program", str(folder / "legacy_tick.py")],
+                                            sim_time),
+            "lua child script": bench_run(folder, "lua", ["--lua", str(folder / "lua_tick.lua")], sim_time),
+        }
+        for name, (rtf, steady, cpu) in runs.items():
+            target = TARGETS[name]
+            own = f"(own {steady:6.1f}x)" if steady is not None else " " * 13
+            best = max(rtf, steady or 0.0)
+            print(f"  {name:30s} wall {rtf:6.1f}x {own} cpu {cpu:6.1f}x; {best / reference[0]:4.2f} x the "
+                  f"reference's wall   (target >= {target:.0f}x: wall {'met' if best >= target else 'NOT met'}, "
+                  f"cpu {'met' if cpu >= target else 'NOT met'})")
+    print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ticks", type=int, default=400, help="ticks per front end (default 400 = 20 s)")
+    parser.add_argument("--ticks", type=int, default=400, help="ticks per front end alone (default 400 = 20 s)")
+    parser.add_argument("--sim-time", type=float, default=60.0, help="sim seconds of each run over ROS (default 60)")
+    parser.add_argument("--no-ros", action="store_true", help="only the front ends alone (no rob1a run)")
     ns = parser.parse_args()
+    if not ns.no_ros:
+        bench_ros(ns.sim_time)
+    print("alone (SimulationLink, no ROS):")
     rtt = raw_round_trip_us()
     print(f"raw zmq REQ/REP round trip between processes: {rtt:.0f} us "
           f"(20 per tick -> at most {TICK / (20 * rtt * 1e-6):.0f}x for 20 requests a tick)")

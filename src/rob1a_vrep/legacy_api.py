@@ -393,3 +393,13 @@ def simxAddStatusbarMessage(clientID: int, message: str, operationMode: int) -> 
         return C.simx_return_initialize_error_flag
     rc, _ = _blocking(conn, "addStatusbarMessage", [str(message)])
     return rc
+
+
+def no_such_function(module: str, name: str) -> AttributeError:
+    """What ``vrep.<name>`` / ``sim.<name>`` raises for a legacy function rob1a does not have
+    (the shipped modules' ``__getattr__``): one line naming it, as CoppeliaSim names an
+    unknown function (``No such function: ...``)."""
+    if name.startswith("simx"):
+        return AttributeError(f"No such function: {module}.{name} (rob1a's legacy remote API does not "
+                              f"implement it; docs/vrep.md lists the supported calls)")
+    return AttributeError(f"module {module!r} has no attribute {name!r}")

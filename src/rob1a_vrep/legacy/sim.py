@@ -7,3 +7,10 @@ rob1a's remote API server. See rob1a's docs/vrep.md.
 
 from rob1a_vrep.legacy_const import *  # noqa: F401,F403
 from rob1a_vrep.legacy_api import *  # noqa: F401,F403
+
+
+def __getattr__(name: str) -> object:
+    """A simx function rob1a does not implement: an AttributeError naming it."""
+    from rob1a_vrep.legacy_api import no_such_function
+
+    raise no_such_function('sim', name)
