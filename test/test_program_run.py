@@ -289,6 +289,22 @@ def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
     assert summary["program"]["exit_code"] == 0  # ended by itself when the run was over
 
 
+def test_a_report_003_style_legacy_task_list_follows_the_walls_round_an_arena(tmp_path):
+    program = Path(shutil.copy(PROGRAMS / "legacy_task_list.py", tmp_path / "task_list.py"))
+    code, out, summary = run_program(tmp_path, program, "--scene", "basic", "--robot", "p3dx", "--seed", "4",
+                                     "--max-time", "120")
+    assert code == 0 and summary["result"] == "finished"   # its simxStopSimulation after the task list
+    assert summary["robot"] == "p3dx" and summary["collisions"] == 0 and summary["distance_m"] > 10.0
+    done = [line.split()[0] for line in (out / "program.log").read_text().splitlines() if " done at " in line]
+    assert done == ["task_turn", "task_move", "task_wall_follow", "task_stop"]
+    from rob1a_recording import load_run
+
+    truth = load_run(out / "bag").truth
+    xs, ys = [p.x for p in truth], [p.y for p in truth]
+    assert max(ys) > 2.0 and min(xs) < -2.0 and min(ys) < -2.0   # north, west and south walls followed
+    assert (out / "plot.png").is_file() and (out / "trajectory.csv").is_file()
+
+
 def test_an_official_zmq_client_program_runs_unchanged(tmp_path):
     program = Path(shutil.copy(PROGRAMS / "zmq_wall_follow.py", tmp_path / "zmq_wall_follow.py"))
     code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "10")
