@@ -123,6 +123,17 @@ print(json.dumps({{"seen": seen, "start": start, "end": end, "elapsed": t1 - t0,
 '''
 
 
+ZMQ_LEFT_STEPPING = '''
+from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+
+sim = RemoteAPIClient("localhost", {port}).require("sim")
+sim.setStepping(True)
+for _ in range(3):
+    sim.step()
+raise SystemExit(3)   # gone without setStepping(False): the sim must not stay held for ever
+'''
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -147,7 +158,7 @@ def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
                             "-p", "seed:=3"], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "sim.err", "w"),
                            stdin=subprocess.DEVNULL)
     bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", "-p", f"zmq_port:={zmq_port}",
-                               "-p", f"legacy_port:={legacy_port}"], stdout=open(tmp_path / "bridge.out", "w"),
+                               "-p", f"legacy_port:={legacy_port}", "-p", "stepping_timeout:=1.0"], stdout=open(tmp_path / "bridge.out", "w"),
                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 30
@@ -160,14 +171,14 @@ def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
         stop(sim)
 
 
-def run_by_hand(folder: Path, text: str) -> dict:
+def run_by_hand(folder: Path, text: str, code: int = 0) -> dict:
     """Terminal 3: ``python lab.py`` in its folder, nothing of rob1a's launcher."""
     (folder / "lab.py").write_text(textwrap.dedent(text).lstrip())
     env = {k: v for k, v in os.environ.items() if k != "ROB1A_VREP_ENDPOINT"}
     result = subprocess.run([sys.executable, "lab.py"], cwd=folder, capture_output=True, text=True, timeout=60,
                             env=env, stdin=subprocess.DEVNULL)
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout.strip().splitlines()[-1])
+    assert result.returncode == code, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1]) if code == 0 else {}
 
 
 def moved(out: dict) -> float:
@@ -201,3 +212,7 @@ def test_legacy_and_zmq_programs_by_hand_against_sim_and_bridge(sim_and_bridge, 
     assert "object does not exist" in out["unknown"] and "/PioneerP3DX/camera" in out["unknown"]
     assert "getVisionSensorImg" in out["unsupported"]   # as against CoppeliaSim, whose info lacks it too
     assert out["no_such"] == "No such function: sim.getVisionSensorImg"
+
+    run_by_hand(folder, ZMQ_LEFT_STEPPING.format(port=zmq_port), code=3)
+    out = run_by_hand(folder, LEGACY.format(module="sim", port=legacy_port, speed=-4.0))
+    assert out["end"][0] < out["start"][0] - 0.3   # the bridge let the sim go on after stepping_timeout

@@ -17,12 +17,15 @@ stepping mode (``sim.setStepping(True)``) the bridge holds each tick until the c
 exactly one tick, as in CoppeliaSim (without lockstep the sim goes on and each step takes
 the next tick in order). A program's
 ``stopSimulation`` stops the robot; the next program's ``startSimulation`` (or any call)
-goes on. One program at a time per port; Ctrl-C ends the bridge.
+goes on; a client left in stepping mode that sends nothing for ``stepping_timeout`` (10 s:
+a program that crashed) lets the sim go on. One program at a time per port; Ctrl-C ends
+the bridge.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters
@@ -39,6 +42,8 @@ HAND_PARAMETERS = (
     ParamSpec("legacy_port", LEGACY_PORT, "Port of the legacy remote API (simxStart(..., 19997, ...)); 0 = none",
               read_only=True, minimum=0, maximum=65535),
     ParamSpec("host", "127.0.0.1", "Address to serve on (0.0.0.0: every interface)", read_only=True),
+    ParamSpec("stepping_timeout", 10.0, "Wall seconds without a request after which a client in stepping mode "
+              "(a program that ended or crashed) lets the sim go on", minimum=0.1, maximum=3600.0),
 )
 
 _BRIDGE_PARAMETERS = tuple(
@@ -66,6 +71,8 @@ class HandBridge(ProgramBridge):
         self.handler = RemoteApiHandler(self.model, log=self._program_message, poll_budget=None)
         self.drawing_source = self.model.take_new_drawing_points
         self.hold = lambda: self.handler.stepping   # a stepping client steps the sim (with lockstep:=true)
+        self._stepping_timeout = float(p["stepping_timeout"])
+        self._next_idle_check = 0.0
         self.servers = [ZmqServer(self.handler, f"tcp://{p['host']}:{p['zmq_port']}")]
         if p["legacy_port"]:
             self.servers.append(ZmqServer(self.handler, f"tcp://{p['host']}:{p['legacy_port']}"))
@@ -81,6 +88,13 @@ class HandBridge(ProgramBridge):
         handled = sum(server.poll(timeout_ms) for server in self.servers)
         if handled:
             self.model.send_targets()
+        now = time.monotonic()
+        if now >= self._next_idle_check:
+            self._next_idle_check = now + 0.1
+            if self.handler.end_idle_stepping(self._stepping_timeout):
+                self.get_logger().warning(f"a client in stepping mode sent nothing for {self._stepping_timeout:g} s: "
+                                          "the sim goes on")
+                self.release()
         return handled
 
     def destroy_node(self) -> None:

@@ -174,6 +174,13 @@ class ProgramBridge(Node):
             return True
         return False
 
+    def release(self) -> None:
+        """Live: take the held tick as if it came now (once :attr:`hold` no longer says so)."""
+        stamp = self.holding
+        if self.live and stamp is not None and self._acked != stamp:
+            self._on_complete(stamp)
+            self.participant.resume()
+
     def _publish_drawing(self, stamp: int) -> None:
         source = self.drawing_source
         points = source() if source is not None else None
@@ -237,10 +244,13 @@ class ProgramBridge(Node):
         self.holding = None
         self.steps += 1
         self.participant.resume()
+        spins = 0
         while self.holding is None:
-            if not self.keep_waiting():
+            # A tick takes ~50 callbacks: asking keep_waiting at each cost 2 % of a Lua run.
+            if spins % 16 == 0 and not self.keep_waiting():
                 raise LinkFinished("the run was stopped while the program waited for a tick")
             spin(0.01)
+            spins += 1
 
     # -- the end ---------------------------------------------------------------------------
 

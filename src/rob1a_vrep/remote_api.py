@@ -21,6 +21,7 @@ handler steps one tick (deterministic; a normal control tick makes ~20 calls).
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, Callable, Mapping
 
 import cbor2
@@ -80,6 +81,7 @@ class RemoteApiHandler:
         self.log = log or model.messages.append
         self.poll_budget = poll_budget
         self._stepping: dict[str, int] = {}
+        self._last_seen: dict[str, float] = {}   # uuid -> wall time of its last request (while any steps)
         self._calls_since_step = 0
         self._current_uuid = ""
         self._required: set[str] = set()
@@ -106,6 +108,8 @@ class RemoteApiHandler:
                     "error": "The client ZeroMQ remote API version does not match CoppeliaSim's version"}
         func = request.get("func")
         self._current_uuid = str(request["uuid"])
+        if self._stepping:
+            self._last_seen[self._current_uuid] = time.monotonic()
         if func == "_*end*_":
             self._stepping.pop(self._current_uuid, None)
             return {}
@@ -150,6 +154,16 @@ class RemoteApiHandler:
     def stepping(self) -> bool:
         """True when some client is in stepping mode."""
         return any(level > 0 for level in self._stepping.values())
+
+    def end_idle_stepping(self, idle_s: float) -> bool:
+        """Clients in stepping mode that sent nothing for ``idle_s`` wall seconds leave it (as
+        CoppeliaSim drops a client after its ``timeout``); True when one did."""
+        now = time.monotonic()
+        idle = [uuid for uuid, level in self._stepping.items()
+                if level > 0 and now - self._last_seen.get(uuid, now) > idle_s]
+        for uuid in idle:
+            self._stepping.pop(uuid, None)
+        return bool(idle)
 
     def _count_call(self) -> None:
         if self.poll_budget is None or self._stepping.get(self._current_uuid, 0) > 0:
@@ -204,6 +218,7 @@ class RemoteApiHandler:
         def set_stepping(enable: bool) -> int:
             level = self._stepping.get(self._current_uuid, 0)
             self._stepping[self._current_uuid] = level + 1 if enable else max(0, level - 1)
+            self._last_seen[self._current_uuid] = time.monotonic()
             return level
 
         def step(wait: bool = True) -> None:
