@@ -16,6 +16,7 @@ from typing import Iterator
 import pytest
 
 from rob1a_bringup.cli import main as rob1a
+from rob1a_interfaces.ros.domain import claim_domain
 
 pytestmark = pytest.mark.ros
 
@@ -152,14 +153,17 @@ def stop(proc: subprocess.Popen) -> None:
 
 @pytest.fixture()
 def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
-    """Terminal 1 and 2: the realtime sim and the bridge, as a learner starts them."""
+    """Terminal 1 and 2: the realtime sim and the bridge, as a learner starts them (on a ROS
+    domain of their own: nothing else of the test session hears them)."""
     zmq_port, legacy_port = free_port(), free_port()
+    claim = claim_domain(use_exported=False)
+    env = claim.pass_to(dict(os.environ))
     sim = subprocess.Popen([str(BIN / "rob1a-sim"), "--ros-args", "-p", "scene:=p3dx_arena", "-p", "lockstep:=true",
                             "-p", "seed:=3"], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "sim.err", "w"),
-                           stdin=subprocess.DEVNULL)
+                           stdin=subprocess.DEVNULL, env=env)
     bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", "-p", f"zmq_port:={zmq_port}",
                                "-p", f"legacy_port:={legacy_port}", "-p", "stepping_timeout:=1.0"], stdout=open(tmp_path / "bridge.out", "w"),
-                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     try:
         deadline = time.monotonic() + 30
         while "serving" not in (tmp_path / "bridge.out").read_text() and time.monotonic() < deadline:
@@ -169,6 +173,7 @@ def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
     finally:
         stop(bridge)
         stop(sim)
+        claim.release()
 
 
 def run_by_hand(folder: Path, text: str, code: int = 0) -> dict:
