@@ -57,7 +57,8 @@ def test_a_recorded_api_run_leaves_the_run_folder_of_the_cli(tmp_path):
     ({"params": ["control.period"]}, "override must look like node.parameter=value, got 'control.period'"),
     ({"params": {"nobody.x": 1}}, "override for unknown node 'nobody'"),
     ({"program": "missing.py"}, "--program missing.py: no such file"),
-    ({"scenario": "lite", "program": "x.py"}, "give one controller, a scenario, a program or a node (got "
+    ({"scenario": "lite", "program": "x.py"}, "give one controller, a scenario, a program, a Lua script or a "
+                                              "node (got "
                                               "scenario 'lite' and program 'x.py')"),
     ({"node": "no_such_module_here:Node"}, "no_such_module_here"),
     ({"node": "docs/examples/lite_node.py:LiteNode", "processes": True}, "node= runs your node in this process"),

@@ -132,14 +132,14 @@ class Outcome:
 
 
 def run(*, scene: str = "basic", scenario: str | None = None, program: str | Path | None = None,
-        node: str | None = None, robot: str | None = None, seed: int = 0, mode: str = "fast", rtf: float = 1.0, max_time: float = 600.0,
+        lua: str | Path | None = None, node: str | None = None, robot: str | None = None, seed: int = 0, mode: str = "fast", rtf: float = 1.0, max_time: float = 600.0,
         record: bool = False, output: str | Path | None = None,
         params: Mapping[str, Any] | Sequence[str] = (), processes: bool = False,
         run_description: str | None = None, verbose: bool = False) -> Outcome:
     """Run one lab run and return its :class:`Outcome` (``rob1a run`` as a function).
 
     ``scene``, ``robot``, ``scenario`` (a name or a file), ``program`` (a student's
-    program, docs/programs.md) and ``node`` (``"module:Class"`` or ``"path/file.py:Class"``:
+    program, docs/programs.md), ``lua`` (a CoppeliaSim child script, docs/vrep.md) and ``node`` (``"module:Class"`` or ``"path/file.py:Class"``:
     your rclpy node as the controller, in this process, docs/own_controller.md; its own
     parameters are ``node.NAME`` in ``params``) as their options; give one controller
     (none: the scenario ``square``). ``params`` overrides node parameters, as a mapping
@@ -154,9 +154,10 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
     from rob1a_bringup.interrupts import StopRequests
     from rob1a_bringup.run_request import RunRequest
 
-    given = {k: v for k, v in (("scenario", scenario), ("program", program), ("node", node)) if v is not None}
+    given = {k: v for k, v in (("scenario", scenario), ("program", program), ("lua", lua), ("node", node))
+             if v is not None}
     if len(given) > 1:
-        raise RunError("give one controller, a scenario, a program or a node (got "
+        raise RunError("give one controller, a scenario, a program, a Lua script or a node (got "
                        + " and ".join(f"{k} {v!r}" for k, v in given.items()) + ")")
     if node is not None:
         return _run_node(node, scene=scene, robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time,
@@ -169,7 +170,7 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
             request = RunRequest(
                 scene=str(scene), scenario=None if scenario is None else str(scenario),
                 # A text stays as given (the message quotes it); RunRequest resolves it to a Path.
-                program=cast("Path | None", program),
+                program=cast("Path | None", program), lua=cast("Path | None", lua),
                 robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time, processes=processes,
                 run_description=run_description, params=_override_texts(params),
                 out=Path(output) if output is not None else (scratch / "run" if scratch is not None else None),

@@ -123,8 +123,8 @@ def run_request_from_args(args: argparse.Namespace):
     (checked as it is built: a bad value raises LabRunError)."""
     from rob1a_bringup.run_request import RunRequest
 
-    return RunRequest(scene=args.scene, scenario=args.scenario, program=args.program, robot=args.robot,
-                      seed=args.seed, mode=args.mode, rtf=args.rtf, max_time=args.max_time,
+    return RunRequest(scene=args.scene, scenario=args.scenario, program=args.program, lua=args.lua,
+                      robot=args.robot, seed=args.seed, mode=args.mode, rtf=args.rtf, max_time=args.max_time,
                       processes=args.processes, run_description=args.run, params=tuple(args.param),
                       out=Path(args.out) if args.out else None, quiet=args.quiet, verbose=args.verbose,
                       view=args.view, view_host=args.view_host, view_port=args.view_port)
@@ -227,6 +227,8 @@ def _main(argv: list[str] | None) -> int:
     run.add_argument("--run", help="run description under config/runs (default lab; program with --program, node with --node)")
     run.add_argument("--program", metavar="PROGRAM.py", help="run your own program (rob1a_v02, vrep/sim or the "
                      "ZMQ client) as the controller, in place of the filters and control (docs/programs.md)")
+    run.add_argument("--lua", metavar="SCRIPT.lua", help="run a CoppeliaSim child script as the controller "
+                     "(sysCall_init, sysCall_actuation, ...; docs/vrep.md)")
     run.add_argument("--node", metavar="MODULE:CLASS", help="your own rclpy node class as the controller, in this "
                      "process (my_node:MyNode or path/my_node.py:MyNode; docs/own_controller.md)")
     run.add_argument("--node-cmd", metavar="COMMAND", help="your own node's command as the controller, in its own "

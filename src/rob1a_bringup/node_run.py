@@ -131,8 +131,8 @@ def run_node_lab(args: Any) -> int:
 
     if args.node and args.node_cmd:
         raise LabRunError("--node and --node-cmd: give one (your node in this process, or its command)")
-    if getattr(args, "program", None):
-        raise LabRunError("--program and --node: give one controller")
+    if getattr(args, "program", None) or getattr(args, "lua", None):
+        raise LabRunError(f"--{'program' if getattr(args, 'program', None) else 'lua'} and --node: give one controller")
     if args.processes:
         raise LabRunError("--node runs your node in this process and --node-cmd in its own: drop --processes")
     node_params, overrides = split_node_params(args.param)

@@ -35,7 +35,8 @@ class RunRequest:
     """One run: what to run (scene, robot, the controller) and how (seed, mode, layout, output).
 
     The controller is a ``scenario`` (a task list for rob1a's control node) or a ``program``
-    (a student's program, docs/programs.md); with neither, the scenario ``square``. A
+    (a student's program, docs/programs.md; ``lua``, a CoppeliaSim child script, is run as
+    the program); with neither, the scenario ``square``. A
     controller node of the user's own (``rob1a run --node module:Class``) has its own
     request, :class:`rob1a_bringup.node_run.NodeRunRequest`. ``params`` are
     ``node.param=value`` overrides as on the command line; ``out`` the run folder (None:
@@ -44,6 +45,7 @@ class RunRequest:
     scene: str = "basic"
     scenario: str | None = None
     program: Path | None = None
+    lua: Path | None = None
     robot: str | None = None
     seed: int = 0
     mode: str = "fast"
@@ -76,7 +78,18 @@ class RunRequest:
         object.__setattr__(self, "params", tuple(self.params))
         if self.out is not None:
             object.__setattr__(self, "out", Path(self.out))
-        if self.program is not None:
+        if self.lua is not None:
+            # A CoppeliaSim child script runs where a program would (rob1a_bringup.lua_run).
+            from rob1a_bringup.lua_run import check_lua
+
+            if self.program is not None:
+                raise LabRunError("--program and --lua both name the controller: give one of them")
+            given = self.lua if isinstance(self.lua, str) else str(self.lua)
+            object.__setattr__(self, "lua", check_lua(given))
+            object.__setattr__(self, "program", self.lua)
+            if self.processes:
+                raise LabRunError("--lua runs in one process: drop --processes")
+        elif self.program is not None:
             from rob1a_bringup.program_run import check_program
 
             # The text as given (a command line's, which the message quotes), else the path.

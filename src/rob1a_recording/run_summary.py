@@ -62,6 +62,7 @@ class RunData:
     result_text: str = ""
     scene_description: dict[str, Any] | None = None  # the sim's latched sim/scene message
     clock_end: float | None = None
+    drawing: list[tuple[float, float]] = field(default_factory=list)  # vrep/drawing points (x, y), map frame
 
     @property
     def scene_name(self) -> str:
@@ -117,8 +118,8 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
     info = read_bag_info(bag)
     names = {key: _topic(namespace, name) for key, name in {
         "truth": T.GROUND_TRUTH, "odom": T.ODOM, "state": T.CONTROL_STATE, "result": T.CONTROL_RESULT,
-        "status": T.SIM_STATUS, "marks": T.SIM_MARKS,
-        "events": T.SIM_EVENTS, "scene": T.SIM_SCENE}.items()}
+        "status": T.SIM_STATUS, "marks": T.SIM_MARKS, "events": T.SIM_EVENTS, "scene": T.SIM_SCENE,
+        "drawing": T.VREP_DRAWING}.items()}
     names["clock"] = T.CLOCK
     present = {t.name for t in info.topics}
     run = RunData(bag=info.location.folder, complete=info.complete, run_metadata=dict(info.run_metadata),
@@ -152,6 +153,8 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
                 run.marks = {kv.key: kv.value for kv in msg.values}
             elif kind == "events":
                 run.events.append(msg.data)
+            elif kind == "drawing":
+                run.drawing += _cloud_xy(msg)
             elif kind == "clock":
                 run.clock_end = msg.clock.sec + msg.clock.nanosec * 1e-9
             elif kind == "scene" and run.scene_description is None:
@@ -165,6 +168,19 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
     except Exception as exc:  # a schema mcap_ros2 cannot parse, a corrupt message
         raise BagError(f"{info.location.mcap}: cannot decode messages ({exc})") from None
     return run
+
+
+def _cloud_xy(msg) -> list[tuple[float, float]]:
+    """The (x, y) of a PointCloud2 whose x and y are little-endian float32 fields."""
+    import struct
+
+    offsets = {f.name: f.offset for f in msg.fields if f.datatype == 7}  # PointField.FLOAT32
+    if "x" not in offsets or "y" not in offsets or msg.is_bigendian or not msg.point_step:
+        return []
+    data = bytes(msg.data)
+    step, ox, oy = int(msg.point_step), offsets["x"], offsets["y"]
+    return [(struct.unpack_from("<f", data, i + ox)[0], struct.unpack_from("<f", data, i + oy)[0])
+            for i in range(0, len(data) - step + 1, step)]
 
 
 def _float(values: dict[str, str], key: str) -> float | None:

@@ -146,6 +146,7 @@ class ObjectModel:
         self.stepping = False
         self.state = SIMULATION_ADVANCING_RUNNING
         self.stop_requested = False
+        self.restartable = False   # by hand: startSimulation after a stopSimulation runs again
         self.messages: list[str] = []
         p3dx = robot.name == "p3dx"
         base3, base4 = ("Pioneer_p3dx", "PioneerP3DX") if p3dx else (_title(robot.name), _title(robot.name))
@@ -168,6 +169,7 @@ class ObjectModel:
         self.body = body
         self._sonar_handles = {o.sonar: o.handle for o in self.objects if o.sonar is not None}
         self._next_drawing = 1000
+        self._new_points: list[tuple[int, float, float, float]] = []
 
     def _add(self, name: str, path: str, alias: str, kind: int, parent: int, role: str, **extra: object) -> SceneObject:
         obj = SceneObject(_FIRST_HANDLE + len(self.objects), name, path, alias, kind, parent, role, **extra)  # type: ignore[arg-type]
@@ -340,7 +342,8 @@ class ObjectModel:
 
     def start(self) -> None:
         """sim.startSimulation: the run is already going, so this only resumes after a stop request."""
-        if not self.stop_requested:
+        if not self.stop_requested or self.restartable:
+            self.stop_requested = False
             self.state = SIMULATION_ADVANCING_RUNNING
 
     def stop(self) -> None:
@@ -353,15 +356,20 @@ class ObjectModel:
         """Send the wheel targets and advance one tick; False when the run is over."""
         if not self.running:
             return False
-        targets = (self._targets[0], self._targets[1])
-        if targets != self._sent:
-            self.link.set_wheel_speeds(*targets)
-            self._sent = targets
+        self.send_targets()
         try:
             self.link.step()
         except LinkFinished:
             return False
         return True
+
+    def send_targets(self) -> None:
+        """Give the link the wheel targets now if they changed (:meth:`step` does it too; a
+        program on the wall clock that never steps needs it after its calls)."""
+        targets = (self._targets[0], self._targets[1])
+        if targets != self._sent:
+            self.link.set_wheel_speeds(*targets)
+            self._sent = targets
 
     def step_until(self, t: float) -> float:
         """Step until the first tick at or after sim time ``t``; returns the time reached."""
@@ -397,6 +405,7 @@ class ObjectModel:
                     break
                 drawing.points.pop(0)
             drawing.points.append((values[i], values[i + 1], values[i + 2]))
+            self._new_points.append((handle, values[i], values[i + 1], values[i + 2]))
             added = 1
         return added
 
@@ -408,6 +417,12 @@ class ObjectModel:
     def drawing_points(self) -> dict[int, list[tuple[float, float, float]]]:
         """Drawing object handle -> its points (world frame), for publishing and plots."""
         return {h: list(d.points) for h, d in self._drawings.items()}
+
+    def take_new_drawing_points(self) -> list[tuple[int, float, float, float]]:
+        """The points added since the last call, as (drawing handle, x, y, z), oldest first
+        (what a run publishes on ``vrep/drawing`` tick by tick)."""
+        points, self._new_points = self._new_points, []
+        return points
 
 
 def _title(name: str) -> str:
