@@ -263,9 +263,12 @@ def _main(argv: list[str] | None) -> int:
     grade.add_argument("--scenario", help="scenario (default: the challenge's reference scenario)")
     grade.add_argument("--programs", metavar="FOLDER", help="grade the students' programs instead: one "
                        "sub-folder per student, with the main program (--entry) and its own modules")
+    grade.add_argument("--nodes", metavar="FOLDER", help="grade the students' rclpy controller nodes instead: "
+                       "one sub-folder per student, each run with rob1a run --node (docs/own_controller.md)")
     grade.add_argument("--entry", metavar="NAME.py", help="the main program's file name in each submission "
-                       "(default <challenge>.py, e.g. lite.py)")
-    grade.add_argument("--run", help="run description (default: program with --programs, else the "
+                       "(default <challenge>.py, e.g. lite.py); with --nodes file.py[:Class] (default: the "
+                       "folder's one Node class)")
+    grade.add_argument("--run", help="run description (default: program with --programs, node with --nodes, else the "
                        "challenge's, else lab)")
     grade.add_argument("--max-time", type=float, help="sim seconds before a run is stopped (default 600)")
     grade.add_argument("--jobs", type=int, help="runs at a time (default: one per core)")

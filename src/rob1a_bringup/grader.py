@@ -125,6 +125,37 @@ class ProgramSubmission:
         return result == "finished"
 
 
+@dataclass(frozen=True)
+class NodeSubmission(ProgramSubmission):
+    """A student's folder holding their rclpy controller node (docs/own_controller.md), run
+    with ``rob1a run --node`` from a private copy. ``entry`` names it (``file.py`` or
+    ``file.py:Class``); empty: the one ``Node`` class in the folder's ``.py`` files, found
+    without running them. A node may end the run with its result, by ending, or at the
+    time limit (a node without ``control/result``), and is marked there; a crash, a node that
+    cannot be built or a hung run is 0."""
+
+    RUN_OPTION: ClassVar[str] = "--node"
+
+    def missing(self) -> str:
+        from rob1a_bringup.node_spec import find_node_entry
+
+        try:
+            find_node_entry(self.folder, self.entry or None)
+        except Rob1aError as exc:
+            return str(exc).replace(str(self.folder), self.student)
+        return "" if self.entry == "" or (self.folder / self.entry.partition(":")[0]).is_file() \
+            else f"no {self.entry.partition(':')[0]}"
+
+    def run_options(self, private: Path) -> list[str]:
+        from rob1a_bringup.node_spec import find_node_entry
+
+        super().run_options(private)  # the private copy
+        return find_node_entry(private, self.entry or None).cli_args()
+
+    def counts(self, result: str) -> bool:
+        return result in ("succeeded", "failed", "finished", "time limit")
+
+
 # -- runs and rows --------------------------------------------------------------------------
 
 
@@ -313,6 +344,11 @@ def markdown_table(rows: Sequence[GradeRow]) -> str:
 # -- one row per student --------------------------------------------------------------------
 
 
+ENDED_WELL = ("finished", "succeeded")
+"""Results of a run that ended as its controller meant: a program that finished, a node
+whose result is ``succeeded``."""
+
+
 @dataclass
 class StudentRow:
     """One student: their runs' rows (none when the submission could not be run), the mark."""
@@ -331,7 +367,7 @@ class StudentRow:
     def problems(self) -> list[str]:
         """The submission's problem, then each run that did not count, with its reason."""
         out = [self.problem] if self.problem else []
-        out += [f"{r.track} seed {r.seed}: {r.result}: {r.reason}" for r in self.runs if r.result != "finished"]
+        out += [f"{r.track} seed {r.seed}: {r.result}: {r.reason}" for r in self.runs if r.result not in ENDED_WELL]
         return out
 
 
@@ -359,7 +395,7 @@ def write_student_tables(students: Sequence[StudentRow], jobs: Sequence[TrackJob
         writer.writerow(["student", *labels, "mark", "points", "runs", "finished", "problems"])
         for s in students:
             writer.writerow([s.student, *cells(s), f"{s.mark:.3f}", f"{s.points:g}", len(s.runs),
-                             sum(r.result == "finished" for r in s.runs), " | ".join(s.problems)])
+                             sum(r.result in ENDED_WELL for r in s.runs), " | ".join(s.problems)])
     (out / "students.md").write_text((f"{header}\n\n" if header else "") + students_markdown(students, jobs) + "\n")
 
 
@@ -370,7 +406,7 @@ def students_markdown(students: Sequence[StudentRow], jobs: Sequence[TrackJob]) 
              "|---|" + "---|" * len(labels) + "---|---|"]
     for s in students:
         by_label = {_run_label(r.track, r.seed): r for r in s.runs}
-        cells = [(f"{by_label[k].score:.2f}" + ("" if by_label[k].result == "finished" else
+        cells = [(f"{by_label[k].score:.2f}" + ("" if by_label[k].result in ENDED_WELL else
                                                   f" ({by_label[k].result})")) if k in by_label else "-"
                  for k in labels]
         problems = "; ".join(s.problems) or "-"
@@ -468,20 +504,27 @@ def find_submissions(folder_text: str, entry: str, *, option: str = "--programs"
     """One ``kind`` of submission per sub-folder of ``folder_text`` (the ``option``'s
     value), by name; a bad folder or ``entry`` (no .py file name, in no submission at all)
     is refused."""
-    if Path(entry).name != entry or not entry.endswith(".py") or entry == ".py":
-        raise GradeError(f"--entry {entry!r}: expected the main program's file name, e.g. lite.py")
+    file = entry.partition(":")[0] if kind is NodeSubmission else entry
+    if kind is NodeSubmission and not entry:
+        pass  # each submission's one Node class
+    elif Path(file).name != file or not file.endswith(".py") or file == ".py":
+        raise GradeError(f"--entry {entry!r}: expected the main program's file name, e.g. lite.py"
+                         + (" (or file.py:ClassName for a node)" if kind is NodeSubmission else ""))
     folder = Path(folder_text).expanduser()
     if not folder.is_dir():
         raise GradeError(f"{option} {folder_text}: no such folder" if not folder.exists() else
                          f"{option} {folder_text}: not a folder (expected one sub-folder per student)")
     subs = [kind(p.name, p.resolve(), entry) for p in sorted(folder.iterdir())
             if p.is_dir() and not p.name.startswith((".", "__"))]
-    if not subs and (folder / entry).is_file():
+    if not subs and entry and (folder / file).is_file():
         raise GradeError(f"{option} {folder_text}: this is one submission (it holds {entry}): give the folder "
                          f"that holds one sub-folder per student")
     if not subs:
         raise GradeError(f"{option} {folder_text}: no submissions in it (expected one sub-folder per student, "
                          f"each with its {entry})")
+    if all(s.missing() for s in subs) and kind is NodeSubmission:
+        raise GradeError(f"{option} {folder_text}: none of the {len(subs)} submissions can be graded "
+                         f"({subs[0].student}: {subs[0].missing()})")
     if all(s.missing() for s in subs):
         found = sorted({p.name for s in subs for p in s.folder.glob("*.py")})
         raise GradeError(f"--entry {entry}: none of the {len(subs)} submissions in {folder_text} has it "
@@ -512,19 +555,28 @@ def check_grade_inputs(args, jobs: Sequence[TrackJob], submissions: Sequence[Pro
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0):
         raise GradeError(f"--max-time must be a positive number of sim seconds, got {max_time}")
     program = None
+    nodes = bool(submissions) and isinstance(submissions[0], NodeSubmission)
     if submissions:
+        first = next(s for s in submissions if not s.missing())
         try:
-            program = check_program(str(next(s for s in submissions if not s.missing()).folder / args.entry))
+            # a node's folder stands in the scenario's place only to check each scene with the robot
+            program = first.folder if nodes else check_program(str(first.folder / args.entry))
         except ProgramError as exc:
             raise GradeError(str(exc)) from None
     try:
         scenes = dict.fromkeys(str(job.scene) for job in jobs)  # each track once, in order
         inputs = [check_inputs(scene, None, None if program else scenario, program) for scene in scenes]
         description = load_run_description(run, run_variables(inputs[0], seed=jobs[0].seed))
-        check_participants(description)
+        if not nodes:  # a node run leaves the control node out (rob1a_bringup.node_run)
+            check_participants(description)
     except (LabRunError, ConfigError, RunCheckError) as exc:
         raise GradeError(str(exc)) from None
     bridge = _has_program_bridge(description)
+    if nodes:
+        if bridge:
+            raise GradeError(f"--run {run}: run description {description.name!r} runs a student's program: "
+                             "give --programs FOLDER for programs, or --run node for the nodes")
+        return
     if submissions and not bridge:
         raise GradeError(f"--run {run}: run description {description.name!r} ({description.file}) has no program "
                          "bridge (rob1a_vrep.node:ProgramBridge) to run the programs: use --run program")
@@ -536,9 +588,13 @@ def check_grade_inputs(args, jobs: Sequence[TrackJob], submissions: Sequence[Pro
 def describe_grading(args, *, scenario: str, run: str, submissions: Sequence[ProgramSubmission]) -> str:
     """The tables' first line: what was graded (challenge, scenario or programs, run
     description, tracks, seeds, generated tracks, time limits)."""
-    what = (f"programs {Path(args.programs) / '*' / args.entry} ({len(submissions)} submission"
-            f"{'' if len(submissions) == 1 else 's'})" if submissions
-            else f"scenario {scenario}")
+    count = f"({len(submissions)} submission{'' if len(submissions) == 1 else 's'})"
+    if submissions and isinstance(submissions[0], NodeSubmission):
+        what = f"nodes {Path(args.nodes) / '*' / (args.entry or '(its Node class)')} {count}"
+    elif submissions:
+        what = f"programs {Path(args.programs) / '*' / args.entry} {count}"
+    else:
+        what = f"scenario {scenario}"
     parts = [f"challenge {args.challenge}", what, f"run description {run}",
              f"tracks {' '.join(args.tracks) if args.tracks else '-'}",
              f"seeds {args.seeds if args.tracks else '-'}", f"generated tracks {args.generate or '-'}",
@@ -552,13 +608,20 @@ def main_grade(args) -> int:
     resume = bool(getattr(args, "resume", False))
     check_grade_folder(out, resume=resume)
     programs = getattr(args, "programs", None)
-    entry = getattr(args, "entry", None) or f"{args.challenge}.py"
+    nodes = getattr(args, "nodes", None)
+    if programs and nodes:
+        raise GradeError("--programs and --nodes: give one kind of submission")
+    entry = getattr(args, "entry", None) or ("" if nodes else f"{args.challenge}.py")
     args.entry = entry
-    if programs and args.scenario:
-        raise GradeError("--scenario and --programs: give one (the programs stand in for the scenario)")
-    submissions = find_submissions(programs, entry) if programs else []
+    kind = "--programs" if programs else "--nodes"
+    if (programs or nodes) and args.scenario:
+        raise GradeError(f"--scenario and {kind}: give one (the submissions stand in for the scenario)")
+    submissions: list[ProgramSubmission] = (
+        find_submissions(programs, entry) if programs
+        else find_submissions(nodes, entry, option="--nodes", kind=NodeSubmission) if nodes else [])
     scenario = args.scenario or {"maze": "maze_explorer"}.get(args.challenge, args.challenge)
-    run = args.run or ("program" if submissions else "lab" if not _has_run(args.challenge) else args.challenge)
+    run = args.run or ("program" if programs else "node" if nodes else "lab" if not _has_run(args.challenge)
+                       else args.challenge)
     with tempfile.TemporaryDirectory(prefix="rob1a-grade-check-") as scratch:
         # checked with generated tracks in a scratch folder: nothing is written on bad input
         check_grade_inputs(args, build_jobs(args, Path(scratch)), submissions, scenario, run)
