@@ -155,20 +155,24 @@ def test_recorded_run_summary_csv_and_plot_with_a_collision(ros_context, tmp_pat
 def test_a_bag_without_run_metadata_takes_its_scene_from_the_sims_description(ros_context, tmp_path):
     """Recorded by hand next to a sim (no ``scene`` metadata): the sim's latched ``sim/scene``
     names the scene, and the plot finds its walls from it."""
-    sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", scene="lite1", duration=1.0))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "by_hand")
+    # In a namespace of its own: a latched sim/scene left in the domain by an earlier test's
+    # sim cannot reach this bag.
+    sim = SimNode(context=ros_context, namespace="by_hand",
+                  parameter_overrides=params(mode="fast", scene="lite1", duration=1.0))
+    recorder = RecorderNode(context=ros_context, output=tmp_path / "by_hand", namespace="by_hand",
+                            topics=["sim/scene", "ground_truth", "/clock"])
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (sim, recorder):
         executor.add_node(node)
     try:
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
         # Latched: the recorder gets it whenever its discovery finds the topic.
-        assert spin_until(executor, lambda: recorder.counts().get("/sim/scene", 0) >= 1, timeout=20.0)
+        assert spin_until(executor, lambda: recorder.counts().get("/by_hand/sim/scene", 0) >= 1, timeout=20.0)
         recorder.close()
     finally:
         executor.shutdown()
         recorder.destroy_node()
-    run = load_run(tmp_path / "by_hand")
+    run = load_run(tmp_path / "by_hand", namespace="by_hand")
     assert "scene" not in run.run_metadata
     assert summarize_run(run)["scene"] == "lite1"
     from rob1a_recording.plot import load_run_scene
