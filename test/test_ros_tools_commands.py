@@ -141,12 +141,12 @@ def test_node_list_and_the_sim_parameters(sim, capsys):
     assert code == 0, err
     names = out.splitlines()
     assert "  seed" in names and "  mode" in names and names == sorted(names)
-    code, out, _ = run(capsys, "param", "get", "sim", "seed")
-    assert (code, out) == (0, "Integer value is: 3\n")
-    code, out, _ = run(capsys, "param", "get", "/sim", "lockstep_participants")
-    assert (code, out) == (0, "String values are: ['control']\n")
-    code, out, _ = run(capsys, "param", "describe", "sim", "seed")
-    assert code == 0
+    code, out, err = run(capsys, "param", "get", "sim", "seed")
+    assert (code, out) == (0, "Integer value is: 3\n"), err
+    code, out, err = run(capsys, "param", "get", "/sim", "lockstep_participants")
+    assert (code, out) == (0, "String values are: ['control']\n"), err
+    code, out, err = run(capsys, "param", "describe", "sim", "seed")
+    assert code == 0, err
     assert out == ("Parameter name: seed\n  Type: integer\n"
                    "  Description: Seed of every random draw (battery, compass bias, sensor noise)\n"
                    "  Constraints:\n    Read only: true\n    Min value: 0\n    Max value: 2147483647\n    Step: 1\n"

@@ -17,8 +17,10 @@ if TYPE_CHECKING:
 
 __all__ = ["node_list", "param_describe", "param_get", "param_list"]
 
-SERVICE_TIMEOUT = 5.0
+SERVICE_TIMEOUT = 10.0
 """Seconds to wait for a node's parameter services and for each answer."""
+NODE_WAIT = 10.0
+"""Wall seconds to find a node asked for by name before it counts as not found."""
 
 # rcl_interfaces/msg/ParameterType: type number -> (ros2param's type name, its `get` label, value field)
 _TYPES = {
@@ -54,7 +56,9 @@ def _full_node_name(name: str) -> str:
 
 def _find_node(s: RosSession, name: str) -> str:
     full = _full_node_name(name)
-    if not s.discover(lambda: full in s.node_names(True)):
+    # A node asked for by name: Fast DDS may discover a process only at its next
+    # announcement, seconds later on a busy machine, so wait longer than a plain listing.
+    if not s.discover(lambda: full in s.node_names(True), at_most=NODE_WAIT):
         others = ", ".join(s.node_names()) or "none"
         raise ToolError(f"node {full} not found (nodes: {others})")
     return full
