@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
@@ -50,6 +51,8 @@ class RunMonitorNode(Node):
         self.sim_finished_at: float | None = None
         self.result_at: tuple[float, float] | None = None
         self._last_state = ""
+        self.on_result: Callable[[], None] | None = None
+        """Called once the result came (the run loop's wake-up)."""
         # /clock comes every tick: read raw, its time straight out of the bytes.
         self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK, raw=True)
         self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
@@ -89,6 +92,8 @@ class RunMonitorNode(Node):
         if not isinstance(result, dict):
             result = {"result": "failed", "reason": f"unreadable control result {msg.data[:80]!r}"}
         self.result = result
+        if self.on_result is not None:
+            self.on_result()
         self.log.append(LogLine(self.sim_time, f"result: {result.get('result')}"
                                 + (f" ({result['reason']})" if result.get("reason") else "")))
 

@@ -101,7 +101,9 @@ class _NodeRefused(Exception):
 
 
 SPIN_BATCH = 32
-"""Callbacks the run loop lets the executor run between its checks (time, children, status)."""
+"""Turns of a program's loop (a request served, or a slice) between the run's checks."""
+LOOK_PERIOD = 0.005
+"""Wall seconds of spinning between the run's checks (time, children, status, Ctrl-C)."""
 
 
 def execute_run(settings: RunSettings) -> RunOutcome:
@@ -115,6 +117,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     from rob1a_bringup.foreign_traffic import find_foreign_traffic
     from rob1a_bringup.monitor_node import RunMonitorNode
     from rob1a_interfaces.ros.entry import events_executor
+    from rob1a_interfaces.ros.spinning import SpinSlices
     from rob1a_recording.recorder_node import RecorderNode
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -193,10 +196,16 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 nodes.append(instance)
                 own_names.append(instance.get_name())
                 executor.add_node(instance)
-        turn = functools.partial(executor.spin_once, timeout_sec=0.01)  # idle: checks still every 0.3 s
+        # The executor runs in slices that a result (or a tick held for the program) ends
+        # at once: see rob1a_interfaces.ros.spinning for what that saves against spin_once.
+        slices = SpinSlices(executor)
+        monitor.on_result = slices.wake
+        turn = functools.partial(slices.spin, LOOK_PERIOD)
+        batch = 1
         if settings.program is not None:
-            program = _start_program(settings, nodes, executor, stop, started, monitor)
+            program = _start_program(settings, nodes, slices, stop, started, monitor)
             turn = program.turn
+            batch = SPIN_BATCH
         controllers = []  # what ends by itself, with what to do then
         if program is not None:
             controllers.append((program, lambda end: _log_program_end(monitor, program, end)))
@@ -211,10 +220,10 @@ def execute_run(settings: RunSettings) -> RunOutcome:
         # collector's scans (as each node process does, rob1a_interfaces.ros.entry).
         gc.freeze()
         while True:
-            # One callback per spin_once: the checks below every SPIN_BATCH callbacks (a
-            # few ms of a fast run) rather than after each, which would cost as much as a
-            # good part of the callbacks themselves; the result ends the batch at once.
-            for _ in range(SPIN_BATCH):
+            # A program's turn is one request or one slice: the checks below every
+            # SPIN_BATCH turns (a few ms of a fast run) rather than after each, which would
+            # cost as much as a good part of the turns themselves; the result ends the batch.
+            for _ in range(batch):
                 turn()
                 if monitor.result is not None:
                     break
@@ -276,7 +285,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     )
 
 
-def _start_program(settings: RunSettings, nodes: list, executor, stop: StopRequests, started: float, monitor):
+def _start_program(settings: RunSettings, nodes: list, slices, stop: StopRequests, started: float, monitor):
     """Start the run's program (a ``.lua`` child script: rob1a_bringup.lua_run) against its
     bridge node (the one with ``publish_result``)."""
     from rob1a_bringup.program_run import ProgramRun
@@ -290,8 +299,8 @@ def _start_program(settings: RunSettings, nodes: list, executor, stop: StopReque
     def keep_waiting() -> bool:
         return not stop.requested and time.monotonic() - started < settings.max_wall
 
-    def spin(timeout: float) -> None:
-        executor.spin_once(timeout_sec=timeout)
+    bridge.wake = slices.wake   # a tick held for the program ends the slice at once
+    spin = slices.spin
 
     if settings.program.suffix == ".lua":
         from rob1a_bringup.lua_run import LuaRun

@@ -9,6 +9,7 @@ from typing import Any
 
 import rclpy
 
+from rob1a_interfaces.ros.spinning import SpinSlices
 from rob1a_recording.errors import RecordingError
 from rob1a_recording.recorder_node import RecorderNode
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS
@@ -53,8 +54,9 @@ def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> in
         executor = EventsExecutor()
         executor.add_node(node)
         print(f"{prog}: recording to {node.bag_path} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        slices = SpinSlices(executor)
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            slices.spin(0.1)
         return 0
     finally:
         if node is not None:

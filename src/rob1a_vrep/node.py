@@ -96,6 +96,7 @@ class ProgramBridge(Node):
         self.hold: Callable[[], bool] | None = None   # live: hold the ticks while this says so (stepping)
         self._acked: int | None = None
         self.holding: int | None = None   # the complete tick the program sees, not yet acknowledged
+        self.wake: Callable[[], None] | None = None   # told when a tick is held (ends the run loop's spin slice)
         self.result: dict[str, Any] | None = None
         self.steps = 0
         self._readings: LinkReadings | None = None
@@ -164,6 +165,8 @@ class ProgramBridge(Node):
         """Tick ``stamp`` is complete: hold it for the program (pause until :meth:`step`);
         ``live``: take it, send the wheel command, acknowledge, go on."""
         self.holding = stamp
+        if self.wake is not None:
+            self.wake()
         self._readings = LinkReadings(stamp / NS_PER_S, dict(self._sonars), self._heading, self._ticks,
                                       self._pose, self._speeds)
         if self.live and not (self.hold is not None and self.hold()):

@@ -4,9 +4,10 @@ init, construct, spin (EventsExecutor: several times the message rate of the
 single-threaded executor), and on the way out ``destroy_node()`` and ``try_shutdown()``.
 Errors the user can fix (bad parameter, bad file) print one line and exit 2.
 
-The executor is spun in short ``spin_once`` slices rather than with ``spin()``: with the
-rclpy 7.1.6 wheels, ``EventsExecutor.spin()`` never fires timers and does not return on
-SIGINT or SIGTERM, while ``spin_once`` does both.
+The executor is spun in 0.1 s slices (:class:`~rob1a_interfaces.ros.spinning.SpinSlices`)
+rather than with ``spin()``: with the rclpy 7.1.6 wheels, ``EventsExecutor.spin()`` never
+fires timers and does not return on SIGINT or SIGTERM, while a slice does both, and costs
+less per message than a ``spin_once`` per callback.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from rclpy.node import Node
 
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.ros.params import ParamSpec
+from rob1a_interfaces.ros.spinning import SpinSlices
 
 __all__ = ["check_arguments", "events_executor", "run_node", "usage"]
 
@@ -101,8 +103,9 @@ def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = No
         # Everything built at start-up lives as long as the node: keep it out of the
         # garbage collector's scans, so a full collection cannot stall a control period.
         gc.freeze()
+        slices = SpinSlices(executor)
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            slices.spin(0.1)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
