@@ -69,6 +69,7 @@ def delivery_cost(n: int = 8000, *, raw: bool = False) -> float:
     from std_msgs.msg import Header
 
     from rob1a_interfaces.ros import qos
+    from rob1a_interfaces.ros.spinning import SpinSlices
 
     from rob1a_interfaces.ros.domain import process_domain
 
@@ -99,10 +100,13 @@ def delivery_cost(n: int = 8000, *, raw: bool = False) -> float:
                 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         msg = Header(frame_id="12 /sonar/front /sonar/back /heading /wheel_ticks")
+        # Spun as the run loop spins (rob1a_interfaces.ros.spinning): in slices, not one
+        # spin_once per callback, so the ceiling is the one the stack itself runs against.
+        slices = SpinSlices(executor)
         start = time.perf_counter()
         ping_pub.publish(msg)
         while state["left"] > 0:
-            executor.spin_once(timeout_sec=0.1)
+            slices.spin(0.1)
         elapsed = time.perf_counter() - start
         executor.shutdown()
         a.destroy_node()

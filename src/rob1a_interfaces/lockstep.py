@@ -92,9 +92,17 @@ def new_run_id() -> str:
 
 
 def _word(what: str, value: str) -> str:
+    # The same few words (a run id, participant names) are checked every tick: once each.
+    if value in _WORDS:
+        return value
     if not value or any(c.isspace() for c in value):
         raise ProtocolError(f"{what} must be one word, got {value!r}")
+    if len(_WORDS) < 256:
+        _WORDS.add(value)
     return value
+
+
+_WORDS: set[str] = set()
 
 
 def format_manifest(run: str, index: int, topics: Iterable[str]) -> str:

@@ -96,12 +96,16 @@ class RelayEndpoint:
         self.core: LockstepRelay[tuple[Publisher, bytes]] = LockstepRelay(
             source=source, inputs=[node.resolve_topic_name(t) for t in inputs], run=RunIdentity(run_id))
         self._tick_pub = node.create_publisher(Header, tick_topic, qos.LOCKSTEP)
+        self._topic_names: dict[Publisher, str] = {}
         node.create_subscription(Header, topics.LOCKSTEP_TICK, self._on_tick, qos.LOCKSTEP, raw=True)
 
     def output(self, input_topic: str, stamp_ns: int, publisher: Publisher, data: bytes) -> None:
         """``data`` (for ``publisher``) was made from the input of tick ``stamp_ns`` on the
         resolved ``input_topic``: publish it with its tick, or at once if that tick is over."""
-        held = self.core.hold(input_topic, stamp_ns, publisher.topic_name, (publisher, data))
+        topic = self._topic_names.get(publisher)
+        if topic is None:  # asked of rclpy once per publisher, not once per message
+            topic = self._topic_names[publisher] = publisher.topic_name
+        held = self.core.hold(input_topic, stamp_ns, topic, (publisher, data))
         if held is None:
             publisher.publish(data)
             return
