@@ -17,7 +17,12 @@ from rob1a_vrep.launch import legacy_folder
 
 
 @pytest.fixture()
-def vrep(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[ModuleType, ObjectModel, int]]:
+def vrep(served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> tuple[ModuleType, ObjectModel, int]:
+    return served[:3]
+
+
+@pytest.fixture()
+def served(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[ModuleType, ObjectModel, int, ZmqServer]]:
     model = ObjectModel(SimulationLink("p3dx", "basic", seed=5))
     server = ZmqServer(RemoteApiHandler(model), "tcp://127.0.0.1:0")
     stop = threading.Event()
@@ -29,7 +34,7 @@ def vrep(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[ModuleType, ObjectMo
     module = importlib.import_module("vrep")
     cid = module.simxStart("127.0.0.1", 19999, True, True, 5000, 5)
     try:
-        yield module, model, cid
+        yield module, model, cid, server
     finally:
         module.simxFinish(-1)
         stop.set()
@@ -90,6 +95,37 @@ def test_streaming_answers_novalue_first_then_buffer_reads_the_latest(vrep: tupl
             assert obj >= 0
     assert distances and distances[-1] < distances[0]  # the east wall comes nearer
     assert v.simxGetLastCmdTime(cid) == 4000
+
+
+def test_by_hand_in_synchronous_mode_a_tick_costs_one_round_trip(
+        served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> None:
+    """Started by hand (wall clock) in synchronous mode the sim moves only at the program's
+    triggers: the unpaused wheel commands and the streamed reads ride on the trigger's round
+    trip (as V-REP's server applies commands at its next pass), and still take effect at
+    that step."""
+    v, model, cid, server = served
+    _, left = v.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", v.simx_opmode_blocking)
+    _, right = v.simxGetObjectHandle(cid, "Pioneer_p3dx_rightMotor", v.simx_opmode_blocking)
+    _, body = v.simxGetObjectHandle(cid, "Pioneer_p3dx", v.simx_opmode_blocking)
+    v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_streaming)
+    assert v.simxSynchronous(cid, True) == v.simx_return_ok
+    v.simxSynchronousTrigger(cid)
+    for k in range(10):
+        before = server.requests
+        rc, pos = v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_buffer)
+        assert rc == v.simx_return_ok and pos[0] == pytest.approx(model.link.readings().pose[0])
+        v.simxPauseCommunication(cid, True)
+        v.simxSetJointTargetVelocity(cid, left, 4.0 + k, v.simx_opmode_oneshot)
+        v.simxSetJointTargetVelocity(cid, right, 4.0 + k, v.simx_opmode_oneshot)
+        v.simxPauseCommunication(cid, False)
+        assert model.joint_target_velocity(left) == (3.0 + k if k else 0.0)  # not sent yet
+        v.simxSynchronousTrigger(cid)
+        assert server.requests - before == 1
+        assert model.joint_target_velocity(left) == model.joint_target_velocity(right) == 4.0 + k
+    assert model.link.readings().pose[0] > 0.05  # it drove
+    v.simxSetJointTargetVelocity(cid, left, 0.0, v.simx_opmode_oneshot)
+    assert v.simxSynchronous(cid, False) == v.simx_return_ok  # leaving it: what waited goes now
+    assert model.joint_target_velocity(left) == 0.0
 
 
 def test_group_data_and_children(vrep: tuple[ModuleType, ObjectModel, int]) -> None:

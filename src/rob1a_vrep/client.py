@@ -133,7 +133,11 @@ class Session:
     :attr:`sim_time` is true when the program lives in sim time (:mod:`rob1a_vrep.sim_time`
     installed, as the launcher does). Otherwise (a program started by hand) the simulation
     goes on by itself: no poll budget, streamed values are fresh for :data:`STREAM_PERIOD_S`
-    of wall time, and set commands go out at once (unless communication is paused).
+    of wall time, and set commands go out at once (unless communication is paused). By
+    hand in synchronous mode (:attr:`synchronous`, ``simxSynchronous(True)``) the sim waits
+    for this program's steps, as in sim time: streamed values stay fresh until the next
+    step, and set commands go with the next round trip (V-REP's server, too, applies them
+    at the next simulation pass).
     """
 
     def __init__(self, endpoint: str) -> None:
@@ -149,10 +153,17 @@ class Session:
         self._time: float | None = None
         self._time_mark = (-1, -1)
         self.sim_time = False
+        self.synchronous = False
+
+    @property
+    def stepped(self) -> bool:
+        """True when the simulation moves only when this program steps it (sim time, or
+        synchronous mode by hand)."""
+        return self.sim_time or self.synchronous
 
     def mark(self) -> int:
-        """The freshness of a stored value: the generation in sim time, else a wall-clock slot."""
-        return self.generation if self.sim_time else int(_monotonic() / STREAM_PERIOD_S)
+        """The freshness of a stored value: the generation when stepped, else a wall-clock slot."""
+        return self.generation if self.sim_time or self.synchronous else int(_monotonic() / STREAM_PERIOD_S)
 
     def _batch(self, calls: list[list[Any]]) -> list[list[Any]]:
         """Queued sets (unless paused), then ``calls``, in one round trip; their results."""

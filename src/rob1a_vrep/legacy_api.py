@@ -92,7 +92,7 @@ def simxFinish(clientID: int) -> None:
                 conn.session.flush()
                 if conn.synchronous:
                     conn.session.client.call_raw("sim.setStepping", [False], timeout_s=1.0)
-                    conn.synchronous = False
+                    conn.synchronous = conn.session.synchronous = False
             except (RemoteError, ServerUnreachable, RunFinished):
                 pass
             conn.open = False
@@ -159,7 +159,7 @@ def _set(client_id: int, func: str, args: list[Any], opmode: int, key: _Key) -> 
         conn.sets_seen.add(key)
         return _blocking(conn, func, args)[0]
     conn.session.pending.append([func, args])
-    if not conn.session.sim_time:
+    if not conn.session.stepped:
         conn.session.flush()  # on the wall clock the sim does not wait for the next round trip
     if key in conn.sets_seen:
         return C.simx_return_ok
@@ -300,8 +300,8 @@ def simxPauseCommunication(clientID: int, pause: bool) -> int:
     if conn is None:
         return C.simx_return_initialize_error_flag
     conn.session.paused = bool(pause)  # unpaused: the held commands go together with the next round trip
-    if not pause and not conn.session.sim_time:
-        conn.session.flush()  # on the wall clock: now
+    if not pause and not conn.session.stepped:
+        conn.session.flush()  # on the wall clock, not waiting for our steps: now
     return C.simx_return_ok
 
 
@@ -315,7 +315,9 @@ def simxSynchronous(clientID: int, enable: bool) -> int:
         rc, _ = _blocking(conn, "setStepping", [bool(enable)])
         if rc != C.simx_return_ok:
             return rc
-        conn.synchronous = bool(enable)
+        conn.synchronous = conn.session.synchronous = bool(enable)
+        if not enable and not conn.session.sim_time:
+            conn.session.flush()  # what waited for the next step goes now
     return C.simx_return_ok
 
 
@@ -328,7 +330,7 @@ def _release_stepping() -> None:
                 conn.session.client.call_raw("sim.setStepping", [False], timeout_s=1.0)
             except (RemoteError, ServerUnreachable):
                 pass
-            conn.synchronous = False
+            conn.synchronous = conn.session.synchronous = False
 
 
 def simxSynchronousTrigger(clientID: int) -> int:
