@@ -46,6 +46,16 @@ def message_definition(msgtype: str, msg_class: Any = None) -> tuple[str, str]:
     return definition_from_class(msg_class), ""
 
 
+def _constants(cls: Any) -> dict[str, Any]:
+    """A generated message class's constants, by the public door: rosidl's metaclass lists
+    them in ``__prepare__`` (the class namespace hook), next to each field default it also
+    lists as ``<FIELD>__DEFAULT``, which is left out here."""
+    listed = type(cls).__prepare__(cls.__name__, ())
+    fields = {name.upper() for name in cls.get_fields_and_field_types()}
+    return {key: value for key, value in listed.items()
+            if not (key.endswith("__DEFAULT") and key[:-len("__DEFAULT")] in fields)}
+
+
 def definition_from_class(msg_class: Any) -> str:
     """The ``ros2msg`` text (with dependencies) of a generated rosidl Python message class."""
     import importlib
@@ -60,7 +70,7 @@ def definition_from_class(msg_class: Any) -> str:
         seen.append(name)  # pre-order, as rosbag2 and rosbags list dependencies
         lines = []
         nested_types = []
-        constants = getattr(type(cls), f"_Metaclass_{cls.__name__}__constants", {}) or {}
+        constants = _constants(cls)
         for field_type, value in _constant_lines(cls, constants):
             lines.append(f"{field_type} {value}")
         for field, idl in cls.get_fields_and_field_types().items():
