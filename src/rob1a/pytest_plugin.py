@@ -23,13 +23,22 @@ Every wait is bounded and fails the test with what it waited for (``WaitTimeout`
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, Protocol, TypeVar
 
 import pytest
 
 __all__ = ["ros_context", "rob1a_domain", "rob1a_sim", "rob1a_stack"]
 
 _CLAIM: list[Any] = []
+
+
+class _Closes(Protocol):
+    """A harness (SimHarness, StackHarness): closed after the test."""
+
+    def close(self) -> None: ...
+
+
+_Harness = TypeVar("_Harness", bound=_Closes)
 
 
 def _runs_tests(config: pytest.Config) -> bool:
@@ -88,17 +97,13 @@ def ros_context(rob1a_domain: int) -> Iterator[Any]:
         rclpy.try_shutdown(context=context)
 
 
-@pytest.fixture
-def rob1a_sim(ros_context: Any) -> Iterator[Callable[..., Any]]:
-    """``rob1a_sim(scene="basic", seed=0, robot="", driver=True, params=None)``: a SimNode in
-    fast lockstep in the test's context, with ``.driver`` (a LockstepDriver) to step it;
-    every one made is closed after the test."""
-    from rob1a_bringup.harness import SimHarness
+def _harnesses(harness_class: Callable[..., _Harness], ros_context: Any) -> Iterator[Callable[..., _Harness]]:
+    """A fixture's factory: ``make(**kwargs)`` builds ``harness_class(ros_context, **kwargs)``;
+    every one made is closed after the test, the last made first."""
+    made: list[_Harness] = []
 
-    made: list[SimHarness] = []
-
-    def make(**kwargs: Any) -> SimHarness:
-        harness = SimHarness(ros_context, **kwargs)
+    def make(**kwargs: Any) -> _Harness:
+        harness = harness_class(ros_context, **kwargs)
         made.append(harness)
         return harness
 
@@ -107,6 +112,16 @@ def rob1a_sim(ros_context: Any) -> Iterator[Callable[..., Any]]:
     finally:
         for harness in reversed(made):
             harness.close()
+
+
+@pytest.fixture
+def rob1a_sim(ros_context: Any) -> Iterator[Callable[..., Any]]:
+    """``rob1a_sim(scene="basic", seed=0, robot="", driver=True, params=None)``: a SimNode in
+    fast lockstep in the test's context, with ``.driver`` (a LockstepDriver) to step it;
+    every one made is closed after the test."""
+    from rob1a_bringup.harness import SimHarness
+
+    yield from _harnesses(SimHarness, ros_context)
 
 
 @pytest.fixture
@@ -116,15 +131,4 @@ def rob1a_stack(ros_context: Any) -> Iterator[Callable[..., Any]]:
     your node) in the test's context; every one made is closed after the test."""
     from rob1a_bringup.harness import StackHarness
 
-    made: list[StackHarness] = []
-
-    def make(**kwargs: Any) -> StackHarness:
-        harness = StackHarness(ros_context, **kwargs)
-        made.append(harness)
-        return harness
-
-    try:
-        yield make
-    finally:
-        for harness in reversed(made):
-            harness.close()
+    yield from _harnesses(StackHarness, ros_context)

@@ -23,7 +23,7 @@ import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple, Sequence, cast
+from typing import Any, Callable, Mapping, NamedTuple, Protocol, Sequence, TypeVar, cast
 
 from rob1a_interfaces.errors import Rob1aError
 
@@ -151,7 +151,6 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
     :class:`RunError` for bad input; a Ctrl-C during the run ends it (its folder written in
     full, when recorded) and is raised again as KeyboardInterrupt."""
     from rob1a_bringup import lab_run
-    from rob1a_bringup.interrupts import StopRequests
     from rob1a_bringup.run_request import RunRequest
 
     given = {k: v for k, v in (("scenario", scenario), ("program", program), ("lua", lua), ("node", node))
@@ -163,68 +162,82 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
         return _run_node(node, scene=scene, robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time,
                          record=record, output=output, params=params, run_description=run_description,
                          verbose=verbose, processes=processes)
-    keep = record or output is not None
-    scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
-    try:
-        try:
-            request = RunRequest(
-                scene=str(scene), scenario=None if scenario is None else str(scenario),
-                # A text stays as given (the message quotes it); RunRequest resolves it to a Path.
-                program=cast("Path | None", program), lua=cast("Path | None", lua),
-                robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time, processes=processes,
-                run_description=run_description, params=_override_texts(params),
-                out=Path(output) if output is not None else (scratch / "run" if scratch is not None else None),
-                quiet=True, verbose=verbose)
-            prepared = lab_run.prepare_run(request)
-        except Rob1aError as exc:
-            raise RunError(str(exc)) from None
-        # Signals can be taken over only in the main thread; elsewhere a Ctrl-C stays Python's.
-        in_main = threading.current_thread() is threading.main_thread()
-        with StopRequests() if in_main else contextlib.nullcontext(StopRequests()) as stop:
-            try:
-                outcome = lab_run.execute_lab_run(prepared, stop)
-            except Rob1aError as exc:
-                raise RunError(str(exc)) from None
-            summary = lab_run.summarize_run(outcome, prepared.inputs, seed=request.seed, mode=request.mode,
-                                            layout=request.layout)
-            if keep:
-                lab_run.write_run_folder(prepared.out, outcome, summary)
-            trajectory = _trajectory(outcome.bag)
-        if outcome.result == "interrupted":
-            raise KeyboardInterrupt(outcome.reason)
-        return _outcome(prepared, outcome, summary, trajectory, keep)
-    finally:
-        if scratch is not None:
-            shutil.rmtree(scratch, ignore_errors=True)
+
+    def prepare(out: Path | None) -> lab_run.PreparedRun:
+        return lab_run.prepare_run(RunRequest(
+            scene=str(scene), scenario=None if scenario is None else str(scenario),
+            # A text stays as given (the message quotes it); RunRequest resolves it to a Path.
+            program=cast("Path | None", program), lua=cast("Path | None", lua),
+            robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time, processes=processes,
+            run_description=run_description, params=_override_texts(params), out=out, quiet=True, verbose=verbose))
+
+    def execute(prepared: lab_run.PreparedRun, stop: Any) -> tuple[Any, dict[str, Any]]:
+        request = prepared.request
+        outcome = lab_run.execute_lab_run(prepared, stop)
+        return outcome, lab_run.summarize_run(outcome, prepared.inputs, seed=request.seed, mode=request.mode,
+                                              layout=request.layout)
+
+    return _run_prepared(prepare, execute, record=record, output=output)
 
 
 def _run_node(node: str, *, scene: str, robot: str | None, seed: int, mode: str, rtf: float, max_time: float,
               record: bool, output: str | Path | None, params: Mapping[str, Any] | Sequence[str],
               run_description: str | None, verbose: bool, processes: bool) -> Outcome:
     """:func:`run` with a learner's node (rob1a_bringup.node_run), the same parts as ``rob1a run --node``."""
-    from rob1a_bringup import lab_run, node_run
-    from rob1a_bringup.interrupts import StopRequests
+    from rob1a_bringup import node_run
     from rob1a_bringup.node_spec import parse_node_spec
 
     if processes:
         raise RunError("node= runs your node in this process: drop processes=True")
+
+    def prepare(out: Path | None) -> node_run.PreparedNodeRun:
+        node_params, overrides = node_run.split_node_params(_override_texts(params))
+        return node_run.prepare_node_run(node_run.NodeRunRequest(
+            scene=str(scene), node=parse_node_spec(node), robot=robot, seed=seed, mode=mode, rtf=rtf,
+            max_time=max_time, node_params=node_params, overrides=overrides, run=run_description, out=out,
+            quiet=True, verbose=verbose))
+
+    return _run_prepared(prepare, node_run.execute_node_run, record=record, output=output)
+
+
+class _PreparedRun(Protocol):
+    """What :func:`_run_prepared` reads of a prepared run (lab_run's or node_run's)."""
+
+    @property
+    def out(self) -> Path: ...
+
+    @property
+    def inputs(self) -> Any: ...
+
+
+_Prepared = TypeVar("_Prepared", bound=_PreparedRun)
+
+
+def _run_prepared(prepare: Callable[[Path | None], _Prepared],
+                  execute: Callable[[_Prepared, Any], tuple[Any, dict[str, Any]]], *,
+                  record: bool, output: str | Path | None) -> Outcome:
+    """One run of :func:`run`, either controller: ``prepare(out)`` checks the input and
+    creates the run folder ``out`` (None: the default under ``runs/``), ``execute(prepared,
+    stop)`` runs it to its ``(outcome, summary)``. A run neither recorded nor given an
+    ``output`` goes to a scratch folder, removed once its trajectory is read; a bad input
+    either step reports is a :class:`RunError`; an interrupted run is written (when
+    recorded), then raised again as KeyboardInterrupt."""
+    from rob1a_bringup import lab_run
+    from rob1a_bringup.interrupts import StopRequests
+
     keep = record or output is not None
     scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
     try:
         try:
-            node_params, overrides = node_run.split_node_params(_override_texts(params))
-            request = node_run.NodeRunRequest(
-                scene=str(scene), node=parse_node_spec(node), robot=robot, seed=seed, mode=mode, rtf=rtf,
-                max_time=max_time, node_params=node_params, overrides=overrides, run=run_description,
-                out=Path(output) if output is not None else (scratch / "run" if scratch is not None else None),
-                quiet=True, verbose=verbose)
-            prepared = node_run.prepare_node_run(request)
+            prepared = prepare(Path(output) if output is not None
+                               else (scratch / "run" if scratch is not None else None))
         except Rob1aError as exc:
             raise RunError(str(exc)) from None
+        # Signals can be taken over only in the main thread; elsewhere a Ctrl-C stays Python's.
         in_main = threading.current_thread() is threading.main_thread()
         with StopRequests() if in_main else contextlib.nullcontext(StopRequests()) as stop:
             try:
-                outcome, summary = node_run.execute_node_run(prepared, stop)
+                outcome, summary = execute(prepared, stop)
             except Rob1aError as exc:
                 raise RunError(str(exc)) from None
             if keep:
