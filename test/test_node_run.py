@@ -299,7 +299,7 @@ def test_a_node_command_that_exits_before_its_node_starts_is_one_line_and_exit_2
 
 @pytest.mark.ros
 def test_a_node_that_declares_the_participant_but_never_acks_ends_the_run_with_that_reason(tmp_path, monkeypatch):
-    import rob1a_bringup.node_run as node_run
+    import rob1a_bringup.learner_node as learner_node
 
     write(tmp_path, "silent.py", """
         from rclpy.node import Node
@@ -311,7 +311,7 @@ def test_a_node_that_declares_the_participant_but_never_acks_ends_the_run_with_t
                 self.declare_parameter("participant", "control")   # but no LockstepController
         """)
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(node_run, "NO_TICK_TIMEOUT_S", 3.0)
+    monkeypatch.setattr(learner_node, "NO_TICK_TIMEOUT_S", 3.0)
     code, out, summary = run_node(tmp_path, "--scene", "lite1", "--node", "silent:Silent")
     assert code == 1 and summary["result"] == "crashed" and summary["lockstep"] is True
     assert summary["reason"] == ("the node declares the lockstep participant 'control' but acknowledged no tick "

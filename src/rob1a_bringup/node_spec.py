@@ -11,7 +11,7 @@ module and what is wrong (:class:`NodeSpecError`, exit code 2 in ``rob1a run``).
 
 The class is constructed as ``ClassName()``: a plain ``def __init__(self):
 super().__init__("my_controller")`` works, so do optional arguments and ``**kwargs``
-(:mod:`rob1a_bringup.node_run` gives it the run's context and parameters through rclpy's
+(:mod:`rob1a_bringup.node_in_process` gives it the run's context and parameters through rclpy's
 default context and ``--ros-args``). :func:`find_node_entry` finds the class of a
 submission folder by reading the files (without running them), for a grader.
 """

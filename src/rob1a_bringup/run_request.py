@@ -6,7 +6,10 @@
 of :mod:`rob1a_bringup.lab_run`. Constructing one checks every value that needs no file
 (the real-time factor, time limit, seed, mode, the layout of a program run) and resolves
 the program's path, so a bad request is refused, in one line naming the option and the
-value, before anything is loaded or started.
+value, before anything is loaded or started. A run with a learner's node
+(:class:`rob1a_bringup.node_request.NodeRunRequest`) checks its real-time factor, time
+limit and seed with the same functions (:func:`check_rtf`, :func:`check_max_time`,
+:func:`check_seed`), and both take their wall-clock limit from :func:`wall_limit`.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ from pathlib import Path
 
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["DEFAULT_SCENARIO", "MAX_SEED", "MODES", "LabRunError", "RunRequest"]
+__all__ = ["DEFAULT_SCENARIO", "MAX_SEED", "MODES", "LabRunError", "RunRequest", "check_max_time", "check_rtf",
+           "check_seed", "wall_limit"]
 
 MAX_SEED = 2**31 - 1
 """The largest seed a run accepts (the sim's seed parameter is an int32)."""
@@ -38,7 +42,7 @@ class RunRequest:
     (a student's program, docs/programs.md; ``lua``, a CoppeliaSim child script, is run as
     the program); with neither, the scenario ``square``. A
     controller node of the user's own (``rob1a run --node module:Class``) has its own
-    request, :class:`rob1a_bringup.node_run.NodeRunRequest`. ``params`` are
+    request, :class:`rob1a_bringup.node_request.NodeRunRequest`. ``params`` are
     ``node.param=value`` overrides as on the command line; ``out`` the run folder (None:
     ``runs/<scene>-<scenario>-seed<N>-<time>``)."""
 
@@ -64,13 +68,8 @@ class RunRequest:
 
     def __post_init__(self) -> None:
         # Frozen: the normalised values are set through object.__setattr__, here only.
-        rtf, max_time = _number(self.rtf, "--rtf"), _number(self.max_time, "--max-time")
-        if not math.isfinite(rtf) or rtf <= 0 or rtf > 1000:
-            raise LabRunError(f"--rtf must be a number in (0, 1000], got {rtf}")
-        if not math.isfinite(max_time) or max_time <= 0:
-            raise LabRunError(f"--max-time must be a positive number of sim seconds, got {max_time}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
-            raise LabRunError(f"--seed must be an integer in [0, {MAX_SEED}], got {self.seed}")
+        rtf, max_time = check_rtf(self.rtf), check_max_time(self.max_time)
+        check_seed(self.seed)
         if self.mode not in MODES:
             raise LabRunError(f"--mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         object.__setattr__(self, "rtf", rtf)
@@ -113,7 +112,36 @@ class RunRequest:
     @property
     def max_wall(self) -> float:
         """Wall seconds before the run is abandoned: twice its sim time limit at its pace, plus a minute."""
-        return max(60.0, self.max_time / (self.rtf if self.realtime else 1.0) * 2 + 60)
+        return wall_limit(self.max_time, self.rtf, realtime=self.realtime)
+
+
+def check_rtf(value: object) -> float:
+    """``--rtf``, the real-time factor, as a float in (0, 1000]; LabRunError otherwise."""
+    rtf = _number(value, "--rtf")
+    if not math.isfinite(rtf) or rtf <= 0 or rtf > 1000:
+        raise LabRunError(f"--rtf must be a number in (0, 1000], got {rtf}")
+    return rtf
+
+
+def check_max_time(value: object) -> float:
+    """``--max-time``, the sim time limit (s), as a positive float; LabRunError otherwise."""
+    max_time = _number(value, "--max-time")
+    if not math.isfinite(max_time) or max_time <= 0:
+        raise LabRunError(f"--max-time must be a positive number of sim seconds, got {max_time}")
+    return max_time
+
+
+def check_seed(value: object) -> int:
+    """``--seed``, an integer in [0, MAX_SEED]; LabRunError otherwise."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
+        raise LabRunError(f"--seed must be an integer in [0, {MAX_SEED}], got {value}")
+    return value
+
+
+def wall_limit(max_time: float, rtf: float, *, realtime: bool) -> float:
+    """Wall seconds before a run is abandoned: twice its sim time limit at its pace
+    (``rtf`` when ``realtime``, else as fast as it goes), plus a minute; at least a minute."""
+    return max(60.0, max_time / (rtf if realtime else 1.0) * 2 + 60)
 
 
 def _number(value: object, option: str) -> float:
