@@ -62,6 +62,8 @@ def test_a_recorded_api_run_leaves_the_run_folder_of_the_cli(tmp_path):
                                               "scenario 'lite' and program 'x.py')"),
     ({"node": "no_such_module_here:Node"}, "no_such_module_here"),
     ({"node": "docs/examples/lite_node.py:LiteNode", "processes": True}, "node= runs your node in this process"),
+    ({"node": "docs/examples/lite_node.py:LiteNode", "mode": "warp"}, "--mode must be one of fast, realtime, got 'warp'"),
+    ({"node": "docs/examples/lite_node.py:LiteNode", "seed": 2**31}, "--seed must be an integer in [0, 2147483647]"),
 ])
 def test_bad_arguments_raise_run_error_with_the_cli_message(tmp_path, kwargs, message):
     with pytest.raises(rob1a.RunError) as caught:

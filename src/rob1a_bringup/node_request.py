@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from rob1a_bringup.node_spec import NodeCommand, NodeSpec
-from rob1a_bringup.run_request import check_max_time, check_rtf, check_seed
+from rob1a_bringup.run_request import check_max_time, check_mode, check_rtf, check_seed
 
 __all__ = ["NodeRunRequest", "node_run_argv", "split_node_params"]
 
@@ -44,6 +44,7 @@ class NodeRunRequest:
         object.__setattr__(self, "rtf", check_rtf(self.rtf))
         object.__setattr__(self, "max_time", check_max_time(self.max_time))
         check_seed(self.seed)
+        check_mode(self.mode)
 
     @property
     def realtime(self) -> bool:

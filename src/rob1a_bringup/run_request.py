@@ -20,7 +20,7 @@ from pathlib import Path
 
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["DEFAULT_SCENARIO", "MAX_SEED", "MODES", "LabRunError", "RunRequest", "check_max_time", "check_rtf",
+__all__ = ["DEFAULT_SCENARIO", "MAX_SEED", "MODES", "LabRunError", "RunRequest", "check_max_time", "check_mode", "check_rtf",
            "check_seed", "wall_limit"]
 
 MAX_SEED = 2**31 - 1
@@ -70,8 +70,7 @@ class RunRequest:
         # Frozen: the normalised values are set through object.__setattr__, here only.
         rtf, max_time = check_rtf(self.rtf), check_max_time(self.max_time)
         check_seed(self.seed)
-        if self.mode not in MODES:
-            raise LabRunError(f"--mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        check_mode(self.mode)
         object.__setattr__(self, "rtf", rtf)
         object.__setattr__(self, "max_time", max_time)
         object.__setattr__(self, "params", tuple(self.params))
@@ -113,6 +112,13 @@ class RunRequest:
     def max_wall(self) -> float:
         """Wall seconds before the run is abandoned: twice its sim time limit at its pace, plus a minute."""
         return wall_limit(self.max_time, self.rtf, realtime=self.realtime)
+
+
+def check_mode(value: object) -> str:
+    """``--mode``: one of :data:`MODES`; LabRunError otherwise."""
+    if value not in MODES:
+        raise LabRunError(f"--mode must be one of {', '.join(MODES)}, got {value!r}")
+    return str(value)
 
 
 def check_rtf(value: object) -> float:
