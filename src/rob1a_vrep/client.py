@@ -163,7 +163,7 @@ class Session:
 
     def mark(self) -> int:
         """The freshness of a stored value: the generation when stepped, else a wall-clock slot."""
-        return self.generation if self.sim_time or self.synchronous else int(_monotonic() / STREAM_PERIOD_S)
+        return self.generation if self.stepped else int(_monotonic() / STREAM_PERIOD_S)
 
     def _batch(self, calls: list[list[Any]]) -> list[list[Any]]:
         """Queued sets (unless paused), then ``calls``, in one round trip; their results."""
