@@ -102,7 +102,7 @@ def delivery_cost(n: int = 8000, *, raw: bool = False) -> float:
         msg = Header(frame_id="12 /sonar/front /sonar/back /heading /wheel_ticks")
         # Spun as the run loop spins (rob1a_interfaces.ros.spinning): in slices, not one
         # spin_once per callback, so the ceiling is the one the stack itself runs against.
-        slices = SpinSlices(executor)
+        slices = SpinSlices(executor, a, 0.1)
         start = time.perf_counter()
         ping_pub.publish(msg)
         while state["left"] > 0:

@@ -15,7 +15,6 @@ anywhere (:mod:`rob1a_bringup.interrupts`).
 
 from __future__ import annotations
 
-import functools
 import gc
 import os
 import subprocess
@@ -198,9 +197,9 @@ def execute_run(settings: RunSettings) -> RunOutcome:
                 executor.add_node(instance)
         # The executor runs in slices that a result (or a tick held for the program) ends
         # at once: see rob1a_interfaces.ros.spinning for what that saves against spin_once.
-        slices = SpinSlices(executor)
+        slices = SpinSlices(executor, monitor, LOOK_PERIOD)
         monitor.on_result = slices.wake
-        turn = functools.partial(slices.spin, LOOK_PERIOD)
+        turn = slices.spin
         batch = 1
         if settings.program is not None:
             program = _start_program(settings, nodes, slices, stop, started, monitor)

@@ -54,9 +54,9 @@ def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> in
         executor = EventsExecutor()
         executor.add_node(node)
         print(f"{prog}: recording to {node.bag_path} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-        slices = SpinSlices(executor)
+        slices = SpinSlices(executor, node, 0.1)
         while not stop.is_set() and rclpy.ok():
-            slices.spin(0.1)
+            slices.spin()
         return 0
     finally:
         if node is not None:

@@ -103,9 +103,9 @@ def run_node(prog: str, factory: Callable[[], Node], args: list[str] | None = No
         # Everything built at start-up lives as long as the node: keep it out of the
         # garbage collector's scans, so a full collection cannot stall a control period.
         gc.freeze()
-        slices = SpinSlices(executor)
+        slices = SpinSlices(executor, node, 0.1)
         while rclpy.ok():
-            slices.spin(0.1)
+            slices.spin()
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
