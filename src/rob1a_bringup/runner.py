@@ -101,8 +101,11 @@ class _NodeRefused(Exception):
 
 SPIN_BATCH = 32
 """Turns of a program's loop (a request served, or a slice) between the run's checks."""
-LOOK_PERIOD = 0.005
-"""Wall seconds of spinning between the run's checks (time, children, status, Ctrl-C)."""
+LOOK_PERIOD = 0.05
+"""Wall seconds of spinning between the run's checks (time, children, status, Ctrl-C). Each
+return from the executor costs: 5 ms slices made a fast lab run about a quarter slower than
+one slice for the whole run (6 alternating rounds, one process); at 50 ms no difference
+shows."""
 
 
 def execute_run(settings: RunSettings) -> RunOutcome:
