@@ -50,7 +50,11 @@ class _Connection:
     session: Session
     sets_seen: set[_Key] = field(default_factory=set)
     open: bool = True
-    synchronous: bool = False
+
+    @property
+    def synchronous(self) -> bool:
+        """Stepping mode: the session's (its one client is what the server holds in stepping)."""
+        return self.session.synchronous
 
 
 _connections: dict[int, _Connection] = {}
@@ -92,7 +96,7 @@ def simxFinish(clientID: int) -> None:
                 conn.session.flush()
                 if conn.synchronous:
                     conn.session.client.call_raw("sim.setStepping", [False], timeout_s=1.0)
-                    conn.synchronous = conn.session.synchronous = False
+                    conn.session.synchronous = False
             except (RemoteError, ServerUnreachable, RunFinished):
                 pass
             conn.open = False
@@ -315,7 +319,7 @@ def simxSynchronous(clientID: int, enable: bool) -> int:
         rc, _ = _blocking(conn, "setStepping", [bool(enable)])
         if rc != C.simx_return_ok:
             return rc
-        conn.synchronous = conn.session.synchronous = bool(enable)
+        conn.session.synchronous = bool(enable)
         if not enable and not conn.session.sim_time:
             conn.session.flush()  # what waited for the next step goes now
     return C.simx_return_ok
@@ -330,7 +334,7 @@ def _release_stepping() -> None:
                 conn.session.client.call_raw("sim.setStepping", [False], timeout_s=1.0)
             except (RemoteError, ServerUnreachable):
                 pass
-            conn.synchronous = conn.session.synchronous = False
+            conn.session.synchronous = False
 
 
 def simxSynchronousTrigger(clientID: int) -> int:
