@@ -5,7 +5,7 @@ from __future__ import annotations
 import struct
 
 from rob1a_recording.sim_time_inbox import SimTimeInbox
-from rob1a_recording.start_gate import SETTLE_TIME, ready_to_start
+from rob1a_recording.start_gate import SETTLE_TIME, ready_to_start, start_blockers
 
 CLOCK = 0
 
@@ -63,10 +63,24 @@ def test_wall_time_inbox_needs_no_clock():
 
 def test_start_gate_waits_for_every_announced_topic_its_first_message_and_the_settle_time():
     facts = dict(announced=["/odom", "/clock"], subscribed={"/odom": 1, "/clock": 1},
-                 recorded={"/odom": 1}, held={"/clock"}, settled_for=SETTLE_TIME, nodes_ready=True)
+                 recorded={"/odom": 1}, held={"/clock"}, settled_for=SETTLE_TIME)
     assert ready_to_start(**facts)
     assert not ready_to_start(**{**facts, "subscribed": {"/odom": 1}})              # /clock not subscribed
     assert not ready_to_start(**{**facts, "subscribed": {"/odom": 1, "/clock": 0}})  # not matched yet
     assert not ready_to_start(**{**facts, "held": set()})                          # no /clock message yet
     assert not ready_to_start(**{**facts, "settled_for": SETTLE_TIME / 2})
-    assert not ready_to_start(**{**facts, "nodes_ready": False})
+    assert not ready_to_start(**{**facts, "nodes_waiting": "node /control not discovered"})
+
+
+def test_start_gate_says_what_it_waits_for_and_not_for_a_publisher_that_has_gone():
+    facts = dict(announced=["/odom", "/clock"], subscribed={"/odom": 1, "/clock": 1, "/old": 0},
+                 recorded={"/odom": 1}, held={"/clock"}, settled_for=SETTLE_TIME)
+    # /old was subscribed while a killed node's publisher was still in the graph; it has gone.
+    assert start_blockers(**facts, published={"/odom", "/clock"}) == []
+    assert start_blockers(**facts, published={"/odom", "/clock", "/old"}) == ["/old not matched"]
+    assert start_blockers(**{**facts, "subscribed": {"/odom": 0}, "recorded": {}}, published=set(),
+                          nodes_waiting="node /lite_control not discovered") == [
+        "/clock not subscribed", "/odom not matched", "no /odom message yet", "node /lite_control not discovered"]
+    # An announced topic always waits for its match and its first message.
+    assert start_blockers(**{**facts, "subscribed": {"/odom": 0, "/clock": 1}, "recorded": {}},
+                          published=set()) == ["/odom not matched", "no /odom message yet"]

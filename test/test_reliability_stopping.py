@@ -14,14 +14,20 @@ from pathlib import Path
 
 import pytest
 
+from rob1a_interfaces.ros.domain import CLAIMED_ENV
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 FILES = ("run.log", "summary.json", "trajectory.csv", "plot.png", "bag/metadata.yaml")
 
 
 def start_run(out: Path, *args: str) -> subprocess.Popen:
+    """``rob1a run`` as a user starts it: it claims a domain of its own, not this session's
+    (where an earlier test's nodes may still be leaving the graph)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", CLAIMED_ENV)}
     return subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "-o", str(out), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
+                            env=env)
 
 
 def node_processes(out: Path) -> list[int]:
@@ -69,11 +75,15 @@ def test_sigkill_of_a_run_with_node_processes_leaves_no_node_process(tmp_path):
     out = tmp_path / "killed"
     proc = start_run(out, "--scenario", "wall_follow_basic", "--processes", "--mode", "realtime")
     try:
-        assert wait_for(lambda: len(node_processes(out)) == 3, 120), node_processes(out)
-        assert wait_for(lambda: bag_bytes(out) > 10_000, 120)   # the run is under way
+        started = wait_for(lambda: len(node_processes(out)) == 3, 120)
+        children = node_processes(out)
+        under_way = started and wait_for(lambda: bag_bytes(out) > 10_000 or proc.poll() is not None, 120)
+        ended = proc.poll()
     finally:
         proc.kill()
-        proc.communicate()
+        _, err = proc.communicate()
+    assert started, (children, err)
+    assert under_way and ended is None, (bag_bytes(out), ended, err)   # the run is under way
     assert wait_for(lambda: not node_processes(out), 10), node_processes(out)
 
 

@@ -42,7 +42,7 @@ from rob1a_recording.msgdefs import message_definition
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS, declare_string_lists, default_output
 from rob1a_recording.recorder_qos import RECORDER_DEPTH, qos_dict, subscription_qos
 from rob1a_recording.sim_time_inbox import SimTimeInbox, clock_stamp_ns
-from rob1a_recording.start_gate import SETTLE_TIME, ready_to_start
+from rob1a_recording.start_gate import SETTLE_TIME, START_REPORT_AFTER, start_blockers
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
@@ -157,6 +157,8 @@ class RecorderNode(Node):
         self._wait_for_nodes = p["wait_for_nodes"]
         self._started = False
         self._last_new_topic = time.monotonic()
+        self._created = time.monotonic()
+        self._slow_start_reported = False
         if self._participant:
             from std_msgs.msg import Header
 
@@ -211,12 +213,15 @@ class RecorderNode(Node):
         if not self._started:
             self.discover()
             held = self._inbox.held_channels()
-            ready = ready_to_start(
+            subscribed = {t: sub.get_publisher_count() for t, sub in self._subscriptions_by_topic.items()}
+            blockers = start_blockers(
                 announced=[t for t in parse_manifest(text).topics if self._wanted(t)],
-                subscribed={t: sub.get_publisher_count() for t, sub in self._subscriptions_by_topic.items()},
-                recorded=self.counts(), held={t for t, c in self._channel_of.items() if c in held},
-                settled_for=time.monotonic() - self._last_new_topic, nodes_ready=self._nodes_ready())
-            if not ready:
+                subscribed=subscribed, recorded=self.counts(),
+                held={t for t, c in self._channel_of.items() if c in held},
+                settled_for=time.monotonic() - self._last_new_topic, nodes_waiting=self._nodes_waiting(),
+                published={t for t, count in subscribed.items() if count or self.count_publishers(t)})
+            if blockers:
+                self._report_slow_start(blockers)
                 return
             self._started = True
         self._ack_pub.publish(encode_header(stamp, self._lockstep.ack_text(stamp)))  # it sends no cmd_vel
@@ -226,24 +231,34 @@ class RecorderNode(Node):
                 self.destroy_subscription(self._tick_sub)
             self._tick_sub = None
 
-    def _nodes_ready(self) -> bool:
-        """True when every node of ``wait_for_nodes`` is in the graph and each wanted topic
-        it publishes is subscribed. The sim's tick names only the sim's topics; without
-        this a controller in another process, discovered a little late, would be missing
-        from the bag (and from the run's monitor)."""
+    def _nodes_waiting(self) -> str:
+        """What an awaited node (``wait_for_nodes``) still lacks: not in the graph yet, or a
+        wanted topic it publishes not subscribed yet ("" when none). The sim's tick names only
+        the sim's topics; without this a controller in another process, discovered a little
+        late, would be missing from the bag (and from the run's monitor)."""
         if not self._wait_for_nodes:
-            return True
+            return ""
         present = dict(self.get_node_names_and_namespaces())
         for name in self._wait_for_nodes:
             if name not in present:
-                return False
+                return f"node {name} not discovered"
             try:
                 published = self.get_publisher_names_and_types_by_node(name, present[name])
             except Exception:  # left the graph in between
-                return False
-            if any(self._wanted(topic) and topic not in self._subscriptions_by_topic for topic, _ in published):
-                return False
-        return True
+                return f"node {name} not discovered"
+            for topic, _ in published:
+                if self._wanted(topic) and topic not in self._subscriptions_by_topic:
+                    return f"{topic} of node {name} not subscribed"
+        return ""
+
+    def _report_slow_start(self, blockers: list[str]) -> None:
+        """Say once, after START_REPORT_AFTER, what the start still waits for: a start-up that
+        hangs names its cause instead of running silently into the wall limit."""
+        if self._slow_start_reported or time.monotonic() - self._created < START_REPORT_AFTER:
+            return
+        self._slow_start_reported = True
+        self.get_logger().warning(f"the run has not started after {START_REPORT_AFTER:g} s: the recorder "
+                                  f"waits for {'; '.join(blockers)}")
 
     def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
         msgtype = types[0]
