@@ -128,6 +128,61 @@ def test_by_hand_in_synchronous_mode_a_tick_costs_one_round_trip(
     assert model.joint_target_velocity(left) == 0.0
 
 
+def test_streamed_reads_are_sent_once_and_come_back_as_the_model_gives_them(
+        served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> None:
+    """Synchronous mode: each trigger's one round trip carries the streamed reads by their
+    watch set's id (the list went once); the values are the model's own, whatever way they
+    travel, and a server that forgot the set (restarted) is sent the list again."""
+    v, model, cid, server = served
+    _, body = v.simxGetObjectHandle(cid, "Pioneer_p3dx", v.simx_opmode_blocking)
+    sensors = [v.simxGetObjectHandle(cid, f"Pioneer_p3dx_ultrasonicSensor{i}", v.simx_opmode_blocking)[1]
+               for i in range(1, 17)]
+    for h in sensors:
+        v.simxReadProximitySensor(cid, h, v.simx_opmode_streaming)
+    v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_streaming)
+    v.simxGetObjectOrientation(cid, body, -1, v.simx_opmode_streaming)
+    v.simxSynchronous(cid, True)
+    _, left = v.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", v.simx_opmode_blocking)
+    v.simxSetJointTargetVelocity(cid, left, 3.0, v.simx_opmode_oneshot)
+    v.simxSynchronousTrigger(cid)
+    sets = server.handler.watch_sets
+    seen_near = False
+    for k in range(30):
+        if k == 20:
+            server.handler = RemoteApiHandler(model)   # a restarted server, the same sim
+        for h in sensors:
+            rc, state, point, obj, normal = v.simxReadProximitySensor(cid, h, v.simx_opmode_buffer)
+            result, distance, m_point, m_obj, m_normal = model.read_proximity_sensor(h)
+            assert (rc, state, point, obj, normal) == (v.simx_return_ok, bool(result), m_point, m_obj, m_normal)
+            assert type(obj) is int and math.hypot(*point) == pytest.approx(distance)
+            seen_near |= state
+        assert v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_buffer) == (v.simx_return_ok,
+                                                                                model.position(body))
+        assert v.simxGetObjectOrientation(cid, body, -1, v.simx_opmode_buffer) == (v.simx_return_ok,
+                                                                                   model.orientation(body))
+        before = server.requests
+        v.simxSynchronousTrigger(cid)
+        assert server.requests - before == (2 if k == 20 else 1)   # the forgotten set: refused, then sent
+    assert seen_near   # some sonar saw a wall: values of both kinds went through
+    assert sets == 1 and server.handler.watch_sets == 1   # sent once, and once more after the restart
+
+
+def test_a_streamed_read_that_fails_gives_its_error_code_and_the_others_their_values(
+        served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> None:
+    v, model, cid, _ = served
+    _, body = v.simxGetObjectHandle(cid, "Pioneer_p3dx", v.simx_opmode_blocking)
+    _, left = v.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", v.simx_opmode_blocking)
+    v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_streaming)
+    v.simxReadProximitySensor(cid, left, v.simx_opmode_streaming)   # a motor is no proximity sensor
+    v.simxGetJointPosition(cid, left, v.simx_opmode_streaming)
+    v.simxSynchronous(cid, True)
+    v.simxSynchronousTrigger(cid)
+    assert v.simxReadProximitySensor(cid, left, v.simx_opmode_buffer)[0] == v.simx_return_remote_error_flag
+    assert v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_buffer) == (v.simx_return_ok, model.position(body))
+    rc, angle = v.simxGetJointPosition(cid, left, v.simx_opmode_buffer)
+    assert rc == v.simx_return_ok and angle == pytest.approx(model.joint_position(left))
+
+
 def test_group_data_and_children(vrep: tuple[ModuleType, ObjectModel, int]) -> None:
     v, model, cid = vrep
     rc, handles, _, _, names = v.simxGetObjectGroupData(cid, v.sim_appobj_object_type, 0, v.simx_opmode_blocking)

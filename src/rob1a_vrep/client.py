@@ -18,6 +18,7 @@ import cbor2
 import zmq
 
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_vrep.watch_wire import rebuild_values
 
 __all__ = [
     "CLIENT_POLL_BUDGET", "ENDPOINT_ENV", "Client", "RemoteError", "RunFinished", "ServerUnreachable", "Session",
@@ -154,6 +155,8 @@ class Session:
         self._time_mark = (-1, -1)
         self.sim_time = False
         self.synchronous = False
+        self._watch_id: int | None = None      # the server's id of the streamed reads' watch set
+        self._watch_keys: list[_Key] = []      # the reads that set holds, in its order
 
     @property
     def stepped(self) -> bool:
@@ -165,16 +168,37 @@ class Session:
         """The freshness of a stored value: the generation when stepped, else a wall-clock slot."""
         return self.generation if self.stepped else int(_monotonic() / STREAM_PERIOD_S)
 
-    def _batch(self, calls: list[list[Any]]) -> list[list[Any]]:
-        """Queued sets (unless paused), then ``calls``, in one round trip; their results."""
+    def _batch(self, calls: list[list[Any]], *, watched: bool = False
+               ) -> tuple[list[list[Any]], list[Any] | None, list[int]]:
+        """Queued sets (unless paused), then ``calls``, in one round trip; with ``watched``
+        the streamed reads too (as the server's watch set: sent once, then by its id).
+        Returns the calls' results, the streamed values (None without ``watched``) and the
+        indices of the streamed reads that failed."""
         skip = 0
         if self.pending and not self.paused:
             calls = self.pending + calls
             skip = len(self.pending)
             self.pending = []
-        ret = self.client.call_raw("rob1a.fetch", [calls])
+        keys = list(self.streams) if watched else []
+        if not keys:
+            ret = self.client.call_raw("rob1a.fetch", [calls])
+            self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
+            return list(ret[1])[skip:], None, []
+        known = self._watch_id is not None and keys == self._watch_keys
+        try:
+            ret = self.client.call_raw("rob1a.fetch", [calls, self._watch_id if known else self._reads(keys)])
+        except RemoteError as exc:
+            if not (known and "unknown watch set" in str(exc)):
+                raise
+            # The server forgot the set (restarted, or too many sets): nothing ran; send the reads.
+            ret = self.client.call_raw("rob1a.fetch", [calls, self._reads(keys)])
         self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
-        return list(ret[1])[skip:]
+        self._watch_id, self._watch_keys = int(ret[5]), keys
+        failed = list(ret[4])
+        return list(ret[1])[skip:], rebuild_values([k[0] for k in keys], ret[2], ret[3], failed), failed
+
+    def _reads(self, keys: list[_Key]) -> list[list[Any]]:
+        return [self.streams[k] for k in keys]
 
     def flush(self) -> None:
         """Send the queued set commands now (unless communication is paused)."""
@@ -183,28 +207,33 @@ class Session:
 
     def fetch(self, calls: list[list[Any]]) -> list[list[Any]]:
         """Several calls in one round trip (queued sets first): [[0, value] | [1, error], ...]."""
-        return self._batch(calls)
+        return self._batch(calls)[0]
 
     def refresh_streams(self) -> None:
         """Fetch every streamed read now."""
-        keys = list(self.streams)
-        if keys:
-            self._store(keys, self._batch([self.streams[k] for k in keys]))
+        if self.streams:
+            _, values, failed = self._batch([], watched=True)
+            self._store(values, failed)
 
-    def _store(self, keys: list[_Key], results: list[list[Any]]) -> None:
+    def _store(self, values: list[Any] | None, failed: list[int]) -> None:
+        """The streamed values of the last round trip, with the freshness they have now."""
+        if values is None:
+            return
         mark = self.mark()
-        for key, (failed, value) in zip(keys, results):
-            self.values[key] = (mark, not failed, value)
+        store = self.values
+        for key, value in zip(self._watch_keys, values):
+            store[key] = (mark, True, value)
+        for k in failed:
+            store[self._watch_keys[k]] = (mark, False, values[k])
 
     def _advance(self, call: list[Any]) -> float:
-        keys = list(self.streams)
-        results = self._batch([call] + [self.streams[k] for k in keys])
-        failed, value = results[0]
-        if failed:
+        results, values, failed = self._batch([call], watched=True)
+        failed_step, value = results[0]
+        if failed_step:
             raise RemoteError(str(value))
         self.generation += 1
         self.polls = 0
-        self._store(keys, results[1:])
+        self._store(values, failed)
         now, self.running = float(value[0]), bool(value[1])
         self._time, self._time_mark = now, (self.generation, foreign_sends)
         if not self.running:

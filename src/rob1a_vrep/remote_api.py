@@ -27,6 +27,7 @@ from typing import Any, Callable, Mapping
 import cbor2
 
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_vrep.watch_wire import flatten_values
 from rob1a_vrep.objects import (
     HANDLE_PARENT, HANDLE_WORLD, OBJECT_DUMMY, OBJECT_JOINT, OBJECT_PROXIMITY_SENSOR, OBJECT_SHAPE,
     ObjectModel, UnknownObject,
@@ -58,6 +59,10 @@ SIM_CONSTANTS: Mapping[str, int] = {
 
 _MODULES = ("sim", "rob1a")
 
+MAX_WATCH_SETS = 64
+"""Watch sets kept (``rob1a.fetch``); the oldest goes first. A client re-sends its reads
+when the server no longer knows its set."""
+
 
 def percent_to_rad_s(model: ObjectModel, percent: float, what: str) -> float:
     """The lab's % of full wheel speed (-100..100) as a joint speed in rad/s."""
@@ -85,6 +90,8 @@ class RemoteApiHandler:
         self._calls_since_step = 0
         self._current_uuid = ""
         self._required: set[str] = set()
+        self._watches: dict[int, tuple[list[str], list[tuple[Callable[..., Any], list[Any]]]]] = {}
+        self._next_watch = 0
         self.sim_functions: dict[str, Callable[..., Any]] = self._sim_functions()
         self.rob1a_functions: dict[str, Callable[..., Any]] = self._rob1a_functions()
 
@@ -135,6 +142,39 @@ class RemoteApiHandler:
         if isinstance(result, tuple):
             return {"ret": list(result)}
         return {"ret": [result]}
+
+    @property
+    def watch_sets(self) -> int:
+        """How many ``rob1a.fetch`` watch sets this handler holds."""
+        return len(self._watches)
+
+    def _watch_set(self, watch: Any, resolve: Callable[[Any], Callable[..., Any] | None]
+                   ) -> tuple[int, list[str], list[tuple[Callable[..., Any], list[Any]]]]:
+        """A ``rob1a.fetch`` watch set: an id given before, or a list of [func, args] reads to
+        keep (answered with its new id). The reads a program streams are the same every tick:
+        sent and looked up once, not with every step."""
+        if isinstance(watch, int) and not isinstance(watch, bool):
+            known = self._watches.get(watch)
+            if known is None:
+                raise Rob1aError(f"unknown watch set {watch}")
+            return watch, *known
+        if not isinstance(watch, list):
+            raise Rob1aError(f"a watch set is an id or a list of [func, args], got {watch!r}")
+        names, reads = [], []
+        for call in watch:
+            if not (isinstance(call, list) and len(call) == 2 and isinstance(call[1], list)):
+                raise Rob1aError(f"a watched read is [func, args], got {call!r}")
+            fn = resolve(call[0])
+            if fn is None:
+                raise Rob1aError(f"No such function: {call[0]}")
+            names.append(call[0])
+            reads.append((fn, call[1]))
+        self._next_watch += 1
+        watch_id = self._next_watch
+        self._watches[watch_id] = (names, reads)
+        if len(self._watches) > MAX_WATCH_SETS:   # a client that changes its reads all the time
+            del self._watches[next(iter(self._watches))]
+        return watch_id, names, reads
 
     def _lookup(self, func: str) -> Callable[..., Any] | None:
         if func == "zmqRemoteApi.info":
@@ -323,18 +363,38 @@ class RemoteApiHandler:
                     "ticks": list(r.ticks), "pose": list(r.pose), "wheel_speeds": list(r.wheel_speeds),
                     "running": m.running}
 
-        def fetch(calls: list[list[Any]]) -> tuple[float, list[Any]]:
+        def resolve(name: Any) -> Callable[..., Any] | None:
+            if not isinstance(name, str):
+                return None
+            return self.rob1a_functions.get(name[6:]) if name.startswith("rob1a.") else self.sim_functions.get(name)
+
+        def fetch(calls: list[list[Any]], watch: Any = None) -> tuple[Any, ...]:
+            """``calls`` in order, then the watched reads (``watch``: a watch set's id, or a new
+            list of [func, args] reads to watch). Without ``watch``: (time, results); with it:
+            (time, results, the watched values as rob1a_vrep.watch_wire packs them (numbers,
+            others), indices of the watched reads that failed, watch id)."""
+            watched = self._watch_set(watch, resolve) if watch is not None else None
             out = []
             for name, args in calls:
-                fn = (self.rob1a_functions.get(name[6:]) if name.startswith("rob1a.")
-                      else self.sim_functions.get(name))
+                fn = resolve(name)
                 if fn is None:
                     raise Rob1aError(f"No such function: {name}")
                 try:
                     out.append([0, fn(*args)])
                 except (Rob1aError, TypeError, ValueError, KeyError, IndexError) as exc:
                     out.append([1, str(exc)])
-            return m.time, out
+            if watched is None:
+                return m.time, out
+            watch_id, names, reads = watched
+            values, failed = [], []
+            for k, (fn, args) in enumerate(reads):
+                try:
+                    values.append(fn(*args))
+                except (Rob1aError, TypeError, ValueError, KeyError, IndexError) as exc:
+                    values.append(str(exc))
+                    failed.append(k)
+            packed, others = flatten_values(names, values, failed)
+            return m.time, out, packed, others, failed, watch_id
 
         return {
             "sleepUntil": sleep_until,

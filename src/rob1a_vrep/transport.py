@@ -66,19 +66,18 @@ class ZmqServer:
         server's wake-up at the price of a busy CPU."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         socket = self._socket
-        handler = self.handler
         clock = time.perf_counter
         while not until():
             if deadline is not None and time.monotonic() > deadline:
                 return
             if socket.poll(poll_ms, zmq.POLLIN):
-                socket.send(handler.handle(socket.recv()))
+                socket.send(self.handler.handle(socket.recv()))
                 self.requests += 1
                 if spin_us:
                     end = clock() + spin_us * 1e-6
                     while clock() < end:
                         if socket.poll(0, zmq.POLLIN):
-                            socket.send(handler.handle(socket.recv()))
+                            socket.send(self.handler.handle(socket.recv()))
                             self.requests += 1
                             end = clock() + spin_us * 1e-6
 

@@ -1,0 +1,76 @@
+"""How the values of a ``rob1a.fetch`` watch set travel: numbers packed, the rest as they are.
+
+A legacy program streams the same reads every tick (16 proximity sensors and a position on
+the P3-DX), and their values go back with every step. cbor2 (6.3 here) costs about a
+microsecond per nested container and more than half a microsecond per negative integer:
+134 us for those 17 values as nested CBOR. So each read whose value is a fixed set of
+numbers travels as its numbers, all the watch set's in one packed array of doubles (one
+CBOR byte string, a few microseconds), and the client rebuilds the value; any other read's
+value, and a failed read's error text, goes in a plain list beside it.
+"""
+
+from __future__ import annotations
+
+from array import array
+from typing import Any, Callable, Sequence
+
+__all__ = ["flatten_values", "rebuild_values"]
+
+
+def _proximity(v: Any) -> tuple[float, ...]:
+    point, normal = v[2], v[4]
+    return (v[0], v[1], point[0], point[1], point[2], v[3], normal[0], normal[1], normal[2])
+
+
+def _proximity_back(f: Sequence[float], i: int) -> tuple[Any, ...]:
+    return (int(f[i]), f[i + 1], [f[i + 2], f[i + 3], f[i + 4]], int(f[i + 5]), [f[i + 6], f[i + 7], f[i + 8]])
+
+
+def _triple_back(f: Sequence[float], i: int) -> list[float]:
+    return [f[i], f[i + 1], f[i + 2]]
+
+
+_PACKED: dict[str, tuple[Callable[[Any], Sequence[float]], int, Callable[[Sequence[float], int], Any]]] = {
+    "readProximitySensor": (_proximity, 9, _proximity_back),
+    "getObjectPosition": (tuple, 3, _triple_back),
+    "getObjectOrientation": (tuple, 3, _triple_back),
+}
+"""Function -> (its value as numbers, how many, the value rebuilt from them). Every number
+of these values is a double or a small whole number (a state, a handle), exact as a double."""
+
+
+def _shape(name: str):
+    return _PACKED.get(name[4:] if name.startswith("sim.") else name)
+
+
+def flatten_values(names: Sequence[str], values: Sequence[Any], failed: Sequence[int]) -> tuple[bytes, list[Any]]:
+    """The server's side: the watched reads' values (``failed``: the indices whose value is
+    an error text) as (packed doubles, the other values in order)."""
+    numbers: list[float] = []
+    others: list[Any] = []
+    bad = set(failed)
+    for k, (name, value) in enumerate(zip(names, values)):
+        shape = _shape(name)
+        if shape is None or k in bad:
+            others.append(value)
+        else:
+            numbers.extend(shape[0](value))
+    return array("d", numbers).tobytes(), others
+
+
+def rebuild_values(names: Sequence[str], packed: bytes, others: Sequence[Any], failed: Sequence[int]) -> list[Any]:
+    """The client's side: the values of :func:`flatten_values` as the functions return them."""
+    numbers = array("d")
+    numbers.frombytes(packed)
+    values: list[Any] = []
+    bad = set(failed)
+    i = j = 0
+    for k, name in enumerate(names):
+        shape = _shape(name)
+        if shape is None or k in bad:
+            values.append(others[j])
+            j += 1
+        else:
+            values.append(shape[2](numbers, i))
+            i += shape[1]
+    return values
