@@ -286,11 +286,12 @@ def _trajectory(bag: Path | None) -> tuple[Pose, ...]:
     """The rows of trajectory.csv (one per tick), from the bag as ``rob1a run`` writes them."""
     if bag is None or not bag.exists():
         return ()
-    from rob1a_recording import BagError, load_run
+    from rob1a_bringup.lab_run import recorded_run
+    from rob1a_recording import BagError
     from rob1a_recording.run_summary import trajectory_rows
 
     try:
-        rows = trajectory_rows(load_run(bag))
+        rows = trajectory_rows(recorded_run(bag))
     except BagError:
         return ()
     return tuple(Pose(float(r["t"]), float(r["x"]), float(r["y"]), float(r["yaw"])) for r in rows)

@@ -268,12 +268,12 @@ def summarize_run(outcome: RunOutcome, inputs: CheckedInputs, *, seed: int, mode
     """Everything the summary table and summary.json show (``layout``: where the nodes ran,
     e.g. ``one process``)."""
     from rob1a_control import TaskResult, judge_collisions
-    from rob1a_recording import summarize_bag
+    from rob1a_recording import summarize_run as summarize_recorded
 
     bag: dict[str, Any] = {}
     if outcome.bag is not None and outcome.bag.exists():
         try:
-            bag = summarize_bag(outcome.bag)
+            bag = summarize_recorded(recorded_run(outcome.bag))
         except Exception as exc:  # the run's own figures still stand
             bag = {"error": f"bag could not be summarised: {exc}"}
     control = outcome.control_result or {}
@@ -394,10 +394,29 @@ def format_summary(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+_recorded: dict[tuple, Any] = {}
+
+
+def recorded_run(bag: Path):
+    """The run in ``bag``, decoded (:func:`rob1a_recording.load_run`) once for the summary,
+    the trajectory and the plot, which all read it (about a second for each 20 sim seconds
+    of a P3-DX run). Kept while the bag's files stay as they are; raises BagError."""
+    from rob1a_recording import load_run
+
+    files = sorted(f for f in bag.iterdir() if f.is_file()) if bag.is_dir() else []
+    key = (str(bag.resolve()), tuple((f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files))
+    run = _recorded.get(key)
+    if run is None:
+        run = load_run(bag)
+        _recorded.clear()   # one run's at a time
+        _recorded[key] = run
+    return run
+
+
 def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> list[str]:
     """run.log, summary.json, and from the bag trajectory.csv and plot.png, when it holds a
     trajectory (a run stopped at once may not); returns the names of the files written."""
-    from rob1a_recording import BagError, load_run, plot_bag, write_trajectory_csv
+    from rob1a_recording import BagError, plot_run, write_trajectory_csv
 
     out.mkdir(parents=True, exist_ok=True)
     lines = [f"# rob1a run log, written {datetime.now().isoformat(timespec='seconds')}",
@@ -413,7 +432,7 @@ def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) ->
     run = None
     if outcome.bag is not None and outcome.bag.exists():
         try:
-            run = load_run(outcome.bag)
+            run = recorded_run(outcome.bag)
         except BagError as exc:
             lines.append(f"{outcome.sim_time:9.2f} s  bag unreadable: {exc}")
         if run is not None and not run.truth:
@@ -423,7 +442,7 @@ def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) ->
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if run is not None and outcome.bag is not None:
         write_trajectory_csv(run, out / "trajectory.csv")
-        plot_bag(outcome.bag, out / "plot.png", title=f"{summary['scenario']} on {summary['scene']}, "
+        plot_run(run, out / "plot.png", title=f"{summary['scenario']} on {summary['scene']}, "
                  f"seed {summary['seed']}: {summary['result']}")
         written += ["trajectory.csv", "plot.png"]
     return written

@@ -43,6 +43,13 @@ def plot_bag(bag, png, **kwargs):
     return plot(bag, png, **kwargs)
 
 
+def plot_run(run, png, **kwargs):
+    """Plot a run already decoded by :func:`load_run` (see :func:`rob1a_recording.plot.plot_run`);
+    imports matplotlib."""
+    from rob1a_recording.plot import plot_run as plot
+    return plot(run, png, **kwargs)
+
+
 def plot_title(run, summary, note=""):
     """The title of a run's plot (see :func:`rob1a_recording.plot.plot_title`); imports matplotlib."""
     from rob1a_recording.plot import plot_title as title
@@ -52,6 +59,6 @@ def plot_title(run, summary, note=""):
 __all__ = [
     "BagError", "BagInfo", "BagLocation", "BagMessage", "BagWriter", "RUN_METADATA", "RecordingError",
     "RepairReport", "RunData", "TopicInfo", "format_bag_info", "load_run", "locate_bag", "main_bag",
-    "main_plot", "main_record", "marks_text", "plot_bag", "plot_title", "read_bag_info", "read_messages", "repair_bag", "summarize_bag",
+    "main_plot", "main_record", "marks_text", "plot_bag", "plot_run", "plot_title", "read_bag_info", "read_messages", "repair_bag", "summarize_bag",
     "summarize_run", "write_trajectory_csv",
 ]

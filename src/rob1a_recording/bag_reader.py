@@ -25,6 +25,7 @@ from mcap.stream_reader import breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
 from rob1a_recording.errors import BagError
+from rob1a_recording.rosbag2_metadata import SAFE_LOADER
 
 __all__ = [
     "BagInfo", "BagLocation", "BagMessage", "TopicInfo", "locate_bag", "read_bag_info", "read_messages",
@@ -136,7 +137,7 @@ def locate_bag(path: str | os.PathLike[str]) -> BagLocation:
 
 def _load_metadata_yaml(meta: Path) -> dict[str, Any]:
     try:
-        data = yaml.safe_load(meta.read_text(encoding="utf-8"))
+        data = yaml.load(meta.read_text(encoding="utf-8"), Loader=SAFE_LOADER)  # noqa: S506 - a safe loader
     except (OSError, yaml.YAMLError) as exc:
         raise BagError(f"{meta}: unreadable metadata.yaml ({exc})") from None
     if not isinstance(data, dict) or not isinstance(data.get("rosbag2_bagfile_information"), dict):
