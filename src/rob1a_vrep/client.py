@@ -18,7 +18,7 @@ import cbor2
 import zmq
 
 from rob1a_interfaces.errors import Rob1aError
-from rob1a_vrep.watch_wire import rebuild_values
+from rob1a_vrep.watch_wire import WatchLayout
 
 __all__ = [
     "CLIENT_POLL_BUDGET", "ENDPOINT_ENV", "Client", "RemoteError", "RunFinished", "ServerUnreachable", "Session",
@@ -157,6 +157,7 @@ class Session:
         self.synchronous = False
         self._watch_id: int | None = None      # the server's id of the streamed reads' watch set
         self._watch_keys: list[_Key] = []      # the reads that set holds, in its order
+        self._watch_layout = WatchLayout([])
 
     @property
     def stepped(self) -> bool:
@@ -193,9 +194,11 @@ class Session:
             # The server forgot the set (restarted, or too many sets): nothing ran; send the reads.
             ret = self.client.call_raw("rob1a.fetch", [calls, self._reads(keys)])
         self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
-        self._watch_id, self._watch_keys = int(ret[5]), keys
+        if not known:
+            self._watch_keys, self._watch_layout = keys, WatchLayout([k[0] for k in keys])
+        self._watch_id = int(ret[5])
         failed = list(ret[4])
-        return list(ret[1])[skip:], rebuild_values([k[0] for k in keys], ret[2], ret[3], failed), failed
+        return list(ret[1])[skip:], self._watch_layout.rebuild(ret[2], ret[3], failed), failed
 
     def _reads(self, keys: list[_Key]) -> list[list[Any]]:
         return [self.streams[k] for k in keys]

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping
 import cbor2
 
 from rob1a_interfaces.errors import Rob1aError
-from rob1a_vrep.watch_wire import flatten_values
+from rob1a_vrep.watch_wire import WatchSet
 from rob1a_vrep.objects import (
     HANDLE_PARENT, HANDLE_WORLD, OBJECT_DUMMY, OBJECT_JOINT, OBJECT_PROXIMITY_SENSOR, OBJECT_SHAPE,
     ObjectModel, UnknownObject,
@@ -58,6 +58,9 @@ SIM_CONSTANTS: Mapping[str, int] = {
 }
 
 _MODULES = ("sim", "rob1a")
+
+_CALL_ERRORS = (Rob1aError, TypeError, ValueError, KeyError, IndexError)
+"""What a call's bad arguments raise: answered as the call's error, never fatal."""
 
 MAX_WATCH_SETS = 64
 """Watch sets kept (``rob1a.fetch``); the oldest goes first. A client re-sends its reads
@@ -90,7 +93,7 @@ class RemoteApiHandler:
         self._calls_since_step = 0
         self._current_uuid = ""
         self._required: set[str] = set()
-        self._watches: dict[int, tuple[list[str], list[tuple[Callable[..., Any], list[Any]]]]] = {}
+        self._watches: dict[int, WatchSet] = {}
         self._next_watch = 0
         self.sim_functions: dict[str, Callable[..., Any]] = self._sim_functions()
         self.rob1a_functions: dict[str, Callable[..., Any]] = self._rob1a_functions()
@@ -148,8 +151,7 @@ class RemoteApiHandler:
         """How many ``rob1a.fetch`` watch sets this handler holds."""
         return len(self._watches)
 
-    def _watch_set(self, watch: Any, resolve: Callable[[Any], Callable[..., Any] | None]
-                   ) -> tuple[int, list[str], list[tuple[Callable[..., Any], list[Any]]]]:
+    def _watch_set(self, watch: Any, resolve: Callable[[Any], Callable[..., Any] | None]) -> tuple[int, WatchSet]:
         """A ``rob1a.fetch`` watch set: an id given before, or a list of [func, args] reads to
         keep (answered with its new id). The reads a program streams are the same every tick:
         sent and looked up once, not with every step."""
@@ -157,24 +159,23 @@ class RemoteApiHandler:
             known = self._watches.get(watch)
             if known is None:
                 raise Rob1aError(f"unknown watch set {watch}")
-            return watch, *known
+            return watch, known
         if not isinstance(watch, list):
             raise Rob1aError(f"a watch set is an id or a list of [func, args], got {watch!r}")
-        names, reads = [], []
+        reads = []
         for call in watch:
             if not (isinstance(call, list) and len(call) == 2 and isinstance(call[1], list)):
                 raise Rob1aError(f"a watched read is [func, args], got {call!r}")
             fn = resolve(call[0])
             if fn is None:
                 raise Rob1aError(f"No such function: {call[0]}")
-            names.append(call[0])
-            reads.append((fn, call[1]))
+            reads.append((call[0], fn, call[1]))
         self._next_watch += 1
         watch_id = self._next_watch
-        self._watches[watch_id] = (names, reads)
+        self._watches[watch_id] = WatchSet(reads, _CALL_ERRORS)
         if len(self._watches) > MAX_WATCH_SETS:   # a client that changes its reads all the time
             del self._watches[next(iter(self._watches))]
-        return watch_id, names, reads
+        return watch_id, self._watches[watch_id]
 
     def _lookup(self, func: str) -> Callable[..., Any] | None:
         if func == "zmqRemoteApi.info":
@@ -381,19 +382,12 @@ class RemoteApiHandler:
                     raise Rob1aError(f"No such function: {name}")
                 try:
                     out.append([0, fn(*args)])
-                except (Rob1aError, TypeError, ValueError, KeyError, IndexError) as exc:
+                except _CALL_ERRORS as exc:
                     out.append([1, str(exc)])
             if watched is None:
                 return m.time, out
-            watch_id, names, reads = watched
-            values, failed = [], []
-            for k, (fn, args) in enumerate(reads):
-                try:
-                    values.append(fn(*args))
-                except (Rob1aError, TypeError, ValueError, KeyError, IndexError) as exc:
-                    values.append(str(exc))
-                    failed.append(k)
-            packed, others = flatten_values(names, values, failed)
+            watch_id, watch_set = watched
+            packed, others, failed = watch_set.answer()
             return m.time, out, packed, others, failed, watch_id
 
         return {

@@ -14,7 +14,7 @@ from __future__ import annotations
 from array import array
 from typing import Any, Callable, Sequence
 
-__all__ = ["flatten_values", "rebuild_values"]
+__all__ = ["WatchLayout", "WatchSet"]
 
 
 def _proximity(v: Any) -> tuple[float, ...]:
@@ -43,34 +43,56 @@ def _shape(name: str):
     return _PACKED.get(name[4:] if name.startswith("sim.") else name)
 
 
-def flatten_values(names: Sequence[str], values: Sequence[Any], failed: Sequence[int]) -> tuple[bytes, list[Any]]:
-    """The server's side: the watched reads' values (``failed``: the indices whose value is
-    an error text) as (packed doubles, the other values in order)."""
-    numbers: list[float] = []
-    others: list[Any] = []
-    bad = set(failed)
-    for k, (name, value) in enumerate(zip(names, values)):
-        shape = _shape(name)
-        if shape is None or k in bad:
-            others.append(value)
-        else:
-            numbers.extend(shape[0](value))
-    return array("d", numbers).tobytes(), others
+_ERRORS = (Exception,)
 
 
-def rebuild_values(names: Sequence[str], packed: bytes, others: Sequence[Any], failed: Sequence[int]) -> list[Any]:
-    """The client's side: the values of :func:`flatten_values` as the functions return them."""
-    numbers = array("d")
-    numbers.frombytes(packed)
-    values: list[Any] = []
-    bad = set(failed)
-    i = j = 0
-    for k, name in enumerate(names):
-        shape = _shape(name)
-        if shape is None or k in bad:
-            values.append(others[j])
-            j += 1
-        else:
-            values.append(shape[2](numbers, i))
-            i += shape[1]
-    return values
+class WatchSet:
+    """The server's side: a set of reads, each a function of the server with its arguments,
+    answered together as (packed doubles, the other values in order, indices of the reads
+    that failed). ``errors``: the exceptions that make a read fail (its text is its value)."""
+
+    def __init__(self, reads: Sequence[tuple[str, Callable[..., Any], Sequence[Any]]],
+                 errors: tuple[type[BaseException], ...] = _ERRORS) -> None:
+        self.names = [name for name, _, _ in reads]
+        self._reads = [(fn, list(args), (_shape(name) or (None,))[0]) for name, fn, args in reads]
+        self._errors = errors
+
+    def answer(self) -> tuple[bytes, list[Any], list[int]]:
+        numbers: list[float] = []
+        others: list[Any] = []
+        failed: list[int] = []
+        for k, (fn, args, pack) in enumerate(self._reads):
+            try:
+                value = fn(*args)
+            except self._errors as exc:
+                others.append(str(exc))
+                failed.append(k)
+                continue
+            if pack is None:
+                others.append(value)
+            else:
+                numbers.extend(pack(value))
+        return array("d", numbers).tobytes(), others, failed
+
+
+class WatchLayout:
+    """The client's side: where each read's value is in a :class:`WatchSet`'s answer."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self._shapes = [(shape[1], shape[2]) if shape is not None else None for shape in map(_shape, names)]
+
+    def rebuild(self, packed: bytes, others: Sequence[Any], failed: Sequence[int]) -> list[Any]:
+        """The values, in the reads' order, as the functions return them (a failed read's: its error text)."""
+        numbers = array("d")
+        numbers.frombytes(packed)
+        values: list[Any] = []
+        bad = set(failed) if failed else ()
+        i = j = 0
+        for k, shape in enumerate(self._shapes):
+            if shape is None or k in bad:
+                values.append(others[j])
+                j += 1
+            else:
+                values.append(shape[1](numbers, i))
+                i += shape[0]
+        return values
