@@ -120,12 +120,23 @@ def _blocking(conn: _Connection, func: str, args: list[Any]) -> tuple[int, Any]:
 
 
 def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int, Any]:
-    conn = _conn(client_id)
-    if conn is None:
+    conn = _connections.get(client_id)
+    if conn is None or not conn.open:
         return C.simx_return_initialize_error_flag, None
     session = conn.session
     mode = opmode & 0xFF0000
     key: _Key = (func, *args)
+    if mode == C.simx_opmode_buffer:
+        # The common case (a streamed value, read every tick) first, in as few steps as it takes.
+        session.poll()
+        cached = session.values.get(key)
+        if cached is None or (cached[0] != session.mark() and key in session.streams):
+            if key in session.streams:
+                session.refresh_streams()
+                cached = session.values.get(key)
+            if cached is None:
+                return C.simx_return_novalue_flag, None
+        return (C.simx_return_ok, cached[2]) if cached[1] else (C.simx_return_remote_error_flag, None)
     if mode == C.simx_opmode_blocking:
         session.poll()  # a loop of blocking reads that never sleeps still advances
         rc, value = _blocking(conn, func, args)
@@ -141,7 +152,7 @@ def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int,
     elif mode == C.simx_opmode_remove:
         session.values.pop(key, None)
         return C.simx_return_ok, None
-    elif mode != C.simx_opmode_buffer:
+    else:
         return C.simx_return_illegal_opmode_flag, None
     session.poll()
     cached = session.values.get(key)
