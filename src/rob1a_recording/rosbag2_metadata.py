@@ -14,7 +14,8 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 __all__ = [
-    "METADATA_FILE", "ROSBAG2_VERSION", "ROS_DISTRO", "SAFE_LOADER", "TopicRecord", "bagfile_information",
+    "METADATA_FILE", "ROSBAG2_VERSION", "ROS_DISTRO", "SAFE_DUMPER", "SAFE_LOADER", "TopicRecord",
+    "bagfile_information",
     "dump_qos_profiles", "load_qos_profiles", "write_metadata_yaml",
 ]
 
