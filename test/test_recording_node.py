@@ -200,16 +200,33 @@ def test_records_only_the_given_topics(ros_context, tmp_path):
     assert sum(t == "/wheel_ticks" for t, _, _, _ in messages) == 20
 
 
+def gated_run(ros_context, folder):
+    """A fast lockstep sim whose recorder holds the first tick until a node named
+    late_controller is in the graph with all it publishes recorded."""
+    sim = SimNode(context=ros_context, parameter_overrides=params(
+        mode="fast", duration=0.5, lockstep=True, lockstep_participants=["recorder"], lockstep_resend=0.02))
+    recorder = RecorderNode(context=ros_context, output=folder, lockstep_participant="recorder",
+                            wait_for_nodes=["late_controller"],
+                            parameter_overrides=params(lockstep_start_only=False, discovery_period=0.02))
+    return sim, recorder
+
+
+def add_late_controller(ros_context, executor) -> Node:
+    """The node gated_run's recorder waits for, publishing late/status, spun by ``executor``."""
+    from std_msgs.msg import String
+
+    late = Node("late_controller", context=ros_context)
+    late.create_publisher(String, "late/status", 10)
+    executor.add_node(late)
+    return late
+
+
 def test_a_publisher_that_left_before_the_start_does_not_hold_the_run(ros_context, tmp_path):
     # A node of the domain that publishes, is subscribed to, then goes (a killed run's, say)
     # must not keep the recorder waiting for its match for ever.
     from std_msgs.msg import String
 
-    sim = SimNode(context=ros_context, parameter_overrides=params(
-        mode="fast", duration=0.5, lockstep=True, lockstep_participants=["recorder"], lockstep_resend=0.02))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "gone", lockstep_participant="recorder",
-                            wait_for_nodes=["late_controller"],
-                            parameter_overrides=params(lockstep_start_only=False, discovery_period=0.02))
+    sim, recorder = gated_run(ros_context, tmp_path / "gone")
     stray = Node("stray_publisher", context=ros_context)
     stray.create_publisher(String, "stray/status", 10)
     executor = SingleThreadedExecutor(context=ros_context)
@@ -222,9 +239,7 @@ def test_a_publisher_that_left_before_the_start_does_not_hold_the_run(ros_contex
         stray.destroy_node()
         spin_for(executor, 0.3)
         assert sim.sim.time_ns == 0   # still held: the awaited node is not there yet
-        late = Node("late_controller", context=ros_context)
-        late.create_publisher(String, "late/status", 10)
-        executor.add_node(late)
+        late = add_late_controller(ros_context, executor)
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
         recorder.close()
     finally:
@@ -238,11 +253,7 @@ def test_a_start_that_waits_long_says_what_it_waits_for(ros_context, tmp_path, m
     from rob1a_recording import recorder_node
 
     monkeypatch.setattr(recorder_node, "START_REPORT_AFTER", 0.3)
-    sim = SimNode(context=ros_context, parameter_overrides=params(
-        mode="fast", duration=0.5, lockstep=True, lockstep_participants=["recorder"], lockstep_resend=0.02))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "slow", lockstep_participant="recorder",
-                            wait_for_nodes=["late_controller"],
-                            parameter_overrides=params(lockstep_start_only=False, discovery_period=0.02))
+    sim, recorder = gated_run(ros_context, tmp_path / "slow")
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(recorder)
@@ -262,13 +273,8 @@ def test_a_start_that_waits_long_says_what_it_waits_for(ros_context, tmp_path, m
 def test_lockstep_recorder_starts_the_run_only_once_the_awaited_nodes_are_recorded(ros_context, tmp_path):
     # Across processes a controller may be discovered after the sim: the recorder holds
     # the first tick until every node it waits for is there, with all it publishes.
-    from std_msgs.msg import String
 
-    sim = SimNode(context=ros_context, parameter_overrides=params(
-        mode="fast", duration=0.5, lockstep=True, lockstep_participants=["recorder"], lockstep_resend=0.02))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "gate", lockstep_participant="recorder",
-                            wait_for_nodes=["late_controller"],
-                            parameter_overrides=params(lockstep_start_only=False, discovery_period=0.02))
+    sim, recorder = gated_run(ros_context, tmp_path / "gate")
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(recorder)
@@ -276,9 +282,7 @@ def test_lockstep_recorder_starts_the_run_only_once_the_awaited_nodes_are_record
     try:
         spin_until(executor, lambda: False, timeout=1.0)
         assert sim.sim.time_ns == 0  # tick 0 held: the awaited node is not there yet
-        late = Node("late_controller", context=ros_context)
-        late.create_publisher(String, "late/status", 10)
-        executor.add_node(late)
+        late = add_late_controller(ros_context, executor)
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
         assert "/late/status" in recorder.recorded_topics
         recorder.close()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import struct
 
 from rob1a_recording.sim_time_inbox import SimTimeInbox
-from rob1a_recording.start_gate import SETTLE_TIME, ready_to_start, start_blockers
+from rob1a_recording.start_gate import SETTLE_TIME, start_blockers
 
 CLOCK = 0
 
@@ -64,12 +64,12 @@ def test_wall_time_inbox_needs_no_clock():
 def test_start_gate_waits_for_every_announced_topic_its_first_message_and_the_settle_time():
     facts = dict(announced=["/odom", "/clock"], subscribed={"/odom": 1, "/clock": 1},
                  recorded={"/odom": 1}, held={"/clock"}, settled_for=SETTLE_TIME)
-    assert ready_to_start(**facts)
-    assert not ready_to_start(**{**facts, "subscribed": {"/odom": 1}})              # /clock not subscribed
-    assert not ready_to_start(**{**facts, "subscribed": {"/odom": 1, "/clock": 0}})  # not matched yet
-    assert not ready_to_start(**{**facts, "held": set()})                          # no /clock message yet
-    assert not ready_to_start(**{**facts, "settled_for": SETTLE_TIME / 2})
-    assert not ready_to_start(**{**facts, "nodes_waiting": "node /control not discovered"})
+    assert start_blockers(**facts) == []
+    assert start_blockers(**{**facts, "subscribed": {"/odom": 1}})              # /clock not subscribed
+    assert start_blockers(**{**facts, "subscribed": {"/odom": 1, "/clock": 0}})  # not matched yet
+    assert start_blockers(**{**facts, "held": set()})                          # no /clock message yet
+    assert start_blockers(**{**facts, "settled_for": SETTLE_TIME / 2})
+    assert start_blockers(**{**facts, "nodes_waiting": "node /control not discovered"})
 
 
 def test_start_gate_says_what_it_waits_for_and_not_for_a_publisher_that_has_gone():

@@ -403,8 +403,8 @@ def recorded_run(bag: Path):
     of a P3-DX run). Kept while the bag's files stay as they are; raises BagError."""
     from rob1a_recording import load_run
 
-    files = sorted(f for f in bag.iterdir() if f.is_file()) if bag.is_dir() else []
-    key = (str(bag.resolve()), tuple((f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files))
+    stats = sorted((f.name, f.stat()) for f in bag.iterdir() if f.is_file()) if bag.is_dir() else []
+    key = (str(bag.resolve()), tuple((name, st.st_size, st.st_mtime_ns) for name, st in stats))
     run = _recorded.get(key)
     if run is None:
         run = load_run(bag)

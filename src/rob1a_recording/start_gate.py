@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Collection, Mapping, Sequence
 
-__all__ = ["SETTLE_TIME", "START_REPORT_AFTER", "ready_to_start", "start_blockers"]
+__all__ = ["SETTLE_TIME", "START_REPORT_AFTER", "start_blockers"]
 
 SETTLE_TIME = 0.1
 """Wall seconds without a new subscription before a lockstep recorder acknowledges the first tick."""
@@ -48,8 +48,3 @@ def start_blockers(*, announced: Sequence[str], subscribed: Mapping[str, int], r
     if nodes_waiting:
         blockers.append(nodes_waiting)
     return blockers
-
-
-def ready_to_start(**facts) -> bool:
-    """True when the first tick may be acknowledged: :func:`start_blockers` finds nothing."""
-    return not start_blockers(**facts)
