@@ -162,7 +162,7 @@ class RemoteApiHandler:
             return watch, known
         if not isinstance(watch, list):
             raise Rob1aError(f"a watch set is an id or a list of [func, args], got {watch!r}")
-        reads = []
+        reads, readers = [], []
         for call in watch:
             if not (isinstance(call, list) and len(call) == 2 and isinstance(call[1], list)):
                 raise Rob1aError(f"a watched read is [func, args], got {call!r}")
@@ -170,9 +170,11 @@ class RemoteApiHandler:
             if fn is None:
                 raise Rob1aError(f"No such function: {call[0]}")
             reads.append((call[0], fn, call[1]))
+            proximity = fn is self.sim_functions.get("readProximitySensor") and len(call[1]) == 1
+            readers.append(self.model.proximity_reader(call[1][0]) if proximity else None)
         self._next_watch += 1
         watch_id = self._next_watch
-        self._watches[watch_id] = WatchSet(reads, _CALL_ERRORS)
+        self._watches[watch_id] = WatchSet(reads, _CALL_ERRORS, readers)
         if len(self._watches) > MAX_WATCH_SETS:   # a client that changes its reads all the time
             del self._watches[next(iter(self._watches))]
         return watch_id, self._watches[watch_id]

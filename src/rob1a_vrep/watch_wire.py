@@ -49,19 +49,32 @@ _ERRORS = (Exception,)
 class WatchSet:
     """The server's side: a set of reads, each a function of the server with its arguments,
     answered together as (packed doubles, the other values in order, indices of the reads
-    that failed). ``errors``: the exceptions that make a read fail (its text is its value)."""
+    that failed). ``errors``: the exceptions that make a read fail (its text is its value).
+
+    ``readers`` (optional, one per read or None): a function without arguments that gives a
+    packed read's numbers directly, the same numbers as packing ``fn(*args)``, looked up
+    once when the set is made (e.g. :meth:`rob1a_vrep.objects.ObjectModel.proximity_reader`)."""
 
     def __init__(self, reads: Sequence[tuple[str, Callable[..., Any], Sequence[Any]]],
-                 errors: tuple[type[BaseException], ...] = _ERRORS) -> None:
+                 errors: tuple[type[BaseException], ...] = _ERRORS,
+                 readers: Sequence[Callable[[], Sequence[float]] | None] | None = None) -> None:
         self.names = [name for name, _, _ in reads]
         self._reads = [(fn, list(args), (_shape(name) or (None,))[0]) for name, fn, args in reads]
+        self._readers = list(readers) if readers is not None else [None] * len(self._reads)
+        if len(self._readers) != len(self._reads):
+            raise ValueError(f"{len(self._readers)} readers for {len(self._reads)} reads")
         self._errors = errors
 
     def answer(self) -> tuple[bytes, list[Any], list[int]]:
         numbers: list[float] = []
         others: list[Any] = []
         failed: list[int] = []
+        readers = self._readers
         for k, (fn, args, pack) in enumerate(self._reads):
+            reader = readers[k]
+            if reader is not None:
+                numbers.extend(reader())
+                continue
             try:
                 value = fn(*args)
             except self._errors as exc:
