@@ -17,9 +17,11 @@ rate (wall clock read with ``os.times``, which the sim-time patch leaves alone, 
 node (``p3dx_wall_follow``) as the reference: the ratio to it says what the front end costs
 whatever the machine's load.
 
-Alone (``SimulationLink``, no ROS): the server in this process, the clients in a child;
-the simulator core alone and the raw REQ/REP round trip between two processes (the floor
-under every remote call).
+Alone (``SimulationLink``, no ROS): the server in this process, the clients in a child
+(the official client over ZMQ; the legacy module over rob1a's own transport, rob1a://, as
+``rob1a run`` and the servers' legacy port give it); the simulator core alone and the raw
+round trips between two processes, ZMQ REQ/REP and rob1a:// (the floors under every remote
+call).
 
 Targets (DESIGN.md): ZMQ >= 20x, legacy and Lua >= 50x.
 
@@ -43,6 +45,7 @@ import zmq
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
 from rob1a_vrep.launch import legacy_folder
 from rob1a_vrep.lua_host import ChildScript
+from rob1a_vrep.stream_transport import StreamServer
 
 TICK = 0.05
 TARGETS = {"zmq (official client)": 20.0, "legacy vrep module": 50.0, "lua child script": 50.0}
@@ -178,13 +181,19 @@ def bench_core(ticks: int) -> float:
     return ticks * TICK / (time.perf_counter() - start)
 
 
-def bench_subprocess(code: str, ticks: int, spin_us: int = 0) -> float:
-    server = ZmqServer(RemoteApiHandler(ObjectModel(_link(ticks))), "tcp://127.0.0.1:0")
+def bench_subprocess(code: str, ticks: int, *, stream: bool = False) -> float:
+    """The client ``code`` in a child against a server here: ZMQ, or with ``stream`` rob1a's
+    own transport (rob1a://, what the legacy modules get from ``rob1a run`` and the servers'
+    legacy port)."""
+    handler = RemoteApiHandler(ObjectModel(_link(ticks)))
+    server: ZmqServer | StreamServer
+    server = StreamServer(handler, "rob1a://127.0.0.1:0") if stream else ZmqServer(handler, "tcp://127.0.0.1:0")
     port = server.endpoint.rsplit(":", 1)[1]
+    env = dict(os.environ, ROB1A_VREP_ENDPOINT=server.endpoint) if stream else None
     proc = subprocess.Popen([sys.executable, "-c", code, port, str(ticks), str(legacy_folder())],
-                            stdout=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, text=True, env=env)
     try:
-        server.serve(until=lambda: proc.poll() is not None, timeout_s=600, poll_ms=5, spin_us=spin_us)
+        server.serve(until=lambda: proc.poll() is not None, timeout_s=600, poll_ms=5)
         out, _ = proc.communicate(timeout=30)
     finally:
         server.close()
@@ -200,6 +209,24 @@ def bench_lua(ticks: int) -> float:
     for _ in range(ticks):
         script.tick()
     return ticks * TICK / (time.perf_counter() - start)
+
+
+def raw_stream_round_trip_us(count: int = 1000) -> float:
+    """The same ping-pong over rob1a's own transport (a plain socket, no libzmq threads)."""
+    class Echo:
+        def handle(self, raw: bytes) -> bytes:
+            return raw
+
+    server = StreamServer(Echo(), "rob1a://127.0.0.1:0")
+    code = ("import time, sys\nfrom rob1a_vrep.stream_transport import StreamConnection\n"
+            f"c = StreamConnection({server.endpoint!r}); c.call(b'x', 10)\n"
+            f"t = time.perf_counter()\nfor _ in range({count}): c.call(b'x', 10)\n"
+            "print((time.perf_counter() - t) / " + str(count) + " * 1e6)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    server.serve(until=lambda: proc.poll() is not None, timeout_s=60, poll_ms=5)
+    out, _ = proc.communicate(timeout=60)
+    server.close()
+    return float(out)
 
 
 def raw_round_trip_us(count: int = 1000) -> float:
@@ -291,10 +318,12 @@ def main() -> None:
     rtt = raw_round_trip_us()
     print(f"raw zmq REQ/REP round trip between processes: {rtt:.0f} us "
           f"(20 per tick -> at most {TICK / (20 * rtt * 1e-6):.0f}x for 20 requests a tick)")
+    print(f"raw rob1a:// round trip between processes:    {raw_stream_round_trip_us():.0f} us "
+          "(the legacy modules' transport)")
     print(f"simulator core alone (P3-DX, 16 sonars):      {bench_core(ns.ticks):7.1f}x real time")
     results = {
         "zmq (official client)": bench_subprocess(ZMQ_CLIENT, ns.ticks),
-        "legacy vrep module": bench_subprocess(LEGACY_CLIENT, ns.ticks),
+        "legacy vrep module": bench_subprocess(LEGACY_CLIENT, ns.ticks, stream=True),
         "lua child script": bench_lua(ns.ticks),
     }
     for name, ratio in results.items():

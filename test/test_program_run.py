@@ -288,6 +288,10 @@ def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
     for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
         assert (out / name).is_file(), name
     assert summary["program"]["exit_code"] == 0  # ended by itself when the run was over
+    # the legacy module reached the run over rob1a's own transport, the faster one
+    assert summary["program"]["stream_endpoint"].startswith("rob1a://127.0.0.1:")
+    assert summary["program"]["requests_by_transport"]["zmq"] == 0
+    assert summary["program"]["requests_by_transport"]["rob1a"] >= 15 / 0.05
 
 
 def test_a_report_003_style_legacy_task_list_follows_the_walls_round_an_arena(tmp_path):
@@ -312,6 +316,9 @@ def test_an_official_zmq_client_program_runs_unchanged(tmp_path):
     assert summary["result"] == "time limit" and summary["program"]["exit_code"] == 0
     assert "stopped at 10.0" in (out / "program.log").read_text()
     assert summary["distance_m"] > 1.0 and (out / "plot.png").is_file()
+    # the official client's default address reached the run's ZMQ server (the sim-time patch
+    # of its sleeps goes over rob1a://)
+    assert summary["program"]["requests_by_transport"]["zmq"] >= 10 / 0.05
 
 
 @pytest.mark.parametrize("name", ["missing.py", "notes.txt", "."])

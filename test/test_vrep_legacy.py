@@ -14,17 +14,25 @@ import pytest
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
 from rob1a_vrep.client import ENDPOINT_ENV
 from rob1a_vrep.launch import legacy_folder
+from rob1a_vrep.stream_transport import StreamServer
 
 
 @pytest.fixture()
-def vrep(served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> tuple[ModuleType, ObjectModel, int]:
+def vrep(served: tuple[ModuleType, ObjectModel, int, ZmqServer | StreamServer]) -> tuple[ModuleType, ObjectModel, int]:
     return served[:3]
 
 
-@pytest.fixture()
-def served(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[ModuleType, ObjectModel, int, ZmqServer]]:
+@pytest.fixture(params=["rob1a", "zmq"])
+def served(request: pytest.FixtureRequest,
+           monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[ModuleType, ObjectModel, int, ZmqServer | StreamServer]]:
+    """The module against a server of each transport: rob1a's own framing (what ``rob1a run``
+    and the servers' legacy port give it) and ZMQ (an endpoint given as tcp://)."""
     model = ObjectModel(SimulationLink("p3dx", "basic", seed=5))
-    server = ZmqServer(RemoteApiHandler(model), "tcp://127.0.0.1:0")
+    server: ZmqServer | StreamServer
+    if request.param == "rob1a":
+        server = StreamServer(RemoteApiHandler(model), "rob1a://127.0.0.1:0")
+    else:
+        server = ZmqServer(RemoteApiHandler(model), "tcp://127.0.0.1:0")
     stop = threading.Event()
     thread = threading.Thread(target=server.serve, kwargs={"until": stop.is_set, "poll_ms": 10}, daemon=True)
     thread.start()
@@ -98,7 +106,7 @@ def test_streaming_answers_novalue_first_then_buffer_reads_the_latest(vrep: tupl
 
 
 def test_by_hand_in_synchronous_mode_a_tick_costs_one_round_trip(
-        served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> None:
+        served: tuple[ModuleType, ObjectModel, int, ZmqServer | StreamServer]) -> None:
     """Started by hand (wall clock) in synchronous mode the sim moves only at the program's
     triggers: the unpaused wheel commands and the streamed reads ride on the trigger's round
     trip (as V-REP's server applies commands at its next pass), and still take effect at
@@ -129,7 +137,7 @@ def test_by_hand_in_synchronous_mode_a_tick_costs_one_round_trip(
 
 
 def test_streamed_reads_are_sent_once_and_come_back_as_the_model_gives_them(
-        served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> None:
+        served: tuple[ModuleType, ObjectModel, int, ZmqServer | StreamServer]) -> None:
     """Synchronous mode: each trigger's one round trip carries the streamed reads by their
     watch set's id (the list went once); the values are the model's own, whatever way they
     travel, and a server that forgot the set (restarted) is sent the list again."""
@@ -168,7 +176,7 @@ def test_streamed_reads_are_sent_once_and_come_back_as_the_model_gives_them(
 
 
 def test_a_streamed_read_that_fails_gives_its_error_code_and_the_others_their_values(
-        served: tuple[ModuleType, ObjectModel, int, ZmqServer]) -> None:
+        served: tuple[ModuleType, ObjectModel, int, ZmqServer | StreamServer]) -> None:
     v, model, cid, _ = served
     _, body = v.simxGetObjectHandle(cid, "Pioneer_p3dx", v.simx_opmode_blocking)
     _, left = v.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", v.simx_opmode_blocking)

@@ -4,10 +4,13 @@ The run description ``program`` has the sim and the program bridge
 (:class:`rob1a_vrep.node.ProgramBridge`, the lockstep participant ``control``). Here, in
 the runner's process and thread:
 
-- a ZMQ remote API server (:class:`rob1a_vrep.transport.ZmqServer` over the
-  :class:`rob1a_vrep.objects.ObjectModel` of the bridge) bound to a free localhost port,
-  so parallel runs never share one;
-- the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT PROGRAM``, a child that
+- the remote API server over the :class:`rob1a_vrep.objects.ObjectModel` of the bridge,
+  on two free localhost ports, so parallel runs never share one: ZMQ
+  (:class:`rob1a_vrep.transport.ZmqServer`) for the official client, and rob1a's own
+  plain-socket framing (:class:`rob1a_vrep.stream_transport.StreamServer`, ``rob1a://``)
+  for the legacy modules, ``rob1a_v02`` and the sim-time patch, a faster round trip;
+- the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT --zmq-endpoint ENDPOINT
+  PROGRAM``, a child that
   dies with the runner, in the run folder, its stdout and stderr in ``program.log``
   (capped: :mod:`rob1a_bringup.program_log`), started once the run's first tick is
   complete (the sim waits for it from there). It reaches the run through the endpoint
@@ -137,7 +140,8 @@ class ProgramRun:
                  keep_waiting: Callable[[], bool], *, args: tuple[str, ...] = ()) -> None:
         from rob1a_vrep.objects import ObjectModel
         from rob1a_vrep.remote_api import RemoteApiHandler
-        from rob1a_vrep.transport import ZmqServer
+        from rob1a_vrep.stream_transport import StreamServer
+        from rob1a_vrep.transport import ServerGroup, ZmqServer
 
         self.program = program
         self.bridge = bridge
@@ -149,6 +153,8 @@ class ProgramRun:
         bridge.drawing_source = self.model.take_new_drawing_points   # drawn points: vrep/drawing
         self.handler = RemoteApiHandler(self.model, log=self.messages.append)
         self.server = ZmqServer(self.handler, "tcp://127.0.0.1:0")
+        self.stream_server = StreamServer(self.handler, "rob1a://127.0.0.1:0", log=self.messages.append)
+        self.servers = ServerGroup([self.server, self.stream_server])
         self.log_path = out_dir / PROGRAM_LOG
         self.exit_code: int | None = None
         self.started = time.monotonic()
@@ -163,8 +169,8 @@ class ProgramRun:
         answered at once (a legacy ``simxStart`` with a short timeout connects)."""
         read_fd, write_fd = os.pipe()
         try:
-            proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.server.endpoint,
-                                str(self.program), *self._args],
+            proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.stream_server.endpoint,
+                                "--zmq-endpoint", self.server.endpoint, str(self.program), *self._args],
                                env=program_environment(), cwd=str(self._out_dir), stdout=write_fd,
                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
         except BaseException:
@@ -177,7 +183,7 @@ class ProgramRun:
 
     @property
     def endpoint(self) -> str:
-        """The run's remote API endpoint."""
+        """The run's ZMQ remote API endpoint (the official client's)."""
         return self.server.endpoint
 
     def turn(self) -> None:
@@ -188,7 +194,7 @@ class ProgramRun:
         if self.proc is None:
             self.proc = self._start()
         if self.proc.poll() is None:
-            self.server.poll(POLL_MS)
+            self.servers.poll(POLL_MS)
         else:
             self._spin(0.01)
 
@@ -240,7 +246,7 @@ class ProgramRun:
                 self.exit_code = self.proc.returncode
         elif not self.log_path.exists():
             self.log_path.write_text("(the program was not started: the run ended before its first tick)\n")
-        self.server.close()
+        self.servers.close()
         self._close_log()
 
     def _close_log(self) -> None:
@@ -251,5 +257,7 @@ class ProgramRun:
     def summary(self) -> dict[str, Any]:
         """What summary.json says about the program."""
         return {"path": str(self.program), "exit_code": self.exit_code, "log": PROGRAM_LOG,
-                "steps": self.bridge.steps, "requests": self.server.requests, "endpoint": self.endpoint,
+                "steps": self.bridge.steps, "requests": self.servers.requests, "endpoint": self.endpoint,
+                "stream_endpoint": self.stream_server.endpoint,
+                "requests_by_transport": {"zmq": self.server.requests, "rob1a": self.stream_server.requests},
                 "messages": self.messages[-20:]}

@@ -61,7 +61,8 @@ class HandBridge(ProgramBridge):
     def __init__(self, **kwargs: Any) -> None:
         from rob1a_vrep.objects import ObjectModel
         from rob1a_vrep.remote_api import RemoteApiHandler
-        from rob1a_vrep.transport import ZmqServer
+        from rob1a_vrep.stream_transport import StreamServer
+        from rob1a_vrep.transport import PolledServer, ServerGroup, ZmqServer
 
         super().__init__(**kwargs)
         p = declare_parameters(self, HAND_PARAMETERS)
@@ -73,9 +74,11 @@ class HandBridge(ProgramBridge):
         self.hold = lambda: self.handler.stepping   # a stepping client steps the sim (with lockstep:=true)
         self._stepping_timeout = float(p["stepping_timeout"])
         self._next_idle_check = 0.0
-        self.servers = [ZmqServer(self.handler, f"tcp://{p['host']}:{p['zmq_port']}")]
-        if p["legacy_port"]:
-            self.servers.append(ZmqServer(self.handler, f"tcp://{p['host']}:{p['legacy_port']}"))
+        self.servers: list[PolledServer] = [ZmqServer(self.handler, f"tcp://{p['host']}:{p['zmq_port']}")]
+        if p["legacy_port"]:   # the legacy modules' port: rob1a's own framing (rob1a_vrep.stream_transport)
+            self.servers.append(StreamServer(self.handler, f"rob1a://{p['host']}:{p['legacy_port']}",
+                                             log=self._program_message))
+        self._group = ServerGroup(self.servers)
 
     def _program_message(self, text: str) -> None:
         """sim.addLog / addStatusbarMessage of a program: the bridge's log."""
@@ -85,7 +88,7 @@ class HandBridge(ProgramBridge):
         """Answer the requests that are ready (only once a tick is there); wheel targets out."""
         if self.holding is None:
             return 0
-        handled = sum(server.poll(timeout_ms) for server in self.servers)
+        handled = self._group.poll(timeout_ms)
         if handled:
             self.model.send_targets()
         now = time.monotonic()

@@ -18,6 +18,7 @@ import cbor2
 import zmq
 
 from rob1a_interfaces.errors import Rob1aError
+from rob1a_vrep.stream_transport import ConnectionLost, StreamConnection, is_stream_endpoint
 from rob1a_vrep.watch_wire import WatchLayout
 
 __all__ = [
@@ -63,13 +64,37 @@ class Client:
 
     def __init__(self, endpoint: str, *, timeout_s: float = 600.0) -> None:
         self.endpoint = endpoint
-        self._context = zmq.Context.instance()
-        self._socket = self._context.socket(zmq.REQ)
-        self._socket.setsockopt(zmq.LINGER, 0)
-        self._socket.connect(endpoint)
         self._uuid = str(uuid.uuid4())
         self._sent = 0
         self.timeout_s = timeout_s
+        # rob1a://: rob1a's own framing over a plain socket (rob1a_vrep.stream_transport),
+        # the faster path between rob1a's own ends; tcp:// and the rest: ZMQ REQ.
+        self._stream = StreamConnection(endpoint) if is_stream_endpoint(endpoint) else None
+        if self._stream is None:
+            self._context = zmq.Context.instance()
+            self._socket = self._context.socket(zmq.REQ)
+            self._socket.setsockopt(zmq.LINGER, 0)
+            self._socket.connect(endpoint)
+
+    def _exchange(self, payload: bytes, limit: float) -> bytes:
+        """One request's bytes out, its reply's bytes back; raises :class:`ServerUnreachable`."""
+        stream = self._stream
+        if stream is not None:
+            try:
+                raw = stream.call(payload, limit)
+            except ConnectionLost as exc:
+                self._sent = 0
+                raise ServerUnreachable(str(exc)) from None
+            if raw is None:
+                self._sent = 0
+                raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")
+            return raw
+        socket = self._socket
+        _zmq_send(socket, payload)
+        if not socket.poll(int(limit * 1000), zmq.POLLIN):
+            self._reset()
+            raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")
+        return socket.recv()
 
     def call_raw(self, func: str, args: list[Any], *, timeout_s: float | None = None) -> list[Any]:
         """Send one request, return the reply's ``ret`` list; raises :class:`RemoteError`."""
@@ -77,18 +102,11 @@ class Client:
         if self._sent == 0:
             request.update(ver=2, lang="python", timeout=int(self.timeout_s))
         self._sent += 1
-        socket = self._socket
-        _zmq_send(socket, cbor2.dumps(request))
         limit = self.timeout_s if timeout_s is None else timeout_s
-        while True:
-            if not socket.poll(int(limit * 1000), zmq.POLLIN):
-                self._reset()
-                raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")
-            reply = cbor2.loads(socket.recv())
-            if isinstance(reply, dict) and reply.get("func") == "_*wait*_":
-                _zmq_send(socket, cbor2.dumps({"func": "_*executed*_", "args": [], "uuid": self._uuid}))
-                continue
-            break
+        reply = cbor2.loads(self._exchange(cbor2.dumps(request), limit))
+        while isinstance(reply, dict) and reply.get("func") == "_*wait*_":
+            reply = cbor2.loads(self._exchange(cbor2.dumps({"func": "_*executed*_", "args": [], "uuid": self._uuid}),
+                                               limit))
         if not isinstance(reply, dict):
             raise RemoteError(f"unexpected reply {reply!r}")
         if "err" in reply:
@@ -104,6 +122,7 @@ class Client:
         return ret[0] if len(ret) == 1 else tuple(ret)
 
     def _reset(self) -> None:
+        """A new ZMQ socket after a timeout: a REQ socket cannot send before its reply came."""
         self._socket.close(0)
         self._socket = self._context.socket(zmq.REQ)
         self._socket.setsockopt(zmq.LINGER, 0)
@@ -112,7 +131,10 @@ class Client:
 
     def close(self) -> None:
         """Close the socket."""
-        self._socket.close(0)
+        if self._stream is not None:
+            self._stream.close()
+        else:
+            self._socket.close(0)
 
 
 _Key = tuple[Any, ...]

@@ -1,12 +1,15 @@
 """Run a student's program unchanged against a run's remote API server, in sim time.
 
-``python -m rob1a_vrep.launch --endpoint tcp://127.0.0.1:PORT PROGRAM [ARGS...]``
+``python -m rob1a_vrep.launch --endpoint rob1a://127.0.0.1:PORT [--zmq-endpoint
+tcp://127.0.0.1:PORT2] PROGRAM [ARGS...]``
 
 - the program's folder comes first on ``sys.path`` (its own ``control.py``, ``filt.py``),
   then the legacy modules' folder (``import vrep`` / ``import sim``, ``rob1a_v02``);
-- ``$ROB1A_VREP_ENDPOINT`` is set to the endpoint, ``time`` follows sim time
-  (:mod:`rob1a_vrep.sim_time`), and the official client's default address
-  (``tcp://localhost:23000`` or ``127.0.0.1``) is redirected to the endpoint;
+- ``$ROB1A_VREP_ENDPOINT`` is set to the endpoint (rob1a's own modules reach the run there:
+  ``rob1a://`` is their plain-socket transport, ``tcp://`` a ZMQ one), ``time`` follows sim
+  time (:mod:`rob1a_vrep.sim_time`), and the official client's default address
+  (``tcp://localhost:23000`` or ``127.0.0.1``) is redirected to the ZMQ endpoint
+  (``--zmq-endpoint``, else ``--endpoint`` when that is a ``tcp://`` one);
 - the program runs as ``__main__``; exit code 0 when it ends (or the run is over), its
   traceback on stderr and exit code 1 when it raises.
 """
@@ -25,6 +28,7 @@ import zmq
 
 from rob1a_vrep import client as _client
 from rob1a_vrep.client import ENDPOINT_ENV, get_session
+from rob1a_vrep.stream_transport import is_stream_endpoint
 from rob1a_vrep.transport import DEFAULT_PORT
 
 __all__ = ["legacy_folder", "main", "redirect_default_port"]
@@ -58,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the program; returns its exit code."""
     parser = argparse.ArgumentParser(prog="python -m rob1a_vrep.launch", description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--endpoint", default=os.environ.get(ENDPOINT_ENV), help="the run's remote API endpoint")
+    parser.add_argument("--zmq-endpoint", help="the run's ZMQ endpoint, for the official client (default: --endpoint)")
     parser.add_argument("--wall-clock", action="store_true", help="keep the real clock (no sim-time patch)")
     parser.add_argument("program")
     parser.add_argument("args", nargs=argparse.REMAINDER)
@@ -71,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     os.environ[ENDPOINT_ENV] = ns.endpoint
     sys.path[:0] = [str(program.parent), str(legacy_folder())]
-    redirect_default_port(ns.endpoint)
+    zmq_endpoint = ns.zmq_endpoint or (None if is_stream_endpoint(ns.endpoint) else ns.endpoint)
+    if zmq_endpoint:
+        redirect_default_port(zmq_endpoint)
     if not ns.wall_clock:
         from rob1a_vrep import sim_time
         sim_time.install(get_session(ns.endpoint))

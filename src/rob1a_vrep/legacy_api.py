@@ -69,10 +69,12 @@ def _conn(client_id: int) -> _Connection | None:
 def simxStart(connectionAddress: str, connectionPort: int, waitUntilConnected: bool,
               doNotReconnectOnceDisconnected: bool, timeOutInMs: int, commThreadCycleInMs: int) -> int:
     """Connect; returns the client ID, or -1 when no server answered within the timeout.
-    Under ``rob1a`` the run's endpoint (``$ROB1A_VREP_ENDPOINT``) replaces address and port."""
+    Under ``rob1a`` the run's endpoint (``$ROB1A_VREP_ENDPOINT``) replaces address and port;
+    otherwise the server's legacy port speaks rob1a's own framing (``rob1a://``, as V-REP's
+    legacy port spoke its own protocol, not ZMQ)."""
     import os
     global _next_id
-    endpoint = os.environ.get(ENDPOINT_ENV) or f"tcp://{connectionAddress}:{int(connectionPort)}"
+    endpoint = os.environ.get(ENDPOINT_ENV) or f"rob1a://{connectionAddress}:{int(connectionPort)}"
     timeout = abs(timeOutInMs) / 1000.0 if timeOutInMs > 0 else 5.0
     session = get_session(endpoint)
     try:

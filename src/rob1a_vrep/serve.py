@@ -17,16 +17,19 @@ import argparse
 import sys
 import time
 
+import zmq
+
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_vrep.link import SimulationLink
 from rob1a_vrep.objects import ObjectModel
 from rob1a_vrep.remote_api import RemoteApiHandler
-from rob1a_vrep.transport import DEFAULT_PORT, ZmqServer
+from rob1a_vrep.stream_transport import StreamServer
+from rob1a_vrep.transport import DEFAULT_PORT, PolledServer, ServerGroup, ZmqServer
 
 __all__ = ["main", "serve_realtime"]
 
 
-def serve_realtime(servers: list[ZmqServer], handler: RemoteApiHandler, *, rtf: float = 1.0) -> None:
+def serve_realtime(servers: ServerGroup, handler: RemoteApiHandler, *, rtf: float = 1.0) -> None:
     """Serve, stepping the simulation whenever the wall clock passes the next tick and no
     client is in stepping mode; ends when the run is over."""
     model = handler.model
@@ -34,8 +37,7 @@ def serve_realtime(servers: list[ZmqServer], handler: RemoteApiHandler, *, rtf: 
     while model.running:
         due = start_wall + (model.time - start_sim + model.tick_period) / rtf
         wait = max(0, int((due - time.monotonic()) * 1000))
-        for server in servers:
-            server.poll(wait if len(servers) == 1 else min(wait, 1))
+        servers.poll(wait)
         if handler.stepping:
             start_wall, start_sim = time.monotonic(), model.time
         elif time.monotonic() >= due:
@@ -62,23 +64,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rob1a_vrep.serve: error: {exc}", file=sys.stderr)
         return 2
     handler = RemoteApiHandler(model, log=print)
-    servers = [ZmqServer(handler, f"tcp://{ns.host}:{ns.port}")]
-    if ns.legacy_port:
-        servers.append(ZmqServer(handler, f"tcp://{ns.host}:{ns.legacy_port}"))
-    print(f"serving {ns.robot} in {ns.scene} (seed {ns.seed}) at {', '.join(s.endpoint for s in servers)}",
+    try:
+        listening: list[PolledServer] = [ZmqServer(handler, f"tcp://{ns.host}:{ns.port}")]
+        if ns.legacy_port:   # the legacy modules' port: rob1a's own framing (rob1a_vrep.stream_transport)
+            listening.append(StreamServer(handler, f"rob1a://{ns.host}:{ns.legacy_port}", log=print))
+    except (Rob1aError, zmq.ZMQError) as exc:
+        print(f"rob1a_vrep.serve: error: {exc}", file=sys.stderr)
+        return 2
+    servers = ServerGroup(listening)
+    print(f"serving {ns.robot} in {ns.scene} (seed {ns.seed}) at {', '.join(s.endpoint for s in listening)}",
           flush=True)
     try:
         if ns.realtime:
             serve_realtime(servers, handler, rtf=ns.rtf)
         else:
             while model.running:
-                for server in servers:
-                    server.poll(50 if len(servers) == 1 else 1)
+                servers.poll(50)
     except KeyboardInterrupt:
         pass
     finally:
-        for server in servers:
-            server.close()
+        servers.close()
     pose = model.link.readings().pose
     print(f"run over at t = {model.time:.2f} s, pose x {pose[0]:+.3f} y {pose[1]:+.3f} yaw {pose[2]:+.3f}")
     return 0

@@ -12,7 +12,7 @@ from typing import Callable, Protocol
 
 import zmq
 
-__all__ = ["DEFAULT_PORT", "RequestHandler", "ZmqServer"]
+__all__ = ["DEFAULT_PORT", "RequestHandler", "ServerGroup", "ZmqServer"]
 
 DEFAULT_PORT = 23000
 """The official client's default port (``tcp://localhost:23000``)."""
@@ -44,6 +44,10 @@ class ZmqServer:
             self.endpoint = endpoint
         self.requests = 0
 
+    def pollables(self) -> list[object]:
+        """What to wait on for this server's requests (for a ``zmq.Poller``)."""
+        return [self._socket]
+
     def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int:
         """Handle the requests that are ready (waiting up to ``timeout_ms`` for the first);
         returns how many were handled."""
@@ -51,35 +55,25 @@ class ZmqServer:
         handled = 0
         wait = timeout_ms
         while handled < max_requests and socket.poll(wait, zmq.POLLIN):
-            raw = socket.recv()
-            socket.send(self.handler.handle(raw))
+            reply = self.handler.handle(socket.recv())
+            self.requests += 1   # before the reply goes: a client that has its reply sees it counted
+            socket.send(reply)
             handled += 1
             wait = 0
-        self.requests += handled
         return handled
 
     def serve(self, until: Callable[[], bool] = lambda: False, *, timeout_s: float | None = None,
-              poll_ms: int = 50, spin_us: int = 0) -> None:
-        """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed.
-        ``spin_us`` > 0 keeps polling without sleeping that long after each reply (a client
-        in a tight loop sends its next request within a round trip), which saves the
-        server's wake-up at the price of a busy CPU."""
+              poll_ms: int = 50) -> None:
+        """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         socket = self._socket
-        clock = time.perf_counter
         while not until():
             if deadline is not None and time.monotonic() > deadline:
                 return
             if socket.poll(poll_ms, zmq.POLLIN):
-                socket.send(self.handler.handle(socket.recv()))
+                reply = self.handler.handle(socket.recv())
                 self.requests += 1
-                if spin_us:
-                    end = clock() + spin_us * 1e-6
-                    while clock() < end:
-                        if socket.poll(0, zmq.POLLIN):
-                            socket.send(self.handler.handle(socket.recv()))
-                            self.requests += 1
-                            end = clock() + spin_us * 1e-6
+                socket.send(reply)
 
     def close(self) -> None:
         """Close the socket (and the context if this server made it)."""
@@ -92,3 +86,50 @@ class ZmqServer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class PolledServer(Protocol):
+    """A server one loop can serve: :class:`ZmqServer` or
+    :class:`rob1a_vrep.stream_transport.StreamServer`."""
+
+    endpoint: str
+    requests: int
+
+    def pollables(self) -> list[object]: ...
+
+    def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int: ...
+
+    def close(self) -> None: ...
+
+
+class ServerGroup:
+    """Several servers (of one handler, say the ZMQ and the rob1a:// one) served from one loop:
+    :meth:`poll` waits on all of them at once, so none waits behind another's timeout."""
+
+    def __init__(self, servers: list[PolledServer]) -> None:
+        self.servers = list(servers)
+
+    @property
+    def requests(self) -> int:
+        """Requests handled by all of them."""
+        return sum(server.requests for server in self.servers)
+
+    def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int:
+        """Handle the requests that are ready on any server (waiting up to ``timeout_ms`` for the
+        first); returns how many were handled."""
+        if len(self.servers) == 1:
+            return self.servers[0].poll(timeout_ms, max_requests=max_requests)
+        if timeout_ms:
+            # A new poller each time: a rob1a:// server's connections come and go.
+            poller = zmq.Poller()
+            for server in self.servers:
+                for item in server.pollables():
+                    poller.register(item, zmq.POLLIN)
+            if not poller.poll(timeout_ms):
+                return 0
+        return sum(server.poll(0, max_requests=max_requests) for server in self.servers)
+
+    def close(self) -> None:
+        """Close every server."""
+        for server in self.servers:
+            server.close()
