@@ -297,3 +297,16 @@ def test_back_face_culling_changes_no_reading():
         yaw = rng.uniform(-math.pi, math.pi)
         assert np.array_equal(culled.ranges(x, y, yaw), plain.ranges(x, y, yaw))
         checked += 1
+
+
+def test_a_pose_inside_a_wall_reads_nothing_instead_of_failing():
+    """Culling can leave no edge facing the sonars (the robot's centre inside a block, as a
+    test or a teleport may ask): every sonar reads +inf, not a numpy error."""
+    from rob1a_sim.sonar import SonarCones, wall_edges
+
+    blocks = [[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]]
+    blocks += [[(20.0 + i, 20.0), (20.5 + i, 20.0), (20.5 + i, 20.5), (20.0 + i, 20.5)] for i in range(30)]
+    cones = SonarCones(P3DX.sonars, *wall_edges(blocks))
+    assert cones._cull and cones._backface   # the culled path: many edges, most far away
+    assert list(cones.ranges(0.5, 0.5, 0.0)) == [math.inf] * 16
+    assert min(cones.ranges(-0.5, 0.5, 0.0)) == pytest.approx(0.5 - P3DX.sonars[0].x, abs=0.2)  # outside: the block

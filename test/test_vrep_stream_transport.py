@@ -160,6 +160,30 @@ def test_a_server_that_goes_away_during_a_call_is_reported_at_once() -> None:
     listener.close()
 
 
+def test_a_reply_that_arrives_in_pieces_is_read_whole() -> None:
+    listener = socket.create_server(("127.0.0.1", 0))
+    reply = cbor2.dumps({"ret": [list(range(3000))]})   # a long reply, sent a few bytes at a time
+
+    def answer_slowly() -> None:
+        conn, _ = listener.accept()
+        with conn:
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            got = b""
+            while len(got) < 8 or len(got) < 8 + struct.unpack_from("<I", got, 4)[0]:
+                got += conn.recv(4096)
+            frame = struct.pack("<I", len(reply)) + reply
+            for i in range(0, len(frame), 997):
+                conn.sendall(frame[i:i + 997])
+                time.sleep(0.002)
+
+    thread = threading.Thread(target=answer_slowly, daemon=True)
+    thread.start()
+    client = Client(f"rob1a://127.0.0.1:{listener.getsockname()[1]}", timeout_s=10)
+    assert client.call("rob1a.robot") == list(range(3000))
+    thread.join(5)
+    listener.close()
+
+
 def test_a_reply_late_past_the_timeout_is_never_taken_for_the_next_one(served: Served) -> None:
     """After a timeout the connection is dropped, so the next call gets its own reply."""
     client = Client(served.server.endpoint, timeout_s=5)

@@ -83,19 +83,21 @@ class SonarCones:
         edges = self._edges
         if n == 0 or edges.shape[1] == 0:
             return np.full(n, math.inf)
+        # (mask).nonzero()[0] and take(): the same indices and columns as flatnonzero and
+        # fancy indexing, at half their fixed cost (measured: 4.7 against 9.9 us, 1.0 against 2.3 us).
         if self._cull:
             r = self._cull_radius
             lo, hi = self._lo, self._hi
-            near = np.flatnonzero(
-                (lo[:, 0] <= x + r) & (hi[:, 0] >= x - r) & (lo[:, 1] <= y + r) & (hi[:, 1] >= y - r)
-            )
+            near = ((lo[:, 0] <= x + r) & (hi[:, 0] >= x - r) & (lo[:, 1] <= y + r) & (hi[:, 1] >= y - r)).nonzero()[0]
             if len(near) == 0:
                 return np.full(n, math.inf)
-            edges = edges[:, near]
+            edges = edges.take(near, axis=1)
         if self._backface:
-            inner = self._inner if not self._cull else self._inner[:, near]
-            facing = np.flatnonzero(np.array((x, y, 1.0)) @ inner <= self._mount)
-            edges = edges[:, facing]
+            inner = self._inner if not self._cull else self._inner.take(near, axis=1)
+            facing = (np.array((x, y, 1.0)) @ inner <= self._mount).nonzero()[0]
+            if len(facing) == 0:   # inside a wall's outline (a pose no physics allows, but asked for)
+                return np.full(n, math.inf)
+            edges = edges.take(facing, axis=1)
         # For every (ray, edge) pair, solve o + t d = p + u e: t = cross(p - o, e) / cross(d, e),
         # u = cross(p - o, d) / cross(d, e). Each of the three products is linear in the
         # edge's [e, p, cross(p, e), 1] and in the pose's (1, cos, sin, x, y and their

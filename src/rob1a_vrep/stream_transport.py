@@ -221,6 +221,7 @@ class StreamConnection:
         self._address = parse_endpoint(endpoint)
         self._sock: socket.socket | None = None
         self._greet = True
+        self._timeout: float | None = None   # the socket's timeout now
 
     def _connect(self, deadline: float) -> socket.socket:
         """Connect, retrying while nothing listens yet (a server still starting), until ``deadline``."""
@@ -235,6 +236,7 @@ class StreamConnection:
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = sock
         self._greet = True
+        self._timeout = None
         return sock
 
     def call(self, payload: bytes, timeout_s: float) -> bytes | None:
@@ -251,16 +253,14 @@ class StreamConnection:
             frame = MAGIC + frame
             self._greet = False
         try:
-            sock.settimeout(max(0.001, deadline - _monotonic()))
+            if timeout_s != self._timeout:   # settimeout is a system call: only when it changes
+                sock.settimeout(timeout_s)
+                self._timeout = timeout_s
             sock.sendall(frame)
-            header = self._read(sock, 4, deadline)
-            if header is None:
-                return None
-            size = _HEADER.unpack(header)[0]
-            if size > MAX_FRAME:
-                self.close()
-                raise ConnectionLost(f"{self.endpoint} sent a frame of {size} bytes: not a rob1a server")
-            return self._read(sock, size, deadline)
+            data = sock.recv(_READ_SIZE)
+            if len(data) >= 4 and len(data) == 4 + _HEADER.unpack_from(data)[0]:
+                return data[4:]   # the usual case: the whole reply at once
+            return self._rest(sock, data, deadline)
         except (socket.timeout, TimeoutError):
             self.close()
             return None
@@ -268,22 +268,28 @@ class StreamConnection:
             self.close()
             raise ConnectionLost(f"the connection to {self.endpoint} was lost: {exc.strerror or exc}") from None
 
-    def _read(self, sock: socket.socket, size: int, deadline: float) -> bytes | None:
-        data = sock.recv(size)
-        if len(data) == size:
-            return data   # the usual case: the whole frame at once
-        chunks = [data]
-        got = len(data)
+    def _rest(self, sock: socket.socket, data: bytes, deadline: float) -> bytes:
+        """The reply that began with ``data``, read to its end (one request is out at a time,
+        so nothing follows it)."""
+        buffer = bytearray(data)
         while True:
             if not data:
                 self.close()
                 raise ConnectionLost(f"{self.endpoint} closed the connection before its reply")
-            if got == size:
-                return b"".join(chunks)
-            sock.settimeout(max(0.001, deadline - _monotonic()))
-            data = sock.recv(size - got)
-            chunks.append(data)
-            got += len(data)
+            if len(buffer) >= 4:
+                size = _HEADER.unpack_from(buffer)[0]
+                if size > MAX_FRAME:
+                    self.close()
+                    raise ConnectionLost(f"{self.endpoint} sent a frame of {size} bytes: not a rob1a server")
+                if len(buffer) >= 4 + size:
+                    return bytes(buffer[4:4 + size])
+            remaining = deadline - _monotonic()
+            if remaining <= 0:
+                raise TimeoutError
+            sock.settimeout(remaining)
+            self._timeout = None
+            data = sock.recv(_READ_SIZE)
+            buffer += data
 
     def close(self) -> None:
         """Close the connection (the next call opens a new one)."""

@@ -22,15 +22,15 @@ def _proximity(v: Any) -> tuple[float, ...]:
     return (v[0], v[1], point[0], point[1], point[2], v[3], normal[0], normal[1], normal[2])
 
 
-def _proximity_back(f: Sequence[float], i: int) -> tuple[Any, ...]:
-    return (int(f[i]), f[i + 1], [f[i + 2], f[i + 3], f[i + 4]], int(f[i + 5]), [f[i + 6], f[i + 7], f[i + 8]])
+def _proximity_back(f: list[float], i: int) -> tuple[Any, ...]:
+    return (int(f[i]), f[i + 1], f[i + 2:i + 5], int(f[i + 5]), f[i + 6:i + 9])
 
 
-def _triple_back(f: Sequence[float], i: int) -> list[float]:
-    return [f[i], f[i + 1], f[i + 2]]
+def _triple_back(f: list[float], i: int) -> list[float]:
+    return f[i:i + 3]
 
 
-_PACKED: dict[str, tuple[Callable[[Any], Sequence[float]], int, Callable[[Sequence[float], int], Any]]] = {
+_PACKED: dict[str, tuple[Callable[[Any], Sequence[float]], int, Callable[[list[float], int], Any]]] = {
     "readProximitySensor": (_proximity, 9, _proximity_back),
     "getObjectPosition": (tuple, 3, _triple_back),
     "getObjectOrientation": (tuple, 3, _triple_back),
@@ -93,11 +93,21 @@ class WatchLayout:
 
     def __init__(self, names: Sequence[str]) -> None:
         self._shapes = [(shape[1], shape[2]) if shape is not None else None for shape in map(_shape, names)]
+        # Every read packed and none failed (a legacy tick's usual answer): where each starts.
+        self._plan: list[tuple[Callable[[list[float], int], Any], int]] | None = None
+        if all(shape is not None for shape in self._shapes):
+            at, self._plan = 0, []
+            for count, back in self._shapes:  # type: ignore[misc]
+                self._plan.append((back, at))
+                at += count
 
     def rebuild(self, packed: bytes, others: Sequence[Any], failed: Sequence[int]) -> list[Any]:
         """The values, in the reads' order, as the functions return them (a failed read's: its error text)."""
-        numbers = array("d")
-        numbers.frombytes(packed)
+        doubles = array("d")
+        doubles.frombytes(packed)
+        numbers = doubles.tolist()   # one list, then slices: cheaper than indexing the array
+        if self._plan is not None and not failed:
+            return [back(numbers, at) for back, at in self._plan]
         values: list[Any] = []
         bad = set(failed) if failed else ()
         i = j = 0
