@@ -40,6 +40,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import cbor2
 import zmq
 
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
@@ -229,6 +230,26 @@ def raw_stream_round_trip_us(count: int = 1000) -> float:
     return float(out)
 
 
+def official_client_floor_us(count: int = 2000) -> float:
+    """The official client's own cost: microseconds per ``call`` against a ZMQ server that does
+    nothing (a REP socket sending back one canned reply). No server can answer it faster, so
+    20 calls a tick cap the ZMQ front end at 50 ms / (20 x this)."""
+    socket = zmq.Context.instance().socket(zmq.REP)
+    port = socket.bind_to_random_port("tcp://127.0.0.1")
+    code = ("import time\nfrom coppeliasim_zmqremoteapi_client import RemoteAPIClient\n"
+            f"c = RemoteAPIClient('127.0.0.1', {port}); c.call('sim.getSimulationTime', [])\n"
+            f"t = time.perf_counter()\nfor _ in range({count}): c.call('sim.readProximitySensor', [18])\n"
+            "print((time.perf_counter() - t) / " + str(count) + " * 1e6)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    canned = cbor2.dumps({"ret": [1, 0.5, [0.0, 0.0, 0.5], 17, [0.0, 0.0, -1.0]]})
+    for _ in range(count + 1):
+        socket.recv()
+        socket.send(canned)
+    out, _ = proc.communicate(timeout=60)
+    socket.close()
+    return float(out)
+
+
 def raw_round_trip_us(count: int = 1000) -> float:
     """REQ/REP ping-pong between this process and a child: microseconds per round trip."""
     socket = zmq.Context.instance().socket(zmq.REP)
@@ -320,6 +341,9 @@ def main() -> None:
           f"(20 per tick -> at most {TICK / (20 * rtt * 1e-6):.0f}x for 20 requests a tick)")
     print(f"raw rob1a:// round trip between processes:    {raw_stream_round_trip_us():.0f} us "
           "(the legacy modules' transport)")
+    floor = official_client_floor_us()
+    print(f"official client against a server that does nothing: {floor:.0f} us a call "
+          f"(20 a tick -> at most {TICK / (20 * floor * 1e-6):.1f}x, whatever the server)")
     print(f"simulator core alone (P3-DX, 16 sonars):      {bench_core(ns.ticks):7.1f}x real time")
     results = {
         "zmq (official client)": bench_subprocess(ZMQ_CLIENT, ns.ticks),

@@ -108,6 +108,9 @@ class ServerGroup:
 
     def __init__(self, servers: list[PolledServer]) -> None:
         self.servers = list(servers)
+        self._items: list[tuple[object, ...]] = []
+        self._poller = zmq.Poller()
+        self._owner: dict[object, PolledServer] = {}
 
     @property
     def requests(self) -> int:
@@ -119,15 +122,17 @@ class ServerGroup:
         first); returns how many were handled."""
         if len(self.servers) == 1:
             return self.servers[0].poll(timeout_ms, max_requests=max_requests)
-        if timeout_ms:
-            # A new poller each time: a rob1a:// server's connections come and go.
-            poller = zmq.Poller()
-            for server in self.servers:
-                for item in server.pollables():
-                    poller.register(item, zmq.POLLIN)
-            if not poller.poll(timeout_ms):
-                return 0
-        return sum(server.poll(0, max_requests=max_requests) for server in self.servers)
+        items = [tuple(server.pollables()) for server in self.servers]
+        if items != self._items:   # a rob1a:// connection opened or closed: wait on the new set
+            self._poller = zmq.Poller()
+            self._owner = {}
+            for server, own in zip(self.servers, items):
+                for item in own:
+                    self._poller.register(item, zmq.POLLIN)
+                    self._owner[item] = server
+            self._items = items
+        ready = {id(self._owner[item]): self._owner[item] for item, _ in self._poller.poll(timeout_ms)}
+        return sum(server.poll(0, max_requests=max_requests) for server in ready.values())
 
     def close(self) -> None:
         """Close every server."""
