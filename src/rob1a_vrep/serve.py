@@ -64,12 +64,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rob1a_vrep.serve: error: {exc}", file=sys.stderr)
         return 2
     handler = RemoteApiHandler(model, log=print)
+    listening: list[PolledServer] = []
     try:
-        listening: list[PolledServer] = [ZmqServer(handler, f"tcp://{ns.host}:{ns.port}")]
+        endpoint = f"tcp://{ns.host}:{ns.port}"
+        listening.append(ZmqServer(handler, endpoint))
         if ns.legacy_port:   # the legacy modules' port: rob1a's own framing (rob1a_vrep.stream_transport)
             listening.append(StreamServer(handler, f"rob1a://{ns.host}:{ns.legacy_port}", log=print))
     except (Rob1aError, zmq.ZMQError) as exc:
-        print(f"rob1a_vrep.serve: error: {exc}", file=sys.stderr)
+        where = f"cannot serve at {endpoint}: " if isinstance(exc, zmq.ZMQError) else ""
+        print(f"rob1a_vrep.serve: error: {where}{exc}", file=sys.stderr)
+        ServerGroup(listening).close()
         return 2
     servers = ServerGroup(listening)
     print(f"serving {ns.robot} in {ns.scene} (seed {ns.seed}) at {', '.join(s.endpoint for s in listening)}",
