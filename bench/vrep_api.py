@@ -21,7 +21,8 @@ Alone (``SimulationLink``, no ROS): the server in this process, the clients in a
 (the official client over ZMQ; the legacy module over rob1a's own transport, rob1a://, as
 ``rob1a run`` and the servers' legacy port give it); the simulator core alone and the raw
 round trips between two processes, ZMQ REQ/REP and rob1a:// (the floors under every remote
-call).
+call), and the official client's own cost: a call against a server that does nothing, over
+pyzmq and against a ZMTP peer written on a plain socket (what any server could give at best).
 
 Targets (DESIGN.md): ZMQ >= 20x, legacy and Lua >= 50x.
 
@@ -34,6 +35,8 @@ import argparse
 import json
 import os
 import resource
+import socket
+import struct
 import subprocess
 import sys
 import tempfile
@@ -250,6 +253,58 @@ def official_client_floor_us(count: int = 2000) -> float:
     return float(out)
 
 
+def _zmtp_frame(body: bytes, flags: int = 0) -> bytes:
+    if len(body) > 255:
+        return bytes([flags | 0x02]) + struct.pack(">Q", len(body)) + body
+    return bytes([flags, len(body)]) + body
+
+
+def _zmtp_read(conn: socket.socket, size: int) -> bytes:
+    data = b""
+    while len(data) < size:
+        chunk = conn.recv(size - len(data))
+        if not chunk:
+            raise EOFError("the client went away")
+        data += chunk
+    return data
+
+
+def _zmtp_read_frame(conn: socket.socket) -> tuple[int, bytes]:
+    flags = _zmtp_read(conn, 1)[0]
+    size = struct.unpack(">Q", _zmtp_read(conn, 8))[0] if flags & 0x02 else _zmtp_read(conn, 1)[0]
+    return flags, _zmtp_read(conn, size)
+
+
+def official_client_floor_without_libzmq_us(count: int = 2000) -> float:
+    """The same floor against a REP peer written here on a plain socket (ZMTP 3.0, NULL
+    mechanism: greeting, READY, then an empty delimiter frame and the body each way), so
+    no libzmq thread wakes on the server's side: what any server could give at best."""
+    listener = socket.create_server(("127.0.0.1", 0))
+    code = ("import time\nfrom coppeliasim_zmqremoteapi_client import RemoteAPIClient\n"
+            f"c = RemoteAPIClient('127.0.0.1', {listener.getsockname()[1]}); c.call('sim.getSimulationTime', [])\n"
+            f"t = time.perf_counter()\nfor _ in range({count}): c.call('sim.readProximitySensor', [18])\n"
+            "print((time.perf_counter() - t) / " + str(count) + " * 1e6)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    conn, _ = listener.accept()
+    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    conn.sendall(b"\xff" + bytes(8) + b"\x7f" + bytes([3, 0]) + b"NULL" + bytes(16) + b"\x01" + bytes(31))
+    _zmtp_read(conn, 64)   # the client's greeting
+    kind = b"REP"
+    conn.sendall(_zmtp_frame(bytes([5]) + b"READY" + bytes([11]) + b"Socket-Type" + struct.pack(">I", len(kind)) + kind,
+                             0x04))
+    _zmtp_read_frame(conn)   # the client's READY
+    canned = cbor2.dumps({"ret": [1, 0.5, [0.0, 0.0, 0.5], 17, [0.0, 0.0, -1.0]]})
+    reply = _zmtp_frame(b"", 0x01) + _zmtp_frame(canned)
+    for _ in range(count + 1):
+        while _zmtp_read_frame(conn)[0] & 0x01:   # the delimiter (more frames follow), then the body
+            pass
+        conn.sendall(reply)
+    out, _ = proc.communicate(timeout=60)
+    conn.close()
+    listener.close()
+    return float(out)
+
+
 def raw_round_trip_us(count: int = 1000) -> float:
     """REQ/REP ping-pong between this process and a child: microseconds per round trip."""
     socket = zmq.Context.instance().socket(zmq.REP)
@@ -343,7 +398,10 @@ def main() -> None:
           "(the legacy modules' transport)")
     floor = official_client_floor_us()
     print(f"official client against a server that does nothing: {floor:.0f} us a call "
-          f"(20 a tick -> at most {TICK / (20 * floor * 1e-6):.1f}x, whatever the server)")
+          f"(20 a tick -> at most {TICK / (20 * floor * 1e-6):.1f}x with this server's libzmq)")
+    floor = official_client_floor_without_libzmq_us()
+    print(f"  ... against a plain-socket ZMTP peer (no libzmq on the server's side): {floor:.0f} us a call "
+          f"(at most {TICK / (20 * floor * 1e-6):.1f}x, whatever the server)")
     print(f"simulator core alone (P3-DX, 16 sonars):      {bench_core(ns.ticks):7.1f}x real time")
     results = {
         "zmq (official client)": bench_subprocess(ZMQ_CLIENT, ns.ticks),
