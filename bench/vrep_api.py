@@ -383,7 +383,7 @@ def bench_ros(sim_time: float) -> None:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--ticks", type=int, default=400, help="ticks per front end alone (default 400 = 20 s)")
     parser.add_argument("--sim-time", type=float, default=60.0, help="sim seconds of each run over ROS (default 60)")
     parser.add_argument("--no-ros", action="store_true", help="only the front ends alone (no rob1a run)")
