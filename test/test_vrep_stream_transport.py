@@ -94,6 +94,15 @@ def test_a_request_that_arrives_in_pieces_is_answered_once_whole(served: Served)
         assert cbor2.loads(_read_frame(sock)) == {"ret": [served.model.handle("/PioneerP3DX/rightMotor")]}
 
 
+def test_a_request_much_longer_than_one_read_is_answered(served: Served) -> None:
+    client = Client(served.server.endpoint, timeout_s=30)
+    name = "/x" * 1_500_000   # 3 MB of name: many reads of the server's socket
+    with pytest.raises(Exception, match="object does not exist"):
+        client.call("sim.getObject", name)
+    assert client.call("sim.getSimulationTime") == 0.0   # the stream is still in step
+    client.close()
+
+
 def test_a_zmq_client_on_the_legacy_port_is_closed_and_the_server_goes_on(served: Served) -> None:
     """The official client pointed at the wrong port: its connection is closed with a line in
     the log, never an exception in the server; a rob1a client is served meanwhile."""

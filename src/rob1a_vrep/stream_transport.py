@@ -4,8 +4,9 @@ The official ZMQ client needs a ZMQ server (:class:`rob1a_vrep.transport.ZmqServ
 legacy ``vrep``/``sim`` modules, ``rob1a_v02`` and the sim-time patch are rob1a's code on
 both ends, and they can skip libzmq: a ZMQ round trip wakes an I/O thread on each side
 twice (six thread wake-ups between two processes), a plain socket's wakes the other process
-once each way. Measured between two processes on the 2-core CI machine: 245-282 us per ZMQ
-REQ/REP round trip, 42-64 us over a plain socket (``bench/vrep_api.py`` prints both).
+once each way. Measured between two processes on this project's 2-core virtual machine:
+171-282 us per ZMQ REQ/REP round trip, 42-72 us over a plain socket (``bench/vrep_api.py``
+prints both).
 
 The protocol: endpoints are written ``rob1a://HOST:PORT``. A client opens a TCP connection
 and sends :data:`MAGIC` once; then each request is a frame, a 4-byte little-endian length
@@ -64,7 +65,7 @@ class _Peer:
 
     def __init__(self, sock: socket.socket) -> None:
         self.sock = sock
-        self.buffer = b""
+        self.buffer = bytearray()   # the start of a frame not yet complete
         self.greeted = False
 
 
@@ -152,33 +153,37 @@ class StreamServer:
         if not data:
             self._close(fd)
             return 0
-        buffer = peer.buffer + data if peer.buffer else data
+        if peer.buffer:   # the rest of a frame begun before (a bytearray: long frames grow in place)
+            peer.buffer += data
+            buffer: bytes | bytearray = peer.buffer
+        else:
+            buffer = data   # the usual case: one whole request in one read
+        pos = 0
         if not peer.greeted:
             if len(buffer) < len(MAGIC):
-                peer.buffer = buffer
+                peer.buffer = bytearray(buffer)
                 return 0
-            if not buffer.startswith(MAGIC):
+            if buffer[:len(MAGIC)] != MAGIC:
                 self._close(fd, "a client that does not speak rob1a's framing (no rob1a:// client) connected: "
                                 "closed its connection")
                 return 0
             peer.greeted = True
-            buffer = buffer[len(MAGIC):]
-        answered = 0
+            pos = len(MAGIC)
         replies = []
-        while len(buffer) >= 4:
-            size = _HEADER.unpack_from(buffer)[0]
+        while len(buffer) - pos >= 4:
+            size = _HEADER.unpack_from(buffer, pos)[0]
             if size > MAX_FRAME:
                 self._close(fd, f"a client sent a frame of {size} bytes (at most {MAX_FRAME}): closed its connection")
-                return answered
-            end = 4 + size
+                return 0
+            end = pos + 4 + size
             if len(buffer) < end:
                 break
-            reply = self.handler.handle(buffer[4:end])
+            reply = self.handler.handle(bytes(buffer[pos + 4:end]))
             replies.append(_HEADER.pack(len(reply)))
             replies.append(reply)
-            buffer = buffer[end:]
-            answered += 1
-        peer.buffer = buffer
+            pos = end
+        peer.buffer = bytearray(buffer[pos:]) if pos < len(buffer) else bytearray()
+        answered = len(replies) // 2
         self.requests += answered   # before the replies go: a client that has its reply sees it counted
         if replies:
             try:
