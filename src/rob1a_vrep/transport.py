@@ -2,7 +2,9 @@
 
 Drive it by its own blocking loop (:meth:`ZmqServer.serve`), or from an external loop with
 :meth:`ZmqServer.poll`, which handles only the requests that are ready (up to a cap) so a
-single-threaded runner can interleave it with its own work.
+single-threaded runner can interleave it with its own work. :class:`ServerGroup` serves it
+beside a :class:`rob1a_vrep.stream_transport.StreamServer` (rob1a's own clients' transport)
+from one such loop.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from typing import Callable, Protocol
 
 import zmq
 
-__all__ = ["DEFAULT_PORT", "RequestHandler", "ServerGroup", "ZmqServer"]
+__all__ = ["DEFAULT_PORT", "PolledServer", "RequestHandler", "ServerGroup", "ZmqServer"]
 
 DEFAULT_PORT = 23000
 """The official client's default port (``tcp://localhost:23000``)."""
