@@ -233,23 +233,31 @@ def raw_stream_round_trip_us(count: int = 1000) -> float:
     return float(out)
 
 
+_CANNED_REPLY = cbor2.dumps({"ret": [1, 0.5, [0.0, 0.0, 0.5], 17, [0.0, 0.0, -1.0]]})
+"""What the do-nothing servers send back: a readProximitySensor value."""
+
+
+def _floor_client(port: int, count: int) -> subprocess.Popen:
+    """The official client in a child: one call, then ``count`` timed calls to ``port``; it
+    prints microseconds per call."""
+    code = ("import time\nfrom coppeliasim_zmqremoteapi_client import RemoteAPIClient\n"
+            f"c = RemoteAPIClient('127.0.0.1', {port}); c.call('sim.getSimulationTime', [])\n"
+            f"t = time.perf_counter()\nfor _ in range({count}): c.call('sim.readProximitySensor', [18])\n"
+            f"print((time.perf_counter() - t) / {count} * 1e6)\n")
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+
+
 def official_client_floor_us(count: int = 2000) -> float:
     """The official client's own cost: microseconds per ``call`` against a ZMQ server that does
     nothing (a REP socket sending back one canned reply). No server can answer it faster, so
     20 calls a tick cap the ZMQ front end at 50 ms / (20 x this)."""
-    socket = zmq.Context.instance().socket(zmq.REP)
-    port = socket.bind_to_random_port("tcp://127.0.0.1")
-    code = ("import time\nfrom coppeliasim_zmqremoteapi_client import RemoteAPIClient\n"
-            f"c = RemoteAPIClient('127.0.0.1', {port}); c.call('sim.getSimulationTime', [])\n"
-            f"t = time.perf_counter()\nfor _ in range({count}): c.call('sim.readProximitySensor', [18])\n"
-            "print((time.perf_counter() - t) / " + str(count) + " * 1e6)\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
-    canned = cbor2.dumps({"ret": [1, 0.5, [0.0, 0.0, 0.5], 17, [0.0, 0.0, -1.0]]})
+    rep = zmq.Context.instance().socket(zmq.REP)
+    proc = _floor_client(rep.bind_to_random_port("tcp://127.0.0.1"), count)
     for _ in range(count + 1):
-        socket.recv()
-        socket.send(canned)
+        rep.recv()
+        rep.send(_CANNED_REPLY)
     out, _ = proc.communicate(timeout=60)
-    socket.close()
+    rep.close()
     return float(out)
 
 
@@ -280,11 +288,7 @@ def official_client_floor_without_libzmq_us(count: int = 2000) -> float:
     mechanism: greeting, READY, then an empty delimiter frame and the body each way), so
     no libzmq thread wakes on the server's side: what any server could give at best."""
     listener = socket.create_server(("127.0.0.1", 0))
-    code = ("import time\nfrom coppeliasim_zmqremoteapi_client import RemoteAPIClient\n"
-            f"c = RemoteAPIClient('127.0.0.1', {listener.getsockname()[1]}); c.call('sim.getSimulationTime', [])\n"
-            f"t = time.perf_counter()\nfor _ in range({count}): c.call('sim.readProximitySensor', [18])\n"
-            "print((time.perf_counter() - t) / " + str(count) + " * 1e6)\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    proc = _floor_client(listener.getsockname()[1], count)
     conn, _ = listener.accept()
     conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     conn.sendall(b"\xff" + bytes(8) + b"\x7f" + bytes([3, 0]) + b"NULL" + bytes(16) + b"\x01" + bytes(31))
@@ -293,8 +297,7 @@ def official_client_floor_without_libzmq_us(count: int = 2000) -> float:
     conn.sendall(_zmtp_frame(bytes([5]) + b"READY" + bytes([11]) + b"Socket-Type" + struct.pack(">I", len(kind)) + kind,
                              0x04))
     _zmtp_read_frame(conn)   # the client's READY
-    canned = cbor2.dumps({"ret": [1, 0.5, [0.0, 0.0, 0.5], 17, [0.0, 0.0, -1.0]]})
-    reply = _zmtp_frame(b"", 0x01) + _zmtp_frame(canned)
+    reply = _zmtp_frame(b"", 0x01) + _zmtp_frame(_CANNED_REPLY)
     for _ in range(count + 1):
         while _zmtp_read_frame(conn)[0] & 0x01:   # the delimiter (more frames follow), then the body
             pass
@@ -307,16 +310,16 @@ def official_client_floor_without_libzmq_us(count: int = 2000) -> float:
 
 def raw_round_trip_us(count: int = 1000) -> float:
     """REQ/REP ping-pong between this process and a child: microseconds per round trip."""
-    socket = zmq.Context.instance().socket(zmq.REP)
-    port = socket.bind_to_random_port("tcp://127.0.0.1")
+    rep = zmq.Context.instance().socket(zmq.REP)
+    port = rep.bind_to_random_port("tcp://127.0.0.1")
     code = (f"import zmq, time\nc = zmq.Context().socket(zmq.REQ); c.connect('tcp://127.0.0.1:{port}')\n"
             f"t = time.perf_counter()\nfor _ in range({count}): c.send(b'x'); c.recv()\n"
             "print((time.perf_counter() - t) / " + str(count) + " * 1e6)\n")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     for _ in range(count):
-        socket.send(socket.recv())
+        rep.send(rep.recv())
     out, _ = proc.communicate(timeout=60)
-    socket.close()
+    rep.close()
     return float(out)
 
 
