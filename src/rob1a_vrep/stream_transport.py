@@ -25,7 +25,7 @@ import time
 from typing import Callable
 
 from rob1a_interfaces.errors import Rob1aError
-from rob1a_vrep.transport import RequestHandler
+from rob1a_vrep.transport import RequestHandler, serve_until
 
 __all__ = ["MAGIC", "MAX_FRAME", "SCHEME", "StreamConnection", "StreamServer", "is_stream_endpoint",
            "parse_endpoint"]
@@ -122,12 +122,8 @@ class StreamServer:
 
     def serve(self, until: Callable[[], bool] = lambda: False, *, timeout_s: float | None = None,
               poll_ms: int = 50) -> None:
-        """Serve until ``until()`` is true (checked between polls) or ``timeout_s`` passed."""
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        while not until():
-            if deadline is not None and time.monotonic() > deadline:
-                return
-            self.poll(poll_ms)
+        """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed."""
+        serve_until(self, until, timeout_s=timeout_s, poll_ms=poll_ms)
 
     def _accept(self) -> None:
         try:

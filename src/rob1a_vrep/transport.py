@@ -67,15 +67,7 @@ class ZmqServer:
     def serve(self, until: Callable[[], bool] = lambda: False, *, timeout_s: float | None = None,
               poll_ms: int = 50) -> None:
         """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed."""
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        socket = self._socket
-        while not until():
-            if deadline is not None and time.monotonic() > deadline:
-                return
-            if socket.poll(poll_ms, zmq.POLLIN):
-                reply = self.handler.handle(socket.recv())
-                self.requests += 1
-                socket.send(reply)
+        serve_until(self, until, timeout_s=timeout_s, poll_ms=poll_ms)
 
     def close(self) -> None:
         """Close the socket (and the context if this server made it)."""
@@ -102,6 +94,16 @@ class PolledServer(Protocol):
     def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int: ...
 
     def close(self) -> None: ...
+
+
+def serve_until(server: PolledServer, until: Callable[[], bool], *, timeout_s: float | None, poll_ms: int) -> None:
+    """A server's own blocking loop: one request at a time (waiting up to ``poll_ms`` for
+    it) until ``until()`` is true or ``timeout_s`` passed."""
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    while not until():
+        if deadline is not None and time.monotonic() > deadline:
+            return
+        server.poll(poll_ms, max_requests=1)
 
 
 class ServerGroup:
