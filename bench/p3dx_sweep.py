@@ -19,8 +19,8 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from rob1a_bringup.compare import DEFAULT_GAINS, LoopVariant, compare
-from rob1a_bringup.sweep import run_once, stack_settings
+from rob1a_bringup.labs.compare import DEFAULT_GAINS, LoopVariant, compare
+from rob1a_bringup.labs.sweep import run_once, stack_settings
 from rob1a_interfaces.config import resolve_config
 from rob1a_sim import load_robot, parse_scene
 from rob1a_sim.mazes import generate_maze

@@ -9,7 +9,7 @@ says what the simulator's marks were:
     python bench/reference_sweep.py lite advanced --seeds 100-119 --sim-seeds 1-3
     python bench/reference_sweep.py advanced --only-failures --jobs 2
 
-The harness itself (one run: ``run_once``) lives in :mod:`rob1a_bringup.sweep`.
+The harness itself (one run: ``run_once``) lives in :mod:`rob1a_bringup.labs.sweep`.
 One run is the ROS stack of ``rob1a run --run <run> --scenario <scenario>`` with the
 middle taken out: the simulator core (``rob1a_sim.Simulation``) -> the filter chains of
 the run description's filter node (the filter library's ``SensorFilter``, the same gate
@@ -31,7 +31,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
-from rob1a_bringup.sweep import FILTER_DEFAULTS, MAX_TIME, RunRecord, StackSettings, run_once, stack_settings
+from rob1a_bringup.labs.sweep import FILTER_DEFAULTS, MAX_TIME, RunRecord, StackSettings, run_once, stack_settings
 from rob1a_interfaces.config import resolve_config
 from rob1a_sim import load_scene, parse_scene
 from rob1a_sim.tracks import generate_track

@@ -37,9 +37,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 def fast_run(scene: str, scenario: str, seed: int, out: Path):
-    from rob1a_bringup.lab_run import check_inputs, run_variables
-    from rob1a_bringup.run_description import load_run_description
-    from rob1a_bringup.runner import RunSettings, execute_run
+    from rob1a_bringup.run.pipeline import check_inputs, run_variables
+    from rob1a_bringup.run.description import load_run_description
+    from rob1a_bringup.run.engine import RunSettings, execute_run
 
     inputs = check_inputs(scene, "rob1a", scenario)
     variables = run_variables(inputs, seed=seed)

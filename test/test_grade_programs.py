@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from rob1a_bringup.cli import main as rob1a
-from rob1a_bringup.program_log import CappedLog
+from rob1a_bringup.controllers.program_log import CappedLog
 
 # A handout-style lite submission in the lab's three files: lite.py, control.py, filt.py. Only
 # the handout's section 3 (set_speed, stop, get_odometers, get_sonar, get_multiple_sonars,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from rob1a_bringup.sweep import run_once, stack_settings
+from rob1a_bringup.labs.sweep import run_once, stack_settings
 from rob1a_interfaces.config import resolve_config
 from rob1a_mapping import GridSpec, OccupancyGrid, plot_hits, score_map, sonar_hits, write_hits_csv
 from rob1a_sim import load_robot, load_scene

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from rob1a_bringup.sweep import run_once, stack_settings
+from rob1a_bringup.labs.sweep import run_once, stack_settings
 from rob1a_interfaces.config import resolve_config
 from rob1a_sim import load_robot, load_scene, parse_scene
 from rob1a_sim.mazes import MazeError, check_maze, generate_maze, maze_path

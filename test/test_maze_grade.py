@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from rob1a_bringup.maze_grade import MazeRow, exit_time, maze_exit, maze_markdown
+from rob1a_bringup.grade.maze import MazeRow, exit_time, maze_exit, maze_markdown
 
 
 def grade(tmp_path, *args, timeout=300):

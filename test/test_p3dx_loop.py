@@ -8,8 +8,8 @@ import csv
 
 import pytest
 
-from rob1a_bringup.compare import DEFAULT_GAINS, LoopVariant, compare, loop_scenario
-from rob1a_bringup.sweep import run_once, stack_settings
+from rob1a_bringup.labs.compare import DEFAULT_GAINS, LoopVariant, compare, loop_scenario
+from rob1a_bringup.labs.sweep import run_once, stack_settings
 from rob1a_control import Observation, ScenarioError, TaskResult, judge_collisions, parse_scenario
 from rob1a_control.tasks import WallFollow
 from rob1a_interfaces.config import ConfigError, resolve_config

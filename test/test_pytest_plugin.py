@@ -55,7 +55,7 @@ def test_a_sim_stepped_tick_by_tick_by_hand(rob1a_sim):
 
 
 def test_a_wait_with_no_sim_fails_with_a_clear_message_instead_of_hanging(ros_context):
-    from rob1a_bringup.harness import LockstepDriver
+    from rob1a_bringup.testing.harness import LockstepDriver
     from rob1a_interfaces.ros.entry import events_executor
 
     executor = events_executor(context=ros_context)

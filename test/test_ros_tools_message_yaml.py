@@ -14,7 +14,7 @@ from shape_msgs.msg import SolidPrimitive
 from std_msgs.msg import Header
 from type_description_interfaces.msg import FieldType
 
-from rob1a_bringup.ros_tools.message_yaml import (
+from rob1a_bringup.tools.message_yaml import (
     MessageYamlError, field_value, message_from_yaml, message_to_yaml, message_type, message_type_name,
     value_to_yaml,
 )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from rob1a_bringup.ros_tools.rate import RateWindow
+from rob1a_bringup.tools.rate import RateWindow
 
 
 def test_periods_of_49_and_51_ms_print_20_hz_like_ros2():

@@ -9,8 +9,8 @@ import subprocess
 import sys
 from types import SimpleNamespace
 
-from rob1a_bringup.interrupts import StopRequests
-from rob1a_bringup.run_watch import RunEnd, RunWatch
+from rob1a_bringup.run.interrupts import StopRequests
+from rob1a_bringup.run.watch import RunEnd, RunWatch
 
 
 def monitor(**values):

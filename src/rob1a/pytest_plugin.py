@@ -11,10 +11,10 @@ Fixtures (docs/testing.md):
 - ``rob1a_domain``: the domain id of this pytest process.
 - ``ros_context``: a fresh, initialised rclpy ``Context`` in that domain, shut down after the test.
 - ``rob1a_sim``: a factory, ``rob1a_sim(scene="basic", seed=1)``: a ``SimNode`` in fast
-  lockstep with a driver you step tick by tick (:class:`rob1a_bringup.harness.SimHarness`).
+  lockstep with a driver you step tick by tick (:class:`rob1a_bringup.testing.harness.SimHarness`).
 - ``rob1a_stack``: a factory, ``rob1a_stack(scene=..., scenario=... | controller=MyNode)``:
   sim, filters and control (or your node) in the test's context
-  (:class:`rob1a_bringup.harness.StackHarness`); ``.run_to_end()`` returns an Outcome.
+  (:class:`rob1a_bringup.testing.harness.StackHarness`); ``.run_to_end()`` returns an Outcome.
 
 Every wait is bounded and fails the test with what it waited for (``WaitTimeout``).
 ``-p no:rob1a`` switches the plugin off.
@@ -119,7 +119,7 @@ def rob1a_sim(ros_context: Any) -> Iterator[Callable[..., Any]]:
     """``rob1a_sim(scene="basic", seed=0, robot="", driver=True, params=None)``: a SimNode in
     fast lockstep in the test's context, with ``.driver`` (a LockstepDriver) to step it;
     every one made is closed after the test."""
-    from rob1a_bringup.harness import SimHarness
+    from rob1a_bringup.testing.harness import SimHarness
 
     yield from _harnesses(SimHarness, ros_context)
 
@@ -129,6 +129,6 @@ def rob1a_stack(ros_context: Any) -> Iterator[Callable[..., Any]]:
     """``rob1a_stack(scene=..., scenario=... or controller=NodeClass, seed=0, robot=None,
     controller_params=None, params=None, max_time=600.0)``: sim, filters and control (or
     your node) in the test's context; every one made is closed after the test."""
-    from rob1a_bringup.harness import StackHarness
+    from rob1a_bringup.testing.harness import StackHarness
 
     yield from _harnesses(StackHarness, ros_context)

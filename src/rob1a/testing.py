@@ -25,7 +25,7 @@ def __getattr__(name: str) -> Any:
     # The harness (LockstepDriver, SimHarness, StackHarness, WaitTimeout) needs rclpy:
     # imported when asked for, so the assertions work without it.
     if name in ("LockstepDriver", "SimHarness", "StackHarness", "WaitTimeout"):
-        from rob1a_bringup import harness
+        from rob1a_bringup.testing import harness
 
         return getattr(harness, name)
     raise AttributeError(f"module 'rob1a.testing' has no attribute {name!r}")

@@ -1,8 +1,8 @@
 """The Python API of one run: ``rob1a.run(scene="lite1", scenario="lite", seed=3)``.
 
 :func:`run` takes the keyword arguments of ``rob1a run``'s options, builds the same
-:class:`~rob1a_bringup.run_request.RunRequest` and calls the same parts of
-:mod:`rob1a_bringup.lab_run` (prepare, execute, summarize, write), so a run from Python is
+:class:`~rob1a_bringup.run.request.RunRequest` and calls the same parts of
+:mod:`rob1a_bringup.run.pipeline` (prepare, execute, summarize, write), so a run from Python is
 the run the command makes for the same seed. It returns an :class:`Outcome`: the result
 and its reason, the marks per waypoint, the summary figures, the trajectory (one
 :class:`Pose` per tick, the rows of ``trajectory.csv``), the run log, and the run folder and
@@ -150,8 +150,8 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
     read from it. ``processes=True``: each node in its own process. Raises
     :class:`RunError` for bad input; a Ctrl-C during the run ends it (its folder written in
     full, when recorded) and is raised again as KeyboardInterrupt."""
-    from rob1a_bringup import lab_run
-    from rob1a_bringup.run_request import RunRequest
+    from rob1a_bringup.run import pipeline as lab_run
+    from rob1a_bringup.run.request import RunRequest
 
     given = {k: v for k, v in (("scenario", scenario), ("program", program), ("lua", lua), ("node", node))
              if v is not None}
@@ -183,9 +183,9 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
 def _run_node(node: str, *, scene: str, robot: str | None, seed: int, mode: str, rtf: float, max_time: float,
               record: bool, output: str | Path | None, params: Mapping[str, Any] | Sequence[str],
               run_description: str | None, verbose: bool, processes: bool) -> Outcome:
-    """:func:`run` with a learner's node (rob1a_bringup.node_run), the same parts as ``rob1a run --node``."""
-    from rob1a_bringup import node_run
-    from rob1a_bringup.node_spec import parse_node_spec
+    """:func:`run` with a learner's node (rob1a_bringup.controllers.node_run), the same parts as ``rob1a run --node``."""
+    from rob1a_bringup.controllers import node_run
+    from rob1a_bringup.controllers.node_spec import parse_node_spec
 
     if processes:
         raise RunError("node= runs your node in this process: drop processes=True")
@@ -222,8 +222,8 @@ def _run_prepared(prepare: Callable[[Path | None], _Prepared],
     ``output`` goes to a scratch folder, removed once its trajectory is read; a bad input
     either step reports is a :class:`RunError`; an interrupted run is written (when
     recorded), then raised again as KeyboardInterrupt."""
-    from rob1a_bringup import lab_run
-    from rob1a_bringup.interrupts import StopRequests
+    from rob1a_bringup.run import pipeline as lab_run
+    from rob1a_bringup.run.interrupts import StopRequests
 
     keep = record or output is not None
     scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
@@ -257,7 +257,7 @@ def write_track(challenge: str, seed: int, path: str | Path, *, name: str | None
     does; returns the path, for ``run(scene=...)``. Raises RunError for a bad challenge or seed."""
     import yaml
 
-    from rob1a_bringup.run_request import MAX_SEED
+    from rob1a_bringup.run.request import MAX_SEED
     from rob1a_sim import generate_track
 
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
@@ -286,7 +286,7 @@ def _trajectory(bag: Path | None) -> tuple[Pose, ...]:
     """The rows of trajectory.csv (one per tick), from the bag as ``rob1a run`` writes them."""
     if bag is None or not bag.exists():
         return ()
-    from rob1a_bringup.lab_run import recorded_run
+    from rob1a_bringup.run.pipeline import recorded_run
     from rob1a_recording import BagError
     from rob1a_recording.run_summary import trajectory_rows
 

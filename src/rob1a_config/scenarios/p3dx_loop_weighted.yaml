@@ -3,7 +3,7 @@
 # loop, stop. The loop ends as the report's did: after 5 s, when the ground-truth position
 # (simxGetObjectPosition) is within 7 cm of where the wall following started.
 # Sensing 'weighted', speed gain 7.5 (report 003's 'fast'). `rob1a compare` writes the other variants.
-# Made by rob1a_bringup.compare.loop_scenario; run: rob1a run --scene p3dx_arena --scenario this file
+# Made by rob1a_bringup.labs.compare.loop_scenario; run: rob1a run --scene p3dx_arena --scenario this file
 name: p3dx_loop_weighted
 description: 'Report 003 loop: turn -112 deg, move to 0.23 m of a wall, follow it
   cw for one loop (weighted, gain 7.5), stop'

@@ -1,0 +1,263 @@
+"""A student's program as the run's controller (``rob1a run --program PROGRAM``).
+
+The run description ``program`` has the sim and the program bridge
+(:class:`rob1a_vrep.node.ProgramBridge`, the lockstep participant ``control``). Here, in
+the runner's process and thread:
+
+- the remote API server over the :class:`rob1a_vrep.objects.ObjectModel` of the bridge,
+  on two free localhost ports, so parallel runs never share one: ZMQ
+  (:class:`rob1a_vrep.transport.ZmqServer`) for the official client, and rob1a's own
+  plain-socket framing (:class:`rob1a_vrep.stream_transport.StreamServer`, ``rob1a://``)
+  for the legacy modules, ``rob1a_v02`` and the sim-time patch, a faster round trip;
+- the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT --zmq-endpoint ENDPOINT
+  PROGRAM``, a child that
+  dies with the runner, in the run folder, its stdout and stderr in ``program.log``
+  (capped: :mod:`rob1a_bringup.controllers.program_log`), started once the run's first tick is
+  complete (the sim waits for it from there). It reaches the run through the endpoint
+  only: its environment names no ROS domain and turns ROS discovery off, so it cannot
+  reach the run's nodes (the sim's parameters) over ROS by chance;
+- :meth:`ProgramRun.turn`, one turn of the run loop: while the bridge holds a complete
+  tick the sim waits for the program, so block in the server's poll; otherwise spin the
+  executor (a step the program asks for spins it through the bridge);
+- :meth:`ProgramRun.check`, the end: the program exited (0 -> ``finished``, else
+  ``crashed`` with the last lines of its traceback), or the run reached its time limit
+  (``time limit``: the program may end by itself within a second, else it is stopped,
+  SIGTERM then SIGKILL 2 s later, to its whole process group).
+
+No rclpy here: the executor and the bridge come from the runner.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from rob1a_bringup.controllers.program_log import CappedLog
+from rob1a_interfaces.children import PARENT_FD_ENV, start_child
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = ["KILL_AFTER_S", "PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program",
+           "program_environment", "stop_process",
+           "traceback_tail"]
+
+PROGRAM_LOG = "program.log"
+KILL_AFTER_S = 2.0
+"""Seconds between SIGTERM and SIGKILL when a program must be stopped."""
+END_GRACE_S = 1.0
+"""Wall seconds a program has, once the run is over, to end by itself (its next sleep or
+step tells it: a V-REP loop ``while simxGetConnectionId(c) != -1`` ends there) before it is
+stopped."""
+POLL_MS = 10
+"""Longest wait in the server's poll, so the run loop's checks still come often."""
+
+
+class ProgramError(Rob1aError):
+    """A program that cannot be run (missing, not a Python file)."""
+
+
+def check_program(text: str) -> Path:
+    """The program's path, resolved; a missing file or one that is not ``.py`` is refused."""
+    path = Path(text).expanduser()
+    if not path.exists():
+        raise ProgramError(f"--program {text}: no such file")
+    if not path.is_file() or path.suffix != ".py":
+        raise ProgramError(f"--program {text}: not a Python file (expected a .py file, e.g. advance.py)")
+    return path.resolve()
+
+
+def traceback_tail(log: Path, lines: int = 3) -> list[str]:
+    """The last non-empty lines of ``log`` (a traceback's last frame and its exception)."""
+    try:
+        text = log.read_text(errors="replace")
+    except OSError:
+        return []
+    kept = [line.rstrip() for line in text.splitlines() if line.strip()]
+    return kept[-lines:]
+
+
+def stop_process(proc: subprocess.Popen, grace: float = KILL_AFTER_S, *, group: bool = False) -> None:
+    """SIGTERM ``proc``, then SIGKILL if it still runs ``grace`` seconds later; reaped. With
+    ``group`` (a process that leads its own session) the signals go to its whole process
+    group, and whatever of the group is left is killed once it ended."""
+    def signal_(sig: int) -> None:
+        try:
+            if group:
+                os.killpg(proc.pid, sig)
+            else:
+                proc.send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+    if proc.poll() is None:
+        signal_(signal.SIGTERM)
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            signal_(signal.SIGKILL)
+            proc.wait()
+    if group:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)   # its children, if any outlived it
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+PROGRAM_ENV_DROPPED = ("ROS_DOMAIN_ID", "ROS_STATIC_PEERS", "ROB1A_CLAIMED_DOMAIN", PARENT_FD_ENV)
+"""Variables of the runner's environment a program does not get: it talks to the run through
+its endpoint only."""
+
+
+def program_environment(base: dict[str, str] | None = None) -> dict[str, str]:
+    """The program's environment: the runner's without the run's ROS domain, with ROS
+    discovery off and unbuffered output."""
+    env = {k: v for k, v in (os.environ if base is None else base).items() if k not in PROGRAM_ENV_DROPPED}
+    env.update(PYTHONUNBUFFERED="1", ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
+    return env
+
+
+@dataclass
+class ProgramEnd:
+    """How the program's run ended: ``finished``, ``crashed`` or ``time limit``."""
+
+    result: str
+    reason: str
+    log_lines: list[str] = field(default_factory=list)   # extra run-log lines (the traceback's end)
+
+
+class ProgramRun:
+    """The program, its server and its process, for one run (see the module doc).
+
+    ``bridge`` is the run's :class:`rob1a_vrep.node.ProgramBridge`, ``spin(timeout_s)``
+    runs the executor once, ``keep_waiting()`` is false once the run must stop (Ctrl-C)."""
+
+    def __init__(self, program: Path, out_dir: Path, bridge: Any, spin: Callable[[float], None],
+                 keep_waiting: Callable[[], bool], *, args: tuple[str, ...] = ()) -> None:
+        from rob1a_vrep.objects import ObjectModel
+        from rob1a_vrep.remote_api import RemoteApiHandler
+        from rob1a_vrep.stream_transport import StreamServer
+        from rob1a_vrep.transport import ServerGroup, ZmqServer
+
+        self.program = program
+        self.bridge = bridge
+        self._spin = spin
+        bridge.spin = spin
+        bridge.keep_waiting = keep_waiting
+        self.messages: list[str] = []
+        self.model = ObjectModel(bridge)
+        bridge.drawing_source = self.model.take_new_drawing_points   # drawn points: vrep/drawing
+        self.handler = RemoteApiHandler(self.model, log=self.messages.append)
+        self.server = ZmqServer(self.handler, "tcp://127.0.0.1:0")
+        self.stream_server = StreamServer(self.handler, "rob1a://127.0.0.1:0", log=self.messages.append)
+        self.servers = ServerGroup([self.server, self.stream_server])
+        self.log_path = out_dir / PROGRAM_LOG
+        self.exit_code: int | None = None
+        self.started = time.monotonic()
+        self._stop_at: float | None = None   # wall time at which a program past the time limit is stopped
+        self._out_dir = out_dir
+        self._args = args
+        self._log: CappedLog | None = None
+        self.proc: subprocess.Popen | None = None   # started with the first complete tick
+
+    def _start(self) -> subprocess.Popen:
+        """Start the program, now that the run's first tick is there: its first request is
+        answered at once (a legacy ``simxStart`` with a short timeout connects)."""
+        read_fd, write_fd = os.pipe()
+        try:
+            proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.stream_server.endpoint,
+                                "--zmq-endpoint", self.server.endpoint, str(self.program), *self._args],
+                               env=program_environment(), cwd=str(self._out_dir), stdout=write_fd,
+                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+        except BaseException:
+            os.close(read_fd)
+            raise
+        finally:
+            os.close(write_fd)
+        self._log = CappedLog(read_fd, self.log_path)
+        return proc
+
+    @property
+    def endpoint(self) -> str:
+        """The run's ZMQ remote API endpoint (the official client's)."""
+        return self.server.endpoint
+
+    def turn(self) -> None:
+        """One turn of the run loop: serve the program while the sim waits for it, else spin."""
+        if self.bridge.holding is None:
+            self._spin(0.01)
+            return
+        if self.proc is None:
+            self.proc = self._start()
+        if self.proc.poll() is None:
+            self.servers.poll(POLL_MS)
+        else:
+            self._spin(0.01)
+
+    def check(self) -> ProgramEnd | None:
+        """The end of the run, once it came: the program exited or the time limit was reached."""
+        if self.proc is None:
+            return None
+        code = self.proc.poll()
+        if code is None and self.bridge.time_limit_reached:
+            now = time.monotonic()
+            if self._stop_at is None:
+                self._stop_at = now + END_GRACE_S
+            if now < self._stop_at:
+                return None   # served meanwhile: its next sleep or step says the run is over
+            stop_process(self.proc, group=True)
+            self.exit_code = self.proc.returncode
+            self._close_log()
+            return ProgramEnd("time limit", f"the program was still running at the run's time limit "
+                              f"(t = {self._time():g} s, --max-time): stopped")
+        if code is None:
+            return None
+        self.exit_code = code
+        self._close_log()   # all it printed, before its traceback is read
+        if self.bridge.time_limit_reached:
+            return ProgramEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
+                              f"--max-time); the program ended with exit code {code}")
+        if code == 0:
+            return ProgramEnd("finished", f"the program ended at t = {self._time():.2f} s")
+        tail = traceback_tail(self.log_path, 40)
+        last = tail[-1].strip() if tail else "(no output)"
+        frames = [line.strip() for line in tail if line.strip().startswith('File "')]
+        # The student's own line, not the innermost frame of rob1a's modules.
+        folder = f'File "{self.program.parent}{os.sep}'
+        own = [f for f in frames if f.startswith(folder)]
+        # named inside the program's folder (File "lite.py", line 10): the same for every copy of it
+        short = [f.replace(folder, 'File "', 1) for f in own]
+        where = f" ({(short or frames)[-1]})" if frames else ""
+        return ProgramEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
+                          [f"program: {line.strip()}" for line in tail[-6:]])
+
+    def _time(self) -> float:
+        return float(self.bridge.sim_time)
+
+    def close(self) -> None:
+        """Stop the program if it still runs, close the server and the log."""
+        if self.proc is not None:
+            stop_process(self.proc, group=True)
+            if self.exit_code is None:
+                self.exit_code = self.proc.returncode
+        elif not self.log_path.exists():
+            self.log_path.write_text("(the program was not started: the run ended before its first tick)\n")
+        self.servers.close()
+        self._close_log()
+
+    def _close_log(self) -> None:
+        if self._log is not None:
+            self._log.close()
+            self._log = None
+
+    def summary(self) -> dict[str, Any]:
+        """What summary.json says about the program."""
+        return {"path": str(self.program), "exit_code": self.exit_code, "log": PROGRAM_LOG,
+                "steps": self.bridge.steps, "requests": self.servers.requests, "endpoint": self.endpoint,
+                "stream_endpoint": self.stream_server.endpoint,
+                "requests_by_transport": {"zmq": self.server.requests, "rob1a": self.stream_server.requests},
+                "messages": self.messages[-20:]}

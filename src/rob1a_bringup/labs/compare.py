@@ -1,0 +1,295 @@
+"""``rob1a compare``: report 003's Table II over a matrix of wall-follow variants.
+
+Each variant is report 003's scenario (turn a random number of degrees, move until a wall
+is within 0.23 m, follow the wall clockwise or counter-clockwise for one loop, stop) with
+one sensing method (``min``: the nearest of the 8 front sonars; ``weighted``: Table I's
+weighted fusion), one speed gain and one seed. The seed draws the turn (-180..180 deg) and,
+unless the direction is given, the direction, as the report's ``random.randint`` and
+``random.choice`` did. Every variant is written as a scenario file into the output folder
+(``rob1a run --scene p3dx_arena --scenario <file>`` runs it again) and run through the
+no-ROS harness (:mod:`rob1a_bringup.labs.sweep`). The output folder gets:
+
+- ``table.csv`` and ``table.md``: one row per variant: loop time, average speed, distance,
+  navigation error (report 003: the sum over control ticks of |wall distance - set point|,
+  cm), collisions, how close the loop closed (ground truth) and the result;
+- ``traces.png``: the ground-truth paths of all variants over the arena's walls;
+- ``scenarios/<variant>.yaml``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import random
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from rob1a_bringup.labs.sweep import run_once, stack_settings
+from rob1a_interfaces.errors import Rob1aError
+from rob1a_sim import Scene, load_robot, load_scene
+
+__all__ = ["CompareError", "CompareRow", "DEFAULT_GAINS", "LoopVariant", "TABLE_I_WEIGHTS", "compare",
+           "loop_scenario", "plot_traces", "write_table"]
+
+TABLE_I_WEIGHTS: dict[str, float] = {
+    "s0": 0.75, "s1": 0.55, "s2": 0.5, "s3": 0.25, "s4": 0.25, "s5": 0.5, "s6": 0.55, "s7": 0.75,
+}
+"""Report 003's Table I: degrees that become the weights (x pi / 180) of the 8 front sonars."""
+
+DEFAULT_GAINS: dict[str, tuple[float, float]] = {"min": (1.3, 1.6), "weighted": (6.1, 7.5)}
+"""(slow, fast) speed gains per method, report 003's Table II."""
+
+FRONT = ("s0", "s1", "s2", "s3", "s4", "s5", "s6", "s7")
+SET_POINT = 0.23       # report 003's minimum wall distance (m)
+CLOSE_RADIUS = 0.07    # loop closed within 7 cm of the start ...
+CLOSE_AFTER = 5.0      # ... after a 5 s delay
+COLUMNS = ("variant", "method", "gain", "setting", "seed", "direction", "turn_deg", "result", "loop_time_s",
+           "average_speed_m_s", "distance_m", "navigation_error_cm", "collisions", "loop_collisions", "loop_closure_m",
+           "reason")
+
+
+class CompareError(Rob1aError):
+    """A compare request that cannot run (names the option and the value)."""
+
+
+@dataclass(frozen=True)
+class LoopVariant:
+    """One cell of the matrix: method, gain, seed and (None = drawn from the seed) direction."""
+
+    method: str
+    gain: float
+    seed: int
+    direction: str | None = None
+    setting: str = ""      # "slow" / "fast" when the gain is one of DEFAULT_GAINS
+
+    def drawn(self) -> tuple[int, str]:
+        """(turn degrees, direction) drawn from the seed, as report 003's Scenario.py did."""
+        rng = random.Random(self.seed)
+        degrees = rng.randint(-180, 180)
+        direction = rng.choice(("cw", "ccw"))
+        return degrees, self.direction or direction
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}-g{self.gain:g}-seed{self.seed}" + (f"-{self.direction}" if self.direction else "")
+
+
+def _radians(weights: dict[str, float]) -> dict[str, float]:
+    return {name: round(w / 180.0 * math.pi, 6) for name, w in weights.items()}
+
+
+def loop_scenario(variant: LoopVariant) -> dict[str, Any]:
+    """The scenario data (a YAML mapping) of one variant."""
+    if variant.method not in DEFAULT_GAINS:
+        raise CompareError(f"method must be one of {', '.join(DEFAULT_GAINS)}, got {variant.method!r}")
+    degrees, direction = variant.drawn()
+    side = "left" if direction == "cw" else "right"   # clockwise round the room: the wall is on the left
+    lateral = ("s0", "s1") if side == "left" else ("s7", "s6")
+    weights = _radians(TABLE_I_WEIGHTS)
+    if variant.method == "min":
+        sensing: dict[str, Any] = {"mode": "min", "sonars": list(FRONT)}
+        speed_sonars: Any = list(FRONT)
+    else:
+        sensing = {"mode": "weighted", "sonars": {name: weights[name] for name in lateral}}
+        speed_sonars = weights
+    return {
+        "name": variant.name.replace(".", "_"),
+        "description": (f"Report 003 loop: turn {degrees} deg, move to 0.23 m of a wall, follow it {direction} "
+                        f"for one loop ({variant.method}, gain {variant.gain:g}), stop"),
+        "robot": "p3dx",
+        "period": 0.05,
+        "max_collisions": 0,
+        "tasks": [
+            {"turn": {"by_deg": float(degrees), "speed": 15.0}},
+            {"move": {"until_front": SET_POINT, "sensors": list(FRONT), "speed": 35.0, "safety_stop": 0.08}},
+            {"wall_follow": {
+                "side": side, "set_point": SET_POINT, "speed": 60.0, "speed_gain": float(variant.gain),
+                "speed_sonars": speed_sonars,
+                "controller": {"type": "pd", "kp": 150.0, "kd": 20.0, "delta_max": 40.0},
+                "sensing": sensing, "far_limit": 0.6, "corner_turn": 0.35, "corner_pivot": True,
+                "until": {"back_at_start": {"radius": CLOSE_RADIUS, "after": CLOSE_AFTER, "using": "ground_truth"}},
+                "timeout": 300.0,
+            }},
+            "stop",
+        ],
+    }
+
+
+@dataclass(frozen=True)
+class CompareRow:
+    """One row of Table II."""
+
+    values: dict[str, Any]
+    trace: tuple[tuple[float, float], ...]
+
+    @property
+    def closed(self) -> bool:
+        closure = self.values.get("loop_closure_m")
+        return self.values["result"] == "succeeded" and closure is not None and closure <= CLOSE_RADIUS
+
+
+def _run_variant(variant: LoopVariant, scene_name: str, folder: str, sim_seed: int) -> CompareRow:
+    scene = load_scene(scene_name)
+    path = Path(folder) / "scenarios" / f"{variant.name}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = loop_scenario(variant)
+    degrees, direction = variant.drawn()
+    path.write_text(f"# rob1a compare: {variant.name} (turn {degrees} deg and direction {direction} drawn from "
+                    f"seed {variant.seed})\n# rob1a run --scene {scene_name} --scenario {path}\n"
+                    + yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+    robot = load_robot("p3dx")
+    trace: list = []
+    record = run_once(scene, path, sim_seed, stack_settings("lab", sonars=robot.sonar_names), trace=trace)
+    follow = next((t for t in record.tasks if t["kind"] == "wall_follow"), {})
+    metrics = follow.get("metrics", {})
+    values = {
+        "variant": variant.name, "method": variant.method, "gain": variant.gain, "setting": variant.setting,
+        "seed": variant.seed, "direction": direction, "turn_deg": degrees,
+        "result": record.final_result, "loop_time_s": follow.get("duration_s"),
+        "average_speed_m_s": metrics.get("average_speed_m_s"), "distance_m": metrics.get("distance_m"),
+        "navigation_error_cm": metrics.get("navigation_error_cm"), "collisions": record.collisions,
+        "loop_closure_m": metrics.get("loop_closure_m"), "loop_collisions": metrics.get("collisions"),
+        "reason": record.final_reason,
+    }
+    return CompareRow(values, tuple((p.x, p.y) for _, p, _, _ in trace[::4]))
+
+
+def _run_star(args: tuple) -> CompareRow:
+    return _run_variant(*args)
+
+
+def compare(variants: Sequence[LoopVariant], folder: str | Path, *, scene: str = "p3dx_arena",
+            sim_seed: int = 1, jobs: int = 1) -> list[CompareRow]:
+    """Run every variant on ``scene``; write the scenarios, the table and the trace plot to ``folder``."""
+    folder = Path(folder)
+    scene_data = load_scene(scene)    # fail early on a bad scene name
+    folder.mkdir(parents=True, exist_ok=True)
+    todo = [(v, scene, str(folder), sim_seed) for v in variants]
+    if jobs <= 1:
+        rows = [_run_star(t) for t in todo]
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            rows = list(pool.map(_run_star, todo))
+    write_table(rows, folder)
+    plot_traces(scene_data, rows, folder / "traces.png")
+    return rows
+
+
+def _shown(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.4g}" if abs(value) < 1000 else f"{value:.1f}"
+    return str(value)
+
+
+def write_table(rows: Sequence[CompareRow], folder: str | Path) -> None:
+    """``table.csv`` (every column) and ``table.md`` (Table II's columns and the closure)."""
+    folder = Path(folder)
+    with open(folder / "table.csv", "w", newline="") as out:
+        writer = csv.DictWriter(out, fieldnames=list(COLUMNS))
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: row.values.get(k) for k in COLUMNS})
+    shown = ("method", "gain", "setting", "seed", "direction", "loop_time_s", "average_speed_m_s", "distance_m",
+             "navigation_error_cm", "collisions", "loop_closure_m", "result")
+    heads = ("Method", "Gain", "Setting", "Seed", "Direction", "Time for one loop (s)", "Average speed (m/s)",
+             "Distance (m)", "Navigation error (cm)", "Collisions", "Loop closed at (m)", "Result")
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for row in rows:
+        lines.append("| " + " | ".join(_shown(row.values.get(k)) for k in shown) + " |")
+    (folder / "table.md").write_text("\n".join(lines) + "\n")
+
+
+def plot_traces(scene: Scene, rows: Sequence[CompareRow], path: str | Path) -> None:
+    """The variants' ground-truth paths overlaid on the scene's walls (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 6))
+    for wall in scene.walls:
+        ax.plot([wall.a[0], wall.b[0]], [wall.a[1], wall.b[1]], color="black", linewidth=2.5)
+    for row in rows:
+        if row.trace:
+            xs, ys = zip(*row.trace)
+            ax.plot(xs, ys, linewidth=0.9, label=f"{row.values['variant']} ({_shown(row.values['loop_time_s'])} s)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{scene.name}: wall-follow loops (ground truth)")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def variants_from(methods: Sequence[str], gains: Mapping[str, Sequence[float]] | None, seeds: Sequence[int],
+                  direction: str | None) -> list[LoopVariant]:
+    """The matrix method x gain x seed (gains default to DEFAULT_GAINS, labelled slow / fast)."""
+    out = []
+    for method in methods:
+        if method not in DEFAULT_GAINS:
+            raise CompareError(f"--methods: unknown method {method!r} (known: {', '.join(DEFAULT_GAINS)})")
+        for gain in (gains or {}).get(method, DEFAULT_GAINS[method]):
+            if not gain > 0:
+                raise CompareError(f"--gains: {method} gain must be > 0, got {gain!r}")
+            defaults = DEFAULT_GAINS[method]
+            setting = "slow" if gain == defaults[0] else "fast" if gain == defaults[1] else ""
+            for seed in seeds:
+                out.append(LoopVariant(method, float(gain), int(seed), direction, setting))
+    return out
+
+
+def parse_gains(text: str | None) -> dict[str, list[float]] | None:
+    """``"min:1.3,1.6;weighted:6.1,7.5"`` -> {method: gains}."""
+    if not text:
+        return None
+    out: dict[str, list[float]] = {}
+    for part in text.split(";"):
+        if not part.strip():
+            continue
+        method, sep, values = part.partition(":")
+        if not sep:
+            raise CompareError(f"--gains: expected method:g1,g2 (e.g. min:1.3,1.6), got {part!r}")
+        try:
+            out[method.strip()] = [float(v) for v in values.split(",") if v.strip()]
+        except ValueError:
+            raise CompareError(f"--gains: not a number in {part!r}") from None
+    return out
+
+
+def parse_seed_list(text: str) -> list[int]:
+    """``"1,5-7"`` -> [1, 5, 6, 7]; a bad item raises CompareError naming it."""
+    out: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part[1:]:
+                a, b = part.split("-", 1) if not part.startswith("-") else (part, part)
+                out.extend(range(int(a), int(b) + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise CompareError(f"--seeds: not a seed or a range: {part!r}") from None
+    if not out:
+        raise CompareError(f"--seeds: no seed in {text!r}")
+    return out
+
+
+def main_compare(args: Any) -> int:
+    """The ``rob1a compare`` command (arguments from cli.py)."""
+    seeds = parse_seed_list(args.seeds)
+    variants = variants_from([m.strip() for m in args.methods.split(",") if m.strip()], parse_gains(args.gains),
+                             seeds, None if args.direction == "seeded" else args.direction)
+    rows = compare(variants, args.out, scene=args.scene, sim_seed=args.sim_seed, jobs=args.jobs)
+    print((Path(args.out) / "table.md").read_text(), end="")
+    print(f"wrote {args.out}/table.csv, table.md, traces.png and {len(rows)} scenario files in {args.out}/scenarios")
+    return 0 if all(r.closed and r.values["collisions"] == 0 for r in rows) else 1

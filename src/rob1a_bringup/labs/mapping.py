@@ -1,0 +1,110 @@
+"""``rob1a map``: report 001 in one command, without ROS: run a scenario (the subsumption
+behaviour) in a scene through the no-ROS harness and map it from the ground-truth pose
+(the report's ``sim.getObjectPosition``).
+
+    rob1a map --scene p3dx_room --scenario p3dx_subsumption --seed 1 -o map
+
+writes ``map/hits.csv`` (every sonar hit as a world point), ``map/hits.png`` (the scatter
+plot), ``map/grid.png`` (the log-odds occupancy grid) and ``map/map.json`` (the figures),
+and prints the map's score against the scene's true walls (rob1a_mapping.score_map). The
+same map from a ROS run, recorded in its bag: ``rob1a run --run mapping`` (rob1a-mapper).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from rob1a_interfaces.errors import Rob1aError
+
+__all__ = ["MapRunError", "add_map_arguments", "main", "main_map", "map_run"]
+
+MAX_SEED = 2**31 - 1
+
+
+class MapRunError(Rob1aError):
+    """Bad input to ``rob1a map`` (seed, tick step, time limit)."""
+
+
+def map_run(scene_name: str, scenario: str, folder: str | Path, *, seed: int = 1, every: int = 4,
+            max_time: float = 600.0) -> dict[str, Any]:
+    """Run, map and score; returns the figures (hits, scores, collisions, result). The grid
+    and the hits take every ``every``-th control tick."""
+    from rob1a_bringup.run.output_folder import make_output_folder
+    from rob1a_bringup.labs.sweep import run_once, stack_settings
+    from rob1a_interfaces.config import resolve_config
+    from rob1a_mapping import GridSpec, OccupancyGrid, plot_hits, score_map, sonar_hits, write_hits_csv
+    from rob1a_sim import load_robot, load_scene
+
+    folder = Path(folder)
+    scene = load_scene(scene_name)
+    scenario_path = resolve_config("scenarios", scenario)
+    make_output_folder(folder, "map folder", may_hold_files=True)
+    robot = load_robot(scene.robot or "p3dx")
+    trace: list = []
+    record = run_once(scene, scenario_path, seed, stack_settings("lab", sonars=robot.sonar_names), trace=trace,
+                      max_time=max_time)
+    grid = OccupancyGrid(GridSpec.around(scene.walls))
+    hits = []
+    for time, pose, _, sonars in trace[::max(1, every)]:
+        xyz = (pose.x, pose.y, pose.yaw)
+        hits += sonar_hits(robot, xyz, sonars, time)
+        grid.update(robot, xyz, sonars)
+    write_hits_csv(hits, folder / "hits.csv")
+    plot_hits(hits, folder / "hits.png", walls=scene.walls, path_xy=[(p.x, p.y) for _, p, _, _ in trace],
+              title=f"{scene.name}: sonar hits ({len(hits)} points)")
+    score = score_map(grid, scene)
+    grid.plot(folder / "grid.png", walls=scene.walls,
+              title=f"{scene.name}: walls found {score.walls_found:.0%}, free marked free {score.free_marked_free:.0%}")
+    figures = {"scene": scene.name, "scenario": scenario_path.stem, "seed": seed, "every": every,
+               "result": record.final_result, "reason": record.final_reason, "collisions": record.collisions,
+               "hits": len(hits), "walls_found": round(score.walls_found, 4),
+               "free_marked_free": round(score.free_marked_free, 4), "wall_cells": score.wall_cells,
+               "free_cells": score.free_cells, "sim_time": record.sim_time}
+    (folder / "map.json").write_text(json.dumps(figures, indent=2) + "\n")
+    return figures
+
+
+def add_map_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``rob1a map``."""
+    parser.add_argument("--scene", default="p3dx_room", help="scene name or file (default p3dx_room)")
+    parser.add_argument("--scenario", default="p3dx_subsumption", help="scenario (default p3dx_subsumption)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+    parser.add_argument("--every", type=int, default=4, help="map every N-th control tick (default 4: 0.2 s)")
+    parser.add_argument("--max-time", type=float, default=600.0, help="sim seconds before the run is stopped")
+    parser.add_argument("-o", "--out", default="map", help="folder for hits.csv, hits.png, grid.png, map.json")
+
+
+def main_map(args: Any) -> int:
+    """``rob1a map``: exit 0 when the scenario succeeded, 1 when not, 2 on bad input."""
+    try:
+        if not 0 <= args.seed <= MAX_SEED:
+            raise MapRunError(f"--seed must be an integer in [0, {MAX_SEED}], got {args.seed}")
+        if args.every < 1:
+            raise MapRunError(f"--every must be >= 1 (every N-th control tick), got {args.every}")
+        if not math.isfinite(args.max_time) or args.max_time <= 0:
+            raise MapRunError(f"--max-time must be a positive number of sim seconds, got {args.max_time}")
+        figures = map_run(args.scene, args.scenario, args.out, seed=args.seed, every=args.every,
+                          max_time=args.max_time)
+    except Rob1aError as exc:
+        print(f"rob1a map: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{figures['result']}: {figures['reason']}; {figures['collisions']} collisions; {figures['hits']} hits; "
+          f"walls found {figures['walls_found']:.1%}, free marked free {figures['free_marked_free']:.1%}; "
+          f"wrote {args.out}/hits.csv, hits.png, grid.png, map.json")
+    return 0 if figures["result"] == "succeeded" else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m rob1a_bringup.labs.mapping``: the same as ``rob1a map``."""
+    from rob1a_bringup.cli import main as rob1a_main
+
+    return rob1a_main(["map", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
