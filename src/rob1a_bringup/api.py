@@ -257,11 +257,13 @@ def write_track(challenge: str, seed: int, path: str | Path, *, name: str | None
     does; returns the path, for ``run(scene=...)``. Raises RunError for a bad challenge or seed."""
     import yaml
 
-    from rob1a_bringup.run.request import MAX_SEED
+    from rob1a_bringup.run.seeds import SeedError, check_seed
     from rob1a_sim import generate_track
 
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-        raise RunError(f"--seed must be an integer in [0, {MAX_SEED}], got {seed}")
+    try:
+        check_seed(seed)
+    except SeedError as exc:
+        raise RunError(str(exc)) from None
     try:
         data = generate_track(challenge, seed, name=name)
     except Rob1aError as exc:

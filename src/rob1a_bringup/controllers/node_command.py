@@ -17,7 +17,8 @@ from typing import Any
 from rob1a_bringup.controllers.node import LearnerNode, NodeStart
 from rob1a_bringup.controllers.node_request import NodeRunRequest
 from rob1a_bringup.controllers.node_spec import NodeSpecError
-from rob1a_bringup.controllers.program import ProgramEnd, stop_process, traceback_tail
+from rob1a_bringup.controllers.program import ProgramEnd, traceback_tail
+from rob1a_bringup.run.processes import stop_process
 
 __all__ = ["NODE_LOG", "NODE_START_TIMEOUT_S", "PARAM_NAMES", "PARAM_SERVICE_TIMEOUT_S", "NodeProcess"]
 

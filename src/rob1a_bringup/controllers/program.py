@@ -30,7 +30,6 @@ No rclpy here: the executor and the bridge come from the runner.
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -39,16 +38,15 @@ from pathlib import Path
 from typing import Any, Callable
 
 from rob1a_bringup.controllers.program_log import CappedLog
+from rob1a_bringup.run.processes import stop_process
 from rob1a_interfaces.children import PARENT_FD_ENV, start_child
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["KILL_AFTER_S", "PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program",
-           "program_environment", "stop_process",
+__all__ = ["PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program",
+           "program_environment",
            "traceback_tail"]
 
 PROGRAM_LOG = "program.log"
-KILL_AFTER_S = 2.0
-"""Seconds between SIGTERM and SIGKILL when a program must be stopped."""
 END_GRACE_S = 1.0
 """Wall seconds a program has, once the run is over, to end by itself (its next sleep or
 step tells it: a V-REP loop ``while simxGetConnectionId(c) != -1`` ends there) before it is
@@ -79,33 +77,6 @@ def traceback_tail(log: Path, lines: int = 3) -> list[str]:
         return []
     kept = [line.rstrip() for line in text.splitlines() if line.strip()]
     return kept[-lines:]
-
-
-def stop_process(proc: subprocess.Popen, grace: float = KILL_AFTER_S, *, group: bool = False) -> None:
-    """SIGTERM ``proc``, then SIGKILL if it still runs ``grace`` seconds later; reaped. With
-    ``group`` (a process that leads its own session) the signals go to its whole process
-    group, and whatever of the group is left is killed once it ended."""
-    def signal_(sig: int) -> None:
-        try:
-            if group:
-                os.killpg(proc.pid, sig)
-            else:
-                proc.send_signal(sig)
-        except ProcessLookupError:
-            pass
-
-    if proc.poll() is None:
-        signal_(signal.SIGTERM)
-        try:
-            proc.wait(timeout=grace)
-        except subprocess.TimeoutExpired:
-            signal_(signal.SIGKILL)
-            proc.wait()
-    if group:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)   # its children, if any outlived it
-        except (ProcessLookupError, PermissionError):
-            pass
 
 
 PROGRAM_ENV_DROPPED = ("ROS_DOMAIN_ID", "ROS_STATIC_PEERS", "ROB1A_CLAIMED_DOMAIN", PARENT_FD_ENV)

@@ -21,7 +21,6 @@ import json
 import math
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -34,6 +33,8 @@ from typing import ClassVar, Protocol, Sequence
 import yaml
 
 from rob1a_bringup.run.output_folder import make_output_folder
+from rob1a_bringup.run.processes import stop_process
+from rob1a_bringup.run.seeds import parse_seed_range
 from rob1a_interfaces.children import ParentPipe, start_child
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.ros.domain import claim_domain
@@ -43,8 +44,6 @@ __all__ = ["GradeError", "GradeRow", "ProgramSubmission", "ScenarioSubmission", 
            "TrackJob", "grade", "main_grade", "student_rows"]
 
 
-MAX_SEED = 2**31 - 1
-"""The largest sim seed (an int32 parameter)."""
 STOP_GRACE_S = 10.0
 """Wall seconds a hung ``rob1a run`` has after SIGTERM to write its folder, before SIGKILL."""
 UNFINISHED = ("interrupted",)
@@ -195,18 +194,6 @@ def run_folder(out: Path, job: TrackJob, student: str = "") -> Path:
     return runs / f"{job.label}-seed{job.seed}"
 
 
-def _stop(proc: subprocess.Popen, grace: float = STOP_GRACE_S) -> None:
-    """SIGTERM (the run writes its folder and stops its program), SIGKILL ``grace`` s later."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.communicate(timeout=grace)
-            return
-        except subprocess.TimeoutExpired:
-            proc.kill()
-    proc.communicate()
-
-
 def _run_one(job: TrackJob, *, scenario: str = "", run: str, out: Path, timeout: float,
              extra: Sequence[str], resume: bool = False, submission: Submission | None = None) -> GradeRow:
     submission = submission or ScenarioSubmission(scenario)
@@ -234,7 +221,7 @@ def _run_one(job: TrackJob, *, scenario: str = "", run: str, out: Path, timeout:
             # communicate() reads both pipes to the end: a chatty run never blocks on a full pipe
             stdout, stderr = proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
-            _stop(proc)
+            stop_process(proc, STOP_GRACE_S)
             return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall: stopped",
                             wall_time=timeout, run_folder=str(folder), points=_points(job.scene), student=student)
     finally:
@@ -441,27 +428,6 @@ def _progress_bar(stream):
 # -- the command line -----------------------------------------------------------------------
 
 
-def _parse_seeds(text: str, option: str = "--seeds") -> list[int]:
-    seeds: list[int] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            if "-" in part:
-                lo, hi = (int(p) for p in part.split("-", 1))
-                if hi < lo:
-                    raise ValueError
-                seeds.extend(range(lo, hi + 1))
-            else:
-                seeds.append(int(part))
-        except ValueError:
-            raise GradeError(f"{option} must look like 1,2,5-9, got {text!r}") from None
-    if any(s < 0 or s > MAX_SEED for s in seeds) or not seeds:
-        raise GradeError(f"{option} must be whole numbers in [0, {MAX_SEED}], got {text!r}")
-    return seeds
-
-
 def build_jobs(args, out: Path) -> list[TrackJob]:
     """The runs the command line asks for: shipped tracks x seeds, plus generated tracks
     (written to ``out/tracks``)."""
@@ -469,7 +435,7 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
     from rob1a_sim import generate_maze, generate_track, load_scene
 
     jobs: list[TrackJob] = []
-    seeds = _parse_seeds(args.seeds)
+    seeds = parse_seed_range(args.seeds)
     for name in args.tracks or []:
         try:
             path = resolve_config("scenes", name)
@@ -480,7 +446,7 @@ def build_jobs(args, out: Path) -> list[TrackJob]:
     if args.generate:
         track_dir = out / "tracks"
         track_dir.mkdir(parents=True, exist_ok=True)
-        for seed in _parse_seeds(args.generate, "--generate seeds"):
+        for seed in parse_seed_range(args.generate, "--generate seeds"):
             if args.challenge == "maze":  # report 002's mazes (rob1a_bringup.grade.maze scores them)
                 data = generate_maze(seed, name=f"maze_seed{seed}")
             else:

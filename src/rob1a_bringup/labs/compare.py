@@ -29,6 +29,7 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from rob1a_bringup.labs.sweep import run_once, stack_settings
+from rob1a_bringup.run.seeds import parse_seed_range
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_sim import Scene, load_robot, load_scene
 
@@ -264,29 +265,9 @@ def parse_gains(text: str | None) -> dict[str, list[float]] | None:
     return out
 
 
-def parse_seed_list(text: str) -> list[int]:
-    """``"1,5-7"`` -> [1, 5, 6, 7]; a bad item raises CompareError naming it."""
-    out: list[int] = []
-    for part in str(text).split(","):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            if "-" in part[1:]:
-                a, b = part.split("-", 1) if not part.startswith("-") else (part, part)
-                out.extend(range(int(a), int(b) + 1))
-            else:
-                out.append(int(part))
-        except ValueError:
-            raise CompareError(f"--seeds: not a seed or a range: {part!r}") from None
-    if not out:
-        raise CompareError(f"--seeds: no seed in {text!r}")
-    return out
-
-
 def main_compare(args: Any) -> int:
     """The ``rob1a compare`` command (arguments from cli.py)."""
-    seeds = parse_seed_list(args.seeds)
+    seeds = parse_seed_range(args.seeds)
     variants = variants_from([m.strip() for m in args.methods.split(",") if m.strip()], parse_gains(args.gains),
                              seeds, None if args.direction == "seeded" else args.direction)
     rows = compare(variants, args.out, scene=args.scene, sim_seed=args.sim_seed, jobs=args.jobs)

@@ -19,11 +19,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from rob1a_bringup.run.seeds import check_seed
 from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["MapRunError", "add_map_arguments", "main", "main_map", "map_run"]
 
-MAX_SEED = 2**31 - 1
 
 
 class MapRunError(Rob1aError):
@@ -82,8 +82,7 @@ def add_map_arguments(parser: argparse.ArgumentParser) -> None:
 def main_map(args: Any) -> int:
     """``rob1a map``: exit 0 when the scenario succeeded, 1 when not, 2 on bad input."""
     try:
-        if not 0 <= args.seed <= MAX_SEED:
-            raise MapRunError(f"--seed must be an integer in [0, {MAX_SEED}], got {args.seed}")
+        check_seed(args.seed)
         if args.every < 1:
             raise MapRunError(f"--every must be >= 1 (every N-th control tick), got {args.every}")
         if not math.isfinite(args.max_time) or args.max_time <= 0:

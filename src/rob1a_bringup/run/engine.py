@@ -26,7 +26,7 @@ from typing import Any, Callable
 
 
 from rob1a_bringup.run.interrupts import StopRequests
-from rob1a_bringup.run.node_processes import start_node_processes, stop_node_processes
+from rob1a_bringup.run.processes import start_node_processes, stop_node_processes
 from rob1a_bringup.run.description import RunDescription, with_run_identity
 from rob1a_bringup.run.watch import RunWatch
 from rob1a_interfaces.children import ParentPipe

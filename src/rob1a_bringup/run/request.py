@@ -18,13 +18,12 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from rob1a_bringup.run.seeds import MAX_SEED, check_seed
 from rob1a_interfaces.errors import Rob1aError
 
 __all__ = ["DEFAULT_SCENARIO", "MAX_SEED", "MODES", "LabRunError", "RunRequest", "check_max_time", "check_mode", "check_rtf",
            "check_seed", "wall_limit"]
 
-MAX_SEED = 2**31 - 1
-"""The largest seed a run accepts (the sim's seed parameter is an int32)."""
 MODES = ("fast", "realtime")
 DEFAULT_SCENARIO = "square"
 """The scenario of a run that names no controller (no scenario, no program)."""
@@ -135,13 +134,6 @@ def check_max_time(value: object) -> float:
     if not math.isfinite(max_time) or max_time <= 0:
         raise LabRunError(f"--max-time must be a positive number of sim seconds, got {max_time}")
     return max_time
-
-
-def check_seed(value: object) -> int:
-    """``--seed``, an integer in [0, MAX_SEED]; LabRunError otherwise."""
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_SEED:
-        raise LabRunError(f"--seed must be an integer in [0, {MAX_SEED}], got {value}")
-    return value
 
 
 def wall_limit(max_time: float, rtf: float, *, realtime: bool) -> float:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from rob1a_bringup.run.interrupts import StopRequests
-from rob1a_bringup.run.node_processes import NodeProcess, last_line
+from rob1a_bringup.run.processes import NodeProcess, last_line
 
 __all__ = ["RunEnd", "RunWatch"]
 

@@ -20,7 +20,10 @@ from rob1a_bringup.run.description import RunDescription
 from rob1a_interfaces.children import ParentPipe, start_child
 from rob1a_interfaces.ros.domain import DomainClaim
 
-__all__ = ["NodeProcess", "last_line", "start_node_processes", "stop_node_processes"]
+__all__ = ["KILL_AFTER_S", "NodeProcess", "last_line", "start_node_processes", "stop_node_processes", "stop_process"]
+
+KILL_AFTER_S = 2.0
+"""Default wall seconds a process has after SIGTERM before SIGKILL."""
 
 NodeProcess = tuple[str, subprocess.Popen, Path]
 """A node's name, its process and its log file."""
@@ -81,3 +84,36 @@ def last_line(log: Path) -> str:
     except OSError:
         return "(no output)"
     return lines[-1] if lines else "(no output)"
+
+
+def stop_process(proc: subprocess.Popen, grace: float = KILL_AFTER_S, *, group: bool = False) -> None:
+    """The one way rob1a stops a process it started: SIGTERM, then SIGKILL if it still runs
+    ``grace`` seconds later; reaped. With ``group`` (a process that leads its own session)
+    the signals go to its whole process group, and whatever of the group is left is killed
+    once it ended. A process with piped output has its pipes read to the end meanwhile (a
+    chatty process never blocks on a full pipe); read what it wrote with ``proc.communicate()``
+    afterwards only if it had none."""
+    def signal_(sig: int) -> None:
+        try:
+            if group:
+                os.killpg(proc.pid, sig)
+            else:
+                proc.send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+    piped = proc.stdout is not None or proc.stderr is not None
+    if proc.poll() is None:
+        signal_(signal.SIGTERM)
+        try:
+            proc.communicate(timeout=grace) if piped else proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            signal_(signal.SIGKILL)
+            proc.communicate() if piped else proc.wait()
+    elif piped:
+        proc.communicate()
+    if group:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)   # its children, if any outlived it
+        except (ProcessLookupError, PermissionError):
+            pass
