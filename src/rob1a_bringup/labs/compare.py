@@ -29,7 +29,6 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from rob1a_bringup.labs.sweep import run_once, stack_settings
-from rob1a_bringup.run.seeds import parse_seed_range
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_sim import Scene, load_robot, load_scene
 
@@ -263,14 +262,3 @@ def parse_gains(text: str | None) -> dict[str, list[float]] | None:
         except ValueError:
             raise CompareError(f"--gains: not a number in {part!r}") from None
     return out
-
-
-def main_compare(args: Any) -> int:
-    """The ``rob1a compare`` command (arguments from cli.py)."""
-    seeds = parse_seed_range(args.seeds)
-    variants = variants_from([m.strip() for m in args.methods.split(",") if m.strip()], parse_gains(args.gains),
-                             seeds, None if args.direction == "seeded" else args.direction)
-    rows = compare(variants, args.out, scene=args.scene, sim_seed=args.sim_seed, jobs=args.jobs)
-    print((Path(args.out) / "table.md").read_text(), end="")
-    print(f"wrote {args.out}/table.csv, table.md, traces.png and {len(rows)} scenario files in {args.out}/scenarios")
-    return 0 if all(r.closed and r.values["collisions"] == 0 for r in rows) else 1

@@ -12,17 +12,13 @@ same map from a ROS run, recorded in its bag: ``rob1a run --run mapping`` (rob1a
 
 from __future__ import annotations
 
-import argparse
 import json
-import math
-import sys
 from pathlib import Path
 from typing import Any
 
-from rob1a_bringup.run.seeds import check_seed
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["MapRunError", "add_map_arguments", "main", "main_map", "map_run"]
+__all__ = ["MapRunError", "map_run"]
 
 
 
@@ -67,43 +63,3 @@ def map_run(scene_name: str, scenario: str, folder: str | Path, *, seed: int = 1
                "free_cells": score.free_cells, "sim_time": record.sim_time}
     (folder / "map.json").write_text(json.dumps(figures, indent=2) + "\n")
     return figures
-
-
-def add_map_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``rob1a map``."""
-    parser.add_argument("--scene", default="p3dx_room", help="scene name or file (default p3dx_room)")
-    parser.add_argument("--scenario", default="p3dx_subsumption", help="scenario (default p3dx_subsumption)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
-    parser.add_argument("--every", type=int, default=4, help="map every N-th control tick (default 4: 0.2 s)")
-    parser.add_argument("--max-time", type=float, default=600.0, help="sim seconds before the run is stopped")
-    parser.add_argument("-o", "--out", default="map", help="folder for hits.csv, hits.png, grid.png, map.json")
-
-
-def main_map(args: Any) -> int:
-    """``rob1a map``: exit 0 when the scenario succeeded, 1 when not, 2 on bad input."""
-    try:
-        check_seed(args.seed)
-        if args.every < 1:
-            raise MapRunError(f"--every must be >= 1 (every N-th control tick), got {args.every}")
-        if not math.isfinite(args.max_time) or args.max_time <= 0:
-            raise MapRunError(f"--max-time must be a positive number of sim seconds, got {args.max_time}")
-        figures = map_run(args.scene, args.scenario, args.out, seed=args.seed, every=args.every,
-                          max_time=args.max_time)
-    except Rob1aError as exc:
-        print(f"rob1a map: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"{figures['result']}: {figures['reason']}; {figures['collisions']} collisions; {figures['hits']} hits; "
-          f"walls found {figures['walls_found']:.1%}, free marked free {figures['free_marked_free']:.1%}; "
-          f"wrote {args.out}/hits.csv, hits.png, grid.png, map.json")
-    return 0 if figures["result"] == "succeeded" else 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m rob1a_bringup.labs.mapping``: the same as ``rob1a map``."""
-    from rob1a_bringup.cli import main as rob1a_main
-
-    return rob1a_main(["map", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -4,8 +4,8 @@ Pure parts (no rclpy, no aiohttp): :mod:`.view_state` (messages folded into what
 draws), :mod:`.live_feed` (that state shared between threads), :mod:`.bag_replay` (a bag
 on a timeline). Around them: :mod:`.ros_bridge` (the rclpy node that feeds the live
 state), :mod:`.web_app` and :mod:`.view_server` (aiohttp, a websocket per tab),
-:mod:`.live_view` (:func:`start_live_view`, for a run in this process) and
-:mod:`.view_cli`. ``ViewServer`` and ``start_live_view`` are imported on first use, so
+:mod:`.live_view` (:func:`start_live_view`, for a run in this process); its command
+line is :mod:`rob1a_bringup.cli.view`. ``ViewServer`` and ``start_live_view`` are imported on first use, so
 ``import rob1a_bringup.view`` loads neither aiohttp nor rclpy. See docs/view.md.
 """
 

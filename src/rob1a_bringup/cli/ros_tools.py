@@ -14,17 +14,12 @@ import sys
 import threading
 from typing import Sequence
 
+from rob1a_bringup.cli.parser import Parser as _Parser
+
 __all__ = ["COMMANDS", "main"]
 
 COMMANDS = ("topic", "node", "param")
 """The first words of ``rob1a`` these tools answer."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse, but a usage error is one line and exit code 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _positive_int(text: str) -> int:

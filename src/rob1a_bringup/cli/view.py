@@ -1,4 +1,5 @@
-"""``rob1a view [BAG]``: the live view of any stack on the ROS domain, or a bag's replay."""
+"""``rob1a view [BAG]``: the live view of any stack on the ROS domain, or a bag's replay
+(:mod:`rob1a_bringup.view`)."""
 
 from __future__ import annotations
 
