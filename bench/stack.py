@@ -37,14 +37,17 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 def fast_run(scene: str, scenario: str, seed: int, out: Path):
-    from rob1a_bringup.run.pipeline import check_inputs, run_variables
+    from rob1a_bringup.controllers.scenario import ScenarioController
+    from rob1a_bringup.run.controller import PassiveRuntime
     from rob1a_bringup.run.description import load_run_description
     from rob1a_bringup.run.engine import RunSettings, execute_run
+    from rob1a_bringup.run.inputs import check_inputs, run_variables
 
-    inputs = check_inputs(scene, "rob1a", scenario)
+    inputs = check_inputs(scene, None, ScenarioController(scenario))
     variables = run_variables(inputs, seed=seed)
     description = load_run_description("lab", variables)
-    outcome = execute_run(RunSettings(description=description, out_dir=out, run_metadata={"scene": variables["scene"]}))
+    outcome = execute_run(RunSettings(description=description, out_dir=out, controller=PassiveRuntime(),
+                                      run_metadata={"scene": variables["scene"]}))
     return outcome
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from rob1a_bringup.cli import main as rob1a
-from rob1a_bringup.controllers.node_run import node_run_argv
+from rob1a_bringup.controllers.node import node_run_argv
 from rob1a_bringup.controllers.node_spec import NodeSpecError, find_node_entry, parse_node_spec
 
 REPO = Path(__file__).resolve().parents[1]
@@ -299,7 +299,7 @@ def test_a_node_command_that_exits_before_its_node_starts_is_one_line_and_exit_2
 
 @pytest.mark.ros
 def test_a_node_that_declares_the_participant_but_never_acks_ends_the_run_with_that_reason(tmp_path, monkeypatch):
-    import rob1a_bringup.controllers.node as learner_node
+    import rob1a_bringup.controllers.learner as learner_node
 
     write(tmp_path, "silent.py", """
         from rclpy.node import Node

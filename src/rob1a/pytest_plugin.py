@@ -56,14 +56,14 @@ def pytest_configure(config: pytest.Config) -> None:
     """Claim this process's ROS domain and isolate discovery before any test module imports rclpy."""
     if not _runs_tests(config):
         return
-    from rob1a_interfaces.ros.domain import DomainError, process_domain
+    from rob1a_interfaces.ros.domain import DomainError, process_domain, use_localhost_discovery
 
     try:
         claim = process_domain(use_exported=False)
     except DomainError as exc:
         raise pytest.UsageError(f"rob1a: {exc}") from None
     claim.pass_to(os.environ)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    use_localhost_discovery()
     _CLAIM.append(claim)
 
 

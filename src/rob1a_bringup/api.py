@@ -23,7 +23,7 @@ import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, NamedTuple, Protocol, Sequence, TypeVar, cast
+from typing import Any, Mapping, NamedTuple, Sequence
 
 from rob1a_interfaces.errors import Rob1aError
 
@@ -132,123 +132,95 @@ class Outcome:
 
 
 def run(*, scene: str = "basic", scenario: str | None = None, program: str | Path | None = None,
-        lua: str | Path | None = None, node: str | None = None, robot: str | None = None, seed: int = 0, mode: str = "fast", rtf: float = 1.0, max_time: float = 600.0,
-        record: bool = False, output: str | Path | None = None,
-        params: Mapping[str, Any] | Sequence[str] = (), processes: bool = False,
+        lua: str | Path | None = None, node: str | None = None, robot: str | None = None, seed: int = 0,
+        mode: str = "fast", rtf: float = 1.0, max_time: float = 600.0, record: bool = False,
+        output: str | Path | None = None, params: Mapping[str, Any] | Sequence[str] = (), processes: bool = False,
         run_description: str | None = None, verbose: bool = False) -> Outcome:
     """Run one lab run and return its :class:`Outcome` (``rob1a run`` as a function).
 
     ``scene``, ``robot``, ``scenario`` (a name or a file), ``program`` (a student's
-    program, docs/programs.md), ``lua`` (a CoppeliaSim child script, docs/vrep.md) and ``node`` (``"module:Class"`` or ``"path/file.py:Class"``:
-    your rclpy node as the controller, in this process, docs/own_controller.md; its own
-    parameters are ``node.NAME`` in ``params``) as their options; give one controller
-    (none: the scenario ``square``). ``params`` overrides node parameters, as a mapping
-    ``{"control.period": 0.1}`` or ``-p`` texts ``["control.period=0.1"]``. ``record``
-    keeps the run folder (bag, run log, trajectory.csv, summary.json, plot) in ``output``
-    (giving ``output`` records too; default ``runs/<scene>-<scenario>-seed<N>-<time>``);
-    otherwise the run is recorded in a temporary folder that is gone once the trajectory is
-    read from it. ``processes=True``: each node in its own process. Raises
-    :class:`RunError` for bad input; a Ctrl-C during the run ends it (its folder written in
-    full, when recorded) and is raised again as KeyboardInterrupt."""
-    from rob1a_bringup.run import pipeline as lab_run
+    program, docs/programs.md), ``lua`` (a CoppeliaSim child script, docs/vrep.md) and ``node``
+    (``"module:Class"`` or ``"path/file.py:Class"``: your rclpy node as the controller, in
+    this process, docs/own_controller.md; its own parameters are ``node.NAME`` in
+    ``params``) as their options; give one controller (none: the scenario ``square``).
+    ``params`` overrides node parameters, as a mapping ``{"control.period": 0.1}`` or ``-p``
+    texts ``["control.period=0.1"]``. ``record`` keeps the run folder (bag, run log,
+    trajectory.csv, summary.json, plot) in ``output`` (giving ``output`` records too;
+    default ``runs/<scene>-<scenario>-seed<N>-<time>``); otherwise the run is recorded in a
+    temporary folder that is gone once the trajectory is read from it. ``processes=True``:
+    each node in its own process. Raises :class:`RunError` for bad input; a Ctrl-C during
+    the run ends it (its folder written in full, when recorded) and is raised again as
+    KeyboardInterrupt."""
     from rob1a_bringup.run.request import RunRequest
+
+    keep = record or output is not None
+    scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
+    try:
+        try:
+            request = RunRequest(
+                scene=str(scene), controller=_controller(scenario=scenario, program=program, lua=lua, node=node,
+                                                         verbose=verbose),
+                robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time, processes=processes,
+                run_description=run_description, params=_override_texts(params),
+                out=Path(output) if output is not None else (scratch / "run" if scratch is not None else None),
+                verbose=verbose)
+        except Rob1aError as exc:
+            raise RunError(str(exc)) from None
+        return _run_request(request, keep=keep)
+    finally:
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _controller(*, scenario: str | None, program: str | Path | None, lua: str | Path | None, node: str | None,
+                verbose: bool) -> Any:
+    """The one controller the keywords name (none: the scenario ``square``)."""
+    from rob1a_bringup.controllers.lua import LuaController
+    from rob1a_bringup.controllers.node import NodeController
+    from rob1a_bringup.controllers.node_spec import parse_node_spec
+    from rob1a_bringup.controllers.program import ProgramController
+    from rob1a_bringup.controllers.scenario import ScenarioController
 
     given = {k: v for k, v in (("scenario", scenario), ("program", program), ("lua", lua), ("node", node))
              if v is not None}
     if len(given) > 1:
         raise RunError("give one controller, a scenario, a program, a Lua script or a node (got "
                        + " and ".join(f"{k} {v!r}" for k, v in given.items()) + ")")
+    if program is not None:
+        return ProgramController.from_text(program)
+    if lua is not None:
+        return LuaController.from_text(lua)
     if node is not None:
-        return _run_node(node, scene=scene, robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time,
-                         record=record, output=output, params=params, run_description=run_description,
-                         verbose=verbose, processes=processes)
-
-    def prepare(out: Path | None) -> lab_run.PreparedRun:
-        return lab_run.prepare_run(RunRequest(
-            scene=str(scene), scenario=None if scenario is None else str(scenario),
-            # A text stays as given (the message quotes it); RunRequest resolves it to a Path.
-            program=cast("Path | None", program), lua=cast("Path | None", lua),
-            robot=robot, seed=seed, mode=mode, rtf=rtf, max_time=max_time, processes=processes,
-            run_description=run_description, params=_override_texts(params), out=out, quiet=True, verbose=verbose))
-
-    def execute(prepared: lab_run.PreparedRun, stop: Any) -> tuple[Any, dict[str, Any]]:
-        request = prepared.request
-        outcome = lab_run.execute_lab_run(prepared, stop)
-        return outcome, lab_run.summarize_run(outcome, prepared.inputs, seed=request.seed, mode=request.mode,
-                                              layout=request.layout)
-
-    return _run_prepared(prepare, execute, record=record, output=output)
+        return NodeController(node=parse_node_spec(node), verbose=verbose)
+    return ScenarioController(str(scenario)) if scenario is not None else ScenarioController()
 
 
-def _run_node(node: str, *, scene: str, robot: str | None, seed: int, mode: str, rtf: float, max_time: float,
-              record: bool, output: str | Path | None, params: Mapping[str, Any] | Sequence[str],
-              run_description: str | None, verbose: bool, processes: bool) -> Outcome:
-    """:func:`run` with a learner's node (rob1a_bringup.controllers.node_run), the same parts as ``rob1a run --node``."""
-    from rob1a_bringup.controllers import node_run
-    from rob1a_bringup.controllers.node_spec import parse_node_spec
-
-    if processes:
-        raise RunError("node= runs your node in this process: drop processes=True")
-
-    def prepare(out: Path | None) -> node_run.PreparedNodeRun:
-        node_params, overrides = node_run.split_node_params(_override_texts(params))
-        return node_run.prepare_node_run(node_run.NodeRunRequest(
-            scene=str(scene), node=parse_node_spec(node), robot=robot, seed=seed, mode=mode, rtf=rtf,
-            max_time=max_time, node_params=node_params, overrides=overrides, run=run_description, out=out,
-            quiet=True, verbose=verbose))
-
-    return _run_prepared(prepare, node_run.execute_node_run, record=record, output=output)
-
-
-class _PreparedRun(Protocol):
-    """What :func:`_run_prepared` reads of a prepared run (lab_run's or node_run's)."""
-
-    @property
-    def out(self) -> Path: ...
-
-    @property
-    def inputs(self) -> Any: ...
-
-
-_Prepared = TypeVar("_Prepared", bound=_PreparedRun)
-
-
-def _run_prepared(prepare: Callable[[Path | None], _Prepared],
-                  execute: Callable[[_Prepared, Any], tuple[Any, dict[str, Any]]], *,
-                  record: bool, output: str | Path | None) -> Outcome:
-    """One run of :func:`run`, either controller: ``prepare(out)`` checks the input and
-    creates the run folder ``out`` (None: the default under ``runs/``), ``execute(prepared,
-    stop)`` runs it to its ``(outcome, summary)``. A run neither recorded nor given an
-    ``output`` goes to a scratch folder, removed once its trajectory is read; a bad input
-    either step reports is a :class:`RunError`; an interrupted run is written (when
-    recorded), then raised again as KeyboardInterrupt."""
-    from rob1a_bringup.run import pipeline as lab_run
+def _run_request(request: Any, *, keep: bool) -> Outcome:
+    """One run of :func:`run` through the pipeline: a bad input either step reports is a
+    :class:`RunError`; an interrupted run is written (when kept), then raised again as
+    KeyboardInterrupt."""
+    from rob1a_bringup.run import pipeline
     from rob1a_bringup.run.interrupts import StopRequests
+    from rob1a_interfaces.ros.domain import use_localhost_discovery
 
-    keep = record or output is not None
-    scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
+    use_localhost_discovery()
     try:
+        prepared = pipeline.prepare_run(request)
+    except Rob1aError as exc:
+        raise RunError(str(exc)) from None
+    # Signals can be taken over only in the main thread; elsewhere a Ctrl-C stays Python's.
+    in_main = threading.current_thread() is threading.main_thread()
+    with StopRequests() if in_main else contextlib.nullcontext(StopRequests()) as stop:
         try:
-            prepared = prepare(Path(output) if output is not None
-                               else (scratch / "run" if scratch is not None else None))
+            outcome, summary = pipeline.execute_prepared(prepared, stop)
         except Rob1aError as exc:
             raise RunError(str(exc)) from None
-        # Signals can be taken over only in the main thread; elsewhere a Ctrl-C stays Python's.
-        in_main = threading.current_thread() is threading.main_thread()
-        with StopRequests() if in_main else contextlib.nullcontext(StopRequests()) as stop:
-            try:
-                outcome, summary = execute(prepared, stop)
-            except Rob1aError as exc:
-                raise RunError(str(exc)) from None
-            if keep:
-                lab_run.write_run_folder(prepared.out, outcome, summary)
-            trajectory = _trajectory(outcome.bag)
-        if outcome.result == "interrupted":
-            raise KeyboardInterrupt(outcome.reason)
-        return _outcome(prepared, outcome, summary, trajectory, keep)
-    finally:
-        if scratch is not None:
-            shutil.rmtree(scratch, ignore_errors=True)
+        if keep:
+            pipeline.write_run_folder(prepared.out, outcome, summary)
+        trajectory = _trajectory(outcome.bag)
+    if outcome.result == "interrupted":
+        raise KeyboardInterrupt(outcome.reason)
+    return _outcome(prepared, outcome, summary, trajectory, keep)
 
 
 def write_track(challenge: str, seed: int, path: str | Path, *, name: str | None = None) -> Path:
@@ -288,7 +260,7 @@ def _trajectory(bag: Path | None) -> tuple[Pose, ...]:
     """The rows of trajectory.csv (one per tick), from the bag as ``rob1a run`` writes them."""
     if bag is None or not bag.exists():
         return ()
-    from rob1a_bringup.run.pipeline import recorded_run
+    from rob1a_bringup.run.folder import recorded_run
     from rob1a_recording import BagError
     from rob1a_recording.run_summary import trajectory_rows
 

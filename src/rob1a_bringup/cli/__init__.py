@@ -72,25 +72,6 @@ def _interrupted() -> None:
     os._exit(130)
 
 
-def _caused_by_interrupt(exc: BaseException) -> bool:
-    """True when a KeyboardInterrupt is among ``exc``'s causes or contexts."""
-    seen: BaseException | None = exc
-    while seen is not None:
-        if isinstance(seen, KeyboardInterrupt):
-            return True
-        seen = seen.__cause__ or seen.__context__
-    return False
-
-
-def _interrupted() -> None:
-    """A Ctrl-C before any run took over the signals: one line, exit 130, at once (nothing is
-    recorded yet; the interpreter's shutdown is skipped, as a half-done import of rclpy's C
-    extension could otherwise turn the exit into a death by SIGINT)."""
-    print("rob1a: interrupted", file=sys.stderr, flush=True)
-    sys.stdout.flush()
-    os._exit(130)
-
-
 def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] in _RECORDING_COMMANDS:

@@ -6,8 +6,16 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable
 
-__all__ = ["add_run_arguments", "run_command", "run_request_from_args"]
+from rob1a_bringup.run.request import LabRunError
+
+if TYPE_CHECKING:
+    from rob1a_bringup.run.controller import Controller
+    from rob1a_bringup.run.pipeline import FinishedRun
+    from rob1a_bringup.run.request import RunRequest
+
+__all__ = ["add_run_arguments", "print_run_end", "run_command", "run_request_from_args"]
 
 
 def add_run_arguments(sub) -> None:
@@ -15,7 +23,7 @@ def add_run_arguments(sub) -> None:
     run = sub.add_parser("run", help="a whole lab run: sim + filters + control, recorded and summarised")
     run.add_argument("--scene", default="basic", help="scene name or file (default basic)")
     run.add_argument("--robot", help="rob1a, p3dx or a robot file (default: the scene's robot, else rob1a)")
-    run.add_argument("--scenario", default="square", help="scenario name or file (default square)")
+    run.add_argument("--scenario", help="scenario name or file (default square, when no other controller is given)")
     run.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
     run.add_argument("--mode", choices=("fast", "realtime"), default="fast")
     run.add_argument("--rtf", type=float, default=1.0, help="real-time factor in realtime mode")
@@ -41,30 +49,106 @@ def add_run_arguments(sub) -> None:
 
 
 
-def run_request_from_args(args: argparse.Namespace):
+def controller_from_args(args: argparse.Namespace) -> Controller:
+    """The one controller ``rob1a run``'s options name (none: the scenario ``square``)."""
+    from rob1a_bringup.controllers.lua import LuaController
+    from rob1a_bringup.controllers.node import NodeController
+    from rob1a_bringup.controllers.node_spec import parse_node_cmd, parse_node_spec
+    from rob1a_bringup.controllers.program import ProgramController
+    from rob1a_bringup.controllers.scenario import ScenarioController
+
+    if args.node and args.node_cmd:
+        raise LabRunError("--node and --node-cmd: give one (your node in this process, or its command)")
+    given = [f"--{name.replace('_', '-')}" for name in ("scenario", "program", "lua", "node", "node_cmd")
+             if getattr(args, name)]
+    if len(given) > 1:
+        raise LabRunError(f"{' and '.join(given)}: give one controller")
+    if args.program:
+        return ProgramController.from_text(args.program)
+    if args.lua:
+        return LuaController.from_text(args.lua)
+    if args.node or args.node_cmd:
+        return NodeController(node=parse_node_spec(args.node) if args.node else None,
+                              command=parse_node_cmd(args.node_cmd) if args.node_cmd else None, verbose=args.verbose)
+    return ScenarioController(args.scenario) if args.scenario else ScenarioController()
+
+
+def run_request_from_args(args: argparse.Namespace) -> RunRequest:
     """The :class:`~rob1a_bringup.run.request.RunRequest` of ``rob1a run``'s arguments
-    (checked as it is built: a bad value raises LabRunError)."""
+    (checked as it is built: a bad value raises a Rob1aError)."""
     from rob1a_bringup.run.request import RunRequest
 
-    return RunRequest(scene=args.scene, scenario=args.scenario, program=args.program, lua=args.lua,
-                      robot=args.robot, seed=args.seed, mode=args.mode, rtf=args.rtf, max_time=args.max_time,
-                      processes=args.processes, run_description=args.run, params=tuple(args.param),
-                      out=Path(args.out) if args.out else None, quiet=args.quiet, verbose=args.verbose,
-                      view=args.view, view_host=args.view_host, view_port=args.view_port)
+    return RunRequest(scene=args.scene, controller=controller_from_args(args), robot=args.robot, seed=args.seed,
+                      mode=args.mode, rtf=args.rtf, max_time=args.max_time, processes=args.processes,
+                      run_description=args.run, params=tuple(args.param), out=Path(args.out) if args.out else None,
+                      verbose=args.verbose)
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from rob1a_bringup.run.pipeline import run_lab
+    """``rob1a run``: the exit code (0: succeeded, or a program or node finished; 1 otherwise;
+    2 bad input; 3 void; 130 interrupted)."""
+    from rob1a_bringup.run import pipeline
     from rob1a_interfaces.errors import Rob1aError
+    from rob1a_interfaces.ros.domain import use_localhost_discovery
 
+    use_localhost_discovery()
+    status = None if args.quiet or not sys.stderr.isatty() else _status_printer()
     try:
-        if args.node or args.node_cmd:
-            from rob1a_bringup.controllers.node_run import run_node_lab  # a learner's node: its own typed request
-
-            return run_node_lab(args)
-        return run_lab(run_request_from_args(args))
+        finished = pipeline.run(run_request_from_args(args), status=status, notice=_notice,
+                                attach=_live_view(args) if args.view else None)
     except Rob1aError as exc:
+        _clear_status(status)
         print(f"rob1a run: error: {exc}", file=sys.stderr)
         return 2
+    _clear_status(status)
+    return print_run_end(finished)
 
 
+def print_run_end(finished: FinishedRun) -> int:
+    """What ``rob1a run`` prints at the end (the summary table and the run folder, or the
+    interruption); returns the exit code."""
+    from rob1a_bringup.run.map_files import map_line
+    from rob1a_bringup.run.pipeline import controller_files
+    from rob1a_bringup.run.results import exit_code, format_summary
+
+    outcome, summary, out = finished.outcome, finished.summary, finished.prepared.out
+    if outcome.result == "interrupted":
+        print(f"interrupted at t = {outcome.sim_time:.1f} s, bag closed; run folder {out} "
+              f"({', '.join(finished.written)})", file=sys.stderr)
+        return exit_code(outcome, summary)
+    print(format_summary(summary) + (f"\n{map_line(summary['map'])}" if summary.get("map") else ""))
+    print(f"run folder: {out}  (bag/, run.log, trajectory.csv, summary.json, "
+          f"{controller_files(summary)}plot: {out / 'plot.png'})")
+    if outcome.result == "void":
+        print(f"rob1a run: error: {outcome.reason}", file=sys.stderr)
+    return exit_code(outcome, summary)
+
+
+def _notice(text: str) -> None:
+    print(f"rob1a run: {text}", file=sys.stderr, flush=True)
+
+
+def _live_view(args: argparse.Namespace) -> Callable[[Any, Any], Callable[[], None]]:
+    """``--view``: the live web view next to the run (rob1a_bringup.view, docs/view.md)."""
+    def attach(context: Any, executor: Any) -> Callable[[], None]:
+        from rob1a_bringup.view import ViewError, start_live_view
+
+        try:
+            url, stop = start_live_view(context, executor, args.view_host, args.view_port)
+        except ViewError as exc:  # the live view could not start (port in use): bad input
+            raise LabRunError(str(exc)) from None
+        print(f"live view: {url}", flush=True)
+        return stop
+    return attach
+
+
+def _status_printer() -> Callable[[str], None]:
+    def show(line: str) -> None:
+        sys.stderr.write("\r" + line[:110])
+        sys.stderr.flush()
+    return show
+
+
+def _clear_status(status: Callable[[str], None] | None) -> None:
+    if status is not None:
+        sys.stderr.write("\r" + " " * 100 + "\r")

@@ -15,7 +15,7 @@ of the bridge, as CoppeliaSim runs a child script:
 ``print`` and ``sim.addLog`` lines go to the run log (``lua: ...``) and to ``program.log``;
 drawn points go out on ``vrep/drawing`` (recorded, plotted). A Lua error (syntax, runtime,
 a failing ``sim`` call) ends the run ``crashed`` with Lua's message and line. The end as
-:class:`rob1a_bringup.controllers.program.ProgramEnd`: ``finished`` (the script stopped the
+:class:`rob1a_bringup.controllers.program.ControllerEnd`: ``finished`` (the script stopped the
 simulation), ``time limit`` or ``crashed``.
 
 No rclpy here: the executor and the bridge come from the runner.
@@ -24,11 +24,13 @@ No rclpy here: the executor and the bridge come from the runner.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import IO, Any, Callable
+from dataclasses import dataclass
+from typing import IO, Any, Callable, Mapping
 
-from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramEnd, ProgramError
+from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramError, ProgramRuntime
+from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan
 
-__all__ = ["LuaRun", "check_lua"]
+__all__ = ["LuaController", "LuaRun", "check_lua"]
 
 
 def check_lua(text: str) -> Path:
@@ -63,7 +65,7 @@ class LuaRun:
         self._run_log = log
         self._file: IO[str] | None = None
         self._script: Any = None
-        self._end: ProgramEnd | None = None
+        self._end: ControllerEnd | None = None
         self._ended = False   # sysCall_cleanup done (or the script never loaded)
 
     def _print(self, text: str) -> None:
@@ -105,18 +107,18 @@ class LuaRun:
             return
         self._ended = True
         if self.bridge.time_limit_reached:
-            self._end = ProgramEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
+            self._end = ControllerEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
                                    "--max-time); sysCall_cleanup done")
         else:
-            self._end = ProgramEnd("finished", f"the child script stopped the simulation at t = {self._time():.2f} s")
+            self._end = ControllerEnd("finished", f"the child script stopped the simulation at t = {self._time():.2f} s")
 
     def _crash(self, message: str) -> None:
         self._ended = True
         if self._file is not None:
             self._file.write(f"{self.bridge.sim_time:9.2f} s  error: {message}\n")
-        self._end = ProgramEnd("crashed", f"Lua error: {message}", [f"lua: error: {message}"])
+        self._end = ControllerEnd("crashed", f"Lua error: {message}", [f"lua: error: {message}"])
 
-    def check(self) -> ProgramEnd | None:
+    def check(self) -> ControllerEnd | None:
         """The end of the run, once it came."""
         return self._end
 
@@ -142,3 +144,38 @@ class LuaRun:
         return {"path": str(self.program), "language": "lua", "log": PROGRAM_LOG, "steps": self.bridge.steps,
                 "messages": self.messages[-20:],
                 "drawing_points": sum(len(p) for p in self.model.drawing_points().values())}
+
+
+@dataclass(frozen=True)
+class LuaController:
+    """``--lua SCRIPT.lua``: a CoppeliaSim child script, run in this process where a program
+    would run (the run description ``program``)."""
+
+    path: Path
+
+    kind = "lua"
+    in_processes = False
+    layout = None
+
+    @classmethod
+    def from_text(cls, text: str | Path) -> LuaController:
+        """The script named on a command line (checked: an existing ``.lua`` file)."""
+        return cls(check_lua(str(text)))
+
+    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+        return {name: dict(values) for name, values in overrides.items()}
+
+    def plan(self, scene: Any) -> ControllerPlan:
+        return ControllerPlan(name=self.path.name, source=str(self.path), run_description="program",
+                              folder_stem=self.path.name)
+
+    def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
+        return None
+
+    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> ProgramRuntime:
+        from rob1a_bringup.run.monitor import LogLine
+
+        def make(bridge: Any, context: Any, spin: Callable[[float], None], keep_waiting: Callable[[], bool]) -> LuaRun:
+            return LuaRun(self.path, context.out_dir, bridge, spin, keep_waiting,
+                          log=lambda text: context.monitor.log.append(LogLine(bridge.sim_time, text)))
+        return ProgramRuntime(make)

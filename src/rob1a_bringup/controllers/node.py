@@ -1,162 +1,114 @@
-"""The learner's node as the runner sees it, either kind (:mod:`rob1a_bringup.controllers.node_run`).
+"""A learner's own ROS 2 node as the run's controller: ``rob1a run --node`` / ``--node-cmd``.
 
-:class:`LearnerNode` is what :func:`rob1a_bringup.run.engine.execute_run` starts before the
-sim (given a :class:`NodeStart`), checks each turn of its run loop and closes at the end:
-it decides whether the run goes in lockstep with the node (the node declares the parameter
-``participant``) or realtime without it, watches for the node's end, and publishes that
-end as the run's result. Its two kinds start the node:
-:class:`rob1a_bringup.controllers.node_in_process.InProcessNode` (``--node``) and
-:class:`rob1a_bringup.controllers.node_command.NodeProcess` (``--node-cmd``).
+:class:`NodeController` is the request's controller value (a node class named by a
+:class:`~rob1a_bringup.controllers.node_spec.NodeSpec`, or a command); its run description is
+``node`` (sim + filters), and in any other description the learner's node takes the control
+node's place. ``-p node.NAME=VALUE`` are the node's own parameters (:meth:`NodeController.split_params`).
+
+:class:`LearnerNode` is its runtime, either kind: started before the sim, it decides
+whether the run goes in lockstep with the node (the node declares the parameter
+``participant`` — ``LockstepController`` and the control node do — and leaves ``lockstep``
+true) or realtime without it at ``--rtf`` (said in one line at the terminal, in ``run.log``
+and in ``summary.json``), watches for the node's end and publishes that end as the run's
+result. Its two kinds start the node:
+:class:`~rob1a_bringup.controllers.node_in_process.InProcessNode` (``--node``: the class
+built on rclpy's default context, initialised for the run with its domain and a params file,
+spun in its own thread) and :class:`~rob1a_bringup.controllers.node_command.NodeProcess`
+(``--node-cmd``: the command in its own process, output in ``RUN_FOLDER/node.log``, asked
+through its parameter services). The run ends at the node's ``control/result``, at
+``--max-time`` (``time limit``), or when the node ends (``finished`` / ``crashed``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
-import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping, Sequence
 
-import yaml
+from rob1a_bringup.controllers.learner import LearnerNode, NodeRunSettings
+from rob1a_bringup.controllers.node_command import NodeProcess
+from rob1a_bringup.controllers.node_in_process import InProcessNode
+from rob1a_bringup.controllers.node_spec import NodeCommand, NodeSpec, load_node_class
+from rob1a_bringup.run.controller import ControllerPlan
+from rob1a_bringup.run.request import LabRunError
 
-from rob1a_bringup.controllers.node_request import NodeRunRequest
-from rob1a_bringup.controllers.program import ProgramEnd
-from rob1a_bringup.run.description import RunDescription
-from rob1a_bringup.run.request import wall_limit
-
-__all__ = ["NO_TICK_TIMEOUT_S", "LearnerNode", "NodeStart", "adapt_description"]
-
-NO_TICK_TIMEOUT_S = 20.0
-"""Wall seconds a lockstep node has, once the sim started, to acknowledge its first tick."""
+__all__ = ["NodeController", "node_run_argv"]
 
 
-@dataclass
-class NodeStart:
-    """What a learner's node needs from the runner when the run starts (before the sim)."""
+@dataclass(frozen=True)
+class NodeController:
+    """``--node SPEC`` (``node``) or ``--node-cmd COMMAND`` (``command``): give one."""
 
-    settings: Any                  # the run's RunSettings (max_wall is adjusted to the mode)
-    description: RunDescription    # with the run's identity (the sim is adapted to the node)
-    monitor: Any                   # the run's RunMonitorNode (graph queries, the end result, the run log)
-    spin: Any                      # spin(timeout_s): one turn of the run's executor
-    domain_id: int
-    child_env: dict[str, str]      # environment of a node process (the run's domain)
-    pass_fds: tuple[int, ...]      # descriptors a node process keeps (the domain's lock)
-    run_id: str
-    stop: Any                      # StopRequests
+    node: NodeSpec | None = None
+    command: NodeCommand | None = None
+    verbose: bool = False
+    node_params: Mapping[str, Any] = field(default_factory=dict)   # -p node.NAME=VALUE, set by split_params
 
+    kind = "node"
+    in_processes = False
 
-class LearnerNode:
-    """The learner's node as the runner sees it (either kind): started before the sim,
-    checked each turn of the run loop, closed at the end."""
+    def __post_init__(self) -> None:
+        if (self.node is None) == (self.command is None):
+            raise LabRunError("--node and --node-cmd: give one (your node in this process, or its command)")
 
-    def __init__(self, request: NodeRunRequest) -> None:
-        self.request = request
-        self.lockstep = True
-        self.participant = "control"
-        self.names: list[str] = []
-        self.mode = request.mode
-        self.decision = ""
-        self._monitor: Any = None
-        self._result_pub: Any = None
-        self._sim_started = 0.0
-        self.exit_code: int | None = None
+    @property
+    def layout(self) -> str:
+        return "one process" if self.node is not None else "node in its own process"
 
-    # -- the runner's side -----------------------------------------------------------------
+    @property
+    def label(self) -> str:
+        """The node as the summary names it: its spec, or its command (the program's file name first)."""
+        if self.node is not None:
+            return self.node.label
+        assert self.command is not None
+        return " ".join(Path(w).name if i == 0 else w for i, w in enumerate(self.command.argv))
 
-    def start(self, start: NodeStart) -> RunDescription:
-        """Start the node, decide lockstep or realtime, return the description to run."""
-        from std_msgs.msg import String
+    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+        """``node.X`` are the learner's node's own (kept for its params file); ``control.X`` is refused."""
+        if "control" in overrides:
+            name, value = next(iter(overrides["control"].items()))
+            raise LabRunError(f"-p control.{name}={value}: with --node your node is the controller: its parameters are "
+                              "-p node.NAME=VALUE")
+        object.__setattr__(self, "node_params", dict(overrides.get("node", {})))
+        return {name: dict(values) for name, values in overrides.items() if name != "node"}
 
-        from rob1a_interfaces import topics
-        from rob1a_interfaces.ros import qos
-
-        self._monitor = start.monitor
-        self._result_pub = start.monitor.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
-        params_dir = start.settings.out_dir / "params"
-        params_dir.mkdir(parents=True, exist_ok=True)
-        params_file = params_dir / "node.yaml"
-        params = {"use_sim_time": True, "run_id": start.run_id, **self.request.node_params}
-        params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}, sort_keys=False))
-        found = self._launch(start, params_file)
-        if found is None:
-            return start.description   # stopped by the user while starting
-        participant, lockstep = found
-        self.lockstep = isinstance(participant, str) and bool(participant) and lockstep is not False
-        if self.lockstep:
-            self.participant = str(participant)
-            self.decision = f"node {self.request.label}: lockstep participant {self.participant!r}"
+    def plan(self, scene: Any) -> ControllerPlan:
+        """The node's class is loaded now (before anything starts), so a bad one is one line."""
+        cls = None
+        if self.node is not None:
+            cls = load_node_class(self.node)
+            if self.node.class_name is None:
+                object.__setattr__(self, "node", dataclasses.replace(self.node, class_name=cls.__name__))
+        if self.node is not None:
+            stem = self.node.class_name or self.node.module
         else:
-            self.mode = "realtime"
-            why = ("its parameter lockstep is false" if participant
-                   else "it declares no 'participant' parameter; a LockstepController would")
-            self.decision = (f"node {self.request.label} does not take part in the lockstep ({why}): the run is "
-                             f"realtime without lockstep at {self.request.rtf:g}x (--rtf)")
-            print(f"rob1a run: {self.decision}", file=sys.stderr, flush=True)
-            start.settings.max_wall = wall_limit(self.request.max_time, self.request.rtf, realtime=True)
-        from rob1a_bringup.run.monitor import LogLine
+            assert self.command is not None
+            stem = Path(self.command.argv[-1]).stem
+        return ControllerPlan(name=self.label, source="", run_description="node", folder_stem=stem,
+                              replaces=("control",), metadata={"node": self.label}, loaded=cls)
 
-        start.monitor.log.append(LogLine(0.0, self.decision))
-        self._sim_started = time.monotonic()
-        return adapt_description(start.description, lockstep=self.lockstep, participant=self.participant)
-
-    def check(self) -> ProgramEnd | None:
-        """The end of the run when the node ended it (or the time limit came), else None."""
-        end = self._ended()
-        if end is not None:
-            return end
-        monitor = self._monitor
-        if monitor.sim_finished_at is not None:
-            return ProgramEnd("time limit", f"the run reached --max-time (t = {monitor.sim_time:g} s) without a "
-                              "control/result from the node")
-        if (self.lockstep and monitor.first_tick is None
-                and time.monotonic() - self._sim_started > NO_TICK_TIMEOUT_S):
-            return ProgramEnd("crashed", f"the node declares the lockstep participant {self.participant!r} but "
-                              f"acknowledged no tick within {NO_TICK_TIMEOUT_S:g} s (does its LockstepController "
-                              "get spun?)")
+    def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
         return None
 
-    def finish(self, end: ProgramEnd) -> None:
-        """The node's end as the run's result: the sim freezes the marks there."""
-        from std_msgs.msg import String
-
-        from rob1a_bringup.run.monitor import LogLine
-
-        for line in end.log_lines:
-            self._monitor.log.append(LogLine(self._monitor.sim_time, line))
-        self._result_pub.publish(String(data=json.dumps({"result": end.result, "reason": end.reason,
-                                                         "sim_time_s": round(self._monitor.sim_time, 4)})))
-
-    def summary(self) -> dict[str, Any]:
-        """What summary.json says about the node."""
-        return {"node": self.request.label, "names": self.names, "lockstep": self.lockstep,
-                "participant": self.participant if self.lockstep else None, "mode": self.mode,
-                "decision": self.decision, "exit_code": self.exit_code}
-
-    # -- per kind ----------------------------------------------------------------------------
-
-    def _launch(self, start: NodeStart, params_file: Path) -> tuple[Any, Any] | None:
-        raise NotImplementedError
-
-    def _ended(self) -> ProgramEnd | None:
-        raise NotImplementedError
-
-    def close(self) -> None:
-        raise NotImplementedError
+    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> LearnerNode:
+        settings = NodeRunSettings(label=self.label, node_params=dict(self.node_params), verbose=self.verbose,
+                                   realtime=realtime)
+        if isinstance(plan.loaded, type):
+            return InProcessNode(settings, plan.loaded)
+        assert self.command is not None
+        return NodeProcess(settings, self.command)
 
 
-def adapt_description(description: RunDescription, *, lockstep: bool, participant: str) -> RunDescription:
-    """The sim waits for the node's participant, or (a plain node) runs realtime, unlocked."""
-    from rob1a_bringup.run.description import NodeDescription
-
-    nodes = []
-    for node in description.nodes:
-        params = dict(node.parameters)
-        if "lockstep_participants" in params:
-            if lockstep:
-                params["lockstep_participants"] = [participant]
-            else:
-                params.update(lockstep=False, mode="realtime")
-        nodes.append(NodeDescription(node.name, node.entry, params))
-    return dataclasses.replace(description, nodes=tuple(nodes))
+def node_run_argv(node: NodeSpec, *, scene: str | Path, seed: int, out: str | Path, max_time: float | None = None,
+                  run: str | None = None, extra: Sequence[str] = ()) -> list[str]:
+    """The command of one ``rob1a run --node`` in its own process (what a grader starts per
+    track and seed: nothing of one learner's run is shared with the next)."""
+    argv = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(scene), "--seed", str(seed),
+            *node.cli_args(), "--quiet", "-o", str(out)]
+    if max_time is not None:
+        argv += ["--max-time", f"{max_time:g}"]
+    if run:
+        argv += ["--run", run]
+    return [*argv, *extra]

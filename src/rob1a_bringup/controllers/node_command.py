@@ -14,10 +14,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from rob1a_bringup.controllers.node import LearnerNode, NodeStart
-from rob1a_bringup.controllers.node_request import NodeRunRequest
-from rob1a_bringup.controllers.node_spec import NodeSpecError
-from rob1a_bringup.controllers.program import ProgramEnd, traceback_tail
+from rob1a_bringup.run.controller import ControllerEnd, RunContext
+from rob1a_bringup.controllers.learner import LearnerNode, NodeRunSettings
+from rob1a_bringup.controllers.node_spec import NodeCommand, NodeSpecError
+from rob1a_bringup.controllers.program import traceback_tail
 from rob1a_bringup.run.processes import stop_process
 
 __all__ = ["NODE_LOG", "NODE_START_TIMEOUT_S", "PARAM_NAMES", "PARAM_SERVICE_TIMEOUT_S", "NodeProcess"]
@@ -34,19 +34,18 @@ PARAM_NAMES = ("participant", "lockstep")
 class NodeProcess(LearnerNode):
     """``--node-cmd``: the command in its own process; its node found in the graph."""
 
-    def __init__(self, request: NodeRunRequest) -> None:
-        super().__init__(request)
-        assert request.command is not None
-        self.command = request.command
+    def __init__(self, settings: NodeRunSettings, command: NodeCommand) -> None:
+        super().__init__(settings)
+        self.command = command
         self.proc: subprocess.Popen | None = None
         self._log: Any = None
         self.log_path: Path | None = None
         self._ours: set[str] = set()
 
-    def _launch(self, start: NodeStart, params_file: Path) -> tuple[Any, Any] | None:
+    def _launch(self, start: RunContext, params_file: Path) -> tuple[Any, Any] | None:
         from rob1a_interfaces.children import ParentPipe, start_child
 
-        self.log_path = log_path = start.settings.out_dir / NODE_LOG
+        self.log_path = log_path = start.out_dir / NODE_LOG
         self._log = open(log_path, "wb")  # noqa: SIM115 - closed in close()
         self._pipe = ParentPipe()
         # The run's own nodes (the monitor, a live view) are in the graph already; the sim,
@@ -59,7 +58,7 @@ class NodeProcess(LearnerNode):
                                 start_new_session=True)
         return self._discover(start)
 
-    def _discover(self, start: NodeStart) -> tuple[Any, Any] | None:
+    def _discover(self, start: RunContext) -> tuple[Any, Any] | None:
         """Wait for the command's node(s) in the graph and ask each for its lockstep parameters."""
         from rclpy.parameter_client import AsyncParameterClient
 
@@ -111,7 +110,7 @@ class NodeProcess(LearnerNode):
         tail = traceback_tail(self.log_path) if self.log_path is not None else []
         return tail[-1].strip() if tail else "(no output)"
 
-    def _ended(self) -> ProgramEnd | None:
+    def _ended(self) -> ControllerEnd | None:
         if self.proc is None:
             return None
         code = self.proc.poll()
@@ -120,9 +119,9 @@ class NodeProcess(LearnerNode):
         self.exit_code = code
         t = self._monitor.sim_time
         if code == 0:
-            return ProgramEnd("finished", f"the node's process ended at t = {t:.2f} s")
+            return ControllerEnd("finished", f"the node's process ended at t = {t:.2f} s")
         tail = traceback_tail(self.log_path, 6) if self.log_path is not None else []
-        return ProgramEnd("crashed", f"the node's process ended with exit code {code} at t = {t:.2f} s: "
+        return ControllerEnd("crashed", f"the node's process ended with exit code {code} at t = {t:.2f} s: "
                           f"{self._last_line()}", [f"node: {line.strip()}" for line in tail])
 
     def close(self) -> None:

@@ -13,10 +13,9 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from rob1a_bringup.controllers.node import LearnerNode, NodeStart
-from rob1a_bringup.controllers.node_request import NodeRunRequest
+from rob1a_bringup.run.controller import ControllerEnd, RunContext
+from rob1a_bringup.controllers.learner import LearnerNode, NodeRunSettings
 from rob1a_bringup.controllers.node_spec import NodeSpecError, describe_exception
-from rob1a_bringup.controllers.program import ProgramEnd
 
 __all__ = ["InProcessNode"]
 
@@ -24,8 +23,8 @@ __all__ = ["InProcessNode"]
 class InProcessNode(LearnerNode):
     """``--node``: the class built on rclpy's default context, spun in its own thread."""
 
-    def __init__(self, request: NodeRunRequest, cls: type) -> None:
-        super().__init__(request)
+    def __init__(self, settings: NodeRunSettings, cls: type) -> None:
+        super().__init__(settings)
         self.cls = cls
         self.node: Any = None
         self._executor: Any = None
@@ -34,16 +33,16 @@ class InProcessNode(LearnerNode):
         self._error: BaseException | None = None
         self._context: Any = None
 
-    def _launch(self, start: NodeStart, params_file: Path) -> tuple[Any, Any] | None:
+    def _launch(self, start: RunContext, params_file: Path) -> tuple[Any, Any] | None:
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
         from rob1a_interfaces.ros.entry import events_executor
 
         if rclpy.ok():
-            raise NodeSpecError(f"--node {self.request.label}: rclpy's default context is already in use in this "
+            raise NodeSpecError(f"--node {self.settings.label}: rclpy's default context is already in use in this "
                                 "process (run the node with --node-cmd)")
-        log_args = [] if self.request.verbose else ["--log-level", "warn"]
+        log_args = [] if self.settings.verbose else ["--log-level", "warn"]
         rclpy.init(args=["--ros-args", "--params-file", str(params_file), *log_args], domain_id=start.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         from rclpy.utilities import get_default_context
@@ -52,19 +51,19 @@ class InProcessNode(LearnerNode):
         try:
             self.node = self.cls()
         except Exception as exc:
-            raise NodeSpecError(f"--node {self.request.label}: {self.cls.__name__}() raised "
+            raise NodeSpecError(f"--node {self.settings.label}: {self.cls.__name__}() raised "
                                 f"{describe_exception(exc)}") from None
         self.names = [self.node.get_name()]
-        unknown = sorted(name for name in self.request.node_params if not self.node.has_parameter(name))
+        unknown = sorted(name for name in self.settings.node_params if not self.node.has_parameter(name))
         if unknown:
             names = ", ".join(sorted(self.node.get_parameters_by_prefix("")))
-            raise NodeSpecError(f"-p node.{unknown[0]}: node {self.names[0]} ({self.request.label}) has no "
+            raise NodeSpecError(f"-p node.{unknown[0]}: node {self.names[0]} ({self.settings.label}) has no "
                                 f"parameter {unknown[0]!r} (its parameters: {names})")
         participant = self.node.get_parameter("participant").value if self.node.has_parameter("participant") else None
         lockstep = self.node.get_parameter("lockstep").value if self.node.has_parameter("lockstep") else None
         self._executor = events_executor(context=self._context)
         self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, name=f"node {self.request.label}", daemon=True)
+        self._thread = threading.Thread(target=self._spin, name=f"node {self.settings.label}", daemon=True)
         self._thread.start()
         return participant, lockstep
 
@@ -79,14 +78,14 @@ class InProcessNode(LearnerNode):
         except BaseException as exc:  # the learner's callback raised: the run's end, not the runner's
             self._error = exc
 
-    def _ended(self) -> ProgramEnd | None:
+    def _ended(self) -> ControllerEnd | None:
         if self._thread is None or self._thread.is_alive():
             return None
         t = self._monitor.sim_time
         if self._error is not None:
             text = describe_exception(self._error)
-            return ProgramEnd("crashed", f"the node raised {text} at t = {t:.2f} s", [f"node: {text}"])
-        return ProgramEnd("finished", f"the node shut down at t = {t:.2f} s")
+            return ControllerEnd("crashed", f"the node raised {text} at t = {t:.2f} s", [f"node: {text}"])
+        return ControllerEnd("finished", f"the node shut down at t = {t:.2f} s")
 
     def close(self) -> None:
         import rclpy

@@ -33,16 +33,17 @@ import os
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, Sequence
 
 from rob1a_bringup.controllers.program_log import CappedLog
+from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan, ControllerStart, RunContext, Turn
 from rob1a_bringup.run.processes import stop_process
 from rob1a_interfaces.children import PARENT_FD_ENV, start_child
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ProgramEnd", "ProgramRun", "check_program",
+__all__ = ["PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ControllerEnd", "ProgramRun", "check_program",
            "program_environment",
            "traceback_tail"]
 
@@ -53,6 +54,10 @@ step tells it: a V-REP loop ``while simxGetConnectionId(c) != -1`` ends there) b
 stopped."""
 POLL_MS = 10
 """Longest wait in the server's poll, so the run loop's checks still come often."""
+SPIN_BATCH = 32
+"""Turns of a program's loop (a request served, or a slice) between the run's checks: every
+few ms of a fast run rather than after each turn, which would cost as much as a good part of
+the turns themselves; a result ends the batch at once."""
 
 
 class ProgramError(Rob1aError):
@@ -90,15 +95,6 @@ def program_environment(base: dict[str, str] | None = None) -> dict[str, str]:
     env = {k: v for k, v in (os.environ if base is None else base).items() if k not in PROGRAM_ENV_DROPPED}
     env.update(PYTHONUNBUFFERED="1", ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
     return env
-
-
-@dataclass
-class ProgramEnd:
-    """How the program's run ended: ``finished``, ``crashed`` or ``time limit``."""
-
-    result: str
-    reason: str
-    log_lines: list[str] = field(default_factory=list)   # extra run-log lines (the traceback's end)
 
 
 class ProgramRun:
@@ -169,7 +165,7 @@ class ProgramRun:
         else:
             self._spin(0.01)
 
-    def check(self) -> ProgramEnd | None:
+    def check(self) -> ControllerEnd | None:
         """The end of the run, once it came: the program exited or the time limit was reached."""
         if self.proc is None:
             return None
@@ -183,17 +179,17 @@ class ProgramRun:
             stop_process(self.proc, group=True)
             self.exit_code = self.proc.returncode
             self._close_log()
-            return ProgramEnd("time limit", f"the program was still running at the run's time limit "
+            return ControllerEnd("time limit", f"the program was still running at the run's time limit "
                               f"(t = {self._time():g} s, --max-time): stopped")
         if code is None:
             return None
         self.exit_code = code
         self._close_log()   # all it printed, before its traceback is read
         if self.bridge.time_limit_reached:
-            return ProgramEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
+            return ControllerEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
                               f"--max-time); the program ended with exit code {code}")
         if code == 0:
-            return ProgramEnd("finished", f"the program ended at t = {self._time():.2f} s")
+            return ControllerEnd("finished", f"the program ended at t = {self._time():.2f} s")
         tail = traceback_tail(self.log_path, 40)
         last = tail[-1].strip() if tail else "(no output)"
         frames = [line.strip() for line in tail if line.strip().startswith('File "')]
@@ -203,7 +199,7 @@ class ProgramRun:
         # named inside the program's folder (File "lite.py", line 10): the same for every copy of it
         short = [f.replace(folder, 'File "', 1) for f in own]
         where = f" ({(short or frames)[-1]})" if frames else ""
-        return ProgramEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
+        return ControllerEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
                           [f"program: {line.strip()}" for line in tail[-6:]])
 
     def _time(self) -> float:
@@ -232,3 +228,90 @@ class ProgramRun:
                 "stream_endpoint": self.stream_server.endpoint,
                 "requests_by_transport": {"zmq": self.server.requests, "rob1a": self.stream_server.requests},
                 "messages": self.messages[-20:]}
+
+
+@dataclass(frozen=True)
+class ProgramController:
+    """``--program PROGRAM.py``: a student's program (docs/programs.md) in its own process,
+    served the V-REP APIs by the run's program bridge."""
+
+    path: Path
+
+    kind = "program"
+    in_processes = False
+    layout = None
+
+    @classmethod
+    def from_text(cls, text: str | Path) -> ProgramController:
+        """The program named on a command line (checked: an existing ``.py`` file)."""
+        return cls(check_program(str(text)))
+
+    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+        return {name: dict(values) for name, values in overrides.items()}
+
+    def plan(self, scene: Any) -> ControllerPlan:
+        return ControllerPlan(name=self.path.name, source=str(self.path), run_description="program",
+                              folder_stem=self.path.name)
+
+    def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
+        return None
+
+    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> ProgramRuntime:
+        return ProgramRuntime(lambda bridge, context, spin, keep_waiting: ProgramRun(
+            self.path, context.out_dir, bridge, spin, keep_waiting))
+
+
+class ProgramRuntime:
+    """A program (or a Lua child script) while its run goes: served between the executor's
+    slices against the run's program bridge (the node with ``publish_result``), its end
+    published as the run's result. ``make(bridge, context, spin, keep_waiting)`` builds the
+    program's run object (:class:`ProgramRun`, :class:`~rob1a_bringup.controllers.lua.LuaRun`)."""
+
+    def __init__(self, make: Callable[..., Any]) -> None:
+        self.names: list[str] = []
+        self._make = make
+        self._context: RunContext | None = None
+        self.program: Any = None
+
+    def start(self, context: RunContext) -> ControllerStart:
+        self._context = context
+        return ControllerStart(context.description)
+
+    def attach(self, nodes: Sequence[Any], slices: Any) -> Turn:
+        from rob1a_bringup.run.checks import RunCheckError
+
+        context = self._context
+        assert context is not None
+        bridges = [n for n in nodes if hasattr(n, "publish_result") and hasattr(n, "holding")]
+        if not bridges:
+            raise RunCheckError(f"run description {context.description.name!r} has no program bridge node "
+                                "(rob1a_vrep.node:ProgramBridge): use --run program")
+        bridge = bridges[0]
+        bridge.wake = slices.wake   # a tick held for the program ends the slice at once
+
+        def keep_waiting() -> bool:
+            return not context.stop.requested and time.monotonic() - context.started < context.max_wall
+
+        self.program = self._make(bridge, context, slices.spin, keep_waiting)
+        return Turn(self.program.turn, SPIN_BATCH)
+
+    def check(self) -> ControllerEnd | None:
+        return None if self.program is None else self.program.check()
+
+    def finish(self, end: ControllerEnd) -> None:
+        """The program's end: lines to the run log, its result to the sim (which freezes the marks)."""
+        from rob1a_bringup.run.monitor import LogLine
+
+        assert self._context is not None and self.program is not None
+        monitor = self._context.monitor
+        for line in end.log_lines:
+            monitor.log.append(LogLine(monitor.sim_time, line))
+        self.program.bridge.publish_result(end.result, end.reason)
+
+    def close(self) -> None:
+        if self.program is not None:
+            self.program.close()
+
+    def summarize(self, summary: dict[str, Any], control_result: Mapping[str, Any] | None) -> None:
+        if self.program is not None:
+            summary["program"] = self.program.summary()

@@ -509,7 +509,10 @@ def check_grade_inputs(args, jobs: Sequence[TrackJob], submissions: Sequence[Pro
     """Every input that a run would refuse, refused here before any run starts: each
     track with the scenario (or a program), the run description (and that it runs a
     program exactly when programs are graded), the time figures."""
-    from rob1a_bringup.run.pipeline import LabRunError, check_inputs, run_variables
+    from rob1a_bringup.controllers.program import ProgramController
+    from rob1a_bringup.controllers.scenario import ScenarioController
+    from rob1a_bringup.run.inputs import check_inputs, run_variables
+    from rob1a_bringup.run.request import LabRunError
     from rob1a_bringup.controllers.program import ProgramError, check_program
     from rob1a_bringup.run.checks import RunCheckError, check_participants
     from rob1a_bringup.run.description import load_run_description
@@ -531,7 +534,8 @@ def check_grade_inputs(args, jobs: Sequence[TrackJob], submissions: Sequence[Pro
             raise GradeError(str(exc)) from None
     try:
         scenes = dict.fromkeys(str(job.scene) for job in jobs)  # each track once, in order
-        inputs = [check_inputs(scene, None, None if program else scenario, program) for scene in scenes]
+        controller = ProgramController(program) if program else ScenarioController(scenario)
+        inputs = [check_inputs(scene, None, controller) for scene in scenes]
         description = load_run_description(run, run_variables(inputs[0], seed=jobs[0].seed))
         if not nodes:  # a node run leaves the control node out (rob1a_bringup.controllers.node_run)
             check_participants(description)

@@ -1,15 +1,14 @@
 """What one run is asked to do, as a typed value checked in one place.
 
 ``rob1a run`` builds a :class:`RunRequest` from its command line
-(:func:`rob1a_bringup.cli.run_request_from_args`), the Python API
-(:func:`rob1a_bringup.api.run`) from its keyword arguments; both hand it to the same parts
-of :mod:`rob1a_bringup.run.pipeline`. Constructing one checks every value that needs no file
-(the real-time factor, time limit, seed, mode, the layout of a program run) and resolves
-the program's path, so a bad request is refused, in one line naming the option and the
-value, before anything is loaded or started. A run with a learner's node
-(:class:`rob1a_bringup.controllers.node_request.NodeRunRequest`) checks its real-time factor, time
-limit and seed with the same functions (:func:`check_rtf`, :func:`check_max_time`,
-:func:`check_seed`), and both take their wall-clock limit from :func:`wall_limit`.
+(:func:`rob1a_bringup.cli.run.run_request_from_args`), the Python API
+(:func:`rob1a_bringup.api.run`) from its keyword arguments, the pytest plugin and the
+grader's runs the same way; all hand it to :mod:`rob1a_bringup.run.pipeline`. The
+controller is one value of a closed set of variants (:mod:`rob1a_bringup.controllers`),
+each behind the :class:`~rob1a_bringup.run.controller.Controller` protocol. Constructing a
+request checks every value that needs no file (the real-time factor, time limit, seed,
+mode, the layout the controller allows), so a bad request is refused, in one line naming the
+option and the value, before anything is loaded or started.
 """
 
 from __future__ import annotations
@@ -18,15 +17,20 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from rob1a_bringup.run.controller import Controller
 from rob1a_bringup.run.seeds import MAX_SEED, check_seed
 from rob1a_interfaces.errors import Rob1aError
 
-__all__ = ["DEFAULT_SCENARIO", "MAX_SEED", "MODES", "LabRunError", "RunRequest", "check_max_time", "check_mode", "check_rtf",
-           "check_seed", "wall_limit"]
+__all__ = ["MAX_SEED", "MODES", "LabRunError", "RunRequest", "check_max_time", "check_mode", "check_rtf",
+           "wall_limit"]
 
 MODES = ("fast", "realtime")
-DEFAULT_SCENARIO = "square"
-"""The scenario of a run that names no controller (no scenario, no program)."""
+
+_ONE_PROCESS = {
+    "program": "--program runs in one process: drop --processes",
+    "lua": "--lua runs in one process: drop --processes",
+    "node": "--node runs your node in this process and --node-cmd in its own: drop --processes",
+}
 
 
 class LabRunError(Rob1aError):
@@ -37,18 +41,13 @@ class LabRunError(Rob1aError):
 class RunRequest:
     """One run: what to run (scene, robot, the controller) and how (seed, mode, layout, output).
 
-    The controller is a ``scenario`` (a task list for rob1a's control node) or a ``program``
-    (a student's program, docs/programs.md; ``lua``, a CoppeliaSim child script, is run as
-    the program); with neither, the scenario ``square``. A
-    controller node of the user's own (``rob1a run --node module:Class``) has its own
-    request, :class:`rob1a_bringup.controllers.node_request.NodeRunRequest`. ``params`` are
-    ``node.param=value`` overrides as on the command line; ``out`` the run folder (None:
-    ``runs/<scene>-<scenario>-seed<N>-<time>``)."""
+    ``controller`` is a scenario, a program, a Lua script or a learner's node (a value of
+    rob1a_bringup.controllers). ``params`` are ``node.param=value`` overrides as on the
+    command line; ``run_description`` the run description (None: the controller's);
+    ``out`` the run folder (None: ``runs/<scene>-<controller>-seed<N>-<time>``)."""
 
-    scene: str = "basic"
-    scenario: str | None = None
-    program: Path | None = None
-    lua: Path | None = None
+    scene: str
+    controller: Controller
     robot: str | None = None
     seed: int = 0
     mode: str = "fast"
@@ -59,43 +58,20 @@ class RunRequest:
     params: tuple[str, ...] = ()
     out: Path | None = None
     record: bool = True
-    quiet: bool = False
     verbose: bool = False
-    view: bool = False
-    view_host: str = "127.0.0.1"
-    view_port: int = 8765
 
     def __post_init__(self) -> None:
         # Frozen: the normalised values are set through object.__setattr__, here only.
-        rtf, max_time = check_rtf(self.rtf), check_max_time(self.max_time)
+        object.__setattr__(self, "rtf", check_rtf(self.rtf))
+        object.__setattr__(self, "max_time", check_max_time(self.max_time))
         check_seed(self.seed)
         check_mode(self.mode)
-        object.__setattr__(self, "rtf", rtf)
-        object.__setattr__(self, "max_time", max_time)
         object.__setattr__(self, "params", tuple(self.params))
         if self.out is not None:
             object.__setattr__(self, "out", Path(self.out))
-        if self.lua is not None:
-            # A CoppeliaSim child script runs where a program would (rob1a_bringup.controllers.lua).
-            from rob1a_bringup.controllers.lua import check_lua
-
-            if self.program is not None:
-                raise LabRunError("--program and --lua both name the controller: give one of them")
-            given = self.lua if isinstance(self.lua, str) else str(self.lua)
-            object.__setattr__(self, "lua", check_lua(given))
-            object.__setattr__(self, "program", self.lua)
-            if self.processes:
-                raise LabRunError("--lua runs in one process: drop --processes")
-        elif self.program is not None:
-            from rob1a_bringup.controllers.program import check_program
-
-            # The text as given (a command line's, which the message quotes), else the path.
-            given = self.program if isinstance(self.program, str) else str(self.program)
-            object.__setattr__(self, "program", check_program(given))
-            if self.processes:
-                raise LabRunError("--program runs in one process: drop --processes")
-        elif self.scenario is None:
-            object.__setattr__(self, "scenario", DEFAULT_SCENARIO)
+        if self.processes and not self.controller.in_processes:
+            raise LabRunError(_ONE_PROCESS.get(self.controller.kind, "this controller runs in one process: "
+                                               "drop --processes"))
 
     @property
     def realtime(self) -> bool:
@@ -104,8 +80,8 @@ class RunRequest:
 
     @property
     def layout(self) -> str:
-        """``processes`` or ``one process``, as the summary says."""
-        return "processes" if self.processes else "one process"
+        """Where the nodes run, as the summary says: ``processes``, ``one process``, or the controller's own."""
+        return self.controller.layout or ("processes" if self.processes else "one process")
 
     @property
     def max_wall(self) -> float:

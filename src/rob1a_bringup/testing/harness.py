@@ -247,7 +247,8 @@ class StackHarness:
                  robot: str | None = None, controller: Any = None, controller_params: dict[str, Any] | None = None,
                  params: dict[str, Any] | None = None, max_time: float = 600.0) -> None:
         from rob1a_bringup.api import RunError
-        from rob1a_bringup.run.pipeline import check_inputs, run_variables
+        from rob1a_bringup.controllers.scenario import ScenarioController
+        from rob1a_bringup.run.inputs import check_inputs, run_variables
         from rob1a_bringup.run.monitor import RunMonitorNode
         from rob1a_bringup.run.checks import check_overrides
         from rob1a_bringup.run.description import load_run_description
@@ -258,7 +259,7 @@ class StackHarness:
         if controller is not None and scenario is not None:
             raise RunError("give a scenario or a controller node, not both")
         try:
-            self.inputs = check_inputs(scene, robot, scenario or "square")
+            self.inputs = check_inputs(scene, robot, ScenarioController(scenario) if scenario else ScenarioController())
             overrides: dict[str, dict[str, Any]] = {}
             for key, value in (params or {}).items():
                 node_name, _, param = key.partition(".")
@@ -327,7 +328,7 @@ class StackHarness:
     @property
     def controller_name(self) -> str:
         """The scenario's name, or your controller node's."""
-        return self.inputs.scenario.name if self._own_controller is None else self.controller.get_name()
+        return self.inputs.name if self._own_controller is None else self.controller.get_name()
 
     def spin_until(self, condition: Callable[[], bool], *, timeout: float = 60.0, what: str = "the condition") -> None:
         """Spin the stack until ``condition()`` holds, at most ``timeout`` wall seconds."""

@@ -159,3 +159,12 @@ def process_domain(*, use_exported: bool = True) -> DomainClaim:
     if not _PROCESS_CLAIMS:
         _PROCESS_CLAIMS.append(claim_domain(use_exported=use_exported))
     return _PROCESS_CLAIMS[0]
+
+
+def use_localhost_discovery() -> None:
+    """Keep this process's ROS discovery on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE``
+    LOCALHOST), before its first rclpy context starts: a run is never heard from another
+    machine. rclpy has no other way to set it, so the entry points that start runs (``rob1a
+    run``, ``rob1a.run``, the pytest plugin) call this once; a run's child processes get it
+    in the environment the run hands them."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
