@@ -30,20 +30,23 @@ def map_run(scene_name: str, scenario: str, folder: str | Path, *, seed: int = 1
             max_time: float = 600.0) -> dict[str, Any]:
     """Run, map and score; returns the figures (hits, scores, collisions, result). The grid
     and the hits take every ``every``-th control tick."""
-    from rob1a_bringup.run.output_folder import make_output_folder
     from rob1a_bringup.labs.sweep import run_once, stack_settings
+    from rob1a_bringup.run.inputs import choose_robot
+    from rob1a_bringup.run.output_folder import make_output_folder
+    from rob1a_control import load_scenario
     from rob1a_interfaces.config import resolve_config
     from rob1a_mapping import GridSpec, OccupancyGrid, plot_hits, score_map, sonar_hits, write_hits_csv
-    from rob1a_sim import load_robot, load_scene
+    from rob1a_sim import load_scene
 
     folder = Path(folder)
     scene = load_scene(scene_name)
     scenario_path = resolve_config("scenarios", scenario)
     make_output_folder(folder, "map folder", may_hold_files=True)
-    robot = load_robot(scene.robot or "p3dx")
+    # The robot mapped is the robot simulated: the one rule of every run (run.inputs.choose_robot).
+    robot = choose_robot(scene, None, load_scenario(scenario_path).robot_path(), what=f"scenario {scenario!r}")
     trace: list = []
     record = run_once(scene, scenario_path, seed, stack_settings("lab", sonars=robot.sonar_names), trace=trace,
-                      max_time=max_time)
+                      max_time=max_time, robot=str(robot.file))
     grid = OccupancyGrid(GridSpec.around(scene.walls))
     hits = []
     for time, pose, _, sonars in trace[::max(1, every)]:

@@ -26,13 +26,13 @@ from typing import Any, Sequence
 import numpy as np
 
 from rob1a_bringup.run.description import load_run_description
+from rob1a_bringup.run.inputs import choose_robot
 from rob1a_control import DiffDrive, Observation, ScenarioRunner, TaskResult, judge_collisions, load_scenario
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_filters import SensorFilter, compass_from_yaw, parse_chain_spec, quaternion_from_yaw, \
     yaw_from_compass, yaw_from_quaternion
-from rob1a_interfaces.config import resolve_config
 from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
-from rob1a_sim import Simulation, load_robot
+from rob1a_sim import Simulation
 from rob1a_sim.marks import STILL_SPEED, STILL_TURN_RATE
 
 __all__ = ["FILTER_DEFAULTS", "MAX_TIME", "RunRecord", "StackSettings", "run_once", "stack_settings"]
@@ -127,125 +127,148 @@ def _f32(value: float) -> float:
     return float(np.float32(value))
 
 
+class _StandStill:
+    """The marks' stand-still test (rob1a_sim.marks), to see how close runs come to 5 s."""
+
+    def __init__(self, pose: Any) -> None:
+        self.longest = 0.0
+        self._since: float | None = None
+        self._last = pose
+
+    def update(self, r: Any, dt: float) -> None:
+        if r.tick > 0:
+            speed = math.hypot(r.pose.x - self._last.x, r.pose.y - self._last.y) / dt
+            turn = abs(math.remainder(r.pose.yaw - self._last.yaw, math.tau)) / dt
+            if speed < STILL_SPEED and turn < STILL_TURN_RATE:
+                self._since = r.time - dt if self._since is None else self._since
+                self.longest = max(self.longest, r.time - self._since)
+            else:
+                self._since = None
+        self._last = r.pose
+
+
+class _FilterStage:
+    """The filter node: each fresh raw message through its own chain, as the topics carry it
+    (float32 ranges, the heading through the Imu quaternion); holds the latest of each, as
+    the control node does."""
+
+    def __init__(self, settings: StackSettings, sonar_names: Sequence[str]) -> None:
+        sonar_spec = parse_chain_spec(list(settings.sonar_chain))
+        self._use_filtered = settings.use_filtered
+        self._sonar_filters = {name: SensorFilter.for_range(sonar_spec, reset_after=settings.sonar_reset_gap)
+                               for name in sonar_names if name in settings.filtered_sonars}
+        self._heading_filter = SensorFilter.for_heading(parse_chain_spec(list(settings.heading_chain), angular=True))
+        self.sonars: dict[str, float] = {}
+        self.heading: float | None = None
+
+    def update(self, r: Any) -> None:
+        for name in r.fresh_sonars:
+            raw = _f32(r.sonar_ranges[name])
+            if not self._use_filtered:
+                self.sonars[name] = raw
+            elif name in self._sonar_filters:
+                self.sonars[name] = _f32(self._sonar_filters[name].update(raw))
+        if r.heading_fresh and r.heading_deg is not None:
+            q = yaw_to_quaternion(compass_to_yaw(r.heading_deg))
+            if self._use_filtered:
+                value = self._heading_filter.update(compass_from_yaw(yaw_from_quaternion(*q)))
+                if math.isfinite(value):
+                    q = quaternion_from_yaw(yaw_from_compass(value))
+            self.heading = compass_from_quaternion(*q)
+
+
+class _ControlStage:
+    """The control node: one ScenarioRunner iteration each time the control period is due."""
+
+    def __init__(self, runner: ScenarioRunner, robot: Any, period_s: float, trace: list | None) -> None:
+        self.runner = runner
+        self._drive = DiffDrive.from_robot(robot)
+        self._period_ns = round(period_s * NS_PER_S)
+        self._ground_truth = runner.needs_ground_truth
+        self._next_due: int | None = None
+        self._trace = trace
+
+    def update(self, r: Any, inputs: _FilterStage, sim: Simulation) -> None:
+        stamp = r.time_ns
+        if self._next_due is not None and stamp < self._next_due - self._period_ns // 100:
+            return
+        truth = self._ground_truth
+        step = self.runner.step(Observation(
+            time=stamp / NS_PER_S, sonars=dict(inputs.sonars), heading=inputs.heading,
+            ticks_left=round(float(r.ticks[0])), ticks_right=round(float(r.ticks[1])),
+            pose=(r.pose.x, r.pose.y, r.pose.yaw) if truth else None, collisions=r.collisions if truth else None))
+        if self._trace is not None:
+            self._trace.append((r.time, r.pose, step.state_text, dict(inputs.sonars)))
+        v, omega = self._drive.percent_to_twist(step.command.left, step.command.right)
+        sim.command_twist(float(v), float(omega))
+        if self._next_due is None:
+            self._next_due = stamp
+        while self._next_due <= stamp:
+            self._next_due += self._period_ns
+
+
 def run_once(scene, scenario_path: str | Path, seed: int, settings: StackSettings, *,
              challenge: str = "", max_time: float = MAX_TIME, robot: str | None = None,
              trace: list | None = None, runner_out: list | None = None) -> RunRecord:
     """One run of ``scenario_path`` on ``scene`` (a Scene) with sim seed ``seed``.
 
-    The robot is ``robot`` if given, else the scenario's, else the scene's, else rob1a.
-    Observations carry the ground-truth pose when a task of the scenario needs it.
-    ``trace``: a list that gets ``(time, pose, state text, sonars seen by the controller)``
-    for every control iteration (for plots and debugging); ``runner_out`` gets the
-    ScenarioRunner (to read its tasks after the run)."""
+    The robot is chosen by the rule every run follows (rob1a_bringup.run.inputs.choose_robot:
+    the scene's, else ``robot``, else the scenario's, else rob1a). Observations carry the
+    ground-truth pose when a task of the scenario needs it. ``trace``: a list that gets
+    ``(time, pose, state text, sonars seen by the controller)`` for every control iteration
+    (for plots and debugging); ``runner_out`` gets the ScenarioRunner (to read its tasks
+    after the run)."""
     started = time.perf_counter()
     scenario = load_scenario(scenario_path)
-    robot_data = load_robot(_robot_path(robot, scenario, scene))
-    sim = Simulation(robot_data, scene, seed,
-                     tick_period=settings.tick_period, physics_step=settings.physics_step)
+    robot_data = choose_robot(scene, robot, scenario.robot_path(), what=f"scenario {scenario.name!r}")
+    sim = Simulation(robot_data, scene, seed, tick_period=settings.tick_period, physics_step=settings.physics_step)
     runner = ScenarioRunner(scenario, robot_data)
     if runner_out is not None:
         runner_out.append(runner)
-    ground_truth = runner.needs_ground_truth
-    drive = DiffDrive.from_robot(robot_data)
-    period_ns = round((settings.period or scenario.period) * NS_PER_S)
-    sonar_spec = parse_chain_spec(list(settings.sonar_chain))
-    heading_spec = parse_chain_spec(list(settings.heading_chain), angular=True)
-    sonar_filters = {s.name: SensorFilter.for_range(sonar_spec, reset_after=settings.sonar_reset_gap)
-                     for s in sim.sonars if s.name in settings.filtered_sonars}
-    heading_filter = SensorFilter.for_heading(heading_spec)
+    filters = _FilterStage(settings, [s.name for s in sim.sonars])
+    control = _ControlStage(runner, robot_data, settings.period or scenario.period, trace)
     budget = min(max_time, sum(task.timeout for task in runner.tasks))
     budget_ns = round(budget * NS_PER_S)
-
     waypoints = list(scene.waypoints)
     closest = [math.inf] * len(waypoints)
-    sonars: dict[str, float] = {}      # what the control node holds: the latest of each topic
-    heading: float | None = None
-    next_due: int | None = None
     r = sim.readings
-    still_since: float | None = None
-    longest_still = 0.0
-    last_pose = r.pose
+    still = _StandStill(r.pose)
     while True:
-        if r.tick > 0:   # the marks' stand-still test (rob1a_sim.marks), to see how close runs come to 5 s
-            dt = sim.tick_period
-            speed = math.hypot(r.pose.x - last_pose.x, r.pose.y - last_pose.y) / dt
-            turn = abs(math.remainder(r.pose.yaw - last_pose.yaw, math.tau)) / dt
-            if speed < STILL_SPEED and turn < STILL_TURN_RATE:
-                still_since = r.time - dt if still_since is None else still_since
-                longest_still = max(longest_still, r.time - still_since)
-            else:
-                still_since = None
-        last_pose = r.pose
+        still.update(r, sim.tick_period)
         for i, wp in enumerate(waypoints):
             closest[i] = min(closest[i], math.hypot(r.pose.x - wp.x, r.pose.y - wp.y))
-        # --- the filter node: each fresh raw message, through its own chain -----------------
-        for name in r.fresh_sonars:
-            raw = _f32(r.sonar_ranges[name])
-            if settings.use_filtered:
-                if name in sonar_filters:
-                    sonars[name] = _f32(sonar_filters[name].update(raw))
-            else:
-                sonars[name] = raw
-        if r.heading_fresh and r.heading_deg is not None:
-            q = yaw_to_quaternion(compass_to_yaw(r.heading_deg))
-            if settings.use_filtered:
-                value = heading_filter.update(compass_from_yaw(yaw_from_quaternion(*q)))
-                if math.isfinite(value):
-                    q = quaternion_from_yaw(yaw_from_compass(value))
-            heading = compass_from_quaternion(*q)
-        # --- the control node: one iteration when the period is due --------------------------
-        stamp = r.time_ns
-        if next_due is None or stamp >= next_due - period_ns // 100:
-            step = runner.step(Observation(time=stamp / NS_PER_S, sonars=dict(sonars), heading=heading,
-                                           ticks_left=round(float(r.ticks[0])),
-                                           ticks_right=round(float(r.ticks[1])),
-                                           pose=(r.pose.x, r.pose.y, r.pose.yaw) if ground_truth else None,
-                                           collisions=r.collisions if ground_truth else None))
-            if trace is not None:
-                trace.append((r.time, r.pose, step.state_text, dict(sonars)))
-            v, omega = drive.percent_to_twist(step.command.left, step.command.right)
-            sim.command_twist(float(v), float(omega))
-            if next_due is None:
-                next_due = stamp
-            while next_due <= stamp:
-                next_due += period_ns
-            if runner.done:
-                break   # control/result: the sim freezes the marks at this tick
-        if stamp >= budget_ns:
-            break       # the sim's duration: marks frozen here
+        filters.update(r)
+        control.update(r, filters, sim)
+        if runner.done:
+            break   # control/result: the sim freezes the marks at this tick
+        if r.time_ns >= budget_ns:
+            break   # the sim's duration: marks frozen here
         r = sim.step()
     sim.finish_marks()
+    return _record(sim, scene, scenario, runner, challenge=challenge, seed=seed, budget=budget, closest=closest,
+                   longest_still=still.longest, wall=time.perf_counter() - started)
+
+
+def _record(sim: Simulation, scene: Any, scenario: Any, runner: ScenarioRunner, *, challenge: str, seed: int,
+            budget: float, closest: list[float], longest_still: float, wall: float) -> RunRecord:
     result = runner.result
     pose = sim.pose
+    no_result = f"no result within the {budget:g} s budget"
     outcome = judge_collisions(result.result if result else TaskResult.FAILED,
-                               result.reason if result else f"no result within the {budget:g} s budget",
-                               sim.collisions, scenario.max_collisions)
-    last = scene.waypoints[-1] if scene.waypoints else None
+                               result.reason if result else no_result, sim.collisions, scenario.max_collisions)
+    waypoints = list(scene.waypoints)
+    last = waypoints[-1] if waypoints else None
     return RunRecord(
         challenge=challenge, track=scene.name, seed=seed, marks=list(sim.marks.marks),
         score=sim.marks.score, points=float(scene.points or 0.0),
-        result=result.result.value if result else "timeout",
-        reason=result.reason if result else f"no result within the {budget:g} s budget",
+        result=result.result.value if result else "timeout", reason=result.reason if result else no_result,
         sim_time=sim.time, battery=sim.battery, compass_bias_deg=sim.compass_bias_deg,
-        collisions=sim.collisions, wall_time=time.perf_counter() - started,
+        collisions=sim.collisions, wall_time=wall,
         end_distance_m=math.hypot(pose.x - last.x, pose.y - last.y) if last else math.nan,
-        end_pose=(pose.x, pose.y, pose.yaw),
-        longest_still_s=longest_still,
+        end_pose=(pose.x, pose.y, pose.yaw), longest_still_s=longest_still,
         green_radii=[wp.green_radius for wp in waypoints],
         closest_m=[math.hypot(pose.x - wp.x, pose.y - wp.y) if getattr(wp, "kind", "pass") == "stop" else c
                    for wp, c in zip(waypoints, closest)],
         tasks=[t.as_dict() for t in (result.tasks if result else runner.reports())],
         final_result=outcome.result.value, final_reason=outcome.reason,
     )
-
-
-def _robot_path(robot: str | None, scenario, scene) -> Path:
-    """The robot file: the one asked for, else the scenario's, else the scene's, else rob1a."""
-    if robot:
-        return resolve_config("robots", robot)
-    from_scenario = scenario.robot_path()
-    if from_scenario is not None:
-        return from_scenario
-    return resolve_config("robots", getattr(scene, "robot", None) or "rob1a")
-
-

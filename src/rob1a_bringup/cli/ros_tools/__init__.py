@@ -43,7 +43,7 @@ def _seconds(text: str) -> float:
 
 
 def _add_qos(parser: argparse.ArgumentParser) -> None:
-    from rob1a_bringup.tools.topic import DURABILITY, RELIABILITY
+    from rob1a_bringup.cli.ros_tools.topic import DURABILITY, RELIABILITY
 
     parser.add_argument("--qos-reliability", choices=RELIABILITY,
                         help="default: reliable if every publisher is, else best_effort")
@@ -117,7 +117,7 @@ def _parser() -> _Parser:
 
 
 def _dispatch(args: argparse.Namespace) -> int:
-    from rob1a_bringup.tools import node_param, topic
+    from rob1a_bringup.cli.ros_tools import node_param, topic
 
     if args.command == "topic":
         if args.verb == "list":
