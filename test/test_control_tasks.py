@@ -16,14 +16,18 @@ from rob1a_control.controllers import ControllerSpec
 from rob1a_control.observation import Observation
 from rob1a_interfaces.robot import load_robot
 from rob1a_control.tasks import (
+    BackAtStart,
+    CornerTurn,
     FreeDirection,
     Move,
     Stop,
     TaskResult,
     Turn,
     TurnSide,
+    WallEnd,
     WallFollow,
     WallMeasurement,
+    WallSensing,
     Wander,
     choose_free_direction,
 )
@@ -318,7 +322,7 @@ P100 = ControllerSpec(type="p", kp=100.0, delta_max=20.0)
 
 
 def test_wall_follow_left_turns_away_when_close_and_back_when_far(rob1a):
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, front_below=0.25)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, until=WallEnd(front_below=0.25))
     run_table(task, [
         (obs(0.00, left=0.30, front=INF), "following", R, (40, 40)),
         (obs(0.05, left=0.25, front=INF), "following", R, (45, 35)),    # too close: veer right
@@ -333,7 +337,7 @@ def test_wall_follow_left_turns_away_when_close_and_back_when_far(rob1a):
 
 
 def test_wall_follow_right_mirrors_the_correction(rob1a):
-    task = WallFollow(rob1a, side="right", set_point=0.3, speed=40, controller=P100, duration=10)
+    task = WallFollow(rob1a, side="right", set_point=0.3, speed=40, controller=P100, until=WallEnd(duration=10))
     run_table(task, [
         (obs(0.00, right=0.25), "following", R, (35, 45)),     # too close to the right wall: veer left
         (obs(0.05, right=0.40), "following", R, (50, 30)),
@@ -342,7 +346,7 @@ def test_wall_follow_right_mirrors_the_correction(rob1a):
 
 def test_wall_follow_pd_skips_the_derivative_first_then_damps(rob1a):
     spec = ControllerSpec(type="pd", kp=100.0, kd=10.0, delta_max=50.0)
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=spec, duration=10)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=spec, until=WallEnd(duration=10))
     run_table(task, [
         (obs(0.0, left=0.28), "following", R, (42, 38)),       # P only on the first pass
         (obs(0.1, left=0.28), "following", R, (42, 38)),       # same reading: not a new measurement
@@ -351,8 +355,8 @@ def test_wall_follow_pd_skips_the_derivative_first_then_damps(rob1a):
 
 
 def test_wall_follow_corner_spins_away_until_the_front_clears(rob1a):
-    task = WallFollow(rob1a, side="right", set_point=0.3, speed=40, controller=P100, corner_turn=0.35,
-                      turn_speed=30, duration=10)
+    task = WallFollow(rob1a, side="right", set_point=0.3, speed=40, controller=P100,
+                      corner=CornerTurn(0.35, speed=30), until=WallEnd(duration=10))
     run_table(task, [
         (obs(0.0, right=0.3, front=0.6), "following", R, (40, 40)),
         (obs(0.1, right=0.3, front=0.34), "corner", R, (-30, 30)),    # right wall: spin left
@@ -363,8 +367,8 @@ def test_wall_follow_corner_spins_away_until_the_front_clears(rob1a):
 
 def test_wall_follow_front_hold_ignores_a_short_outlier(rob1a):
     """front_hold: the front must read below corner_turn (or until.front_below) that long."""
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner_turn=0.35,
-                      front_hold=0.2, front_below=0.1)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner=CornerTurn(0.35),
+                      sensing=WallSensing(front_hold=0.2), until=WallEnd(front_below=0.1))
     run_table(task, [
         (obs(0.0, left=0.3, front=0.12), "following", R, (40, 40)),   # an outlier: not yet
         (obs(0.1, left=0.3, front=0.9), "following", R, (40, 40)),    # gone: the hold restarts
@@ -372,7 +376,8 @@ def test_wall_follow_front_hold_ignores_a_short_outlier(rob1a):
         (obs(0.3, left=0.3, front=0.3), "following", R, (40, 40)),
         (obs(0.4, left=0.3, front=0.3), "corner", R, (30, -30)),      # 0.2 s below 0.35: spin right
     ])
-    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, front_below=0.5, front_hold=0.1)
+    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, sensing=WallSensing(front_hold=0.1),
+                      until=WallEnd(front_below=0.5))
     run_table(task, [
         (obs(0.0, left=0.3, front=0.4), "following", R, "fwd"),
         (obs(0.1, left=0.3, front=0.4), "following", OK, "stop"),
@@ -384,7 +389,8 @@ def test_wall_follow_far_limit_steadies_the_correction_at_an_inside_corner(rob1a
     """Beyond far_limit, and with the wall lost, the measurement is far_limit: a far reading
     and no detection give the same command (no derivative kick between them)."""
     spec = ControllerSpec(type="pd", kp=100.0, kd=10.0, delta_max=50.0)
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=spec, far_limit=0.5, duration=9)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=spec, sensing=WallSensing(far_limit=0.5),
+                      until=WallEnd(duration=9))
     run_table(task, [
         (obs(0.0, left=0.9), "following", R, (20, 60)),     # 0.9 -> 0.5: P -20, veer left
         (obs(0.1, left=INF), "wall_lost", R, (20, 60)),     # lost -> 0.5 as well: same command
@@ -394,8 +400,8 @@ def test_wall_follow_far_limit_steadies_the_correction_at_an_inside_corner(rob1a
 
 
 def test_wall_follow_lost_hold_bridges_a_dropout(rob1a):
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, lost_hold=0.15,
-                      corner_turn=0.3, duration=9)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, sensing=WallSensing(lost_hold=0.15),
+                      corner=CornerTurn(0.3), until=WallEnd(duration=9))
     run_table(task, [
         (obs(0.00, left=0.25, front=0.8), "following", R, (45, 35)),
         (obs(0.10, left=INF, front=INF), "following", R, (45, 35)),     # dropouts: last readings kept
@@ -408,8 +414,8 @@ def test_wall_follow_lost_hold_bridges_a_dropout(rob1a):
 def test_wall_follow_dead_end_spin(rob1a):
     """A corner spin that turns dead_end_spin degrees without the front reading more than
     corner_clear is a dead end; a front that clears goes back to following."""
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner_turn=0.4,
-                      corner_clear=0.75, turn_speed=30, dead_end_spin=120)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100,
+                      corner=CornerTurn(0.4, clear=0.75, speed=30), until=WallEnd(dead_end_spin=120))
     pairs = round(120 / 0.72)
     steps = run_table(task, [
         (obs(0.0, 0, 0, left=0.3, front=0.38), "corner", R, (30, -30)),
@@ -418,27 +424,27 @@ def test_wall_follow_dead_end_spin(rob1a):
         (obs(1.1, pairs, -pairs, left=0.3, front=0.6), "corner", OK, "stop"),  # 120 deg: dead end
     ])
     assert steps[-1].reason.startswith("dead end: the corner spin turned 120 deg")
-    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100, corner_turn=0.4,
-                      corner_clear=0.75, dead_end_spin=120)
+    task = WallFollow(rob1a, side="left", set_point=0.3, speed=40, controller=P100,
+                      corner=CornerTurn(0.4, clear=0.75), until=WallEnd(dead_end_spin=120))
     run_table(task, [
         (obs(0.0, 0, 0, left=0.3, front=0.38), "corner", R, (30, -30)),
         (obs(0.5, 80, -80, left=0.3, front=0.8), "following", R, (40, 40)),   # the way on: follow
     ])
     with pytest.raises(ValueError, match="dead_end_spin needs corner_turn"):
-        WallFollow(rob1a, side="left", set_point=0.3, dead_end_spin=120)
+        WallFollow(rob1a, side="left", set_point=0.3, until=WallEnd(dead_end_spin=120))
     with pytest.raises(ValueError, match="corner_clear must be above corner_turn"):
-        WallFollow(rob1a, side="left", set_point=0.3, corner_turn=0.4, corner_clear=0.4, duration=1)
+        WallFollow(rob1a, side="left", set_point=0.3, corner=CornerTurn(0.4, clear=0.4), until=WallEnd(duration=1))
 
 
 def test_wall_follow_exit_on_distance_and_duration(rob1a):
-    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, distance=0.5)
+    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, until=WallEnd(distance=0.5))
     run_table(task, [
         (obs(0.0, 0, 0, left=0.3), "following", R, "fwd"),
         (obs(1.0, ticks(0.3), ticks(0.3), left=0.3), "following", R, "fwd"),
         (obs(2.0, ticks(0.51), ticks(0.51), left=0.3), "following", OK, "stop"),
     ])
     assert "travelled 0.51 m" in task.final.reason
-    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, duration=1.5)
+    task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100, until=WallEnd(duration=1.5))
     run_table(task, [
         (obs(10.0, left=0.3), "following", R, "fwd"),
         (obs(11.45, left=0.3), "following", R, "fwd"),
@@ -448,7 +454,7 @@ def test_wall_follow_exit_on_distance_and_duration(rob1a):
 
 def test_wall_follow_exit_back_at_start_by_odometry_after_a_minimum_time(rob1a):
     task = WallFollow(rob1a, side="left", set_point=0.3, controller=P100,
-                      back_at_start_radius=0.1, back_at_start_after=5.0)
+                      until=WallEnd(back_at_start=BackAtStart(radius=0.1, after=5.0)))
     out, back = ticks(0.3), ticks(0.02)
     run_table(task, [
         (obs(0.0, 0, 0, left=0.3), "following", R, "fwd"),
@@ -546,7 +552,7 @@ def test_wander_turns_a_seeded_bearing_then_drives_to_the_wall(rob1a):
         (lambda r: Turn(r, by_deg=90, using="compass", timeout=1.0), "sampling_start"),
         (lambda r: Move(r, distance=1.0, timeout=1.0), "moving"),
         (lambda r: Move(r, until_front=0.3, timeout=1.0), "approaching"),
-        (lambda r: WallFollow(r, side="left", set_point=0.3, distance=5.0, timeout=1.0), "following"),
+        (lambda r: WallFollow(r, side="left", set_point=0.3, until=WallEnd(distance=5.0), timeout=1.0), "following"),
         (lambda r: FreeDirection(r, timeout=1.0), "sensing"),
         (lambda r: TurnSide(r, timeout=1.0), "sensing"),
         (lambda r: Wander(r, seed=1, timeout=1.0), "turning"),

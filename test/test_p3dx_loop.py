@@ -11,7 +11,7 @@ import pytest
 from rob1a_bringup.compare import DEFAULT_GAINS, LoopVariant, compare, loop_scenario
 from rob1a_bringup.sweep import run_once, stack_settings
 from rob1a_control import Observation, ScenarioError, TaskResult, judge_collisions, parse_scenario
-from rob1a_control.tasks import WallFollow
+from rob1a_control.tasks import BackAtStart, WallEnd, WallFollow
 from rob1a_interfaces.config import ConfigError, resolve_config
 from rob1a_sim import load_robot, load_scene, parse_scene
 
@@ -98,7 +98,8 @@ def test_compare_cli_rejects_a_bad_method_in_one_line(capsys):
 
 
 def test_ground_truth_loop_without_pose_fails_with_a_reason():
-    task = WallFollow(P3DX, side="left", set_point=0.23, back_at_start_radius=0.07, back_at_start_using="ground_truth")
+    task = WallFollow(P3DX, side="left", set_point=0.23,
+                      until=WallEnd(back_at_start=BackAtStart(radius=0.07, using="ground_truth")))
     assert task.needs_ground_truth
     step = task.step(Observation(time=0.0, sonars={}, heading=None, ticks_left=0, ticks_right=0))
     assert step.result is TaskResult.FAILED and "carry no pose" in step.reason

@@ -5,6 +5,10 @@ returns a :class:`TaskStep`: the wheel command (%), its result (RUNNING, SUCCEED
 FAILED, as nav2_simple_commander's ``TaskResult``), its internal state name and, once
 finished, the reason. Every task has a timeout in sim seconds; a task still running at
 its timeout fails with a reason saying where it was stuck.
+
+A task class also declares its scenario fields (``params``) and registers itself with
+:func:`rob1a_control.tasks.registry.register_task`: the scenario loader, the builder and
+the docs' tables come from that declaration.
 """
 
 from __future__ import annotations
@@ -12,12 +16,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from enum import Enum
-from typing import Any, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar, Mapping, NamedTuple
 
 from rob1a_control.kinematics import DiffDrive
 from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
 from rob1a_control.odometry import OdometryTracker
 from rob1a_interfaces.robot import RobotSpec
+
+if TYPE_CHECKING:
+    from rob1a_control.tasks.schema import Param, Where
 
 __all__ = ["DEAD_END_DIRECTIONS", "StillnessDetector", "Task", "TaskResult", "TaskStep", "dead_end_ranges",
            "describe_ranges", "is_obstacle", "ramp_speed"]
@@ -78,6 +85,14 @@ class Task(ABC):
     default_timeout: ClassVar[float] = 60.0
     needs_ground_truth: bool = False
     """True when the task reads ``Observation.pose`` (the runner then asks for ground truth)."""
+    params: ClassVar[tuple["Param", ...]] = ()
+    """The task's fields in a scenario file (``name`` and ``timeout`` come with every task)."""
+    groups: ClassVar[Mapping[str, type]] = {}
+    """Typed groups of the constructor: dotted keyword -> the frozen dataclass params build."""
+    needs_sonars: ClassVar[tuple[str, ...]] = ()
+    """Directions the robot must have sonars looking at."""
+    timeout_shown: ClassVar[str] = ""
+    """The default timeout as the docs show it ("" = ``default_timeout``)."""
 
     def __init__(self, robot: RobotSpec, *, timeout: float | None = None, name: str | None = None) -> None:
         self.robot = robot
@@ -90,6 +105,15 @@ class Task(ABC):
         self.end_time: float | None = None
         self.last_time: float | None = None
         self.final: TaskStep | None = None
+
+    # --- scenario side (see rob1a_control.tasks.registry) -------------------------------
+    @classmethod
+    def check_params(cls, fields: dict[str, Any], at: "Where") -> None:
+        """Rules between the validated fields of one scenario entry; raise ``at.error``."""
+
+    @classmethod
+    def bind_robot(cls, fields: Mapping[str, Any], robot: RobotSpec, at: "Where") -> None:
+        """Robot-dependent checks the fields' own checkers cannot make; raise ``at.error``."""
 
     # --- runner side -----------------------------------------------------------------
     def step(self, obs: Observation) -> TaskStep:

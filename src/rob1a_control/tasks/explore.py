@@ -24,13 +24,15 @@ from __future__ import annotations
 
 import math
 import random
-from typing import Sequence
+from typing import Any, Sequence
 
 from rob1a_control.observation import STOP, Observation, nearest_range
 from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskResult, TaskStep
 from rob1a_control.tasks.move import Move
-from rob1a_control.tasks.turn import Turn
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import SPEED, USING, Choice, Directions, Integer, Number, Param, Where
+from rob1a_control.tasks.turn import GRID_DOC, Turn, check_grid
 
 __all__ = ["DIRECTION_TURNS", "FreeDirection", "TurnSide", "Wander", "choose_free_direction"]
 
@@ -51,10 +53,21 @@ def choose_free_direction(ranges: dict[str, float], exclude: Sequence[str] = ())
     return max(candidates, key=lambda d: (ranges[d], -_ORDER.index(d)))
 
 
+_TURN_PARAMS = (
+    Param("tolerance_deg", Number(above=0.0), "of the turn (see `turn`)", shown="1.0"),
+    Param("grid_deg", Number(above=0.0, maximum=360.0), GRID_DOC),
+)
+
+
 class _SenseThenTurn(Task):
     """Shared machinery: stand still, read direction groups, then run an inner Turn."""
 
     default_timeout = 40.0
+    needs_sonars = ("front",)
+
+    @classmethod
+    def check_params(cls, fields: dict[str, Any], at: Where) -> None:
+        check_grid(fields, at)
 
     def __init__(
         self,
@@ -126,10 +139,18 @@ class _SenseThenTurn(Task):
         return data
 
 
+@register_task
 class FreeDirection(_SenseThenTurn):
     """Turn to face the direction with no detection (or the largest range)."""
 
     kind = "free_direction"
+    params = (
+        Param("using", USING, "how to turn"),
+        Param("speed", SPEED, "turn wheel %"),
+        Param("exclude", Directions(), "directions never chosen, e.g. `[back]`", shown="[]"),
+        Param("settle_time", Number(minimum=0.0), "stand still this long first (fresh sonar readings)"),
+        *_TURN_PARAMS,
+    )
 
     def __init__(
         self,
@@ -160,10 +181,20 @@ class FreeDirection(_SenseThenTurn):
         return DIRECTION_TURNS[choice], f"free direction {choice} ({shown})"
 
 
+@register_task
 class TurnSide(_SenseThenTurn):
     """Turn ``angle_deg`` toward the side (left/right sonar) with more room."""
 
     kind = "turn_side"
+    needs_sonars = ("left", "right")
+    params = (
+        Param("angle_deg", Number(above=0.0, maximum=180.0), "size of the turn"),
+        Param("prefer", Choice("left", "right"), "side taken when both read the same (e.g. both no detection)"),
+        Param("using", USING, "how to turn"),
+        Param("speed", SPEED, "turn wheel %"),
+        Param("settle_time", Number(minimum=0.0), "stand still this long first (fresh sonar readings)"),
+        *_TURN_PARAMS,
+    )
 
     def __init__(
         self,
@@ -197,11 +228,22 @@ class TurnSide(_SenseThenTurn):
         return by_deg, f"turn {side} ({shown})"
 
 
+@register_task
 class Wander(Task):
     """Turn a seeded random bearing, then drive forward until a wall is ``stop_at`` metres ahead."""
 
     kind = "wander"
     default_timeout = 120.0
+    needs_sonars = ("front",)
+    params = (
+        Param("seed", Integer(), "the bearing is uniform in [−`max_turn_deg`, `max_turn_deg`] from this seed: "
+              "same seed, same run"),
+        Param("max_turn_deg", Number(minimum=0.0, maximum=180.0), "the largest bearing drawn"),
+        Param("speed", SPEED, "move wheel %"),
+        Param("stop_at", Number(above=0.0), "stop when the front sonars read this (m)"),
+        Param("max_distance", Number(above=0.0), "fail if no wall within this travel"),
+        Param("using", USING, "how to turn"),
+    )
 
     def __init__(
         self,

@@ -29,6 +29,8 @@ from typing import Mapping, Sequence
 
 from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, ramp_speed
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import SPEED, Choice, Integer, Number, Param
 from rob1a_control.tasks.turn import _OdometryTurn
 from rob1a_interfaces.robot import RobotSpec
 
@@ -54,11 +56,25 @@ class CircularErrorBuffer:
             self._values.append(0.0)
 
 
+@register_task
 class MazeExplore(Task):
     """Right-hand maze explorer on a grid of ``cell`` metres; ends outside the maze."""
 
     kind = "maze_explore"
     default_timeout = 600.0
+    needs_sonars = ("front", "left", "right")
+    params = (
+        Param("cell", Number(above=0.0), "the maze's grid, metres"),
+        Param("speed", SPEED, "corridor wheel %"),
+        Param("turn_speed", SPEED, "turn wheel %"),
+        Param("open_beyond", Number(above=0.0), "m: a side reading beyond this is a way"),
+        Param("settle_time", Number(minimum=0.0), "s standing before each decision"),
+        Param("buffer", Integer(minimum=1), "errors in the circular buffer whose sum is the integral term"),
+        Param("kp", Number(minimum=0.0), "wall-distance gain"),
+        Param("ki", Number(minimum=0.0), "gain of the buffer's sum"),
+        Param("heading_gain", Number(minimum=0.0), "odometry heading term, towards the cell line"),
+        Param("hand", Choice("right", "left"), "the hand kept on the wall"),
+    )
 
     def __init__(
         self,

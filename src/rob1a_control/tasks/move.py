@@ -29,12 +29,15 @@ sonars going forward, back sonars going backward) stops the robot: FAILED (safet
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 from rob1a_control.controllers import clamp
 from rob1a_control.observation import STOP, Observation, WheelCommand, nearest_range
 from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, is_obstacle, ramp_speed
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import SPEED, Integer, Number, Param, SonarList, Where
+from rob1a_control.tasks.turn import check_min_speed, exactly_one
 
 __all__ = ["CORRECTION_TOLERANCE", "Move", "straight_command"]
 
@@ -52,11 +55,48 @@ def straight_command(speed_pct: float, heading_change_deg: float, gain: float) -
     return WheelCommand.capped(speed_pct - correction, speed_pct + correction)
 
 
+@register_task
 class Move(Task):
     """Drive straight ``distance`` metres (negative = backwards), or ``until_front`` metres from a wall."""
 
     kind = "move"
     default_timeout = 60.0
+    params = (
+        Param("distance", Number(nonzero=True), "metres by odometry, negative = backwards", shown="—"),
+        Param("until_front", Number(above=0.0),
+              "stop when the front sonars read this many metres (backs up if closer)", shown="—"),
+        Param("speed", SPEED, "wheel % far from the goal"),
+        Param("min_speed", SPEED, "wheel % floor near the goal"),
+        Param("slow_down", Number(minimum=0.0), "metres over which the speed ramps down before the goal"),
+        Param("tolerance", Number(above=0.0), "accepted final error, metres",
+              shown="0.002 (distance), 0.01 (until_front)"),
+        Param("safety_stop", Number(minimum=0.0),
+              "an obstacle closer than this in the direction of travel (front sonars forward, back sonars "
+              "backward) stops the robot and **fails** the task (`safety stop: ...`); 0 disables; must be "
+              "below `until_front`"),
+        Param("max_distance", Number(above=0.0), "until_front: fail if no wall after this much travel"),
+        Param("sensors", SonarList(), "until_front: a direction word or a list of sonar names", shown="`front`"),
+        Param("samples", Integer(minimum=1),
+              "until_front: ticks of front readings averaged, standing still, for the final check"),
+        Param("straight_gain", Number(minimum=0.0),
+              "% of wheel difference per degree of heading drift measured by odometry (keeps the line straight)"),
+        Param("settle_time", Number(minimum=0.0), "seconds without tick change that count as standing still"),
+    )
+
+    @classmethod
+    def check_params(cls, fields: dict[str, Any], at: Where) -> None:
+        check_min_speed(fields, at)
+        exactly_one(fields, "distance", "until_front", at)
+        if "until_front" in fields:
+            safety = fields.get("safety_stop", 0.1)
+            if safety >= fields["until_front"]:
+                raise at.child("safety_stop").error(
+                    f"must be below until_front ({fields['until_front']!r}) or 0 to disable, got {safety!r}")
+
+    @classmethod
+    def bind_robot(cls, fields: Mapping[str, Any], robot: RobotSpec, at: Where) -> None:
+        if "until_front" in fields and "sensors" not in fields and not robot.direction_group("front"):
+            raise at.child("until_front").error(f"robot {robot.name!r} has no front sonar")
 
     def __init__(
         self,

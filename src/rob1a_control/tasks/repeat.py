@@ -20,8 +20,8 @@ Exit tests (``until``):
   while the robot stands still after a move.
 
 The body is given as factories (callables returning a fresh :class:`Task`), so each round
-starts from clean task state; :func:`rob1a_control.scenario.build_task` makes them from
-the scenario file.
+starts from clean task state; :func:`rob1a_control.tasks.registry.build_task` makes them
+from the scenario file (the ``tasks`` field's :class:`~rob1a_control.tasks.registry.TaskList`).
 """
 
 from __future__ import annotations
@@ -32,15 +32,41 @@ from typing import Any, Callable, Sequence
 from rob1a_control.observation import Observation
 from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import DEAD_END_DIRECTIONS, Task, TaskResult, TaskStep, dead_end_ranges, describe_ranges
+from rob1a_control.tasks.registry import TaskList, register_task
+from rob1a_control.tasks.schema import Fields, Integer, Number, Param, Where
 
 __all__ = ["Repeat"]
 
 
+@register_task
 class Repeat(Task):
     """Run ``body`` round after round until ``dead_end`` holds (at most ``max_rounds``) or ``times`` rounds."""
 
     kind = "repeat"
     default_timeout = math.inf   # each body task has its own timeout
+    params = (
+        Param("tasks", TaskList(), "the body; its errors name their path, `tasks[0].repeat.tasks[1].turn_side.speed`",
+              to="body", required=True),
+        Param("until", Fields(
+            Param("dead_end", Number(above=0.0),
+                  "m: the front, left and right direction groups all detect a wall closer than this (`-inf` "
+                  "counts; a group that has not reported does not)", needs=DEAD_END_DIRECTIONS),
+            flat=True), "the exit test", shown="—"),
+        Param("times", Integer(minimum=1), "run the body exactly this many rounds instead (no exit test)",
+              shown="—"),
+        Param("max", Integer(minimum=1), "with `until`: rounds at most; after `max` rounds without the exit test "
+              "the loop **fails**", to="max_rounds", shown="20"),
+    )
+
+    @classmethod
+    def check_params(cls, fields: dict[str, Any], at: Where) -> None:
+        if ("until" in fields) == ("times" in fields):
+            given = "both" if "until" in fields else "neither"
+            raise at.error(f"give exactly one of 'until' (an exit test) and 'times' ({given} given)")
+        if "until" in fields and not fields["until"]:
+            raise at.child("until").error("needs an exit test (dead_end)")
+        if "max" in fields and "times" in fields:
+            raise at.child("max").error(f"goes with 'until', not with 'times' (times: {fields['times']!r})")
 
     def __init__(
         self,

@@ -10,15 +10,24 @@ from __future__ import annotations
 from rob1a_control.observation import STOP, Observation
 from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import Boolean, Number, Param
 
 __all__ = ["Stop"]
 
 
+@register_task
 class Stop(Task):
     """Command zero speed for ``duration`` seconds (0 = until the robot stands still)."""
 
     kind = "stop"
     default_timeout = 30.0
+    timeout_shown = "max(30, duration + 10)"
+    params = (
+        Param("duration", Number(minimum=0.0), "seconds of zero command"),
+        Param("wait_still", Boolean(), "also wait until the ticks stop changing"),
+        Param("settle_time", Number(minimum=0.0), "seconds without tick change that count as still"),
+    )
 
     def __init__(
         self,

@@ -25,6 +25,8 @@ from typing import NamedTuple
 
 from rob1a_control.observation import Observation, WheelCommand, nearest_range
 from rob1a_control.tasks.base import Task, TaskStep
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import SPEED, Integer, Number, Param
 from rob1a_interfaces.robot import RobotSpec
 
 __all__ = ["LayerOutput", "Subsumption"]
@@ -37,11 +39,25 @@ class LayerOutput(NamedTuple):
     command: WheelCommand = WheelCommand()
 
 
+@register_task
 class Subsumption(Task):
     """Avoid > follow edge > wander; the state says which layer is in control."""
 
     kind = "subsumption"
     default_timeout = 3600.0
+    needs_sonars = ("front", "left", "right")
+    params = (
+        Param("duration", Number(above=0.0), "s, then succeeded"),
+        Param("speed", SPEED, "wheel %"),
+        Param("avoid_below", Number(above=0.0), "m ahead: the avoid layer takes over"),
+        Param("follow_within", Number(above=0.0), "m on a side: the follow-edge layer takes over"),
+        Param("set_point", Number(above=0.0), "m from the followed wall"),
+        Param("kp", Number(minimum=0.0), "follow edge PID"),
+        Param("ki", Number(minimum=0.0), "follow edge PID (the integral: the mean of the last 5 errors)"),
+        Param("kd", Number(minimum=0.0), "follow edge PID"),
+        Param("gain", Number(above=0.0), "% per unit of PID output"),
+        Param("seed", Integer(), "the wander layer's turns"),
+    )
     LAYERS = ("avoid", "follow_edge", "wander")
 
     def __init__(

@@ -31,13 +31,16 @@ the remaining error is then turned by the (perfect) odometers.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from rob1a_control.angles import circular_mean_deg, heading_error_deg, wrap_180, wrap_360
 from rob1a_control.observation import STOP, Observation, WheelCommand
 from rob1a_interfaces.robot import RobotSpec
 from rob1a_control.tasks.base import StillnessDetector, Task, TaskStep, ramp_speed
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import SPEED, USING, Integer, Number, Param, Where
 
-__all__ = ["Turn", "spin_command"]
+__all__ = ["Turn", "check_grid", "check_min_speed", "exactly_one", "spin_command"]
 
 MAX_CORRECTIONS = 4
 
@@ -46,6 +49,30 @@ def spin_command(speed_pct: float, clockwise_positive: float) -> WheelCommand:
     """In-place rotation at ``speed_pct``, clockwise if ``clockwise_positive`` > 0."""
     s = abs(speed_pct) if clockwise_positive > 0 else -abs(speed_pct)
     return WheelCommand(s, -s)
+
+
+def exactly_one(fields: dict[str, Any], a: str, b: str, at: Where) -> None:
+    """Scenario rule: exactly one of the fields ``a`` and ``b``."""
+    if (a in fields) == (b in fields):
+        given = "both" if a in fields else "neither"
+        raise at.error(f"give exactly one of '{a}' and '{b}' ({given} given)")
+
+
+def check_grid(fields: dict[str, Any], at: Where) -> None:
+    """Scenario rule: ``grid_deg`` needs ``using: odometry``."""
+    if "grid_deg" in fields and fields.get("using", "odometry") != "odometry":
+        raise at.child("grid_deg").error(
+            f"needs 'using: odometry' (the run's odometry heading), got using {fields['using']!r}")
+
+
+def check_min_speed(fields: dict[str, Any], at: Where) -> None:
+    """Scenario rule: ``min_speed`` must not exceed ``speed``."""
+    if "min_speed" in fields and fields["min_speed"] > fields.get("speed", 100.0):
+        raise at.child("min_speed").error(f"must not exceed speed ({fields.get('speed')!r}), got {fields['min_speed']!r}")
+
+
+GRID_DOC = ("odometry only: end the turn on the nearest multiple of this in the **run's** odometry heading "
+            "(below)")
 
 
 class _OdometryTurn:
@@ -87,11 +114,36 @@ class _OdometryTurn:
         return spin_command(ramp_speed(remaining, self.speed, self.min_speed, self.slow_down, one_step), direction)
 
 
+@register_task
 class Turn(Task):
     """Turn in place ``by_deg`` (odometry or compass) or ``to_heading`` (compass, shortest way)."""
 
     kind = "turn"
     default_timeout = 30.0
+    params = (
+        Param("by_deg", Number(), "turn this many degrees, positive clockwise (right); any size (e.g. 450)",
+              shown="—"),
+        Param("to_heading", Number(minimum=0.0, maximum=360.0),
+              "turn to this compass heading the shortest way; needs `using: compass`", shown="—"),
+        Param("using", USING, "`odometry` (the wheel ticks) or `compass`"),
+        Param("speed", SPEED, "wheel % while far from the goal"),
+        Param("min_speed", SPEED, "wheel % floor near the goal (≤ `speed`)"),
+        Param("slow_down_deg", Number(minimum=0.0),
+              "within this angle of the goal the speed ramps down linearly (a P law with a floor)"),
+        Param("tolerance_deg", Number(above=0.0), "accepted final error", shown="1.0"),
+        Param("samples", Integer(minimum=1), "compass: readings averaged, standing still, before and after the turn"),
+        Param("settle_time", Number(minimum=0.0), "seconds without tick change that count as standing still"),
+        Param("grid_deg", Number(above=0.0, maximum=360.0), GRID_DOC),
+    )
+
+    @classmethod
+    def check_params(cls, fields: dict[str, Any], at: Where) -> None:
+        exactly_one(fields, "by_deg", "to_heading", at)
+        if "to_heading" in fields and fields.get("using", "odometry") != "compass":
+            raise at.child("using").error(
+                f"to_heading needs 'using: compass', got {fields.get('using', 'odometry')!r}")
+        check_grid(fields, at)
+        check_min_speed(fields, at)
 
     def __init__(
         self,

@@ -74,15 +74,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from rob1a_control.controllers import Controller, ControllerSpec, make_controller
 from rob1a_control.observation import Observation, WheelCommand, nearest_range
 from rob1a_interfaces.robot import RobotSpec, SonarSpec
 from rob1a_control.tasks.base import Task, TaskStep, is_obstacle
+from rob1a_control.tasks.registry import register_task
+from rob1a_control.tasks.schema import (SPEED, Boolean, Choice, ControllerCheck, Fields, Number, Param, SonarWeights,
+                                        Where)
 from rob1a_control.tasks.turn import spin_command
 
-__all__ = ["ErrorStats", "WallFollow", "WallMeasurement"]
+__all__ = ["BackAtStart", "CornerTurn", "DEFAULT_CONTROLLER", "ErrorStats", "SpeedLaw", "WallEnd", "WallFollow",
+           "WallMeasurement", "WallSensing"]
 
 
 @dataclass
@@ -160,11 +164,129 @@ class WallMeasurement:
         return total / weight_sum
 
 
+@dataclass(frozen=True)
+class WallSensing:
+    """How the wall distance is measured (module docstring: ``min`` / ``weighted``, holds)."""
+
+    mode: str = "min"
+    sonars: Sequence[str] | Mapping[str, float] | None = None   # None: the side's front-half sonars
+    far_limit: float | None = None
+    lost_hold: float = 0.0
+    front_hold: float = 0.0
+
+
+@dataclass(frozen=True)
+class CornerTurn:
+    """Inside corners: spin away from the wall once the front reads less than ``below`` (m),
+    until it reads more than ``clear`` (None: ``below`` + 0.05), at ``speed`` %."""
+
+    below: float
+    clear: float | None = None
+    speed: float = 30.0
+    pivot: bool = False
+
+
+@dataclass(frozen=True)
+class BackAtStart:
+    """End test: within ``radius`` m of the start, after ``after`` s, measured ``using``."""
+
+    radius: float = 0.15
+    after: float = 10.0
+    using: str = "odometry"
+
+
+@dataclass(frozen=True)
+class WallEnd:
+    """End conditions (the scenario's ``until``); each ends the task as succeeded."""
+
+    front_below: float | None = None
+    dead_end_spin: float | None = None
+    distance: float | None = None
+    duration: float | None = None
+    back_at_start: BackAtStart | None = None
+
+
+@dataclass(frozen=True)
+class SpeedLaw:
+    """Report 003's speed law: forward speed (m/s) = ``gain`` x a figure of ``sonars``."""
+
+    gain: float
+    sonars: Sequence[str] | Mapping[str, float] | None = None   # None: the sensing sonars
+
+
+DEFAULT_CONTROLLER = ControllerSpec(type="pd", kp=100.0, kd=80.0, delta_max=20.0)
+
+_SONARS_DOC = ("a direction word, a list of names, or (weighted) a mapping name → weight; default: the side's "
+               "front-half sonars (Rob1A `left`/`right`; P3-DX left `s0..s3`, right `s4..s7`) with weight 1")
+_BACK_DOC = ("within `radius` m of where the following started, after `after` s and more than 2 × radius of "
+             "travel")
+_PARAMS = (
+    Param("side", Choice("left", "right", "auto"),
+          "`auto`: the side whose sonars read the nearer wall on the first tick (ties: right). Inside an "
+          "enclosure, `left` goes round clockwise, `right` counter-clockwise (report 003's cw / ccw)",
+          required=True),
+    Param("set_point", Number(above=0.0), "wall distance to hold, metres (see `sensing`)", required=True),
+    Param("speed", SPEED, "nominal wheel %"),
+    Param("controller", ControllerCheck(), "the steering controller",
+          shown="`{type: pd, kp: 100, kd: 80, delta_max: 20}`"),
+    Param("sensing", Fields(
+        Param("mode", Choice("min", "weighted"), "how the sonars' readings make one distance (below)"),
+        Param("sonars", SonarWeights(), _SONARS_DOC, shown="the side's"),
+    ), "the measurement"),
+    Param("corner_turn", Number(above=0.0),
+          "when the front sonars read less than this, spin in place away from the wall (state `corner`) "
+          "until they read more than `corner_clear` (inside corners)", to="corner.below", needs=("front",)),
+    Param("corner_clear", Number(above=0.0), "front reading that ends the corner spin (the way on)",
+          to="corner.clear", shown="`corner_turn + 0.05`"),
+    Param("turn_speed", SPEED, "wheel % of that spin", to="corner.speed"),
+    Param("corner_pivot", Boolean(),
+          "turn inside corners about the inner wheel instead of on the spot (the P3-DX's long rear would swing "
+          "into the wall); on the spot when the front is nearer than 3/4 of `corner_turn`", to="corner.pivot"),
+    Param("far_limit", Number(above=0.0),
+          "m, above `set_point`: a measurement beyond this, and a lost wall, count as this distance (one "
+          "steady correction toward a wall that goes away)", to="sensing.far_limit"),
+    Param("lost_hold", Number(minimum=0.0),
+          "s: a sonar reading \"no detection\" for no longer than this keeps its last reading (dropouts), for "
+          "the measurement and the front tests", to="sensing.lost_hold"),
+    Param("front_hold", Number(minimum=0.0),
+          "s: the front must read below `corner_turn` (or `until.front_below`) this long without a break "
+          "before the spin starts (or the task ends): an outlier does not", to="sensing.front_hold"),
+    Param("speed_gain", Number(above=0.0),
+          "report 003's speed law: forward speed (m/s) = gain × the nearest `speed_sonars` reading (`min`) "
+          "or their weighted sum (`weighted`, each capped at the range), capped at `speed`",
+          to="speed_law.gain", shown="none"),
+    Param("speed_sonars", SonarWeights(), "list or `{name: weight}` for `speed_gain`", to="speed_law.sonars",
+          shown="the sensing sonars"),
+    Param("until", Fields(
+        Param("front_below", Number(above=0.0), "m: an obstacle ahead", needs=("front",)),
+        Param("dead_end_spin", Number(above=0.0, maximum=360.0), "deg: a dead end (below; needs `corner_turn`)"),
+        Param("distance", Number(above=0.0), "m travelled by odometry"),
+        Param("duration", Number(above=0.0), "s"),
+        Param("back_at_start", Fields(
+            Param("radius", Number(above=0.0), "m from the start"),
+            Param("after", Number(minimum=0.0), "s at least since the start"),
+            Param("using", Choice("odometry", "ground_truth"),
+                  "`ground_truth` measures on the ground-truth pose, as report 003 did: the task then needs "
+                  "`Observation.pose`"),
+        ), _BACK_DOC),
+    ), "end conditions, at least one; each ends the task as **succeeded**", required=True),
+)
+
+
+@register_task
 class WallFollow(Task):
-    """Follow the wall on ``side`` at ``set_point`` metres; ends on the ``until`` conditions."""
+    """Follow the wall on ``side`` at ``set_point`` metres; ends on the ``until`` conditions.
+
+    The scenario's flat fields arrive in typed groups: ``sensing`` (:class:`WallSensing`),
+    ``corner`` (:class:`CornerTurn`), ``until`` (:class:`WallEnd`) and ``speed_law``
+    (:class:`SpeedLaw`); ``controller`` is a :class:`ControllerSpec` (or a controller).
+    """
 
     kind = "wall_follow"
     default_timeout = 300.0
+    params = _PARAMS
+    groups = {"sensing": WallSensing, "corner": CornerTurn, "until": WallEnd, "until.back_at_start": BackAtStart,
+              "speed_law": SpeedLaw}
 
     def __init__(
         self,
@@ -173,25 +295,11 @@ class WallFollow(Task):
         side: str,
         set_point: float,
         speed: float = 40.0,
-        controller: ControllerSpec | Controller | Mapping[str, object] | None = None,
-        mode: str = "min",
-        sonars: Sequence[str] | Mapping[str, float] | None = None,
-        corner_turn: float | None = None,
-        turn_speed: float = 30.0,
-        corner_pivot: bool = False,
-        corner_clear: float | None = None,
-        dead_end_spin: float | None = None,
-        front_below: float | None = None,
-        distance: float | None = None,
-        duration: float | None = None,
-        back_at_start_radius: float | None = None,
-        back_at_start_after: float = 10.0,
-        back_at_start_using: str = "odometry",
-        speed_gain: float | None = None,
-        speed_sonars: Sequence[str] | Mapping[str, float] | None = None,
-        front_hold: float = 0.0,
-        far_limit: float | None = None,
-        lost_hold: float = 0.0,
+        controller: ControllerSpec | Controller | Mapping[str, object] = DEFAULT_CONTROLLER,
+        sensing: WallSensing = WallSensing(),
+        corner: CornerTurn | None = None,
+        until: WallEnd = WallEnd(),
+        speed_law: SpeedLaw | None = None,
         timeout: float | None = None,
         name: str | None = None,
     ) -> None:
@@ -202,54 +310,29 @@ class WallFollow(Task):
         self.sign = 1.0 if side == "left" else -1.0
         self.set_point = set_point
         self.speed = speed
-        if controller is None:
-            controller = ControllerSpec(type="pd", kp=100.0, kd=80.0, delta_max=20.0)
-        if isinstance(controller, Controller):
-            self.controller = controller
-        else:
-            self.controller = make_controller(controller)
-        self._mode = mode
-        self._sonars = sonars
-        self._speed_sonars = speed_sonars
+        self.controller = controller if isinstance(controller, Controller) else make_controller(controller)
+        self._mode = sensing.mode
+        self._sonars = sensing.sonars
+        self._speed_sonars = None if speed_law is None else speed_law.sonars
         self._speed_weights: dict[str, float] = {}
         self.measurement: WallMeasurement | None = None
         if side != "auto":
             self._choose_side(side)
         self.front = robot.direction_group("front")
-        self.corner_turn = corner_turn
-        if corner_clear is not None and corner_turn is not None and corner_clear <= corner_turn:
-            raise ValueError(f"corner_clear must be above corner_turn ({corner_turn:g} m), got {corner_clear!r}")
-        self.corner_clear = corner_clear if corner_clear is not None else (
-            corner_turn + 0.05 if corner_turn is not None else math.inf)
-        if dead_end_spin is not None and corner_turn is None:
-            raise ValueError("dead_end_spin needs corner_turn (it watches the corner spin)")
-        self.dead_end_spin = dead_end_spin
-        self._corner_start = 0.0
-        self.turn_speed = turn_speed
-        self.corner_pivot = bool(corner_pivot)
-        self.front_below = front_below
-        self.distance = distance
-        self.duration = duration
-        self.back_radius = back_at_start_radius
-        self.back_after = back_at_start_after
-        if back_at_start_using not in ("odometry", "ground_truth"):
-            raise ValueError(f"back_at_start using must be 'odometry' or 'ground_truth', got {back_at_start_using!r}")
-        self.back_using = back_at_start_using
-        self.needs_ground_truth = back_at_start_using == "ground_truth" and back_at_start_radius is not None
+        self._init_corner(corner, until)
+        self._init_end(until)
         self._start_pose: tuple[float, float, float] | None = None
         self._collisions: tuple[int | None, int | None] = (None, None)   # (at the start, latest)
         self._last_pose: tuple[float, float, float] | None = None
-        if speed_gain is not None and not speed_gain > 0:
-            raise ValueError(f"speed_gain must be > 0, got {speed_gain!r}")
-        self.speed_gain = speed_gain
-        if speed_sonars is not None and speed_gain is None:
-            raise ValueError("speed_sonars go with speed_gain: give speed_gain too")
+        if speed_law is not None and not speed_law.gain > 0:
+            raise ValueError(f"speed_gain must be > 0, got {speed_law.gain!r}")
+        self.speed_gain = None if speed_law is None else speed_law.gain
         self.navigation_error_m = 0.0
-        self.front_hold = max(0.0, float(front_hold))
-        if far_limit is not None and not far_limit > set_point:
-            raise ValueError(f"far_limit must be above the set point ({set_point:g} m), got {far_limit!r}")
-        self.far_limit = far_limit
-        self.lost_hold = max(0.0, float(lost_hold))
+        self.front_hold = max(0.0, float(sensing.front_hold))
+        if sensing.far_limit is not None and not sensing.far_limit > set_point:
+            raise ValueError(f"far_limit must be above the set point ({set_point:g} m), got {sensing.far_limit!r}")
+        self.far_limit = sensing.far_limit
+        self.lost_hold = max(0.0, float(sensing.lost_hold))
         self._seen: dict[str, tuple[float, float]] = {}   # sonar -> (time, reading) of its last detection
         self._holding: dict[str, float] = {}
         self.errors = ErrorStats()
@@ -257,6 +340,60 @@ class WallFollow(Task):
         self._last_update_time: float | None = None
         self._delta = 0.0
         self.lost_count = 0
+
+    def _init_corner(self, corner: CornerTurn | None, until: WallEnd) -> None:
+        self.corner_turn = None if corner is None else corner.below
+        clear = None if corner is None else corner.clear
+        if clear is not None and self.corner_turn is not None and clear <= self.corner_turn:
+            raise ValueError(f"corner_clear must be above corner_turn ({self.corner_turn:g} m), got {clear!r}")
+        self.corner_clear = clear if clear is not None else (
+            self.corner_turn + 0.05 if self.corner_turn is not None else math.inf)
+        if until.dead_end_spin is not None and self.corner_turn is None:
+            raise ValueError("dead_end_spin needs corner_turn (it watches the corner spin)")
+        self.dead_end_spin = until.dead_end_spin
+        self._corner_start = 0.0
+        self.turn_speed = 30.0 if corner is None else corner.speed
+        self.corner_pivot = corner is not None and bool(corner.pivot)
+
+    def _init_end(self, until: WallEnd) -> None:
+        self.front_below = until.front_below
+        self.distance = until.distance
+        self.duration = until.duration
+        back = until.back_at_start
+        self.back_radius = None if back is None else back.radius
+        self.back_after = 10.0 if back is None else back.after
+        using = "odometry" if back is None else back.using
+        if using not in ("odometry", "ground_truth"):
+            raise ValueError(f"back_at_start using must be 'odometry' or 'ground_truth', got {using!r}")
+        self.back_using = using
+        self.needs_ground_truth = using == "ground_truth" and self.back_radius is not None
+
+    @classmethod
+    def check_params(cls, fields: dict[str, Any], at: Where) -> None:
+        if "far_limit" in fields and fields["far_limit"] <= fields["set_point"]:
+            raise at.child("far_limit").error(
+                f"must be above set_point ({fields['set_point']!r}), got {fields['far_limit']!r}")
+        if "speed_sonars" in fields and "speed_gain" not in fields:
+            raise at.child("speed_sonars").error("go with speed_gain (the report-003 speed law): give speed_gain too")
+        until = fields["until"]
+        if "dead_end_spin" in until and "corner_turn" not in fields:
+            raise at.child("until").child("dead_end_spin").error("watches the corner spin: give corner_turn too")
+        for key in ("corner_clear", "turn_speed", "corner_pivot"):
+            if key in fields and "corner_turn" not in fields:
+                raise at.child(key).error("goes with corner_turn: give corner_turn too")
+        if "corner_clear" in fields and fields["corner_clear"] <= fields["corner_turn"]:
+            raise at.child("corner_clear").error(
+                f"must be above corner_turn ({fields['corner_turn']!r}), got {fields['corner_clear']!r}")
+        if not until:
+            raise at.child("until").error(
+                "needs at least one end condition (front_below, dead_end_spin, distance, duration, back_at_start)")
+
+    @classmethod
+    def bind_robot(cls, fields: Mapping[str, Any], robot: RobotSpec, at: Where) -> None:
+        if fields.get("sensing", {}).get("sonars") is None:
+            for side in (("left", "right") if fields["side"] == "auto" else (fields["side"],)):
+                if not robot.side_sonars(side):
+                    raise at.child("side").error(f"robot {robot.name!r} has no sonar on the {side} side")
 
     def _choose_side(self, side: str, *, restrict: bool = False) -> None:
         self.side = side
