@@ -77,7 +77,7 @@ def render_task_overview() -> str:
     """The markdown table of every registered task: its class, what it does, its fields."""
     lines = ["| task | class | what it does | fields |", "|---|---|---|---|"]
     for kind, cls in TASKS.items():
-        summary = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ")
+        summary = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ").replace("``", "`")
         fields = ", ".join(f"`{p.name}`" for p in cls.params)
         lines.append(f"| `{kind}` | `{cls.__name__}` | {_cell(summary)} | {fields} |")
     return "\n".join(lines) + "\n"
