@@ -153,6 +153,8 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
     KeyboardInterrupt."""
     from rob1a_bringup.run.request import RunRequest
 
+    if node is not None and processes:
+        raise RunError("node= runs your node in this process: drop processes=True")
     keep = record or output is not None
     scratch = None if keep else Path(tempfile.mkdtemp(prefix="rob1a-run-"))
     try:
