@@ -22,7 +22,7 @@ from rob1a_control.tasks import Move, Repeat, Stop, TaskResult, dead_end_ranges
 R, OK, KO = TaskResult.RUNNING, TaskResult.SUCCEEDED, TaskResult.FAILED
 INF = math.inf
 MPT = 2 * math.pi * 0.03 / 200
-ROBOTS = Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots"
+ROBOTS = Path(__file__).resolve().parents[2] / "src" / "rob1a_config" / "robots"
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from rob1a_bringup.cli import main as rob1a
 
 pytestmark = pytest.mark.ros
 
-PROGRAMS = Path(__file__).parent / "vrep_programs"
+PROGRAMS = Path(__file__).resolve().parents[2] / "vrep_programs"
 
 # Written from the handout's section 3 only (set_speed, stop, get_odometers, get_sonar,
 # get_multiple_sonars, get_heading) and time.time / time.sleep in the timed loop of 1.3.

@@ -43,7 +43,7 @@ from rob1a_interfaces.lockstep import format_manifest, parse_manifest  # noqa: E
 
 RUN = "testrun"
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TICK_NS = 100_000_000  # 10 Hz
 SONARS = ["front", "left"]
 

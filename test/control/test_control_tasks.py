@@ -41,14 +41,14 @@ MPT = 2 * math.pi * 0.03 / 200  # metres per tick (Rob1A)
 def rob1a(request):
     from pathlib import Path
 
-    return load_robot(Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots" / "rob1a.yaml")
+    return load_robot(Path(__file__).resolve().parents[2] / "src" / "rob1a_config" / "robots" / "rob1a.yaml")
 
 
 @pytest.fixture(scope="module")
 def p3dx():
     from pathlib import Path
 
-    return load_robot(Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots" / "p3dx.yaml")
+    return load_robot(Path(__file__).resolve().parents[2] / "src" / "rob1a_config" / "robots" / "p3dx.yaml")
 
 
 def obs(t: float, tl: int = 0, tr: int = 0, heading: float | None = None, **sonars: float) -> Observation:

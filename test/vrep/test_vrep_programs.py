@@ -10,7 +10,7 @@ import pytest
 
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
 
-PROGRAMS = Path(__file__).parent / "vrep_programs"
+PROGRAMS = Path(__file__).resolve().parents[1] / "vrep_programs"
 
 
 class TracedLink(SimulationLink):

@@ -15,7 +15,7 @@ from rob1a_recording import load_run
 
 pytestmark = pytest.mark.ros
 
-PROGRAMS = Path(__file__).parent / "vrep_programs"
+PROGRAMS = Path(__file__).resolve().parents[2] / "vrep_programs"
 
 
 def run_lua(tmp_path: Path, script: Path, *args: str, name: str = "run") -> tuple[int, Path, dict]:

@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 
 pytestmark = pytest.mark.ros
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "docs" / "examples" / "stop_at_wall_node.py"
+EXAMPLE = Path(__file__).resolve().parents[2] / "docs" / "examples" / "stop_at_wall_node.py"
 
 
 def load_example():

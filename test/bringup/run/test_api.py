@@ -85,7 +85,7 @@ def test_a_learners_node_through_the_api_is_the_cli_run_with_node(tmp_path, caps
     """``rob1a.run(node=...)`` is ``rob1a run --node``: the documented lite node, 8/8 on lite1."""
     from pathlib import Path
 
-    node = str(Path(__file__).resolve().parents[1] / "docs" / "examples" / "lite_node.py")
+    node = str(Path(__file__).resolve().parents[3] / "docs" / "examples" / "lite_node.py")
     outcome = rob1a.run(scene="lite1", node=node, seed=1)
     assert rob1a_cli(["run", "--quiet", "--scene", "lite1", "--node", node, "--seed", "1",
                       "-o", str(tmp_path / "cli")]) == 0

@@ -27,7 +27,7 @@ pytestmark = pytest.mark.ros
 
 RUN = "testrun"
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MPT = 2 * math.pi * 0.03 / 200   # Rob1A metres per tick
 
 

@@ -20,7 +20,7 @@ from rob1a_control.tasks import Move, Stop, TaskResult, Turn, WallFollow
 def robots():
     from pathlib import Path
 
-    base = Path(__file__).resolve().parents[1] / "src" / "rob1a_config" / "robots"
+    base = Path(__file__).resolve().parents[2] / "src" / "rob1a_config" / "robots"
     return {name: load_robot(base / f"{name}.yaml") for name in ("rob1a", "p3dx")}
 
 

@@ -16,7 +16,7 @@ from rob1a_control.tasks.registry import register_task
 from rob1a_control.tasks.schema import Number, Param
 from rob1a_interfaces.robot import load_robot
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "control.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "control.md"
 REGENERATE = ('.venv/bin/python -c "from pathlib import Path; from rob1a_control.tasks.docs_table import '
               "refresh_task_tables as r; p = Path('docs/control.md'); p.write_text(r(p.read_text()))\"")
 

@@ -16,7 +16,7 @@ from rob1a_bringup.cli import main as rob1a
 from rob1a_bringup.controllers.node import node_run_argv
 from rob1a_bringup.controllers.node_spec import NodeSpecError, find_node_entry, parse_node_spec
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[3]
 LITE_NODE = REPO / "docs" / "examples" / "lite_node.py"
 
 # A plain rclpy node as a learner writes it from any ROS 2 tutorial: no helper, no lockstep,

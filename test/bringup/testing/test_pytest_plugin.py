@@ -18,7 +18,7 @@ from rob1a import testing
 
 pytestmark = pytest.mark.ros
 
-EXAMPLE_NODE = Path(__file__).resolve().parents[1] / "docs" / "examples" / "stop_at_wall_node.py"
+EXAMPLE_NODE = Path(__file__).resolve().parents[3] / "docs" / "examples" / "stop_at_wall_node.py"
 
 
 def load_example_node():
@@ -124,7 +124,7 @@ def test_assertion_messages_say_what_happened():
         testing.assert_stopped(moving, by=100.0)
 
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+DOCS = Path(__file__).resolve().parents[3] / "docs"
 
 
 def example_from_the_docs() -> str:

@@ -17,7 +17,7 @@ from rob1a_interfaces.robot import load_robot
 from rob1a_control.scenario import load_scenario, parse_scenario
 from rob1a_control.tasks import TaskResult
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 ROBOTS = REPO / "src" / "rob1a_config" / "robots"
 
 

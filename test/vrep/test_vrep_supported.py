@@ -17,7 +17,7 @@ from rob1a_vrep.launch import legacy_folder
 from rob1a_vrep.lua_host import ChildScript, LuaScriptError
 from rob1a_vrep.supported import BEGIN, END, markdown, supported_calls
 
-DOC = Path(__file__).parent.parent / "docs" / "vrep.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "vrep.md"
 
 
 def test_the_doc_lists_exactly_the_implemented_calls() -> None:
