@@ -287,7 +287,7 @@ def _main(argv: list[str] | None) -> int:
 
     # rob1a compare: report 003's Table II over method x gain x seed (no ROS; rob1a_bringup.compare)
     comp = sub.add_parser("compare", help="report 003's Table II: wall-follow variants method x gain x seed")
-    comp.add_argument("--scene", default="p3dx_arena", help="scene name or file (default p3dx_arena)")
+    comp.add_argument("--scene", default="p3dx_table2", help="scene name or file (default p3dx_table2)")
     comp.add_argument("--methods", default="min,weighted", help="sensing methods (default min,weighted)")
     comp.add_argument("--gains", help="speed gains per method, e.g. 'min:1.3,1.6;weighted:6.1,7.5' (the default)")
     comp.add_argument("--seeds", default="1", help="seeds of the random turn and direction, e.g. 1,2,5-7")

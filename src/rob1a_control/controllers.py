@@ -1,4 +1,4 @@
-"""Feedback controllers for a scalar control error: bang-bang, P, PD and PID.
+"""Feedback controllers for a scalar control error: bang-bang, P, square-root, PD and PID.
 
 Each controller maps the control error (set point - measurement) to a correction,
 limited to +-``delta_max`` (the handout's deltaSpeedMax), which a task adds to one wheel
@@ -21,6 +21,7 @@ __all__ = [
     "PD",
     "PID",
     "Proportional",
+    "SquareRoot",
     "clamp",
     "make_controller",
 ]
@@ -77,6 +78,23 @@ class Proportional(Controller):
 
     def update(self, error: float, dt: float) -> float:
         return self.limit(self.kp * error)
+
+
+class SquareRoot(Controller):
+    """correction = kp * sign(error) * sqrt(|error|): report 003's steering law.
+
+    Report 003 biased its wheels by the square root of the distance error (in m/s), so a
+    small error already gets a firm correction and a large one a gentler-than-linear one.
+    ``kp`` is in % per sqrt(metre): on the P3-DX (1.2 m/s = 100 %) the report's bare
+    square root in m/s is ``kp = 100 / 1.2``.
+    """
+
+    def __init__(self, kp: float, *, delta_max: float = math.inf) -> None:
+        super().__init__(delta_max)
+        self.kp = float(kp)
+
+    def update(self, error: float, dt: float) -> float:
+        return self.limit(math.copysign(self.kp * math.sqrt(abs(error)), error))
 
 
 class PD(Controller):
@@ -151,7 +169,7 @@ class PID(PD):
 class ControllerSpec:
     """Validated controller settings as written in a scenario (see docs/control.md)."""
 
-    type: str                       # "bang_bang", "p", "pd" or "pid"
+    type: str                       # "bang_bang", "p", "sqrt", "pd" or "pid"
     kp: float = 0.0
     ki: float = 0.0
     kd: float = 0.0
@@ -167,6 +185,7 @@ class ControllerSpec:
 CONTROLLER_FIELDS: Mapping[str, tuple[str, ...]] = {
     "bang_bang": ("delta", "deadband", "delta_max"),
     "p": ("kp", "delta_max"),
+    "sqrt": ("kp", "delta_max"),
     "pd": ("kp", "kd", "delta_max"),
     "pid": ("kp", "ki", "kd", "integral_max", "delta_max"),
 }
@@ -181,6 +200,8 @@ def make_controller(spec: ControllerSpec | Mapping[str, Any]) -> Controller:
         return BangBang(spec.delta, deadband=spec.deadband, delta_max=spec.delta_max)
     if spec.type == "p":
         return Proportional(spec.kp, delta_max=spec.delta_max)
+    if spec.type == "sqrt":
+        return SquareRoot(spec.kp, delta_max=spec.delta_max)
     if spec.type == "pd":
         return PD(spec.kp, spec.kd, delta_max=spec.delta_max)
     if spec.type == "pid":

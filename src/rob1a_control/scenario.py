@@ -191,7 +191,7 @@ def controller(value: Any, at: _Where) -> ControllerSpec:
     checkers: dict[str, Checker] = {"type": choice(*CONTROLLER_FIELDS)}
     for name in CONTROLLER_FIELDS[kind]:
         checkers[name] = number(minimum=0.0) if name != "delta_max" else number(above=0.0)
-    required = {"bang_bang": ("delta",), "p": ("kp",), "pd": ("kp", "kd"), "pid": ("kp", "ki", "kd")}[kind]
+    required = {"bang_bang": ("delta",), "p": ("kp",), "sqrt": ("kp",), "pd": ("kp", "kd"), "pid": ("kp", "ki", "kd")}[kind]
     fields = check_fields(value, checkers, at, required=required)
     return ControllerSpec(**fields)
 
@@ -247,6 +247,7 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "front_hold": number(minimum=0.0),
         "speed_gain": number(above=0.0),
         "speed_sonars": sonar_weights,
+        "speed_figure": choice("min", "weighted"),
         "until": mapping_of({
             "front_below": number(above=0.0),
             "dead_end_spin": number(above=0.0, maximum=360.0),
@@ -356,6 +357,8 @@ def _cross_checks(kind: str, fields: dict[str, Any], at: _Where) -> None:
                 f"must be above set_point ({fields['set_point']!r}), got {fields['far_limit']!r}")
         if "speed_sonars" in fields and "speed_gain" not in fields:
             raise at.child("speed_sonars").error("go with speed_gain (the report-003 speed law): give speed_gain too")
+        if "speed_figure" in fields and "speed_gain" not in fields:
+            raise at.child("speed_figure").error("goes with speed_gain (the report-003 speed law): give speed_gain too")
         until = fields["until"]
         if "dead_end_spin" in until and "corner_turn" not in fields:
             raise at.child("until").child("dead_end_spin").error(

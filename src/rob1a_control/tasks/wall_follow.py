@@ -55,9 +55,13 @@ range, no detection = the range), so with report 003's Table I weights (in radia
 gains (min 1.3 / 1.6, weighted 6.1 / 7.5) the robot slows down where walls come near and
 speeds up along clear walls as the report's did, up to ``speed`` (the cap, as the report
 capped at the datasheet's top speed). The steering stays the controller's.
+``speed_figure`` (``min`` / ``weighted``, default: the sensing mode) picks the figure on
+its own: report 003's weighted follower summed its weighted sonars for the speed but
+steered on the nearest reading, as its min follower did (``sensing: min``,
+``speed_figure: weighted``).
 
 Metrics: ``navigation_error_cm`` is report 003's navigation error, the sum over control
-ticks of |distance - set point| (cm), where the distance is, as in the report for both its
+ticks (corner spins included) of |distance - set point| (cm), where the distance is, as in the report for both its
 methods, the nearest reading of the front-half sonars (the P3-DX's 8 front ones; no
 detection = the sonar range), so that methods are compared on one measure; ``loop_closure_m`` the distance to the start at the
 end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``;
@@ -189,6 +193,7 @@ class WallFollow(Task):
         back_at_start_using: str = "odometry",
         speed_gain: float | None = None,
         speed_sonars: Sequence[str] | Mapping[str, float] | None = None,
+        speed_figure: str | None = None,
         front_hold: float = 0.0,
         far_limit: float | None = None,
         lost_hold: float = 0.0,
@@ -244,6 +249,9 @@ class WallFollow(Task):
         self.speed_gain = speed_gain
         if speed_sonars is not None and speed_gain is None:
             raise ValueError("speed_sonars go with speed_gain: give speed_gain too")
+        if speed_figure not in (None, "min", "weighted"):
+            raise ValueError(f"speed_figure must be 'min' or 'weighted', got {speed_figure!r}")
+        self.speed_figure = speed_figure or mode
         self.navigation_error_m = 0.0
         self.front_hold = max(0.0, float(front_hold))
         if far_limit is not None and not far_limit > set_point:
@@ -327,7 +335,7 @@ class WallFollow(Task):
             if value is None or math.isnan(value) or value > reach:
                 value = reach
             values[name] = max(value, 0.0)
-        if self._mode == "min":
+        if self.speed_figure == "min":
             figure = min(values.values())
         else:
             figure = sum(w * values[name] for name, w in self._speed_weights.items())
@@ -403,6 +411,8 @@ class WallFollow(Task):
         finished = self._exit(obs, front)
         if finished is not None:
             return finished
+        # Every control tick of the task counts, corner spins too: report 003 summed each cycle.
+        self.navigation_error_m += abs(self.set_point - self._nearest_ahead(obs.sonars))
 
         if self.corner_turn is not None:
             if self.state == "corner":
@@ -429,7 +439,6 @@ class WallFollow(Task):
         if self.far_limit is not None:
             measured = min(measured, self.far_limit)
         error = self.set_point - measured
-        self.navigation_error_m += abs(self.set_point - self._nearest_ahead(obs.sonars))
         if lost:
             self.lost_count += 1
         self.state = "wall_lost" if lost else "following"
