@@ -67,18 +67,18 @@ def test_shipped_loop_scenario_closes_counter_clockwise_too(tmp_path, arena):
     """The seeded direction: seed 4 draws ccw (wall on the right)."""
     variant = LoopVariant("weighted", 7.5, seed=4)
     assert variant.drawn()[1] == "ccw"
-    row = compare([variant], tmp_path)[0].values
+    row = compare([variant], tmp_path, scene="p3dx_arena")[0].values
     assert (row["result"], row["collisions"]) == ("succeeded", 0) and row["loop_closure_m"] <= 0.07
 
 
 def test_compare_writes_table_ii_traces_and_reproducible_scenarios(tmp_path):
-    rows = compare([LoopVariant("min", 1.6, seed=1, direction="cw", setting="fast")], tmp_path)
+    rows = compare([LoopVariant("min", 1.6, seed=1, direction="cw", setting="fast")], tmp_path, scene="p3dx_arena")
     with open(tmp_path / "table.csv") as f:
         table = list(csv.DictReader(f))
     assert [r["variant"] for r in table] == [rows[0].values["variant"]]
     assert float(table[0]["loop_time_s"]) > 0 and int(table[0]["collisions"]) == 0
     md = (tmp_path / "table.md").read_text()
-    assert "Navigation error (cm)" in md and "| min | 1.6 | fast |" in md
+    assert "Navigation error (report's sum)" in md and "| min | 1.6 | fast |" in md
     assert (tmp_path / "traces.png").read_bytes()[:4] == b"\x89PNG"
     written = tmp_path / "scenarios" / f"{rows[0].values['variant']}.yaml"
     # the written file is a scenario `rob1a run --scenario` accepts: the same run again

@@ -136,7 +136,7 @@ def loop_scenario(variant: LoopVariant) -> dict[str, Any]:
             {"move": {"until_front": SET_POINT, "sensors": list(FRONT), "speed": 35.0, "safety_stop": 0.08}},
             {"wall_follow": {
                 "side": side, "set_point": SET_POINT, "speed": 100.0, "speed_gain": float(variant.gain),
-                "speed_sonars": speed_sonars, "speed_figure": variant.method,
+                "speed_sonars": speed_sonars, "speed_figure": variant.method, "clip_wheels": True,
                 "controller": {"type": "sqrt", "kp": STEER_KP},
                 "sensing": {"mode": "min", "sonars": list(FRONT)}, "corner_turn": 0.35, "corner_pivot": True,
                 "until": {"back_at_start": {"radius": CLOSE_RADIUS, "after": CLOSE_AFTER, "using": "ground_truth"}},

@@ -248,6 +248,7 @@ TASK_FIELDS: dict[str, dict[str, Checker]] = {
         "speed_gain": number(above=0.0),
         "speed_sonars": sonar_weights,
         "speed_figure": choice("min", "weighted"),
+        "clip_wheels": boolean,
         "until": mapping_of({
             "front_below": number(above=0.0),
             "dead_end_spin": number(above=0.0, maximum=360.0),

@@ -55,6 +55,10 @@ range, no detection = the range), so with report 003's Table I weights (in radia
 gains (min 1.3 / 1.6, weighted 6.1 / 7.5) the robot slows down where walls come near and
 speeds up along clear walls as the report's did, up to ``speed`` (the cap, as the report
 capped at the datasheet's top speed). The steering stays the controller's.
+With ``clip_wheels`` the cap is the report's instead: the speed law is not capped, each
+wheel is clipped at ``speed`` on its own after the steering is added, so near the cap the
+steering loses its outer half and the turn widens (report 003's min follower, fast,
+swinging wide of outside corners); without it both wheels are scaled (same curvature).
 ``speed_figure`` (``min`` / ``weighted``, default: the sensing mode) picks the figure on
 its own: report 003's weighted follower summed its weighted sonars for the speed but
 steered on the nearest reading, as its min follower did (``sensing: min``,
@@ -194,6 +198,7 @@ class WallFollow(Task):
         speed_gain: float | None = None,
         speed_sonars: Sequence[str] | Mapping[str, float] | None = None,
         speed_figure: str | None = None,
+        clip_wheels: bool = False,
         front_hold: float = 0.0,
         far_limit: float | None = None,
         lost_hold: float = 0.0,
@@ -252,6 +257,7 @@ class WallFollow(Task):
         if speed_figure not in (None, "min", "weighted"):
             raise ValueError(f"speed_figure must be 'min' or 'weighted', got {speed_figure!r}")
         self.speed_figure = speed_figure or mode
+        self.clip_wheels = bool(clip_wheels)
         self.navigation_error_m = 0.0
         self.front_hold = max(0.0, float(front_hold))
         if far_limit is not None and not far_limit > set_point:
@@ -339,8 +345,8 @@ class WallFollow(Task):
             figure = min(values.values())
         else:
             figure = sum(w * values[name] for name, w in self._speed_weights.items())
-        metres_per_s = self.speed_gain * figure
-        return min(self.speed, 100.0 * metres_per_s / self.drive.max_linear_speed)
+        law = 100.0 * self.speed_gain * figure / self.drive.max_linear_speed
+        return law if self.clip_wheels else min(self.speed, law)
 
     def _corner_command(self, front: float | None) -> WheelCommand:
         """Turn away from the wall: in place, or (``corner_pivot``) about the inner wheel, so
@@ -450,4 +456,6 @@ class WallFollow(Task):
             self.errors.add(error)
         delta = self.sign * self._delta
         speed = self.forward_speed(obs.sonars)
+        if self.clip_wheels:
+            return self.running(WheelCommand(*(max(-self.speed, min(self.speed, v)) for v in (speed + delta, speed - delta))))
         return self.running(WheelCommand.capped(speed + delta, speed - delta))
