@@ -103,7 +103,7 @@ def test_robot_path_relative_to_the_scenario_file(tmp_path, config_dir):
         ("tasks: [{wall_follow: {side: left, set_point: 0.3, until: {back_at_start: {radius: 0}}}}]",
          "tasks[0].wall_follow.until.back_at_start.radius", "must be > 0, got 0"),
         ("tasks: [{wall_follow: {side: left, set_point: 0.3, until: {distance: 1}, controller: {type: fuzzy}}}]",
-         "tasks[0].wall_follow.controller.type", "must be one of bang_bang, p, pd, pid; got 'fuzzy'"),
+         "tasks[0].wall_follow.controller.type", "must be one of bang_bang, p, sqrt, pd, pid; got 'fuzzy'"),
         ("tasks: [{wall_follow: {side: left, set_point: 0.3, until: {distance: 1}, controller: {type: pd, kp: 1}}}]",
          "tasks[0].wall_follow.controller.kd", "missing required field"),
         ("tasks: [{wall_follow: {side: left, set_point: 0.3, until: {distance: 1}, controller: {type: p, kp: 1, kd: 2}}}]",
