@@ -163,3 +163,17 @@ def test_new_fields_fail_with_located_errors(tmp_path, fields, where, message):
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     assert str(info.value).startswith(f"{path}: tasks[0].wall_follow.{where}: ") and message in str(info.value)
+
+
+@pytest.mark.parametrize("method, gain", [("min", 1.6), ("weighted", 7.5)])
+def test_shipped_loop_scenarios_are_compares_followers(method, gain):
+    """p3dx_loop_min / p3dx_loop_weighted are what compare runs (seed 1, cw, fast), so
+    ``rob1a run --scene p3dx_table2 --scenario p3dx_loop_weighted`` is Table II's row."""
+    import yaml
+
+    from rob1a_bringup.compare import LoopVariant, loop_scenario
+    from rob1a_interfaces.config import resolve_config
+
+    shipped = yaml.safe_load(open(resolve_config("scenarios", f"p3dx_loop_{method}")))
+    made = loop_scenario(LoopVariant(method, gain, seed=1, direction="cw"))
+    assert shipped["tasks"] == made["tasks"]

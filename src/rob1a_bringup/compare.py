@@ -140,7 +140,7 @@ def loop_scenario(variant: LoopVariant) -> dict[str, Any]:
                 "controller": {"type": "sqrt", "kp": STEER_KP},
                 "sensing": {"mode": "min", "sonars": list(FRONT)}, "corner_turn": 0.35, "corner_pivot": True,
                 "until": {"back_at_start": {"radius": CLOSE_RADIUS, "after": CLOSE_AFTER, "using": "ground_truth"}},
-                "timeout": 300.0,
+                "timeout": 450.0,   # a 88.5 m loop at 0.3 m/s takes ~300 s
             }},
             "stop",
         ],
