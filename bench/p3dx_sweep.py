@@ -3,7 +3,7 @@
 - maze: report 002's explorer on mazes generated from seeds 100..119 (sim seed = maze
   seed): exit reached (the ground truth inside the exit waypoint's green disk), time,
   collisions;
-- loop: report 003's wall-follow loop in the arena for both methods at both speeds,
+- loop: report 003's wall-follow loop in p3dx_table2 (compare's arena) for both methods at both speeds,
   with turn and direction drawn from seeds 100..104: loop closed within 7 cm, collisions.
 
     python bench/p3dx_sweep.py                    # both
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
             v = row.values
             flag = "" if row.closed and v["collisions"] == 0 else "  <-- " + v["reason"]
             print(f"loop {v['variant']:<28} {v['direction']:<3} closed at {v['loop_closure_m']} m  "
-                  f"{v['loop_time_s']} s  error {v['navigation_error_cm']} cm  collisions {v['collisions']}{flag}")
+                  f"{v['loop_time_s']} s  error {v['navigation_error']} (report's sum)  collisions {v['collisions']}{flag}")
         good = sum(r.closed and r.values["collisions"] == 0 for r in rows)
         print(f"loops closed within 7 cm without collisions: {good}/{len(rows)}; {time.perf_counter() - t0:.1f} s wall")
         ok = ok and good == len(rows)
