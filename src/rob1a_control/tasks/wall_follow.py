@@ -65,8 +65,8 @@ steered on the nearest reading, as its min follower did (``sensing: min``,
 ``speed_figure: weighted``).
 
 Metrics: ``navigation_error_cm`` is report 003's navigation error, the sum over control
-ticks (corner spins included) of |distance - set point| (cm), where the distance is, as in the report for both its
-methods, the nearest reading of the front-half sonars (the P3-DX's 8 front ones; no
+ticks (corner spins included) of |distance - set point| (cm), where the distance is, as in
+the report for both its methods, the nearest reading of the front-half sonars (the P3-DX's 8 front ones; no
 detection = the sonar range), so that methods are compared on one measure; ``loop_closure_m`` the distance to the start at the
 end (by the back-at-start method); ``loop_time_s``, ``distance_m``, ``average_speed_m_s``;
 ``collisions`` (wall contacts during the task) when the observations carry them.
@@ -456,6 +456,7 @@ class WallFollow(Task):
             self.errors.add(error)
         delta = self.sign * self._delta
         speed = self.forward_speed(obs.sonars)
-        if self.clip_wheels:
-            return self.running(WheelCommand(*(max(-self.speed, min(self.speed, v)) for v in (speed + delta, speed - delta))))
+        if self.clip_wheels:   # report 003: each motor clipped at the top speed on its own
+            left, right = (max(-self.speed, min(self.speed, v)) for v in (speed + delta, speed - delta))
+            return self.running(WheelCommand(left, right))
         return self.running(WheelCommand.capped(speed + delta, speed - delta))
