@@ -34,7 +34,7 @@ def add_lab_arguments(sub) -> None:
 
     # rob1a compare: report 003's Table II over method x gain x seed (no ROS; rob1a_bringup.labs.compare)
     comp = sub.add_parser("compare", help="report 003's Table II: wall-follow variants method x gain x seed")
-    comp.add_argument("--scene", default="p3dx_arena", help="scene name or file (default p3dx_arena)")
+    comp.add_argument("--scene", default="p3dx_table2", help="scene name or file (default p3dx_table2)")
     comp.add_argument("--methods", default="min,weighted", help="sensing methods (default min,weighted)")
     comp.add_argument("--gains", help="speed gains per method, e.g. 'min:1.3,1.6;weighted:6.1,7.5' (the default)")
     comp.add_argument("--seeds", default="1", help="seeds of the random turn and direction, e.g. 1,2,5-7")
@@ -148,7 +148,10 @@ def compare_command(args: argparse.Namespace) -> int:
         print(f"rob1a compare: error: {exc}", file=sys.stderr)
         return 2
     print((Path(args.out) / "table.md").read_text(), end="")
-    print(f"wrote {args.out}/table.csv, table.md, traces.png and {len(rows)} scenario files in {args.out}/scenarios")
+    print()
+    print((Path(args.out) / "table_ii.md").read_text(), end="")
+    print(f"wrote {args.out}/table.csv, table.md, table_ii.md, traces.png and {len(rows)} scenario files in "
+          f"{args.out}/scenarios")
     return 0 if all(r.closed and r.values["collisions"] == 0 for r in rows) else 1
 
 

@@ -301,7 +301,8 @@ class ControllerCheck(Check):
         checkers: dict[str, Check] = {"type": Choice(*CONTROLLER_FIELDS)}
         for name in CONTROLLER_FIELDS[kind]:
             checkers[name] = Number(minimum=0.0) if name != "delta_max" else Number(above=0.0)
-        required = {"bang_bang": ("delta",), "p": ("kp",), "pd": ("kp", "kd"), "pid": ("kp", "ki", "kd")}[kind]
+        required = {"bang_bang": ("delta",), "p": ("kp",), "sqrt": ("kp",), "pd": ("kp", "kd"),
+                    "pid": ("kp", "ki", "kd")}[kind]
         return ControllerSpec(**check_fields(value, checkers, at, required=required))
 
     def range_text(self) -> str:

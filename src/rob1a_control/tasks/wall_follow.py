@@ -212,6 +212,8 @@ class SpeedLaw:
 
     gain: float
     sonars: Sequence[str] | Mapping[str, float] | None = None   # None: the sensing sonars
+    figure: str | None = None     # "min" / "weighted"; None: the sensing mode
+    clip_wheels: bool = False     # report 003's cap: each wheel clipped at speed, the law uncapped
 
 
 DEFAULT_CONTROLLER = ControllerSpec(type="pd", kp=100.0, kd=80.0, delta_max=20.0)
@@ -257,6 +259,13 @@ _PARAMS = (
           to="speed_law.gain", shown="none"),
     Param("speed_sonars", SonarWeights(), "list or `{name: weight}` for `speed_gain`", to="speed_law.sonars",
           shown="the sensing sonars"),
+    Param("speed_figure", Choice("min", "weighted"),
+          "the figure of `speed_gain` on its own: report 003's weighted follower summed its weighted sonars "
+          "for the speed but steered on the nearest reading", to="speed_law.figure", shown="the sensing mode"),
+    Param("clip_wheels", Boolean(),
+          "report 003's cap: the speed law is not capped, each wheel is clipped at `speed` on its own after "
+          "the steering is added (near the cap the turn widens); otherwise both wheels are scaled",
+          to="speed_law.clip_wheels"),
     Param("until", Fields(
         Param("front_below", Number(above=0.0), "m: an obstacle ahead", needs=("front",)),
         Param("dead_end_spin", Number(above=0.0, maximum=360.0), "deg: a dead end (below; needs `corner_turn`)"),
@@ -327,6 +336,10 @@ class WallFollow(Task):
         if speed_law is not None and not speed_law.gain > 0:
             raise ValueError(f"speed_gain must be > 0, got {speed_law.gain!r}")
         self.speed_gain = None if speed_law is None else speed_law.gain
+        if speed_law is not None and speed_law.figure not in (None, "min", "weighted"):
+            raise ValueError(f"speed_figure must be 'min' or 'weighted', got {speed_law.figure!r}")
+        self.speed_figure = (speed_law.figure if speed_law is not None else None) or sensing.mode
+        self.clip_wheels = bool(speed_law is not None and speed_law.clip_wheels)
         self.navigation_error_m = 0.0
         self.front_hold = max(0.0, float(sensing.front_hold))
         if sensing.far_limit is not None and not sensing.far_limit > set_point:
@@ -375,6 +388,9 @@ class WallFollow(Task):
                 f"must be above set_point ({fields['set_point']!r}), got {fields['far_limit']!r}")
         if "speed_sonars" in fields and "speed_gain" not in fields:
             raise at.child("speed_sonars").error("go with speed_gain (the report-003 speed law): give speed_gain too")
+        for name in ("speed_figure", "clip_wheels"):
+            if name in fields and "speed_gain" not in fields:
+                raise at.child(name).error("goes with speed_gain (the report-003 speed law): give speed_gain too")
         until = fields["until"]
         if "dead_end_spin" in until and "corner_turn" not in fields:
             raise at.child("until").child("dead_end_spin").error("watches the corner spin: give corner_turn too")
@@ -464,12 +480,12 @@ class WallFollow(Task):
             if value is None or math.isnan(value) or value > reach:
                 value = reach
             values[name] = max(value, 0.0)
-        if self._mode == "min":
+        if self.speed_figure == "min":
             figure = min(values.values())
         else:
             figure = sum(w * values[name] for name, w in self._speed_weights.items())
-        metres_per_s = self.speed_gain * figure
-        return min(self.speed, 100.0 * metres_per_s / self.drive.max_linear_speed)
+        law = 100.0 * self.speed_gain * figure / self.drive.max_linear_speed
+        return law if self.clip_wheels else min(self.speed, law)
 
     def _corner_command(self, front: float | None) -> WheelCommand:
         """Turn away from the wall: in place, or (``corner_pivot``) about the inner wheel, so
@@ -540,6 +556,8 @@ class WallFollow(Task):
         finished = self._exit(obs, front)
         if finished is not None:
             return finished
+        # Every control tick of the task counts, corner spins too: report 003 summed each cycle.
+        self.navigation_error_m += abs(self.set_point - self._nearest_ahead(obs.sonars))
 
         if self.corner_turn is not None:
             if self.state == "corner":
@@ -566,7 +584,6 @@ class WallFollow(Task):
         if self.far_limit is not None:
             measured = min(measured, self.far_limit)
         error = self.set_point - measured
-        self.navigation_error_m += abs(self.set_point - self._nearest_ahead(obs.sonars))
         if lost:
             self.lost_count += 1
         self.state = "wall_lost" if lost else "following"
@@ -578,4 +595,7 @@ class WallFollow(Task):
             self.errors.add(error)
         delta = self.sign * self._delta
         speed = self.forward_speed(obs.sonars)
+        if self.clip_wheels:   # report 003: each motor clipped at the top speed on its own
+            left, right = (max(-self.speed, min(self.speed, v)) for v in (speed + delta, speed - delta))
+            return self.running(WheelCommand(left, right))
         return self.running(WheelCommand.capped(speed + delta, speed - delta))
