@@ -201,10 +201,10 @@ class _ControlStage:
             self._trace.append((r.time, r.pose, step.state_text, dict(inputs.sonars)))
         v, omega = self._drive.percent_to_twist(step.command.left, step.command.right)
         sim.command_twist(float(v), float(omega))
-        if self._next_due is None:
-            self._next_due = stamp
-        while self._next_due <= stamp:
-            self._next_due += self._period_ns
+        due = stamp if self._next_due is None else self._next_due
+        while due <= stamp:
+            due += self._period_ns
+        self._next_due = due
 
 
 def run_once(scene, scenario_path: str | Path, seed: int, settings: StackSettings, *,
