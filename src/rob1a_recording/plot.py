@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -21,6 +22,9 @@ from rob1a_recording.errors import BagError
 from rob1a_recording.run_summary import (
     RunData, collision_events, load_run, marks_text, odom_in_map, pose_at, summarize_run,
 )
+
+if TYPE_CHECKING:
+    from rob1a_sim import Scene
 
 __all__ = ["load_run_scene", "plot_bag", "plot_run", "plot_title"]
 
@@ -63,48 +67,69 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     handles: list[Any] = []
-
-    xs = [p.x for p in run.truth]
-    ys = [p.y for p in run.truth]
+    # The view spans the trajectory, the scene and the odometry; the layers are drawn in
+    # legend order (scene, drawn points, odometry, trajectory, collisions, start and end).
+    points = [(p.x, p.y) for p in run.truth]
     if scene_obj is not None:
-        for wall in scene_obj.walls:
-            ax.add_patch(Polygon(wall.corners(), closed=True, facecolor="#444444", edgecolor="#222222",
-                                 linewidth=0.5, zorder=2))
-            xs += [c[0] for c in wall.corners()]
-            ys += [c[1] for c in wall.corners()]
-        handles.append(Polygon([(0, 0)], closed=True, facecolor="#444444", label="walls"))
-        for i, wp in enumerate(scene_obj.waypoints):
-            ax.add_patch(Circle((wp.x, wp.y), wp.red_radius, fill=False, edgecolor="#d62728", linewidth=1.2,
-                                zorder=3))
-            ax.add_patch(Circle((wp.x, wp.y), wp.green_radius, facecolor="#2ca02c", alpha=0.35,
-                                edgecolor="#2ca02c", zorder=3))
-            ax.annotate(wp.name or f"wp{i + 1}", (wp.x, wp.y + wp.red_radius), textcoords="offset points",
-                        xytext=(0, 2), ha="center", va="bottom", fontsize=7, color="#d62728", zorder=4)
-            xs += [wp.x - wp.red_radius, wp.x + wp.red_radius]
-            ys += [wp.y - wp.red_radius, wp.y + wp.red_radius]
-        if scene_obj.waypoints:
-            handles.append(Circle((0, 0), 1, facecolor="#2ca02c", alpha=0.35, label="waypoint: full mark"))
-            handles.append(Circle((0, 0), 1, fill=False, edgecolor="#d62728", label="waypoint: no mark outside"))
+        points += _draw_scene(ax, scene_obj, handles)
+    _draw_program_points(ax, run.drawing, handles)
+    points += _draw_odometry(ax, odom_in_map(run), handles)
+    _draw_trajectory(ax, run, handles)
+    _draw_collisions(ax, run, handles)
+    _draw_start_and_end(ax, run, handles)
+    _frame(ax, points, handles, title or plot_title(run, summary, note))
+    out = Path(png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, bbox_inches="tight")
+    return out
 
-    if run.drawing:
-        # Points the program drew (sim.addDrawingObjectItem, vrep/drawing): e.g. a sonar-hit map.
-        ax.scatter([p[0] for p in run.drawing], [p[1] for p in run.drawing], s=2, color="#e6550d", alpha=0.5,
-                   linewidths=0, zorder=5)
-        handles.append(Line2D([], [], linestyle="none", marker="o", markersize=3, color="#e6550d",
-                              label=f"drawn points ({len(run.drawing)})"))
 
-    odom = odom_in_map(run)
-    xs += [p[0] for p in odom]
-    ys += [p[1] for p in odom]
+def _draw_scene(ax: Axes, scene: Scene, handles: list[Any]) -> list[tuple[float, float]]:
+    """Walls and waypoints (full-mark disc, no-mark circle, name); returns the points they span."""
+    points: list[tuple[float, float]] = []
+    for wall in scene.walls:
+        ax.add_patch(Polygon(wall.corners(), closed=True, facecolor="#444444", edgecolor="#222222",
+                             linewidth=0.5, zorder=2))
+        points += [(c[0], c[1]) for c in wall.corners()]
+    handles.append(Polygon([(0, 0)], closed=True, facecolor="#444444", label="walls"))
+    for i, wp in enumerate(scene.waypoints):
+        ax.add_patch(Circle((wp.x, wp.y), wp.red_radius, fill=False, edgecolor="#d62728", linewidth=1.2,
+                            zorder=3))
+        ax.add_patch(Circle((wp.x, wp.y), wp.green_radius, facecolor="#2ca02c", alpha=0.35,
+                            edgecolor="#2ca02c", zorder=3))
+        ax.annotate(wp.name or f"wp{i + 1}", (wp.x, wp.y + wp.red_radius), textcoords="offset points",
+                    xytext=(0, 2), ha="center", va="bottom", fontsize=7, color="#d62728", zorder=4)
+        points += [(wp.x - wp.red_radius, wp.y - wp.red_radius), (wp.x + wp.red_radius, wp.y + wp.red_radius)]
+    if scene.waypoints:
+        handles.append(Circle((0, 0), 1, facecolor="#2ca02c", alpha=0.35, label="waypoint: full mark"))
+        handles.append(Circle((0, 0), 1, fill=False, edgecolor="#d62728", label="waypoint: no mark outside"))
+    return points
+
+
+def _draw_program_points(ax: Axes, drawing: list[tuple[float, float]], handles: list[Any]) -> None:
+    """Points the program drew (sim.addDrawingObjectItem, vrep/drawing): e.g. a sonar-hit map."""
+    if not drawing:
+        return
+    ax.scatter([p[0] for p in drawing], [p[1] for p in drawing], s=2, color="#e6550d", alpha=0.5,
+               linewidths=0, zorder=5)
+    handles.append(Line2D([], [], linestyle="none", marker="o", markersize=3, color="#e6550d",
+                          label=f"drawn points ({len(drawing)})"))
+
+
+def _draw_odometry(ax: Axes, odom: list[tuple[float, float]], handles: list[Any]) -> list[tuple[float, float]]:
+    """The dead-reckoned path, dashed; returns its points."""
     if odom:
         ax.plot([p[0] for p in odom], [p[1] for p in odom], linestyle=(0, (3, 3)), color="black", linewidth=0.8,
                 alpha=0.7, zorder=7)
         handles.append(Line2D([], [], linestyle=(0, (3, 3)), color="black", linewidth=0.8, alpha=0.7,
                               label="odometry (dead reckoning)"))
+    return [(p[0], p[1]) for p in odom]
 
-    # Trajectory segments, coloured by the task in force at the segment's start.
+
+def _trajectory_segments(run: RunData, no_task: str) -> dict[str, list]:
+    """The true trajectory's segments by label of the task in force at each segment's start
+    (``no_task`` before the first task state), in the order the labels first occur."""
     segments: dict[str, list] = {}
-    no_task = "trajectory" if not run.states else "trajectory (before the first task state)"
     for a, b in zip(run.truth, run.truth[1:]):
         state = run.task_at(a.t)
         label = no_task if state is None else (
@@ -112,8 +137,14 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
         segments.setdefault(label, []).append([(a.x, a.y), (b.x, b.y)])
     if len(run.truth) == 1:
         segments.setdefault(no_task, [])
+    return segments
+
+
+def _draw_trajectory(ax: Axes, run: RunData, handles: list[Any]) -> None:
+    """The true trajectory, one colour per task (grey before the first task state)."""
+    no_task = "trajectory" if not run.states else "trajectory (before the first task state)"
     colour_index = 0
-    for label, segs in segments.items():
+    for label, segs in _trajectory_segments(run, no_task).items():
         if label == no_task:
             colour = _NO_TASK_COLOUR if run.states else _TASK_COLOURS[0]
         else:
@@ -122,13 +153,20 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
         ax.add_collection(LineCollection(segs, colors=colour, linewidths=2.2, zorder=6))
         handles.append(Line2D([], [], color=colour, linewidth=2.2, label=label))
 
+
+def _draw_collisions(ax: Axes, run: RunData, handles: list[Any]) -> None:
+    """A cross where the robot was at each collision."""
     hits = collision_events(run)
-    if hits:
-        pts = [p for p in (pose_at(run, t) for t, _ in hits) if p is not None]
-        ax.plot([p.x for p in pts], [p.y for p in pts], linestyle="none", marker="X", markersize=11,
-                color="#d62728", markeredgecolor="black", zorder=10)
-        handles.append(Line2D([], [], linestyle="none", marker="X", markersize=10, color="#d62728",
-                              markeredgecolor="black", label=f"collision ({len(hits)})"))
+    if not hits:
+        return
+    pts = [p for p in (pose_at(run, t) for t, _ in hits) if p is not None]
+    ax.plot([p.x for p in pts], [p.y for p in pts], linestyle="none", marker="X", markersize=11,
+            color="#d62728", markeredgecolor="black", zorder=10)
+    handles.append(Line2D([], [], linestyle="none", marker="X", markersize=10, color="#d62728",
+                          markeredgecolor="black", label=f"collision ({len(hits)})"))
+
+
+def _draw_start_and_end(ax: Axes, run: RunData, handles: list[Any]) -> None:
     start, end = run.truth[0], run.truth[-1]
     ax.plot([start.x], [start.y], marker="o", markersize=10, color="#2ca02c", markeredgecolor="black", zorder=9)
     ax.plot([end.x], [end.y], marker="s", markersize=9, color="black", zorder=9)
@@ -136,19 +174,18 @@ def plot_run(run: RunData, png: str | os.PathLike[str], *, scene: Any = None, ti
                           markeredgecolor="black", label="start"))
     handles.append(Line2D([], [], linestyle="none", marker="s", markersize=9, color="black", label="end"))
 
+
+def _frame(ax: Axes, points: list[tuple[float, float]], handles: list[Any], title: str) -> None:
+    """Limits around ``points``, equal scale, grid, axis labels, legend on the right, title."""
     pad = 0.3
-    ax.set_xlim(min(xs) - pad, max(xs) + pad)
-    ax.set_ylim(min(ys) - pad, max(ys) + pad)
+    ax.set_xlim(min(p[0] for p in points) - pad, max(p[0] for p in points) + pad)
+    ax.set_ylim(min(p[1] for p in points) - pad, max(p[1] for p in points) + pad)
     ax.set_aspect("equal", adjustable="box")
     ax.grid(True, linewidth=0.3, alpha=0.6)
     ax.set_xlabel("x (m, East)")
     ax.set_ylabel("y (m, North)")
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    ax.set_title(title or plot_title(run, summary, note), fontsize=10)
-    out = Path(png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, bbox_inches="tight")
-    return out
+    ax.set_title(title, fontsize=10)
 
 
 LATE_START = 0.2
