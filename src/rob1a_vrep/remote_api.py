@@ -76,6 +76,64 @@ def percent_to_rad_s(model: ObjectModel, percent: float, what: str) -> float:
     return float(percent) / 100.0 * model.link.robot.wheels.max_speed
 
 
+def _object_functions(m: ObjectModel) -> dict[str, Callable[..., Any]]:
+    """``sim.*`` that find objects and walk the scene tree."""
+
+    def get_object(path: str, options: Any = None) -> int:
+        obj = m.find(path)
+        if obj is None:
+            if isinstance(options, dict) and options.get("noError"):
+                return -1
+            raise UnknownObject(f"object does not exist: {path!r}")
+        return obj.handle
+
+    def get_object_handle(name: str) -> int:
+        silent = isinstance(name, str) and name.endswith("@silentError")
+        obj = m.find(name[: -len("@silentError")] if silent else name)
+        if obj is None:
+            if silent:
+                return -1
+            raise UnknownObject(f"object does not exist: {name!r}")
+        return obj.handle
+
+    def get_object_alias(handle: int, options: int = -1) -> str:
+        obj = m.get(handle)
+        return obj.alias if options in (-1, 0, 1) else obj.path
+
+    def get_objects_in_tree(handle: int = HANDLE_WORLD, kind: int = -1, options: int = 0) -> list[int]:
+        out: list[int] = []
+        todo = [handle] if handle != HANDLE_WORLD else [o.handle for o in m.children(HANDLE_WORLD)]
+        while todo:
+            h = todo.pop(0)
+            if kind in (-1, m.get(h).type):
+                out.append(h)
+            todo = [c.handle for c in m.children(h)] + todo
+        return out
+
+    return {
+        "getObject": get_object,
+        "getObjectHandle": get_object_handle,
+        "getObjectAlias": get_object_alias,
+        "getObjectType": lambda h: m.get(h).type,
+        "getObjectParent": m.parent,
+        "getObjectChild": m.child,
+        "getObjectsInTree": get_objects_in_tree,
+    }
+
+
+def _state_functions(m: ObjectModel) -> dict[str, Callable[..., Any]]:
+    """``sim.*`` that read the sensors, joints and poses or set a joint's speed."""
+    return {
+        "readProximitySensor": m.read_proximity_sensor,
+        "setJointTargetVelocity": lambda h, v, *rest: m.set_joint_target_velocity(h, v),
+        "getJointTargetVelocity": m.joint_target_velocity,
+        "getJointPosition": m.joint_position,
+        "getJointVelocity": m.joint_velocity,
+        "getObjectPosition": lambda h, rel=HANDLE_WORLD: m.position(h, rel),
+        "getObjectOrientation": lambda h, rel=HANDLE_WORLD: m.orientation(h, rel),
+    }
+
+
 class RemoteApiHandler:
     """Turns remote API requests into calls on one :class:`ObjectModel`.
 
@@ -239,24 +297,13 @@ class RemoteApiHandler:
     # -- sim.* ----------------------------------------------------------------------------
 
     def _sim_functions(self) -> dict[str, Callable[..., Any]]:
+        """``sim.*`` by name, in the order ``zmqRemoteApi.info('sim')`` lists them."""
+        return {**_object_functions(self.model), **_state_functions(self.model), **self._time_functions(),
+                **self._output_functions()}
+
+    def _time_functions(self) -> dict[str, Callable[..., Any]]:
+        """Simulation time, stepping mode (per client uuid), start and stop."""
         m = self.model
-
-        def get_object(path: str, options: Any = None) -> int:
-            obj = m.find(path)
-            if obj is None:
-                if isinstance(options, dict) and options.get("noError"):
-                    return -1
-                raise UnknownObject(f"object does not exist: {path!r}")
-            return obj.handle
-
-        def get_object_handle(name: str) -> int:
-            silent = isinstance(name, str) and name.endswith("@silentError")
-            obj = m.find(name[: -len("@silentError")] if silent else name)
-            if obj is None:
-                if silent:
-                    return -1
-                raise UnknownObject(f"object does not exist: {name!r}")
-            return obj.handle
 
         def set_stepping(enable: bool) -> int:
             level = self._stepping.get(self._current_uuid, 0)
@@ -273,42 +320,7 @@ class RemoteApiHandler:
             self._calls_since_step = 0
             return m.time - start - float(dt)
 
-        def add_drawing_object(kind: int, size: float = 1.0, tolerance: float = 0.0, parent: int = -1,
-                               max_items: int = 0, *rest: Any) -> int:
-            return m.add_drawing_object(int(kind), float(size), int(max_items))
-
-        def add_log(verbosity: int, message: Any) -> None:
-            self.log(str(message))
-
-        def get_object_alias(handle: int, options: int = -1) -> str:
-            obj = m.get(handle)
-            return obj.alias if options in (-1, 0, 1) else obj.path
-
-        def get_objects_in_tree(handle: int = HANDLE_WORLD, kind: int = -1, options: int = 0) -> list[int]:
-            out: list[int] = []
-            todo = [handle] if handle != HANDLE_WORLD else [o.handle for o in m.children(HANDLE_WORLD)]
-            while todo:
-                h = todo.pop(0)
-                if kind in (-1, m.get(h).type):
-                    out.append(h)
-                todo = [c.handle for c in m.children(h)] + todo
-            return out
-
         return {
-            "getObject": get_object,
-            "getObjectHandle": get_object_handle,
-            "getObjectAlias": get_object_alias,
-            "getObjectType": lambda h: m.get(h).type,
-            "getObjectParent": m.parent,
-            "getObjectChild": m.child,
-            "getObjectsInTree": get_objects_in_tree,
-            "readProximitySensor": m.read_proximity_sensor,
-            "setJointTargetVelocity": lambda h, v, *rest: m.set_joint_target_velocity(h, v),
-            "getJointTargetVelocity": m.joint_target_velocity,
-            "getJointPosition": m.joint_position,
-            "getJointVelocity": m.joint_velocity,
-            "getObjectPosition": lambda h, rel=HANDLE_WORLD: m.position(h, rel),
-            "getObjectOrientation": lambda h, rel=HANDLE_WORLD: m.orientation(h, rel),
             "getSimulationTime": lambda: m.time,
             "getSimulationTimeStep": lambda: m.tick_period,
             "getSimulationState": m.simulation_state,
@@ -318,6 +330,20 @@ class RemoteApiHandler:
             "wait": wait,
             "startSimulation": lambda *a: m.start(),
             "stopSimulation": lambda *a: m.stop(),
+        }
+
+    def _output_functions(self) -> dict[str, Callable[..., Any]]:
+        """What a program shows: drawing objects (the run's ``vrep/drawing``) and log lines."""
+        m = self.model
+
+        def add_drawing_object(kind: int, size: float = 1.0, tolerance: float = 0.0, parent: int = -1,
+                               max_items: int = 0, *rest: Any) -> int:
+            return m.add_drawing_object(int(kind), float(size), int(max_items))
+
+        def add_log(verbosity: int, message: Any) -> None:
+            self.log(str(message))
+
+        return {
             "addDrawingObject": add_drawing_object,
             "addDrawingObjectItem": m.add_drawing_object_item,
             "removeDrawingObject": m.remove_drawing_object,
