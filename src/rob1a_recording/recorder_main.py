@@ -11,7 +11,7 @@ import rclpy
 
 from rob1a_interfaces.ros.spinning import SpinSlices
 from rob1a_recording.errors import RecordingError
-from rob1a_recording.recorder_node import RecorderNode
+from rob1a_recording.recorder import RecorderNode
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS
 
 __all__ = ["main", "run_recorder"]

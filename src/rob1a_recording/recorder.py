@@ -1,0 +1,361 @@
+"""RecorderNode: ``ros2 bag record`` for rob1a, as a node you can spin in-process.
+
+Discovers topics every ``discovery_period`` wall seconds (``get_topic_names_and_types``, as
+``ros2 bag record -a`` does) or waits for the listed ``topics``, subscribes with
+``raw=True`` (the callback receives the CDR bytes as published, which are stored as they
+are) and a QoS from :mod:`rob1a_interfaces.ros.qos` adapted to the publishers (transient
+local when every publisher is, best effort when one is). Log time of a message = its
+receive time: in sim time (``use_sim_time``, the default here) the latest ``/clock``
+value received, else the wall clock. In sim time each topic's messages are written in the
+order received, and before each ``/clock`` everything received since the last one: a
+subscription's callback only appends the bytes to that topic's inbox (``list.append``,
+no Python code per message), and the clock callback hands the inboxes to the bag stamped
+with the clock they arrived under. Messages of different topics with the same log time
+may thus be in another order than they came in (DDS gives no order between topics anyway).
+
+The bag is written by :class:`~rob1a_recording.bag_writer.BagWriter`: a killed
+recorder loses at most ``flush_period`` wall seconds; ``close()`` (also called by
+``destroy_node()``) finishes it. Standalone: ``rob1a record --output DIR`` or
+``python -m rob1a_recording.recorder_node --ros-args -p output:=DIR``; Ctrl-C and
+SIGTERM close the bag cleanly (:mod:`rob1a_recording.recorder_main`). Import it from
+:mod:`rob1a_recording.recorder_node`, the recorder's public module.
+
+The node's parts, one job each: its parameters (:mod:`~rob1a_recording.recorder_params`),
+the QoS it subscribes with (:mod:`~rob1a_recording.recorder_qos`), the sim-time stamping
+(:mod:`~rob1a_recording.sim_time_inbox`) and the lockstep start gate
+(:mod:`~rob1a_recording.start_gate`); here only discovery, subscriptions and wiring.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rob1a_recording.bag_writer import RUN_METADATA, BagWriter
+from rob1a_recording.msgdefs import message_definition
+from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS, declare_string_lists, default_output
+from rob1a_recording.recorder_qos import qos_dict, subscription_qos
+from rob1a_recording.sim_time_inbox import SimTimeInbox
+from rob1a_recording.start_gate import START_REPORT_AFTER, start_blockers
+from rob1a_interfaces import topics as topic_names
+from rob1a_interfaces.ros import qos
+from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
+from rob1a_interfaces.ros.params import ParameterError, declare_parameters
+from rob1a_interfaces.ros.serialized import decode_header, encode_header
+
+__all__ = ["PRE_CLOCK_WAIT", "PRE_CLOCK_WAIT_SUBSCRIBED", "RecorderNode"]
+
+PRE_CLOCK_WAIT = 0.5
+"""Wall seconds messages wait for the first /clock (sim time) before being logged at 0..."""
+
+PRE_CLOCK_WAIT_SUBSCRIBED = 5.0
+"""...or this long once a /clock publisher was found (its subscription may match later
+than the others' on a busy machine)."""
+
+
+def _is_hidden(topic: str) -> bool:
+    return any(part.startswith("_") for part in topic.split("/") if part)
+
+
+def _message_class(msgtype: str):
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    """Records topics into a rosbag2 MCAP bag.
+
+    Keyword options (each is also a parameter, see :data:`PARAMETERS`): ``output`` (bag
+    folder), ``topics`` (list; default: all), ``run_metadata`` (mapping stored in the bag:
+    give ``scene`` so ``rob1a plot`` can draw the walls), ``flush_period``,
+    ``compression``. Other keyword arguments go to :class:`rclpy.node.Node`
+    (``context``, ``parameter_overrides``, ``namespace``...).
+    """
+
+    def __init__(
+        self,
+        *,
+        output: str | Path | None = None,
+        topics: Sequence[str] | None = None,
+        record_all: bool | None = None,
+        run_metadata: Mapping[str, Any] | None = None,
+        flush_period: float | None = None,
+        compression: str | None = None,
+        lockstep_participant: str | None = None,
+        run_id: str | None = None,
+        wait_for_nodes: Sequence[str] | None = None,
+        use_sim_time: bool | None = None,
+        node_name: str = "recorder",
+        **kwargs: Any,
+    ) -> None:
+        overrides = list(kwargs.pop("parameter_overrides", None) or [])
+        given = {p.name for p in overrides}
+        extra = {"output": None if output is None else str(output),
+                 "topics": [str(t) for t in topics] if topics else None,
+                 "all": record_all,
+                 # An empty list would be typed as a byte array by rclpy: leave it unset.
+                 "run_metadata": [f"{k}={v}" for k, v in run_metadata.items()] if run_metadata else None,
+                 "flush_period": None if flush_period is None else float(flush_period),
+                 "compression": compression,
+                 "lockstep_participant": lockstep_participant,
+                 "run_id": run_id,
+                 "wait_for_nodes": [str(n) for n in wait_for_nodes] if wait_for_nodes else None,
+                 "use_sim_time": use_sim_time}
+        for name, value in extra.items():
+            if value is not None and name not in given:
+                overrides.append(Parameter(name, value=value))
+                given.add(name)
+        super().__init__(node_name, parameter_overrides=overrides, **kwargs)
+        # Every node of the stack runs on the sim's /clock; so does the recorder's log time,
+        # unless use_sim_time:=false is given. The recorder reads /clock itself (its raw
+        # subscription records it too), so the node's own clock is not switched to sim time:
+        # rclpy's time source would subscribe /clock a second time, one more delivery per tick.
+        given_sim_time = self._parameter_overrides.get("use_sim_time")  # -p or parameter_overrides
+        self._sim_time = True if given_sim_time is None else bool(given_sim_time.value)
+        p = declare_parameters(self, PARAMETERS)
+        p.update(declare_string_lists(self, LIST_PARAMETERS))
+        selected = [t for t in (p["topics"] or []) if t]
+        record_all = p["all"]
+        if selected and "all" not in given:
+            record_all = False
+        if selected and record_all:
+            raise ParameterError("parameters 'all' and 'topics': all:=true records every topic; drop one of them")
+        if not selected and not record_all:
+            raise ParameterError("parameter 'topics': all:=false needs the list of topics to record")
+        self._selected = None if record_all else {self.resolve_topic_name(t) for t in selected}
+        meta = {"recorded_by": "rob1a recorder",
+                "recording_started": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+                "time_source": "sim (/clock)" if self._sim_time else "wall clock"}
+        for item in p["run_metadata"] or []:
+            key, value = item.split("=", 1)
+            meta[key.strip()] = value.strip()
+        self.bag_path = Path(p["output"] or default_output())
+        self._bag = BagWriter(self.bag_path, flush_period=p["flush_period"], compression=p["compression"],
+                              run_metadata=meta)
+        # Sim time: messages that arrive before the first /clock (latched history, a sim
+        # running already) wait for it and take its time, so the bag starts at the first
+        # clock, not at 0. Without a clock for PRE_CLOCK_WAIT wall seconds they go out at 0.
+        self._inbox = SimTimeInbox(self._bag.write_grouped, sim_time=self._sim_time)
+        self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
+        self._subscriptions_by_topic: dict[str, Any] = {}
+        self._channel_of: dict[str, int] = {}
+        self._skipped: set[str] = set()
+        self._closed = False
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
+        self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
+        self._participant = p["lockstep_participant"]
+        self._start_only = p["lockstep_start_only"]
+        self._wait_for_nodes = p["wait_for_nodes"]
+        self._started = False
+        self._last_new_topic = time.monotonic()
+        self._created = time.monotonic()
+        self._slow_start_reported = False
+        if self._participant:
+            from std_msgs.msg import Header
+
+            self._tick_topic = self.resolve_topic_name(topic_names.LOCKSTEP_TICK)
+            self._lockstep = LockstepParticipant(participant=self._participant, sources=[self._tick_topic],
+                                                 inputs=(), run=RunIdentity(p["run_id"]))
+            self._ack_pub = self.create_publisher(Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP)
+            self._tick_sub = self.create_subscription(Header, topic_names.LOCKSTEP_TICK, self._on_lockstep_tick,
+                                                      qos.LOCKSTEP, raw=True)
+        self.get_logger().info(
+            f"recording {'every topic' if self._selected is None else ', '.join(sorted(self._selected))} to "
+            f"{self.bag_path} "
+            f"({'sim' if self._sim_time else 'wall'} time)"
+            + (f", lockstep participant {self._participant!r}" if self._participant else ""))
+        self.discover()
+
+    # -- discovery ------------------------------------------------------------------------
+
+    def _wanted(self, topic: str) -> bool:
+        if self._selected is not None:
+            return topic in self._selected
+        return not _is_hidden(topic)
+
+    def discover(self) -> None:
+        """Subscribe to every wanted topic that has a publisher and no subscription yet."""
+        if self._closed:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscriptions_by_topic or topic in self._skipped:
+                continue
+            record = self._wanted(topic)
+            timekeeping = self._sim_time and topic == self._clock_topic
+            if not (record or timekeeping):
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue  # only subscribers so far: wait for a publisher to learn its QoS
+            self._subscribe(topic, types, infos, record)
+
+    def _on_lockstep_tick(self, data: bytes) -> None:
+        """Acknowledge a sim tick; the first one only once every topic is subscribed and matched.
+        With ``lockstep_start_only`` (the default) only the first one.
+
+        Until then the sim keeps re-sending tick 0, so whatever the start-up order of the
+        processes, the bag holds the run from its first tick."""
+        if self._closed or (self._started and self._start_only):
+            return
+        stamp, text = decode_header(data)
+        if self._lockstep.take_tick(self._tick_topic, stamp, text) in (TickEvent.FOREIGN, TickEvent.MALFORMED):
+            return
+        self._lockstep.pop_complete()  # no inputs: the tick is complete as it comes
+        if not self._started:
+            self.discover()
+            held = self._inbox.held_channels()
+            subscribed = {t: sub.get_publisher_count() for t, sub in self._subscriptions_by_topic.items()}
+            blockers = start_blockers(
+                announced=[t for t in parse_manifest(text).topics if self._wanted(t)],
+                subscribed=subscribed, recorded=self.counts(),
+                held={t for t, c in self._channel_of.items() if c in held},
+                settled_for=time.monotonic() - self._last_new_topic, nodes_waiting=self._nodes_waiting(),
+                published={t for t, count in subscribed.items() if count or self.count_publishers(t)})
+            if blockers:
+                self._report_slow_start(blockers)
+                return
+            self._started = True
+        self._ack_pub.publish(encode_header(stamp, self._lockstep.ack_text(stamp)))  # it sends no cmd_vel
+        if self._start_only:
+            # Started: from now on the sim does not wait for us (lockstep_start_participants).
+            if self._tick_sub is not None:
+                self.destroy_subscription(self._tick_sub)
+            self._tick_sub = None
+
+    def _nodes_waiting(self) -> str:
+        """What an awaited node (``wait_for_nodes``) still lacks: not in the graph yet, or a
+        wanted topic it publishes not subscribed yet ("" when none). The sim's tick names only
+        the sim's topics; without this a controller in another process, discovered a little
+        late, would be missing from the bag (and from the run's monitor)."""
+        if not self._wait_for_nodes:
+            return ""
+        present = dict(self.get_node_names_and_namespaces())
+        for name in self._wait_for_nodes:
+            if name not in present:
+                return f"node {name} not discovered"
+            try:
+                published = self.get_publisher_names_and_types_by_node(name, present[name])
+            except Exception:  # left the graph in between
+                return f"node {name} not discovered"
+            for topic, _ in published:
+                if self._wanted(topic) and topic not in self._subscriptions_by_topic:
+                    return f"{topic} of node {name} not subscribed"
+        return ""
+
+    def _report_slow_start(self, blockers: list[str]) -> None:
+        """Say once, after START_REPORT_AFTER, what the start still waits for: a start-up that
+        hangs names its cause instead of running silently into the wall limit."""
+        if self._slow_start_reported or time.monotonic() - self._created < START_REPORT_AFTER:
+            return
+        self._slow_start_reported = True
+        self.get_logger().warning(f"the run has not started after {START_REPORT_AFTER:g} s: the recorder "
+                                  f"waits for {'; '.join(blockers)}")
+
+    def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
+        msgtype = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(f"{topic} has several types {types}: recording {msgtype}")
+        try:
+            cls = _message_class(msgtype)
+            msgdef, store_hash = message_definition(msgtype, cls)
+        except Exception as exc:  # unknown package, no definition
+            self.get_logger().warning(f"not recording {topic}: type {msgtype} unavailable ({exc})")
+            self._skipped.add(topic)
+            return
+        offered = [i.qos_profile for i in infos]
+        endpoint_hash = str(infos[0].topic_type_hash)
+        type_hash = endpoint_hash if endpoint_hash.startswith("RIHS01_") else store_hash
+        channel = None
+        if record:
+            channel = self._bag.add_topic(topic, msgtype, msgdef=msgdef, type_hash=type_hash,
+                                          offered_qos_profiles=[qos_dict(q) for q in offered])
+            self._channel_of[topic] = channel
+        if topic == self._clock_topic and self._sim_time:
+            callback = self._clock_callback(channel)
+        else:
+            assert channel is not None  # not the clock: recorded
+            callback = self._callback(channel)
+        self._subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, callback, subscription_qos(offered), raw=True)
+        # A lockstep recorder waits SETTLE_TIME after the last new subscription, whoever made it.
+        self._last_new_topic = time.monotonic()
+        if record:
+            self.get_logger().debug(f"recording {topic} ({msgtype})")
+
+    def _callback(self, channel: int):
+        if self._sim_time:
+            # The bytes wait in the topic's inbox for the next /clock (see the module doc):
+            # a builtin method as the callback, so a message costs no Python frame here.
+            return self._inbox.sink(channel)
+        write = self._bag.write
+
+        def on_message(data: bytes) -> None:
+            write(channel, time.time_ns(), data)
+        return on_message
+
+    def _clock_callback(self, channel: int | None):
+        return lambda data: self._inbox.on_clock(data, channel)
+
+    def _on_flush_timer(self) -> None:
+        self._inbox.release_current()  # a flush must hold what was received
+        wait = PRE_CLOCK_WAIT_SUBSCRIBED if self._clock_topic in self._subscriptions_by_topic else PRE_CLOCK_WAIT
+        # A lockstep participant knows a sim is coming (the run cannot start without its
+        # ack): it holds early messages for the first /clock however long that takes.
+        if not self._participant and self._inbox.held_for(time.monotonic()) >= wait:
+            self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
+                                      "(record with use_sim_time:=false for wall-clock times)")
+            self._inbox.give_up_waiting()
+        self._bag.flush_if_due()
+
+    # -- state and shutdown --------------------------------------------------------------
+
+    @property
+    def recorded_topics(self) -> list[str]:
+        """Topics being recorded (in the order they were found)."""
+        return [t.name for t in self._bag.topics]
+
+    def counts(self) -> dict[str, int]:
+        """Messages recorded so far, per topic (not those still waiting for a first /clock)."""
+        self._inbox.release_current()
+        return self._bag.counts()
+
+    @property
+    def message_count(self) -> int:
+        self._inbox.release_current()
+        return self._bag.message_count
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def set_run_metadata(self, **values: Any) -> None:
+        """Add run metadata (scene, seed...) now: written at once, kept even by a killed bag."""
+        self._bag.add_metadata(RUN_METADATA, values)
+
+    def close(self) -> dict[str, Any] | None:
+        """Stop recording and finish the bag (summary, footer, metadata.yaml); idempotent.
+
+        Returns the rosbag2 bagfile information, None if it was closed already."""
+        if self._closed:
+            return None
+        self._closed = True
+        for timer in (self._discovery_timer, self._flush_timer):
+            timer.cancel()
+        for sub in self._subscriptions_by_topic.values():
+            self.destroy_subscription(sub)
+        self._subscriptions_by_topic.clear()
+        self._inbox.release(self._inbox.clock_ns or 0)
+        return self._bag.close()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
