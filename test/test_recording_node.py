@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 
 from ros_helpers import LockstepDriver, spin_for, spin_until
 from rob1a_recording.bag_reader import locate_bag
-from rob1a_recording.recorder_node import RecorderNode, subscription_qos
+from rob1a_recording.recorder_node import LockstepOptions, RecorderNode, RecorderOptions, subscription_qos
 from rob1a_recording.run_summary import load_run, summarize_run, write_trajectory_csv
 from rob1a_interfaces.ros.params import ParameterError
 from rob1a_sim.node import SimNode
@@ -68,7 +68,8 @@ def test_round_trip_every_published_message_is_in_the_bag_as_published(ros_conte
     from std_msgs.msg import Header
 
     sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", duration=5.0))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "run", run_metadata={"scene": "basic"})
+    recorder = RecorderNode(RecorderOptions(output=tmp_path / "run", run_metadata={"scene": "basic"}),
+                            context=ros_context)
     # Constructed after the sim in the same context, the recorder found its topics at once.
     assert {"/clock", "/wheel_ticks", "/sonar/front", "/sim/status"} <= set(recorder.recorded_topics)
     kinds = {"/clock": Clock, "/wheel_ticks": JointState, "/odom": Odometry, "/ground_truth": PoseStamped,
@@ -123,8 +124,9 @@ def test_recorded_run_summary_csv_and_plot_with_a_collision(ros_context, tmp_pat
     """Drive east into the basic scene's wall: the summary, CSV and plot show the contact."""
     sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", lockstep=True, seed=1))
     driver = LockstepDriver(ros_context, lambda i: (0.35, 0.0) if i < 240 else (0.0, 0.0))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "crash",
-                            run_metadata={"scene": "basic", "robot": "rob1a", "seed": 1})
+    recorder = RecorderNode(RecorderOptions(output=tmp_path / "crash",
+                                            run_metadata={"scene": "basic", "robot": "rob1a", "seed": 1}),
+                            context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (sim, driver.node, recorder):
         executor.add_node(node)
@@ -159,8 +161,9 @@ def test_a_bag_without_run_metadata_takes_its_scene_from_the_sims_description(ro
     # sim cannot reach this bag.
     sim = SimNode(context=ros_context, namespace="by_hand",
                   parameter_overrides=params(mode="fast", scene="lite1", duration=1.0))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "by_hand", namespace="by_hand",
-                            topics=["sim/scene", "ground_truth", "/clock"])
+    recorder = RecorderNode(RecorderOptions(output=tmp_path / "by_hand",
+                                            topics=["sim/scene", "ground_truth", "/clock"]),
+                            context=ros_context, namespace="by_hand")
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (sim, recorder):
         executor.add_node(node)
@@ -183,7 +186,8 @@ def test_a_bag_without_run_metadata_takes_its_scene_from_the_sims_description(ro
 
 def test_records_only_the_given_topics(ros_context, tmp_path):
     sim = SimNode(context=ros_context, parameter_overrides=params(mode="fast", duration=1.0))
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "some", topics=["wheel_ticks", "/clock"])
+    recorder = RecorderNode(RecorderOptions(output=tmp_path / "some", topics=["wheel_ticks", "/clock"]),
+                            context=ros_context)
     wait_matched(recorder)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
@@ -205,8 +209,8 @@ def gated_run(ros_context, folder):
     late_controller is in the graph with all it publishes recorded."""
     sim = SimNode(context=ros_context, parameter_overrides=params(
         mode="fast", duration=0.5, lockstep=True, lockstep_participants=["recorder"], lockstep_resend=0.02))
-    recorder = RecorderNode(context=ros_context, output=folder, lockstep_participant="recorder",
-                            wait_for_nodes=["late_controller"],
+    lockstep = LockstepOptions("recorder", wait_for_nodes=["late_controller"])
+    recorder = RecorderNode(RecorderOptions(output=folder, lockstep=lockstep), context=ros_context,
                             parameter_overrides=params(lockstep_start_only=False, discovery_period=0.02))
     return sim, recorder
 
@@ -250,9 +254,9 @@ def test_a_publisher_that_left_before_the_start_does_not_hold_the_run(ros_contex
 
 
 def test_a_start_that_waits_long_says_what_it_waits_for(ros_context, tmp_path, monkeypatch, capfd):
-    from rob1a_recording import recorder_node
+    from rob1a_recording import recorder
 
-    monkeypatch.setattr(recorder_node, "START_REPORT_AFTER", 0.3)
+    monkeypatch.setattr(recorder, "START_REPORT_AFTER", 0.3)
     sim, recorder = gated_run(ros_context, tmp_path / "slow")
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
@@ -324,7 +328,8 @@ def test_a_sim_started_by_hand_waits_for_its_recorder_so_the_bag_starts_at_tick_
     executor.add_node(sim)
     spin_for(executor, 1.0)
     assert sim.sim.time == 0.0 and sim.stalls > 0            # held at tick 0: nobody records yet
-    recorder = RecorderNode(context=ros_context, output=tmp_path / "bag", lockstep_participant="recorder")
+    recorder = RecorderNode(RecorderOptions(output=tmp_path / "bag", lockstep=LockstepOptions("recorder")),
+                            context=ros_context)
     executor.add_node(recorder)
     try:
         assert spin_until(executor, lambda: sim.sim.time >= 1.0, timeout=20.0)

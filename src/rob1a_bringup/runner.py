@@ -120,7 +120,7 @@ def execute_run(settings: RunSettings) -> RunOutcome:
     from rob1a_bringup.monitor_node import RunMonitorNode
     from rob1a_interfaces.ros.entry import events_executor
     from rob1a_interfaces.ros.spinning import SpinSlices
-    from rob1a_recording.recorder_node import RecorderNode
+    from rob1a_recording.recorder_node import LockstepOptions, RecorderNode, RecorderOptions
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     if settings.stop is None:
@@ -169,12 +169,11 @@ def execute_run(settings: RunSettings) -> RunOutcome:
             # The recorder acknowledges the first tick once every topic is subscribed: the
             # sim does not start before, so the bag holds the whole run in either layout.
             # Across processes it also waits until every node is discovered with all it publishes.
-            recorder = RecorderNode(context=context, output=settings.out_dir / "bag",
-                                    run_metadata={**settings.run_metadata, "run_id": run_id},
-                                    lockstep_participant="recorder", run_id=run_id,
-                                    wait_for_nodes=([n.name for n in description.nodes] if settings.processes
-                                                    else []) + (learner.names if learner is not None else [])
-                                    or None)
+            recorder = RecorderNode(RecorderOptions(
+                output=settings.out_dir / "bag", run_metadata={**settings.run_metadata, "run_id": run_id},
+                lockstep=LockstepOptions("recorder", run_id=run_id, wait_for_nodes=(
+                    [n.name for n in description.nodes] if settings.processes else [])
+                    + (learner.names if learner is not None else []))), context=context)
             executor.add_node(recorder)
             own_names.append(recorder.get_name())
         if settings.processes:

@@ -73,12 +73,12 @@ def main_record(argv: Sequence[str] | None = None) -> int:
     if args.flush_period is not None and not 0.01 <= args.flush_period <= 1.0:
         parser.error(f"argument --flush-period: must be in [0.01, 1] s, got {args.flush_period:g}")
     from rob1a_recording.recorder_main import run_recorder
+    from rob1a_recording.recorder_options import RecorderOptions
 
-    options = {"output": args.output, "topics": args.topics, "run_metadata": meta or None,
-               "flush_period": args.flush_period, "compression": args.compression}
-    if args.wall_time:
-        options["use_sim_time"] = False
-    return run_recorder(prog, ["rob1a-record", *ros_args], **options)
+    options = RecorderOptions(output=args.output, topics=args.topics, run_metadata=meta or None,
+                              flush_period=args.flush_period, compression=args.compression,
+                              use_sim_time=False if args.wall_time else None)
+    return run_recorder(prog, ["rob1a-record", *ros_args], options)
 
 
 def main_bag(argv: Sequence[str] | None = None) -> int:

@@ -32,7 +32,7 @@ import datetime as _dt
 import importlib
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -40,6 +40,7 @@ from rclpy.parameter import Parameter
 
 from rob1a_recording.bag_writer import RUN_METADATA, BagWriter
 from rob1a_recording.msgdefs import message_definition
+from rob1a_recording.recorder_options import RecorderOptions
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS, declare_string_lists, default_output
 from rob1a_recording.recorder_qos import qos_dict, subscription_qos
 from rob1a_recording.sim_time_inbox import SimTimeInbox
@@ -64,6 +65,17 @@ def _is_hidden(topic: str) -> bool:
     return any(part.startswith("_") for part in topic.split("/") if part)
 
 
+def _add_options(overrides: list[Parameter], options: RecorderOptions) -> set[str]:
+    """Append a Parameter to ``overrides`` for each option given whose parameter is not in
+    them already (``parameter_overrides`` win); returns the names of the parameters set."""
+    given: set[str] = {str(p.name) for p in overrides}
+    for name, value in options.parameter_values().items():
+        if value is not None and name not in given:
+            overrides.append(Parameter(name, value=value))
+            given.add(name)
+    return given
+
+
 def _message_class(msgtype: str):
     pkg, kind, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
@@ -72,46 +84,16 @@ def _message_class(msgtype: str):
 class RecorderNode(Node):
     """Records topics into a rosbag2 MCAP bag.
 
-    Keyword options (each is also a parameter, see :data:`PARAMETERS`): ``output`` (bag
-    folder), ``topics`` (list; default: all), ``run_metadata`` (mapping stored in the bag:
-    give ``scene`` so ``rob1a plot`` can draw the walls), ``flush_period``,
-    ``compression``. Other keyword arguments go to :class:`rclpy.node.Node`
-    (``context``, ``parameter_overrides``, ``namespace``...).
+    ``options`` (:class:`~rob1a_recording.recorder_options.RecorderOptions`) say what to
+    record, where and how; each sets a parameter (see :data:`PARAMETERS`) that
+    ``parameter_overrides`` does not set already. Other keyword arguments go to
+    :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ``namespace``...).
     """
 
-    def __init__(
-        self,
-        *,
-        output: str | Path | None = None,
-        topics: Sequence[str] | None = None,
-        record_all: bool | None = None,
-        run_metadata: Mapping[str, Any] | None = None,
-        flush_period: float | None = None,
-        compression: str | None = None,
-        lockstep_participant: str | None = None,
-        run_id: str | None = None,
-        wait_for_nodes: Sequence[str] | None = None,
-        use_sim_time: bool | None = None,
-        node_name: str = "recorder",
-        **kwargs: Any,
-    ) -> None:
+    def __init__(self, options: RecorderOptions | None = None, *, node_name: str = "recorder",
+                 **kwargs: Any) -> None:
         overrides = list(kwargs.pop("parameter_overrides", None) or [])
-        given = {p.name for p in overrides}
-        extra = {"output": None if output is None else str(output),
-                 "topics": [str(t) for t in topics] if topics else None,
-                 "all": record_all,
-                 # An empty list would be typed as a byte array by rclpy: leave it unset.
-                 "run_metadata": [f"{k}={v}" for k, v in run_metadata.items()] if run_metadata else None,
-                 "flush_period": None if flush_period is None else float(flush_period),
-                 "compression": compression,
-                 "lockstep_participant": lockstep_participant,
-                 "run_id": run_id,
-                 "wait_for_nodes": [str(n) for n in wait_for_nodes] if wait_for_nodes else None,
-                 "use_sim_time": use_sim_time}
-        for name, value in extra.items():
-            if value is not None and name not in given:
-                overrides.append(Parameter(name, value=value))
-                given.add(name)
+        given = _add_options(overrides, options or RecorderOptions())
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
         # Every node of the stack runs on the sim's /clock; so does the recorder's log time,
         # unless use_sim_time:=false is given. The recorder reads /clock itself (its raw
@@ -121,24 +103,10 @@ class RecorderNode(Node):
         self._sim_time = True if given_sim_time is None else bool(given_sim_time.value)
         p = declare_parameters(self, PARAMETERS)
         p.update(declare_string_lists(self, LIST_PARAMETERS))
-        selected = [t for t in (p["topics"] or []) if t]
-        record_all = p["all"]
-        if selected and "all" not in given:
-            record_all = False
-        if selected and record_all:
-            raise ParameterError("parameters 'all' and 'topics': all:=true records every topic; drop one of them")
-        if not selected and not record_all:
-            raise ParameterError("parameter 'topics': all:=false needs the list of topics to record")
-        self._selected = None if record_all else {self.resolve_topic_name(t) for t in selected}
-        meta = {"recorded_by": "rob1a recorder",
-                "recording_started": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-                "time_source": "sim (/clock)" if self._sim_time else "wall clock"}
-        for item in p["run_metadata"] or []:
-            key, value = item.split("=", 1)
-            meta[key.strip()] = value.strip()
+        self._selected = self._selection(p["topics"], p["all"], all_given="all" in given)
         self.bag_path = Path(p["output"] or default_output())
         self._bag = BagWriter(self.bag_path, flush_period=p["flush_period"], compression=p["compression"],
-                              run_metadata=meta)
+                              run_metadata=self._bag_metadata(p["run_metadata"]))
         # Sim time: messages that arrive before the first /clock (latched history, a sim
         # running already) wait for it and take its time, so the bag starts at the first
         # clock, not at 0. Without a clock for PRE_CLOCK_WAIT wall seconds they go out at 0.
@@ -151,6 +119,38 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
         self._flush_timer = self.create_timer(p["flush_period"] / 2, self._on_flush_timer, clock=steady)
+        self._join_lockstep(p)
+        self.get_logger().info(
+            f"recording {'every topic' if self._selected is None else ', '.join(sorted(self._selected))} to "
+            f"{self.bag_path} "
+            f"({'sim' if self._sim_time else 'wall'} time)"
+            + (f", lockstep participant {self._participant!r}" if self._participant else ""))
+        self.discover()
+
+    def _selection(self, topics: list[str] | None, record_all: bool, *, all_given: bool) -> set[str] | None:
+        """The resolved names of the topics to record; None: every topic. Given topics
+        mean all:=false unless ``all`` was given too, which is then an error."""
+        selected = [t for t in (topics or []) if t]
+        if selected and not all_given:
+            record_all = False
+        if selected and record_all:
+            raise ParameterError("parameters 'all' and 'topics': all:=true records every topic; drop one of them")
+        if not selected and not record_all:
+            raise ParameterError("parameter 'topics': all:=false needs the list of topics to record")
+        return None if record_all else {self.resolve_topic_name(t) for t in selected}
+
+    def _bag_metadata(self, items: list[str] | None) -> dict[str, str]:
+        """The bag's run metadata: who recorded it, when, on which clock, and the given key=value pairs."""
+        meta = {"recorded_by": "rob1a recorder",
+                "recording_started": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+                "time_source": "sim (/clock)" if self._sim_time else "wall clock"}
+        for item in items or []:
+            key, value = item.split("=", 1)
+            meta[key.strip()] = value.strip()
+        return meta
+
+    def _join_lockstep(self, p: Mapping[str, Any]) -> None:
+        """The start gate's state, and as a lockstep participant the tick subscription and ack publisher."""
         self._participant = p["lockstep_participant"]
         self._start_only = p["lockstep_start_only"]
         self._wait_for_nodes = p["wait_for_nodes"]
@@ -158,21 +158,16 @@ class RecorderNode(Node):
         self._last_new_topic = time.monotonic()
         self._created = time.monotonic()
         self._slow_start_reported = False
-        if self._participant:
-            from std_msgs.msg import Header
+        if not self._participant:
+            return
+        from std_msgs.msg import Header
 
-            self._tick_topic = self.resolve_topic_name(topic_names.LOCKSTEP_TICK)
-            self._lockstep = LockstepParticipant(participant=self._participant, sources=[self._tick_topic],
-                                                 inputs=(), run=RunIdentity(p["run_id"]))
-            self._ack_pub = self.create_publisher(Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP)
-            self._tick_sub = self.create_subscription(Header, topic_names.LOCKSTEP_TICK, self._on_lockstep_tick,
-                                                      qos.LOCKSTEP, raw=True)
-        self.get_logger().info(
-            f"recording {'every topic' if self._selected is None else ', '.join(sorted(self._selected))} to "
-            f"{self.bag_path} "
-            f"({'sim' if self._sim_time else 'wall'} time)"
-            + (f", lockstep participant {self._participant!r}" if self._participant else ""))
-        self.discover()
+        self._tick_topic = self.resolve_topic_name(topic_names.LOCKSTEP_TICK)
+        self._lockstep = LockstepParticipant(participant=self._participant, sources=[self._tick_topic],
+                                             inputs=(), run=RunIdentity(p["run_id"]))
+        self._ack_pub = self.create_publisher(Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP)
+        self._tick_sub = self.create_subscription(Header, topic_names.LOCKSTEP_TICK, self._on_lockstep_tick,
+                                                  qos.LOCKSTEP, raw=True)
 
     # -- discovery ------------------------------------------------------------------------
 

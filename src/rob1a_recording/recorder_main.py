@@ -5,22 +5,21 @@ from __future__ import annotations
 import signal
 import sys
 import threading
-from typing import Any
-
 import rclpy
 
 from rob1a_interfaces.ros.spinning import SpinSlices
 from rob1a_recording.errors import RecordingError
 from rob1a_recording.recorder import RecorderNode
+from rob1a_recording.recorder_options import RecorderOptions
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS
 
 __all__ = ["main", "run_recorder"]
 
 
-def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> int:
+def run_recorder(prog: str, args: list[str] | None = None, options: RecorderOptions | None = None) -> int:
     """Init rclpy, record until SIGINT or SIGTERM, close the bag; returns the exit code.
 
-    ``options`` are RecorderNode keyword options; ``args`` the command line (``--ros-args``)."""
+    ``options`` are the RecorderNode's options; ``args`` the command line (``--ros-args``)."""
     from rclpy.exceptions import ParameterException
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -47,7 +46,7 @@ def run_recorder(prog: str, args: list[str] | None = None, **options: Any) -> in
     executor = None
     try:
         try:
-            node = RecorderNode(**options)
+            node = RecorderNode(options)
         except (RecordingError, ValueError, ParameterException) as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr)
             return 2
