@@ -250,7 +250,7 @@ def test_timer_mode_without_lockstep(ros_context, short_scenario):
         ({"scenario": "no_such_scenario"}, ConfigError, "unknown scenario 'no_such_scenario'"),
         ({"scenario": "square", "period": -1.0}, ParameterError, "parameter 'period': must be a number in [0, 1]"),
         ({"scenario": "square", "participant": "two words"}, ParameterError, "parameter 'participant': must be one word"),
-        ({"scenario": "square", "robot": "nobot"}, ValueError, "unknown robot 'nobot'"),
+        ({"scenario": "square", "robot": "nobot"}, ConfigError, "unknown robot 'nobot'"),
         ({"scenario": "square", "mode": "warp"}, ParameterError,
          "parameter 'mode': must be one of fast, realtime, got 'warp'"),
         ({"scenario": "square", "real_time_factor": 0.0}, ParameterError,

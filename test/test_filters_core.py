@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from rob1a_interfaces.errors import Rob1aError
 from rob1a_filters import (
     BiasEstimator,
     FIRFilter,
@@ -298,7 +299,7 @@ def test_chain_of_bias_then_low_pass():
 def test_bad_parameters_raise_a_clear_error(build, message):
     with pytest.raises(FilterConfigError, match=message):
         build()
-    assert issubclass(FilterConfigError, ValueError)
+    assert issubclass(FilterConfigError, Rob1aError) and issubclass(FilterConfigError, ValueError)  # docs/filters.md
 
 
 def test_dc_gain_function():

@@ -6,8 +6,11 @@ from rob1a_interfaces.errors import Rob1aError
 __all__ = ["FilterConfigError", "FilterInputError"]
 
 
-class FilterConfigError(Rob1aError):
+class FilterConfigError(Rob1aError, ValueError):
     """A filter, chain or chain spec was built with a bad parameter.
+
+    Also a ``ValueError`` (docs/filters.md): the filter library is used in programs of
+    their own, where a refused value is a ValueError as in numpy or the standard library.
 
     The message always names the parameter and the rejected value, e.g.
     ``"first-order IIR b0=1.5: must be in ]0, 1]"``.

@@ -11,7 +11,8 @@ from __future__ import annotations
 __all__ = ["Rob1aError"]
 
 
-class Rob1aError(ValueError):
+class Rob1aError(Exception):
     """Something the user can fix; its message is one line meant for them.
 
-    It is a ``ValueError`` because every case is a value that was given and refused."""
+    Not a ``ValueError``: catching it never swallows a ``ValueError`` raised by the user's
+    own code (a controller, a program) or by a library, which stays a bug with its traceback."""

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn, Sequence
 
+from rob1a_interfaces.errors import Rob1aError
 from rob1a_recording.errors import RecordingError
 
 __all__ = ["main", "main_bag", "main_plot", "main_record"]
@@ -134,7 +135,7 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         if not args.no_csv:
             csv_path = write_trajectory_csv(run, Path(args.csv) if args.csv else loc.folder / "trajectory.csv")
         summary = summarize_run(run)
-    except (ValueError, OSError) as exc:  # BagError, ConfigError (bad --scene), unwritable output
+    except (Rob1aError, OSError) as exc:  # BagError, ConfigError (bad --scene), unwritable output
         return _fail(prog, exc)
     try:
         print(json.dumps(summary, indent=2) if args.json else _summary_text(summary))

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
+from rob1a_interfaces.config import ConfigError
 from rob1a_recording.errors import BagError
 from rob1a_recording.run_summary import (
     RunData, collision_events, load_run, marks_text, odom_in_map, pose_at, summarize_run,
@@ -43,13 +44,13 @@ def load_run_scene(run: RunData, scene: Any = None):
     if isinstance(scene, Scene):
         return scene, ""
     if scene is not None:
-        return load_scene(scene), ""  # ConfigError (a ValueError) names the scene
+        return load_scene(scene), ""  # a ConfigError names the scene
     name = run.scene_name
     source = run.scene_source
     if source:
         try:
             return load_scene(source), ""
-        except (ValueError, OSError):
+        except (ConfigError, OSError):
             pass
     if name:
         return None, f"scene {name!r} not found: walls not drawn"

@@ -5,10 +5,11 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+
 import rclpy
 
+from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.ros.spinning import SpinSlices
-from rob1a_recording.errors import RecordingError
 from rob1a_recording.recorder import RecorderNode
 from rob1a_recording.recorder_options import RecorderOptions
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS
@@ -47,7 +48,7 @@ def run_recorder(prog: str, args: list[str] | None = None, options: RecorderOpti
     try:
         try:
             node = RecorderNode(options)
-        except (RecordingError, ValueError, ParameterException) as exc:
+        except (Rob1aError, ParameterException) as exc:  # a bad -p value, an output that holds a bag
             print(f"{prog}: error: {exc}", file=sys.stderr)
             return 2
         executor = EventsExecutor()

@@ -21,8 +21,11 @@ _CONNECT_TIMEOUT_S = 10.0
 _READINGS = ("rob1a.readings",)
 
 
-class Rob1AError(Rob1aError):
-    """A call the robot cannot do (speed out of range, unknown sonar, no compass)."""
+class Rob1AError(Rob1aError, ValueError):
+    """A call the robot cannot do (speed out of range, unknown sonar, no compass).
+
+    Also a ``ValueError``, as the handout's class raises it: lab programs catch it that way
+    (docs/vrep.md)."""
 
 
 class Rob1A:
