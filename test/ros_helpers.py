@@ -23,6 +23,71 @@ def spin_for(executor, seconds: float, step: float = 0.01) -> None:
         executor.spin_once(timeout_sec=step)
 
 
+_GRAPH_TOPICS = ("/rosout", "/parameter_events")
+"""Topics every node has; matches on them say nothing about a test's own endpoints."""
+
+
+def unmatched(nodes) -> list[str]:
+    """What is not matched yet between ``nodes``: for each publisher and subscription of one
+    of them, a line when it has matched fewer endpoints than the others have on its topic
+    (both directions: a message goes out only to readers its writer has matched, and is
+    taken only from writers its reader has matched)."""
+    publishers: dict[str, list] = {}
+    subscriptions: dict[str, list] = {}
+    for node in nodes:
+        for pub in node.publishers:
+            if pub.topic_name not in _GRAPH_TOPICS:
+                publishers.setdefault(pub.topic_name, []).append((node, pub))
+        for sub in node.subscriptions:
+            if sub.topic_name not in _GRAPH_TOPICS:
+                subscriptions.setdefault(sub.topic_name, []).append((node, sub))
+    missing = []
+    for topic, pubs in publishers.items():
+        subs = subscriptions.get(topic, [])
+        for node, pub in pubs:
+            want = sum(other is not node for other, _ in subs)
+            if pub.get_subscription_count() < want:
+                missing.append(f"{node.get_name()} publishes {topic}: {pub.get_subscription_count()} of {want} "
+                               "subscriptions matched")
+        for node, sub in subs:
+            want = sum(other is not node for other, _ in pubs)
+            if sub.get_publisher_count() < want:
+                missing.append(f"{node.get_name()} subscribes {topic}: {sub.get_publisher_count()} of {want} "
+                               "publishers matched")
+    return missing
+
+
+def spin_until_matched(executor, nodes, timeout: float = 30.0) -> None:
+    """Spin ``executor`` until every publisher of ``nodes`` matched the subscriptions the
+    others have on its topic and every subscription the publishers (see :func:`unmatched`),
+    in place of a fixed wait "for discovery"; fails naming what is unmatched after
+    ``timeout`` wall seconds."""
+    nodes = list(nodes)
+    if not spin_until(executor, lambda: not unmatched(nodes), timeout=timeout):
+        raise AssertionError(f"not matched after {timeout:g} s: " + "; ".join(unmatched(nodes)))
+
+
+def wait_for_subscribers(executor, node, topic: str, count: int = 1, timeout: float = 30.0) -> None:
+    """Spin ``executor`` until ``count`` subscribers of ``topic`` are in ``node``'s graph;
+    fails with the number seen after ``timeout`` wall seconds."""
+    if not spin_until(executor, lambda: node.count_subscribers(topic) >= count, timeout=timeout):
+        raise AssertionError(f"{topic}: {node.count_subscribers(topic)} of {count} subscribers after {timeout:g} s")
+
+
+class MessageCounter:
+    """A node that counts the messages of one topic (an independent witness of what is sent)."""
+
+    def __init__(self, context, msg_type, topic: str, qos_profile, node_name: str = "message_counter") -> None:
+        from rclpy.node import Node
+
+        self.node = Node(node_name, context=context)
+        self.count = 0
+        self.subscription = self.node.create_subscription(msg_type, topic, self._on_message, qos_profile)
+
+    def _on_message(self, msg) -> None:
+        self.count += 1
+
+
 class LockstepDriver:
     """A test participant in the sim's lockstep: on each tick it publishes the command
     ``command(tick_index)`` returns (a (linear, angular) pair, or None to send nothing),

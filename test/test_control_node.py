@@ -14,7 +14,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import spin_for, spin_until
+from ros_helpers import spin_for, spin_until, spin_until_matched
 from rob1a_control.errors import ScenarioError
 from rob1a_interfaces.config import ConfigError
 from rob1a_interfaces import topics
@@ -115,7 +115,7 @@ def test_lockstep_participant_follows_the_protocol(ros_context, short_scenario):
     executor = spin_pair(ros_context, control, sim.node)
     try:
         assert spin_until(executor, lambda: sim.states == ["0 move waiting"], timeout=5.0)   # latched
-        spin_for(executor, 0.3)                                     # discovery
+        spin_until_matched(executor, [control, sim.node])          # every input and output matched
         # tick 0: data first, then the tick
         announced = sim.data(0, (0, 0)) + [sim.ticks_pub.topic_name]
         sim.tick(0, 0, [t for t in announced if t])
@@ -164,7 +164,7 @@ def test_filtered_inputs_wait_for_the_filter_nodes_tick(ros_context, short_scena
     filt = FakeSim(ros_context, filtered=True)
     executor = spin_pair(ros_context, control, raw.node, filt.node)
     try:
-        spin_for(executor, 0.3)
+        spin_until_matched(executor, [control, raw.node, filt.node])
         raw_topics = raw.data(0, (0, 0))                 # raw sonars: not this node's inputs
         raw.tick(0, 0, raw_topics + [raw.ticks_pub.topic_name])
         spin_for(executor, 0.2)
@@ -184,7 +184,7 @@ def test_wheel_ticks_are_read_by_joint_name_and_a_message_without_them_is_ignore
     sim = FakeSim(ros_context)
     executor = spin_pair(ros_context, control, sim.node)
     try:
-        spin_for(executor, 0.3)
+        spin_until_matched(executor, [control, sim.node])
         announced = sim.data(0, (0, 0)) + [sim.ticks_pub.topic_name]
         sim.tick(0, 0, announced)
         assert spin_until(executor, lambda: len(sim.acks) == 1)
@@ -214,7 +214,7 @@ def test_control_period_longer_than_the_tick_acks_every_tick_commands_every_othe
     sim = FakeSim(ros_context)
     executor = spin_pair(ros_context, control, sim.node)
     try:
-        spin_for(executor, 0.3)
+        spin_until_matched(executor, [control, sim.node])
         for i in range(4):
             ns = i * 50_000_000
             announced = sim.data(ns, (0, 0))
@@ -232,8 +232,8 @@ def test_timer_mode_without_lockstep(ros_context, short_scenario):
     sim = FakeSim(ros_context)
     executor = spin_pair(ros_context, control, sim.node)
     try:
-        spin_for(executor, 0.3)
-        spin_for(executor, 0.2)
+        spin_until_matched(executor, [control, sim.node])
+        assert spin_until(executor, lambda: len(sim.cmds) >= 3)
         assert all(c == (0.0, 0.0) for c in sim.cmds)     # no wheel ticks yet: zero commands
         sim.data(0, (0, 0))
         assert spin_until(executor, lambda: any(c[0] > 0 for c in sim.cmds), timeout=5.0)
