@@ -82,10 +82,12 @@ class MessageCounter:
 
         self.node = Node(node_name, context=context)
         self.count = 0
+        self.last = None
         self.subscription = self.node.create_subscription(msg_type, topic, self._on_message, qos_profile)
 
     def _on_message(self, msg) -> None:
         self.count += 1
+        self.last = msg
 
 
 class LockstepDriver:

@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import LockstepDriver, spin_for, spin_until
+from ros_helpers import LockstepDriver, MessageCounter, spin_until, spin_until_matched
 from rob1a_recording.bag_reader import locate_bag
 from rob1a_recording.recorder_node import LockstepOptions, RecorderNode, RecorderOptions, subscription_qos
 from rob1a_recording.run_summary import load_run, summarize_run, write_trajectory_csv
@@ -37,6 +37,7 @@ def wait_matched(recorder: RecorderNode, timeout: float = 5.0) -> None:
     subs = list(recorder._subscriptions_by_topic.values())
     while time.monotonic() < deadline and any(s.get_publisher_count() == 0 for s in subs):
         time.sleep(0.005)
+    assert all(s.get_publisher_count() for s in subs), f"recorder subscriptions not matched after {timeout:g} s"
 
 
 class RawProbe:
@@ -215,6 +216,27 @@ def gated_run(ros_context, folder):
     return sim, recorder
 
 
+def tick_counter(ros_context, executor) -> MessageCounter:
+    """An independent /lockstep/tick subscriber, spun by ``executor``: it sees each tick the sim
+    sends, re-sent ones too."""
+    from std_msgs.msg import Header
+
+    from rob1a_interfaces.ros import qos
+
+    counter = MessageCounter(ros_context, Header, "/lockstep/tick", qos.LOCKSTEP, node_name="tick_counter")
+    executor.add_node(counter.node)
+    return counter
+
+
+def spin_while_held(executor, sim, ticks: MessageCounter, resends: int = 10) -> None:
+    """Spin until the sim has sent ``resends`` more ticks (as ``ticks`` counts them) or has
+    started: while the run is held, each is tick 0 again, one more chance for the recorder
+    to let it start. A wait on what the sim does, not on the wall clock."""
+    target = ticks.count + resends
+    assert spin_until(executor, lambda: ticks.count >= target or sim.sim.time_ns > 0, timeout=30.0), \
+        f"the sim sent {ticks.count - target + resends} of {resends} ticks in 30 s"
+
+
 def add_late_controller(ros_context, executor) -> Node:
     """The node gated_run's recorder waits for, publishing late/status, spun by ``executor``."""
     from std_msgs.msg import String
@@ -236,12 +258,14 @@ def test_a_publisher_that_left_before_the_start_does_not_hold_the_run(ros_contex
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (sim, recorder, stray):
         executor.add_node(node)
+    ticks = tick_counter(ros_context, executor)
     late = None
     try:
         assert spin_until(executor, lambda: "/stray/status" in recorder.recorded_topics, timeout=5.0)
         executor.remove_node(stray)
         stray.destroy_node()
-        spin_for(executor, 0.3)
+        spin_until_matched(executor, [sim, recorder, ticks.node])
+        spin_while_held(executor, sim, ticks)
         assert sim.sim.time_ns == 0   # still held: the awaited node is not there yet
         late = add_late_controller(ros_context, executor)
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
@@ -254,23 +278,41 @@ def test_a_publisher_that_left_before_the_start_does_not_hold_the_run(ros_contex
 
 
 def test_a_start_that_waits_long_says_what_it_waits_for(ros_context, tmp_path, monkeypatch, capfd):
-    from rob1a_recording import recorder
+    from rob1a_interfaces.lockstep import parse_manifest
+    from rob1a_recording import recorder as recorder_module
 
-    monkeypatch.setattr(recorder, "START_REPORT_AFTER", 0.3)
+    # No report until the recorder waits for the awaited node alone (every announced topic
+    # recorded, its subscriptions settled): then one is due 0.3 s after it was created.
+    monkeypatch.setattr(recorder_module, "START_REPORT_AFTER", 3600.0)
     sim, recorder = gated_run(ros_context, tmp_path / "slow")
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(recorder)
+    ticks = tick_counter(ros_context, executor)
+    line = "the run has not started after 0.3 s: the recorder waits for node late_controller not discovered"
+    said: list[str] = []
+
+    def all_recorded() -> bool:
+        announced = parse_manifest(ticks.last.frame_id).topics if ticks.last is not None else ()
+        return bool(announced) and all(recorder.counts().get(t, 0) >= 1 for t in announced)
+
+    def reported() -> bool:
+        said.append(capfd.readouterr().err)
+        return line in "".join(said)
+
     try:
-        spin_for(executor, 1.0)
+        assert spin_until(executor, all_recorded, timeout=30.0), recorder.counts()
+        spin_while_held(executor, sim, ticks)   # 10 resends, 0.02 s apart: settled (SETTLE_TIME 0.1 s)
+        monkeypatch.setattr(recorder_module, "START_REPORT_AFTER", 0.3)
+        assert spin_until(executor, reported, timeout=30.0), "".join(said)
+        spin_while_held(executor, sim, ticks)   # ten more held ticks: ten chances to say it again
         assert sim.sim.time_ns == 0
     finally:
         executor.shutdown()
         recorder.close()
         recorder.destroy_node()
         sim.destroy_node()
-    err = capfd.readouterr().err
-    line = "the run has not started after 0.3 s: the recorder waits for node late_controller not discovered"
+    err = "".join(said) + capfd.readouterr().err
     assert err.count(line) == 1, err   # said once
 
 
@@ -282,9 +324,11 @@ def test_lockstep_recorder_starts_the_run_only_once_the_awaited_nodes_are_record
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(recorder)
+    ticks = tick_counter(ros_context, executor)
     late = None
     try:
-        spin_until(executor, lambda: False, timeout=1.0)
+        spin_until_matched(executor, [sim, recorder, ticks.node])
+        spin_while_held(executor, sim, ticks)
         assert sim.sim.time_ns == 0  # tick 0 held: the awaited node is not there yet
         late = add_late_controller(ros_context, executor)
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
@@ -326,7 +370,8 @@ def test_a_sim_started_by_hand_waits_for_its_recorder_so_the_bag_starts_at_tick_
         Parameter("lockstep_start_participants", value=["recorder"]), Parameter("lockstep_resend", value=0.05)])
     executor = events_executor(context=ros_context)
     executor.add_node(sim)
-    spin_for(executor, 1.0)
+    # Five realtime ticks due and not taken (or the start that should not have happened).
+    assert spin_until(executor, lambda: sim.stalls >= 5 or sim.sim.time > 0.0, timeout=30.0)
     assert sim.sim.time == 0.0 and sim.stalls > 0            # held at tick 0: nobody records yet
     recorder = RecorderNode(RecorderOptions(output=tmp_path / "bag", lockstep=LockstepOptions("recorder")),
                             context=ros_context)
