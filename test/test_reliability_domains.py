@@ -74,6 +74,27 @@ def rob1a(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
 
 
+def wait_for_publisher(domain: int, topic: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    """Until a publisher of ``topic`` is in the graph of ``domain`` (seen by a node of this
+    process, which leaves the domain before returning); fails if ``proc`` ends first."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        node = Node("publisher_probe", context=context)
+        deadline = time.monotonic() + timeout
+        while node.count_publishers(topic) == 0:
+            assert proc.poll() is None, f"the process ended with code {proc.returncode} before publishing {topic}"
+            assert time.monotonic() < deadline, f"no publisher of {topic} on domain {domain} after {timeout:g} s"
+            time.sleep(0.05)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def finish(proc: subprocess.Popen, timeout: float = 400.0) -> tuple[int, str, str]:
     out, err = proc.communicate(timeout=timeout)
     return proc.returncode, out, err
@@ -160,7 +181,7 @@ def test_a_sim_started_by_hand_in_the_runs_domain_makes_it_void(tmp_path):
     stray = subprocess.Popen([sys.executable, "-m", "rob1a_sim.node", "--ros-args", "-p", "scene:=qualify2"],
                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        time.sleep(3.0)
+        wait_for_publisher(domain, "/clock", stray)   # the stray sim is in the domain before the run starts
         code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--quiet", "-o", "run"], tmp_path, env),
                               timeout=300)
     finally:
