@@ -67,13 +67,6 @@ def spin_until_matched(executor, nodes, timeout: float = 30.0) -> None:
         raise AssertionError(f"not matched after {timeout:g} s: " + "; ".join(unmatched(nodes)))
 
 
-def wait_for_subscribers(executor, node, topic: str, count: int = 1, timeout: float = 30.0) -> None:
-    """Spin ``executor`` until ``count`` subscribers of ``topic`` are in ``node``'s graph;
-    fails with the number seen after ``timeout`` wall seconds."""
-    if not spin_until(executor, lambda: node.count_subscribers(topic) >= count, timeout=timeout):
-        raise AssertionError(f"{topic}: {node.count_subscribers(topic)} of {count} subscribers after {timeout:g} s")
-
-
 class MessageCounter:
     """A node that counts the messages of one topic (an independent witness of what is sent)."""
 
