@@ -8,7 +8,7 @@ parameter to ``parameter_overrides``, the command line or its default.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -52,7 +52,7 @@ class RecorderOptions:
     """MCAP chunk compression (``compression``)."""
     use_sim_time: bool | None = None
     """Log time from /clock (None: yes, unless the parameter says otherwise)."""
-    lockstep: LockstepOptions | None = field(default=None)
+    lockstep: LockstepOptions | None = None
     """Take part in the sim's lockstep; None: not a participant."""
 
     def parameter_values(self) -> dict[str, Any]:
