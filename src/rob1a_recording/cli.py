@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn, Sequence
 
+from rob1a_interfaces.errors import Rob1aError
 from rob1a_recording.errors import RecordingError
 
 __all__ = ["main", "main_bag", "main_plot", "main_record"]
@@ -73,12 +74,12 @@ def main_record(argv: Sequence[str] | None = None) -> int:
     if args.flush_period is not None and not 0.01 <= args.flush_period <= 1.0:
         parser.error(f"argument --flush-period: must be in [0.01, 1] s, got {args.flush_period:g}")
     from rob1a_recording.recorder_main import run_recorder
+    from rob1a_recording.recorder_options import RecorderOptions
 
-    options = {"output": args.output, "topics": args.topics, "run_metadata": meta or None,
-               "flush_period": args.flush_period, "compression": args.compression}
-    if args.wall_time:
-        options["use_sim_time"] = False
-    return run_recorder(prog, ["rob1a-record", *ros_args], **options)
+    options = RecorderOptions(output=args.output, topics=args.topics, run_metadata=meta or None,
+                              flush_period=args.flush_period, compression=args.compression,
+                              use_sim_time=False if args.wall_time else None)
+    return run_recorder(prog, ["rob1a-record", *ros_args], options)
 
 
 def main_bag(argv: Sequence[str] | None = None) -> int:
@@ -134,7 +135,7 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         if not args.no_csv:
             csv_path = write_trajectory_csv(run, Path(args.csv) if args.csv else loc.folder / "trajectory.csv")
         summary = summarize_run(run)
-    except (ValueError, OSError) as exc:  # BagError, ConfigError (bad --scene), unwritable output
+    except (Rob1aError, OSError) as exc:  # BagError, ConfigError (bad --scene), unwritable output
         return _fail(prog, exc)
     try:
         print(json.dumps(summary, indent=2) if args.json else _summary_text(summary))

@@ -251,15 +251,14 @@ class RunStack:
         """The recorder acknowledges the first tick once every topic is subscribed: the sim
         does not start before, so the bag holds the whole run in either layout. Across
         processes it also waits until every node is discovered with all it publishes."""
-        from rob1a_recording.recorder_node import RecorderNode
+        from rob1a_recording.recorder_node import LockstepOptions, RecorderNode, RecorderOptions
 
         settings = self.settings
         wait_for = ([n.name for n in self.description.nodes] if settings.processes else [])
         wait_for += settings.controller.names
-        self.recorder = RecorderNode(context=self.context, output=settings.out_dir / "bag",
-                                     run_metadata={**settings.run_metadata, "run_id": self.run_id},
-                                     lockstep_participant="recorder", run_id=self.run_id,
-                                     wait_for_nodes=wait_for or None)
+        self.recorder = RecorderNode(RecorderOptions(
+            output=settings.out_dir / "bag", run_metadata={**settings.run_metadata, "run_id": self.run_id},
+            lockstep=LockstepOptions("recorder", run_id=self.run_id, wait_for_nodes=wait_for)), context=self.context)
         self.executor.add_node(self.recorder)
         self._closing("the recorder", self._close_recorder)
         self.own_names.append(self.recorder.get_name())
