@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -54,6 +55,24 @@ def wait_for(condition, timeout: float, step: float = 0.02) -> bool:
             return True
         time.sleep(step)
     return condition()
+
+
+def send_later(proc: subprocess.Popen, sig: int, *, once) -> None:
+    """Send ``sig`` once ``once()`` is true (a state of the run's shutdown seen in its
+    folder), unless the run ended first: the moment follows the run, not a fixed delay."""
+    wait_for(lambda: once() or proc.poll() is not None, 120, step=0.002)
+    if proc.poll() is None:
+        proc.send_signal(sig)
+
+
+def read_line(stream, timeout: float) -> str:
+    """The next line of ``stream``, or "" when none came within ``timeout`` s (a child that
+    died before it printed must fail the test, not hang it)."""
+    got: list[str] = []
+    reader = threading.Thread(target=lambda: got.append(stream.readline()), daemon=True)
+    reader.start()
+    reader.join(timeout)
+    return got[0] if got else ""
 
 
 def bag_bytes(out: Path) -> int:
@@ -109,9 +128,7 @@ def test_ctrl_c_of_a_realtime_run_then_a_second_one_keeps_every_file(tmp_path):
     proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1", "--mode", "realtime", "--rtf", "2")
     assert wait_for(lambda: bag_bytes(out) > 20_000, 180)
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.3)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+    send_later(proc, signal.SIGINT, once=lambda: (out / "bag" / "metadata.yaml").is_file())   # bag closed
     line = assert_interrupted(proc, out)
     assert line.startswith("interrupted at t = ") and ", bag closed" in line
     t = float(line.split("t = ")[1].split(" s")[0])
@@ -125,9 +142,7 @@ def test_sigint_then_sigterm_still_ends_as_interrupted(tmp_path):
     proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1", "--mode", "realtime", "--rtf", "2")
     assert wait_for(lambda: bag_bytes(out) > 20_000, 180)
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.1)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
+    send_later(proc, signal.SIGTERM, once=lambda: (out / "bag" / "metadata.yaml").is_file())
     assert_interrupted(proc, out)
 
 
@@ -137,9 +152,7 @@ def test_ctrl_c_after_the_result_never_downgrades_it(tmp_path):
     # summary.json is written once the result is in: Ctrl-C while the rest is written.
     assert wait_for(lambda: (out / "summary.json").is_file(), 180, step=0.005)
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.3)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+    send_later(proc, signal.SIGINT, once=lambda: (out / "trajectory.csv").is_file())   # while the plot is drawn
     stdout, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert "Traceback" not in err
@@ -152,8 +165,12 @@ def test_ctrl_c_after_the_result_never_downgrades_it(tmp_path):
 @pytest.mark.parametrize("delay", [0.15, 0.4, 0.8, 1.5])
 def test_ctrl_c_during_imports_and_right_after_start_gives_no_traceback(tmp_path, delay):
     out = tmp_path / "early"
-    proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1")
-    time.sleep(delay)
+    # Paced by the wall clock: qualify1 takes several sim seconds, so the run cannot have
+    # ended within ``delay`` wall seconds of its start however fast the machine (a fast run
+    # had already finished at 1.5 s: exit 0). A slow machine only moves the signal earlier
+    # into the start-up, which is what the smaller delays test anyway.
+    proc = start_run(out, "--scene", "qualify1", "--scenario", "qualify1", "--mode", "realtime")
+    time.sleep(delay)   # where in the start-up the signal lands: any moment must do
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     if proc.returncode == -signal.SIGINT:
@@ -184,6 +201,7 @@ import ctypes, time
 ctypes.CDLL(None).prctl(1, 0, 0, 0, 0)   # PR_SET_PDEATHSIG 0: only the pipe is left
 from rob1a_interfaces.children import watch_parent
 watch_parent()
+print("watching", flush=True)
 time.sleep(600)
 """
 
@@ -192,7 +210,9 @@ def test_the_parent_pipe_alone_ends_a_child_whose_parent_was_killed():
     parent = subprocess.Popen([sys.executable, "-c", PARENT, CHILD_WITHOUT_PDEATHSIG], stdout=subprocess.PIPE,
                               text=True)
     child = int(parent.stdout.readline())
-    time.sleep(1.0)   # the child is watching
+    # The child says when it watches (it shares the parent's stdout): only then is the pipe
+    # alone what can end it (before, its start-up's PR_SET_PDEATHSIG still could).
+    assert read_line(parent.stdout, 60).strip() == "watching"
     assert Path(f"/proc/{child}").exists()
     parent.kill()
     parent.wait()
