@@ -193,6 +193,27 @@ while True:
         pass
 '''
 
+NEVER_SLEEPS = '''
+import rob1a_v02 as rob1a
+
+rb = rob1a.Rob1A()
+rb.set_speed(40, 40)
+print("computing", flush=True)
+n = 0
+while True:   # no sleep, no read: the sim waits for it, its clock stands still
+    n += 1
+'''
+
+SLEEPS_FOR_EVER = '''
+import time
+import rob1a_v02 as rob1a
+
+rb = rob1a.Rob1A()
+while True:
+    rb.set_speed(30, 30)
+    time.sleep(0.05)
+'''
+
 
 def write_program(folder: Path, name: str, text: str) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
@@ -267,12 +288,45 @@ def test_a_program_that_never_ends_is_stopped_at_the_time_limit(tmp_path):
     code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--max-time", "3")
     assert code == 1
     assert summary["result"] == "time limit", summary["reason"]
+    assert summary["reason"] == ("the program was still running at the time limit, 3 s sim (--max-time), "
+                                 "and did not end by itself: stopped")
     assert summary["run_sim_time_s"] == pytest.approx(3.0)
     assert summary["program"]["exit_code"] == -9  # SIGTERM ignored: SIGKILL 2 s later
     pid = int((out / "program.log").read_text().split()[1])
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
     assert (out / "trajectory.csv").is_file() and (out / "plot.png").is_file()
+
+
+def test_an_endless_sleeping_loop_is_said_to_be_stopped_at_the_time_limit(tmp_path):
+    program = write_program(tmp_path / "student", "advance.py", SLEEPS_FOR_EVER)
+    code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--max-time", "2")
+    assert code == 1 and summary["result"] == "time limit"
+    # its next sleep ended it (exit code 0): that is the time limit's doing, not the program's end
+    assert summary["program"]["exit_code"] == 0
+    assert summary["reason"] == "the program was stopped at the time limit, 2 s sim (--max-time)"
+    assert "exit code" not in (out / "run.log").read_text()
+    assert summary["run_sim_time_s"] == pytest.approx(2.0) and summary["distance_m"] > 0.1
+
+
+def test_a_program_that_never_sleeps_is_told_at_once_and_ends_stalled(tmp_path, capfd):
+    program = write_program(tmp_path / "student", "advance.py", NEVER_SLEEPS)
+    # Small limits through the bridge's parameters (defaults 10 and 60 wall seconds).
+    code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--max-time", "600",
+                                     "-p", "control.stall_notice=0.5", "-p", "control.stall_limit=2")
+    err = capfd.readouterr().err
+    assert code == 1 and summary["result"] == "stalled", summary["reason"]
+    notice = ("the program has computed for 0.5 wall seconds without sleeping or reading a sensor: sim time "
+              "stands still at t = 0.00 s while a program computes (the run ends as stalled after 2 wall seconds)")
+    assert notice in err   # on the run's stderr while it waits, not only at the end
+    run_log = (out / "run.log").read_text()
+    assert notice in run_log
+    assert summary["reason"] == ("the program computed for 2 wall seconds without sleeping or reading a sensor, "
+                                 "sim time standing still at t = 0.00 s: stopped")
+    assert "end of run: stalled" in run_log
+    # stopped (SIGTERM) by the stall limit, not at the run's wall limit (twice --max-time plus a minute)
+    assert summary["program"]["exit_code"] == -15 and summary["sim_time_s"] == 0.0
+    assert "computing" in (out / "program.log").read_text()
 
 
 def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
@@ -288,6 +342,7 @@ def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
     for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
         assert (out / name).is_file(), name
     assert summary["program"]["exit_code"] == 0  # ended by itself when the run was over
+    assert summary["reason"] == "the program was stopped at the time limit, 15 s sim (--max-time)"
     # the legacy module reached the run over rob1a's own transport, the faster one
     assert summary["program"]["stream_endpoint"].startswith("rob1a://127.0.0.1:")
     assert summary["program"]["requests_by_transport"]["zmq"] == 0

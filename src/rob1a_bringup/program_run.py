@@ -22,7 +22,10 @@ the runner's process and thread:
 - :meth:`ProgramRun.check`, the end: the program exited (0 -> ``finished``, else
   ``crashed`` with the last lines of its traceback), or the run reached its time limit
   (``time limit``: the program may end by itself within a second, else it is stopped,
-  SIGTERM then SIGKILL 2 s later, to its whole process group).
+  SIGTERM then SIGKILL 2 s later, to its whole process group), or the program held sim
+  time still (:mod:`rob1a_vrep.stall`: it computed without sleeping, stepping or reading
+  for the bridge's ``stall_notice`` wall seconds, said at once in the run log and on
+  stderr; for its ``stall_limit``, ``stalled``, the program stopped the same way).
 
 No rclpy here: the executor and the bridge come from the runner.
 """
@@ -123,7 +126,7 @@ def program_environment(base: dict[str, str] | None = None) -> dict[str, str]:
 
 @dataclass
 class ProgramEnd:
-    """How the program's run ended: ``finished``, ``crashed`` or ``time limit``."""
+    """How the program's run ended: ``finished``, ``crashed``, ``time limit`` or ``stalled``."""
 
     result: str
     reason: str
@@ -134,12 +137,15 @@ class ProgramRun:
     """The program, its server and its process, for one run (see the module doc).
 
     ``bridge`` is the run's :class:`rob1a_vrep.node.ProgramBridge`, ``spin(timeout_s)``
-    runs the executor once, ``keep_waiting()`` is false once the run must stop (Ctrl-C)."""
+    runs the executor once, ``keep_waiting()`` is false once the run must stop (Ctrl-C);
+    ``log(text)`` adds a line to the run log (what the run says while it goes on)."""
 
     def __init__(self, program: Path, out_dir: Path, bridge: Any, spin: Callable[[float], None],
-                 keep_waiting: Callable[[], bool], *, args: tuple[str, ...] = ()) -> None:
+                 keep_waiting: Callable[[], bool], *, args: tuple[str, ...] = (),
+                 log: Callable[[str], None] | None = None) -> None:
         from rob1a_vrep.objects import ObjectModel
         from rob1a_vrep.remote_api import RemoteApiHandler
+        from rob1a_vrep.stall import StallWatch
         from rob1a_vrep.stream_transport import StreamServer
         from rob1a_vrep.transport import ServerGroup, ZmqServer
 
@@ -162,6 +168,8 @@ class ProgramRun:
         self._out_dir = out_dir
         self._args = args
         self._log: CappedLog | None = None
+        self._run_log = log
+        self._stall = StallWatch(bridge.stall_notice, bridge.stall_limit)
         self.proc: subprocess.Popen | None = None   # started with the first complete tick
 
     def _start(self) -> subprocess.Popen:
@@ -203,24 +211,26 @@ class ProgramRun:
         if self.proc is None:
             return None
         code = self.proc.poll()
-        if code is None and self.bridge.time_limit_reached:
+        if code is None and not self.bridge.time_limit_reached:
+            return self._check_stall()
+        if code is None:
             now = time.monotonic()
             if self._stop_at is None:
                 self._stop_at = now + END_GRACE_S
             if now < self._stop_at:
                 return None   # served meanwhile: its next sleep or step says the run is over
-            stop_process(self.proc, group=True)
-            self.exit_code = self.proc.returncode
-            self._close_log()
-            return ProgramEnd("time limit", f"the program was still running at the run's time limit "
-                              f"(t = {self._time():g} s, --max-time): stopped")
+            self._stop()
+            return ProgramEnd("time limit", f"the program was still running at the time limit, {self._time():g} s "
+                              "sim (--max-time), and did not end by itself: stopped")
         if code is None:
             return None
         self.exit_code = code
         self._close_log()   # all it printed, before its traceback is read
         if self.bridge.time_limit_reached:
-            return ProgramEnd("time limit", f"the run reached its time limit (t = {self._time():g} s, "
-                              f"--max-time); the program ended with exit code {code}")
+            # Its next sleep or step told it the run was over (exit code 0): stopped there.
+            then = "" if code == 0 else f"; it ended with exit code {code}"
+            return ProgramEnd("time limit", f"the program was stopped at the time limit, {self._time():g} s sim "
+                              f"(--max-time){then}")
         if code == 0:
             return ProgramEnd("finished", f"the program ended at t = {self._time():.2f} s")
         tail = traceback_tail(self.log_path, 40)
@@ -234,6 +244,29 @@ class ProgramRun:
         where = f" ({(short or frames)[-1]})" if frames else ""
         return ProgramEnd("crashed", f"the program ended with exit code {code}: {last}{where}",
                           [f"program: {line.strip()}" for line in tail[-6:]])
+
+    def _check_stall(self) -> ProgramEnd | None:
+        """The program still runs before the time limit: has it held sim time still too long?"""
+        bridge = self.bridge
+        event = self._stall.observe(time.monotonic(), steps=bridge.steps, requests=self.servers.requests,
+                                    sim_time=self._time(), waiting=bridge.holding is not None)
+        if event is None:
+            return None
+        if event.kind != "limit":
+            # Said at once, on stderr too: a run that stands still shows nothing else.
+            bridge.get_logger().warning(event.text)
+            if self._run_log is not None:
+                self._run_log(event.text)
+            return None
+        self._stop()
+        return ProgramEnd("stalled", event.text)
+
+    def _stop(self) -> None:
+        """Stop the program now (its whole process group) and close its log."""
+        assert self.proc is not None
+        stop_process(self.proc, group=True)
+        self.exit_code = self.proc.returncode
+        self._close_log()
 
     def _time(self) -> float:
         return float(self.bridge.sim_time)

@@ -303,14 +303,16 @@ def _start_program(settings: RunSettings, nodes: list, slices, stop: StopRequest
 
     bridge.wake = slices.wake   # a tick held for the program ends the slice at once
     spin = slices.spin
+    from rob1a_bringup.monitor_node import LogLine
+
+    def log(text: str) -> None:
+        monitor.log.append(LogLine(bridge.sim_time, text))
 
     if settings.program.suffix == ".lua":
         from rob1a_bringup.lua_run import LuaRun
-        from rob1a_bringup.monitor_node import LogLine
 
-        return LuaRun(settings.program, settings.out_dir, bridge, spin, keep_waiting,
-                      log=lambda text: monitor.log.append(LogLine(bridge.sim_time, text)))
-    return ProgramRun(settings.program, settings.out_dir, bridge, spin, keep_waiting)
+        return LuaRun(settings.program, settings.out_dir, bridge, spin, keep_waiting, log=log)
+    return ProgramRun(settings.program, settings.out_dir, bridge, spin, keep_waiting, log=log)
 
 
 def _start_learner(learner, settings: RunSettings, description: RunDescription, monitor, executor,

@@ -43,6 +43,7 @@ from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageTemplate, header_stamp_ns
 from rob1a_vrep.drawing_msg import drawing_cloud
 from rob1a_vrep.link import LinkFinished, LinkReadings
+from rob1a_vrep.stall import STALL_LIMIT_S, STALL_NOTICE_S
 
 __all__ = ["PARAMETERS", "ProgramBridge", "wheel_values"]
 
@@ -57,6 +58,12 @@ PARAMETERS = (
               validator=lambda v: v and one_word(v)),
     ParamSpec("time_limit", 0.0, "Sim seconds at which the run is over (the sim's duration); 0 = none",
               read_only=True, minimum=0.0, maximum=1e7),
+    ParamSpec("stall_notice", STALL_NOTICE_S, "rob1a run --program: wall seconds the sim may wait for a program "
+              "that computes without sleeping, stepping or reading before the run says so (once)", read_only=True,
+              minimum=0.0, exclusive_minimum=True, maximum=1e6),
+    ParamSpec("stall_limit", STALL_LIMIT_S, "rob1a run --program: wall seconds the sim may wait for such a program "
+              "before the run ends 'stalled' (the program stopped)", read_only=True, minimum=0.0,
+              exclusive_minimum=True, maximum=1e6),
     ParamSpec("live", False, "By hand: follow a sim that paces itself (no lockstep): take every tick as it "
               "comes, send cmd_vel at each tick", read_only=True),
 )
@@ -93,6 +100,8 @@ class ProgramBridge(Node):
         self.keep_waiting: Callable[[], bool] = lambda: True
         self.drawing_source: Callable[[], list[tuple[int, float, float, float]]] | None = None
         self.live = bool(p["live"])
+        # Read by the runner (rob1a_bringup.program_run, rob1a_vrep.stall), not by the bridge.
+        self.stall_notice, self.stall_limit = float(p["stall_notice"]), float(p["stall_limit"])
         self.hold: Callable[[], bool] | None = None   # live: hold the ticks while this says so (stepping)
         self._acked: int | None = None
         self.holding: int | None = None   # the complete tick the program sees, not yet acknowledged
