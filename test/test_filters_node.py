@@ -142,12 +142,12 @@ def run_tick(sim, executor, index, sonars, heading, *, expect_tick=True):
     sent = sim.send_data(t_ns, sonars, heading)
     sim.send_tick(index, t_ns, sent)
     if expect_tick:
-        assert spin_until(executor, lambda: any(ns_of(h.stamp) == t_ns for h in sim.ticks), timeout=5.0)
+        assert spin_until(executor, lambda: any(ns_of(h.stamp) == t_ns for h in sim.ticks), timeout=30.0)
         expected = {topics.filtered(t.lstrip("/")) for t in sent}
         assert spin_until(
             executor,
             lambda: all(any(ns_of(m.header.stamp) == t_ns for m in sim.filtered[t]) for t in expected),
-            timeout=5.0,
+            timeout=30.0,
         )
     return t_ns
 

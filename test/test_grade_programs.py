@@ -222,8 +222,8 @@ def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(
     assert ("lite1 seed 1: crashed: the program ended with exit code 1: ValueError: sleep length must be "
             'non-negative (File "lite.py", line 22, in <module>)') in students["bob"]["problems"]
     assert students["carol"]["mark"] == "0.000"
-    assert "lite1 seed 1: time limit: the program was still running at the run's time limit (t = 100 s" \
-        in students["carol"]["problems"]
+    assert "lite1 seed 1: time limit: the program was still running at the time limit, 100 s sim (--max-time), " \
+        "and did not end by itself: stopped" in students["carol"]["problems"]
     assert students["dave"] == {"student": "dave", "lite1 seed 1": "-", "mark": "0.000", "points": "8", "runs": "0",
                                 "finished": "0", "problems": "no lite.py"}
     md = (out / "students.md").read_text()

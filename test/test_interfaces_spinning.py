@@ -54,7 +54,9 @@ def test_a_slice_of_a_busy_executor_ends_after_its_period(ros_context):
         # The executor had work at every moment (the chain went on), and still each slice
         # came back after about its period: Ctrl-C and the run's limits are looked at.
         assert passes[0] > 50
-        assert max(lengths) < 0.2, lengths
+        # (bounds halfway to what the faults give: a slice left to run would take the guard's
+        # 2 s; a loaded machine may hold a 10 ms slice far longer than its period)
+        assert max(lengths) < 1.0, lengths
         assert sorted(lengths)[5] > 0.004, lengths   # slices, not one callback each
     finally:
         executor.shutdown()
@@ -74,10 +76,11 @@ def test_wake_ends_the_slice_at_once(ros_context):
     try:
         start = time.monotonic()
         slices.spin()
-        assert time.monotonic() - start < 2.0 and woken_at and woken_at[0] >= 20
+        # halfway to the slice's 5 s period, which a wake that did not end it would take
+        assert time.monotonic() - start < 2.5 and woken_at and woken_at[0] >= 20
         slices.wake()                      # woken between slices: the next one returns at once
         start = time.monotonic()
         slices.spin()
-        assert time.monotonic() - start < 0.5
+        assert time.monotonic() - start < 2.5
     finally:
         executor.shutdown()

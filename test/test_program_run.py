@@ -194,13 +194,9 @@ while True:
 '''
 
 NEVER_SLEEPS = '''
-import rob1a_v02 as rob1a
-
-rb = rob1a.Rob1A()
-rb.set_speed(40, 40)
 print("computing", flush=True)
 n = 0
-while True:   # no sleep, no read: the sim waits for it, its clock stands still
+while True:   # no sleep, no read, no request at all: the sim waits for it, its clock stands still
     n += 1
 '''
 
@@ -313,20 +309,20 @@ def test_a_program_that_never_sleeps_is_told_at_once_and_ends_stalled(tmp_path, 
     program = write_program(tmp_path / "student", "advance.py", NEVER_SLEEPS)
     # Small limits through the bridge's parameters (defaults 10 and 60 wall seconds).
     code, out, summary = run_program(tmp_path, program, "--scene", "lite1", "--max-time", "600",
-                                     "-p", "control.stall_notice=0.5", "-p", "control.stall_limit=2")
+                                     "-p", "control.stall_notice=0.5", "-p", "control.stall_limit=4")
     err = capfd.readouterr().err
     assert code == 1 and summary["result"] == "stalled", summary["reason"]
     notice = ("the program has computed for 0.5 wall seconds without sleeping or reading a sensor: sim time "
-              "stands still at t = 0.00 s while a program computes (the run ends as stalled after 2 wall seconds)")
+              "stands still at t = 0.00 s while a program computes (the run ends as stalled after 4 wall seconds)")
     assert notice in err   # on the run's stderr while it waits, not only at the end
     run_log = (out / "run.log").read_text()
     assert notice in run_log
-    assert summary["reason"] == ("the program computed for 2 wall seconds without sleeping or reading a sensor, "
+    assert summary["reason"] == ("the program computed for 4 wall seconds without sleeping or reading a sensor, "
                                  "sim time standing still at t = 0.00 s: stopped")
     assert "end of run: stalled" in run_log
     # stopped (SIGTERM) by the stall limit, not at the run's wall limit (twice --max-time plus a minute)
     assert summary["program"]["exit_code"] == -15 and summary["sim_time_s"] == 0.0
-    assert "computing" in (out / "program.log").read_text()
+    assert "computing" in (out / "program.log").read_text()   # it ran (its start-up is well within 4 s)
 
 
 def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):

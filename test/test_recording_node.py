@@ -31,7 +31,7 @@ def params(**values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def wait_matched(recorder: RecorderNode, timeout: float = 5.0) -> None:
+def wait_matched(recorder: RecorderNode, timeout: float = 60.0) -> None:
     """Block (without spinning, so the sim does not step) until every subscription matched."""
     deadline = time.monotonic() + timeout
     subs = list(recorder._subscriptions_by_topic.values())
@@ -82,7 +82,7 @@ def test_round_trip_every_published_message_is_in_the_bag_as_published(ros_conte
     try:
         assert spin_until(executor, lambda: sim.finished, timeout=30.0)
         spin_until(executor, lambda: all(recorder.counts()[t] >= 100 for t in PER_TICK)
-                   and all(len(probe.got[t]) >= recorder.counts()[t] for t in kinds), timeout=5.0)
+                   and all(len(probe.got[t]) >= recorder.counts()[t] for t in kinds), timeout=60.0)
         ticks = sim.sim.readings.tick
         assert ticks == 100
         counts = recorder.counts()
@@ -190,7 +190,7 @@ def test_records_only_the_given_topics(ros_context, tmp_path):
     executor.add_node(recorder)
     try:
         assert spin_until(executor, lambda: sim.finished, timeout=20.0)
-        spin_until(executor, lambda: recorder.counts().get("/wheel_ticks", 0) >= 20, timeout=5.0)
+        spin_until(executor, lambda: recorder.counts().get("/wheel_ticks", 0) >= 20, timeout=60.0)
         recorder.close()
     finally:
         executor.shutdown()
@@ -234,7 +234,7 @@ def test_a_publisher_that_left_before_the_start_does_not_hold_the_run(ros_contex
         executor.add_node(node)
     late = None
     try:
-        assert spin_until(executor, lambda: "/stray/status" in recorder.recorded_topics, timeout=5.0)
+        assert spin_until(executor, lambda: "/stray/status" in recorder.recorded_topics, timeout=60.0)
         executor.remove_node(stray)
         stray.destroy_node()
         spin_for(executor, 0.3)

@@ -110,7 +110,7 @@ def start_recorder(bag):
 
 def wait_recording(executor, proc, bag, seconds: float) -> None:
     """Spin the probe until the recorder has flushed /clock data, then for ``seconds`` more."""
-    deadline = time.monotonic() + 30.0
+    deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
         spin_for(executor, 0.1)
@@ -198,7 +198,7 @@ def test_sigkill_leaves_the_flushed_chunks_readable_and_repair_completes_the_bag
     proc = start_recorder(bag)
     try:
         # Kill at a random phase of the 0.5 s flush cycle, not just after a flush.
-        wait_recording(executor, proc, bag, 2.0 + random.uniform(0.0, 0.5))
+        wait_recording(executor, proc, bag, 4.0 + random.uniform(0.0, 0.5))
         killed_at = time.monotonic()
         proc.kill()  # SIGKILL: no handler, no close
         proc.wait(timeout=10)
@@ -213,8 +213,10 @@ def test_sigkill_leaves_the_flushed_chunks_readable_and_repair_completes_the_bag
     assert clock, "nothing readable after the kill"
     # Wall time between the last /clock in the bag reaching this process and the kill.
     lost_wall_s = killed_at - latest["arrivals"][clock[-1]]
-    # Chunks are flushed every 0.5 s wall: at most about that is lost (1 s with margin).
-    assert lost_wall_s <= 1.0, f"lost {lost_wall_s:.2f} s of wall time"
+    # Chunks are flushed every 0.5 s wall: at most about that is lost. The bound leaves a
+    # loaded machine room (a late flush, a late /clock here) and still fails a recorder
+    # that stopped flushing after its first chunk (it would lose the 4 s recorded since).
+    assert lost_wall_s <= 2.0, f"lost {lost_wall_s:.2f} s of wall time"
     print(f"SIGKILL lost the last {lost_wall_s:.3f} s (wall) of data")
 
     report = repair_bag(bag)

@@ -44,7 +44,7 @@ def test_the_exported_domain_is_used_when_free_and_another_is_said_when_not():
     probe = claim_domain(use_exported=False)
     free = probe.domain_id
     probe.release()
-    first = claim_in_child(free, hold=30.0)
+    first = claim_in_child(free, hold=600.0)   # held until killed below, however slow the second start
     try:
         line = first.stdout.readline().split(maxsplit=1)
         assert int(line[0]) == free and len(line) == 1   # free: taken, nothing said
@@ -82,6 +82,28 @@ def finish(proc: subprocess.Popen, timeout: float = 400.0) -> tuple[int, str, st
 def run_result(folder: Path) -> tuple[str, float | None, float]:
     s = json.loads((folder / "summary.json").read_text())
     return s["result"], s["score"], s["sim_time_s"]
+
+
+def node_on_graph(domain: int, name: str, timeout: float) -> bool:
+    """Whether a node ``name`` shows on domain ``domain``'s graph within ``timeout`` s (a
+    probe node, gone again before this returns)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        probe = Node("probe", context=context)
+        deadline = time.monotonic() + timeout
+        while name not in probe.get_node_names():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        probe.destroy_node()
+        return True
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 RUNS = {3: ["--scene", "qualify1", "--scenario", "qualify1", "--seed", "3"],
@@ -135,8 +157,10 @@ def test_a_stray_publisher_in_the_runs_domain_makes_it_void(tmp_path):
     try:
         stray = Node("stray", context=context)
         publisher = stray.create_publisher(Twist, "cmd_vel", 10)
-        proc = rob1a(["run", "--scenario", "wall_follow_basic", "--quiet", "-o", "run"], tmp_path,
-                     unclaimed_env(domain))
+        # Realtime: the run lasts its sim time on the wall clock (a lap of the arena), so it
+        # cannot end before the stray publisher is found, however fast the machine.
+        proc = rob1a(["run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o", "run"],
+                     tmp_path, unclaimed_env(domain))
         deadline = time.monotonic() + 300
         while proc.poll() is None and time.monotonic() < deadline:
             publisher.publish(Twist())
@@ -160,9 +184,10 @@ def test_a_sim_started_by_hand_in_the_runs_domain_makes_it_void(tmp_path):
     stray = subprocess.Popen([sys.executable, "-m", "rob1a_sim.node", "--ros-args", "-p", "scene:=qualify2"],
                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        time.sleep(3.0)
-        code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--quiet", "-o", "run"], tmp_path, env),
-                              timeout=300)
+        assert node_on_graph(domain, "sim", 120), "the stray sim never appeared"   # started before the run
+        # Realtime, as above: the run cannot end before the stray sim is found.
+        code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o",
+                                     "run"], tmp_path, env), timeout=300)
     finally:
         stray.kill()
         stray.wait()

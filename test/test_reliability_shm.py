@@ -91,7 +91,10 @@ def test_files_of_a_killed_process_are_removed_and_live_ones_kept(ros_context):
     live = Node("shm_live", context=ros_context)
     live.create_publisher(String, "shm_probe", 10)
     live.create_subscription(String, "shm_probe", lambda m: None, 10)
-    time.sleep(0.5)
+    # This process's files exist (a condition with a deadline, not a fixed delay).
+    deadline = time.monotonic() + 30
+    while not (own_shm_files() & lock_files()) and time.monotonic() < deadline:
+        time.sleep(0.05)
     stale = killed_node_files()
     held_before = own_shm_files() & lock_files()
     assert held_before and all(lock_is_held(SHM_DIR / n) for n in held_before)

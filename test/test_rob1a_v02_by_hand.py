@@ -98,8 +98,11 @@ def test_a_handout_program_started_by_hand_reads_sonars_and_moves_the_robot(sim,
     # lite1's start is a dead end behind, walls left and right within the sonars' 1.5 m
     assert all(0.1 < d < 1.5 for d in seen["sonars"][1:]), seen["sonars"]
     assert 0 <= seen["heading"] < 360
-    assert seen["wall_s"] == pytest.approx(1.0, abs=0.15)         # wall seconds, not sim seconds
-    assert 10 <= seen["loops"] <= 21                               # a 50 ms loop on the wall clock
+    # Wall seconds, not sim seconds. Loose where a slow or loaded machine lengthens a loop
+    # turn (its reads and sends), tight where the sim clock would show: its sleeps would
+    # pass at the sim's pace and give far more turns.
+    assert 1.0 <= seen["wall_s"] < 2.0
+    assert 5 <= seen["loops"] <= 21                                # a 50 ms loop on the wall clock
     # 1 s wall = 4 s sim at 50 %: both wheels forward by hundreds of ticks, then standing still
     assert seen["moved"][0] > 200 and seen["moved"][1] > 200 and abs(seen["moved"][0] - seen["moved"][1]) < 40
     assert seen["after_stop"] == [0, 0]

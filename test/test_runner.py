@@ -122,7 +122,9 @@ def test_sigint_stops_a_run_with_its_node_processes_and_keeps_a_complete_bag(tmp
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130
-    assert stderr.startswith("interrupted at t = ") and "bag closed" in stderr
+    # (a loaded machine may add the realtime loop's overrun warnings before it)
+    said = [line for line in stderr.splitlines() if line.strip() and not line.startswith("[WARN]")]
+    assert said[0].startswith("interrupted at t = ") and "bag closed" in said[0], stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["result"] == "interrupted"
     assert (out / "bag" / "metadata.yaml").is_file()
@@ -173,9 +175,9 @@ def test_a_node_refusing_its_parameter_is_reported_as_bad_input(tmp_path):
 
 
 def test_a_scenario_longer_than_max_time_ends_as_a_timeout_at_once(tmp_path):
-    started = time.monotonic()
     code, out = run(tmp_path, "--scenario", "wall_follow_basic", "--max-time", "5")
     assert code == 1
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["result"] == "timeout" and "sim time limit" in summary["reason"]
-    assert time.monotonic() - started < 30  # not the wall-clock safety limit
+    # Ended by the sim's time limit, not by the wall-clock safety limit ("no result within
+    # 70 wall seconds"): the reason says which, at any machine speed.
+    assert summary["result"] == "timeout" and summary["reason"] == "no result within the run's sim time limit (5 s)"

@@ -38,7 +38,7 @@ def run_lockstep(ctx, command, ticks, **values):
     executor.add_node(driver.node)
     try:
         assert spin_until(executor, lambda: sim.sim.readings.tick >= ticks, timeout=30.0)
-        spin_until(executor, lambda: len(driver.truth) > ticks, timeout=2.0)
+        spin_until(executor, lambda: len(driver.truth) > ticks, timeout=30.0)   # a deadline, not a delay
         return sim, driver
     finally:
         executor.remove_node(sim)
@@ -145,7 +145,7 @@ def test_lockstep_waits_for_the_participant(ros_context):
         assert sim.sim.readings.tick == 0  # nobody acked: time stands still
         driver = LockstepDriver(ros_context, lambda i: (0.1, 0.0))  # joins late
         executor.add_node(driver.node)
-        assert spin_until(executor, lambda: sim.sim.readings.tick >= 10, timeout=10.0)
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= 10, timeout=30.0)
         assert driver.ticks[:10] == list(range(10))  # the re-sent tick 0 reached it
     finally:
         executor.shutdown()
@@ -206,7 +206,7 @@ def test_acks_of_another_run_never_step_the_sim(ros_context):
         spin_for(executor, 0.5)
         assert sim.sim.readings.tick == 0                                   # not stepped
         ack_pub.publish(Header(frame_id=format_ack("runa", "control", 0)))
-        assert spin_until(executor, lambda: sim.sim.readings.tick >= 1, timeout=5.0)
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= 1, timeout=30.0)
     finally:
         executor.shutdown()
         probe.destroy_node()

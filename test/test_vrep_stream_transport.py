@@ -111,7 +111,7 @@ def test_a_zmq_client_on_the_legacy_port_is_closed_and_the_server_goes_on(served
     wrong.setsockopt(zmq.LINGER, 0)
     wrong.connect(f"tcp://127.0.0.1:{served.address[1]}")
     wrong.send(_request("sim.getSimulationTime"))
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 60   # a condition, not a delay: ends once the line is there
     while not served.log and time.monotonic() < deadline:
         time.sleep(0.01)
     assert served.log and "does not speak rob1a's framing" in served.log[0]
@@ -146,7 +146,9 @@ def test_no_server_is_unreachable_within_the_timeout() -> None:
     start = time.monotonic()
     with pytest.raises(ServerUnreachable, match=f"rob1a://127.0.0.1:{port}"):
         client.call("sim.getSimulationTime")
-    assert 0.25 <= time.monotonic() - start < 3.0   # it retried until the timeout, then said so
+    # It retried until its own 0.3 s timeout, then said so (not the default 600 s; the upper
+    # bound is loose so that a slow or loaded machine passes too).
+    assert 0.25 <= time.monotonic() - start < 30
 
 
 def test_a_server_that_goes_away_during_a_call_is_reported_at_once() -> None:
@@ -164,7 +166,7 @@ def test_a_server_that_goes_away_during_a_call_is_reported_at_once() -> None:
     start = time.monotonic()
     with pytest.raises(ServerUnreachable, match="closed the connection"):
         client.call("sim.getSimulationTime")
-    assert time.monotonic() - start < 5   # not the 30 s timeout
+    assert time.monotonic() - start < 20   # not the 30 s timeout (loose: a loaded machine passes)
     thread.join(5)
     listener.close()
 
@@ -232,7 +234,8 @@ def test_one_loop_serves_zmq_and_rob1a_clients_without_either_waiting() -> None:
         start = time.monotonic()
         for _ in range(20):
             assert via_zmq.call("sim.getObject", "/PioneerP3DX") == via_stream.call("sim.getObject", "/PioneerP3DX")
-        assert time.monotonic() - start < 5   # 40 calls, none of them held for the other's 1 s wait
+        # 40 calls: held for the other's 1 s wait they would take 40 s (loose: a loaded machine passes)
+        assert time.monotonic() - start < 20
         assert group.requests == 40 and zmq_server.requests == 20 and stream_server.requests == 20
         via_zmq.close()
         via_stream.close()

@@ -82,7 +82,7 @@ class Outcome:
     """What one run did (see :func:`run`)."""
 
     result: str
-    """succeeded | failed | finished (a program ended) | crashed | timeout | time limit | void | interrupted"""
+    """succeeded | failed | finished (a program ended) | crashed | timeout | time limit | stalled | void | interrupted"""
     reason: str
     scene: str
     robot: str
