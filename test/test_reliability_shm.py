@@ -3,6 +3,7 @@ never touched (issue 12)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from rob1a_interfaces.ros.domain import CLAIMED_ENV
 from rob1a_interfaces.ros.shm_cleanup import SHM_DIR, clean_stale_shm, lock_is_held
 
 pytestmark = pytest.mark.ros
@@ -115,7 +117,10 @@ def test_files_of_a_killed_process_are_removed_and_live_ones_kept(ros_context):
 @pytest.mark.skipif(not SHM_DIR.is_dir(), reason="no /dev/shm")
 def test_rob1a_run_cleans_stale_files_at_start(tmp_path: Path):
     stale = killed_node_files()
+    # A domain of its own, not this session's, where an earlier test's nodes may still be
+    # leaving the graph (however long that takes, they would make the run void).
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", CLAIMED_ENV)}
     proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "--max-time", "1", "--quiet",
-                           "-o", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
+                           "-o", str(tmp_path / "run")], capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode in (0, 1), proc.stderr
     assert not still_there(stale), sorted(still_there(stale))
