@@ -44,7 +44,7 @@ def test_the_exported_domain_is_used_when_free_and_another_is_said_when_not():
     probe = claim_domain(use_exported=False)
     free = probe.domain_id
     probe.release()
-    first = claim_in_child(free, hold=30.0)
+    first = claim_in_child(free, hold=600.0)   # held until killed below, however slow the second start
     try:
         line = first.stdout.readline().split(maxsplit=1)
         assert int(line[0]) == free and len(line) == 1   # free: taken, nothing said
@@ -105,6 +105,28 @@ def run_result(folder: Path) -> tuple[str, float | None, float]:
     return s["result"], s["score"], s["sim_time_s"]
 
 
+def node_on_graph(domain: int, name: str, timeout: float) -> bool:
+    """Whether a node ``name`` shows on domain ``domain``'s graph within ``timeout`` s (a
+    probe node, gone again before this returns)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        probe = Node("probe", context=context)
+        deadline = time.monotonic() + timeout
+        while name not in probe.get_node_names():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        probe.destroy_node()
+        return True
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 RUNS = {3: ["--scene", "qualify1", "--scenario", "qualify1", "--seed", "3"],
         4: ["--scene", "qualify1", "--scenario", "qualify1", "--seed", "4"]}
 
@@ -156,8 +178,10 @@ def test_a_stray_publisher_in_the_runs_domain_makes_it_void(tmp_path):
     try:
         stray = Node("stray", context=context)
         publisher = stray.create_publisher(Twist, "cmd_vel", 10)
-        proc = rob1a(["run", "--scenario", "wall_follow_basic", "--quiet", "-o", "run"], tmp_path,
-                     unclaimed_env(domain))
+        # Realtime: the run lasts its sim time on the wall clock (a lap of the arena), so it
+        # cannot end before the stray publisher is found, however fast the machine.
+        proc = rob1a(["run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o", "run"],
+                     tmp_path, unclaimed_env(domain))
         deadline = time.monotonic() + 300
         while proc.poll() is None and time.monotonic() < deadline:
             publisher.publish(Twist())
@@ -182,8 +206,9 @@ def test_a_sim_started_by_hand_in_the_runs_domain_makes_it_void(tmp_path):
                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         wait_for_publisher(domain, "/clock", stray)   # the stray sim is in the domain before the run starts
-        code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--quiet", "-o", "run"], tmp_path, env),
-                              timeout=300)
+        # Realtime: the run cannot end before the stray sim is found.
+        code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o",
+                                     "run"], tmp_path, env), timeout=300)
     finally:
         stray.kill()
         stray.wait()

@@ -27,7 +27,7 @@ from pathlib import Path
 from dataclasses import dataclass
 from typing import IO, Any, Callable, Mapping
 
-from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramError, ProgramRuntime
+from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramError, ProgramRuntime, run_log
 from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan
 
 __all__ = ["LuaController", "LuaRun", "check_lua"]
@@ -173,9 +173,6 @@ class LuaController:
         return None
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool) -> ProgramRuntime:
-        from rob1a_bringup.run.monitor import LogLine
-
         def make(bridge: Any, context: Any, spin: Callable[[float], None], keep_waiting: Callable[[], bool]) -> LuaRun:
-            return LuaRun(self.path, context.out_dir, bridge, spin, keep_waiting,
-                          log=lambda text: context.monitor.log.append(LogLine(bridge.sim_time, text)))
+            return LuaRun(self.path, context.out_dir, bridge, spin, keep_waiting, log=run_log(context, bridge))
         return ProgramRuntime(make)
