@@ -3,7 +3,7 @@ program by hand or running one with the launcher. (With ROS, against ``rob1a-sim
 bridge ``rob1a-vrep-bridge``, :mod:`rob1a_vrep.bridge`.)
 
 ``python -m rob1a_vrep.serve [--robot p3dx] [--scene basic] [--seed 0] [--port 23000]
-[--legacy-port 19997] [--realtime] [--time-limit S]``
+[--legacy-ports 19997 19999] [--realtime] [--time-limit S]``
 
 Without ``--realtime`` the simulation advances only when a client steps or sleeps
 (lockstep: pair it with ``python -m rob1a_vrep.launch``). With ``--realtime`` it also
@@ -23,7 +23,7 @@ from rob1a_interfaces.errors import Rob1aError
 from rob1a_vrep.link import SimulationLink
 from rob1a_vrep.objects import ObjectModel
 from rob1a_vrep.remote_api import RemoteApiHandler
-from rob1a_vrep.stream_transport import StreamServer
+from rob1a_vrep.stream_transport import LEGACY_PORTS, StreamServer
 from rob1a_vrep.transport import DEFAULT_PORT, PolledServer, ServerGroup, ZmqServer
 
 __all__ = ["main", "serve_realtime"]
@@ -52,8 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="ZMQ remote API port (default 23000)")
-    parser.add_argument("--legacy-port", type=int, default=19997,
-                        help="legacy remote API port, simxStart(..., 19997, ...) (default 19997; 0 = none)")
+    parser.add_argument("--legacy-ports", type=int, nargs="*", default=list(LEGACY_PORTS), metavar="PORT",
+                        help="legacy remote API ports, simxStart(..., 19997, ...) (default 19997 19999, the two "
+                             "ports legacy programs use; none after the option: no legacy port)")
     parser.add_argument("--realtime", action="store_true", help="advance with the wall clock too")
     parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor with --realtime")
     parser.add_argument("--time-limit", type=float, help="sim seconds before the run is over")
@@ -68,8 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         endpoint = f"tcp://{ns.host}:{ns.port}"
         listening.append(ZmqServer(handler, endpoint))
-        if ns.legacy_port:   # the legacy modules' port: rob1a's own framing (rob1a_vrep.stream_transport)
-            listening.append(StreamServer(handler, f"rob1a://{ns.host}:{ns.legacy_port}", log=print))
+        for port in dict.fromkeys(ns.legacy_ports):   # the legacy modules' ports: rob1a's own framing
+            listening.append(StreamServer(handler, f"rob1a://{ns.host}:{port}", log=print, log_clients=True))
     except (Rob1aError, zmq.ZMQError) as exc:
         where = f"cannot serve at {endpoint}: " if isinstance(exc, zmq.ZMQError) else ""
         print(f"rob1a_vrep.serve: error: {where}{exc}", file=sys.stderr)

@@ -27,14 +27,17 @@ from typing import Callable
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_vrep.transport import RequestHandler, serve_until
 
-__all__ = ["MAGIC", "MAX_FRAME", "SCHEME", "StreamConnection", "StreamServer", "is_stream_endpoint",
-           "parse_endpoint"]
+__all__ = ["LEGACY_PORTS", "MAGIC", "MAX_FRAME", "SCHEME", "StreamConnection", "StreamServer",
+           "is_stream_endpoint", "parse_endpoint"]
 
 SCHEME = "rob1a://"
 MAGIC = b"R1A\x01"
 """The first 4 bytes a client sends: rob1a's framing, version 1."""
 MAX_FRAME = 64 << 20
 """Largest request or reply, in bytes (64 MiB)."""
+LEGACY_PORTS = (19997, 19999)
+"""The legacy remote API ports rob1a's servers listen on by default: 19997 is V-REP's
+``remoteApiConnections.txt`` port, 19999 the one most legacy programs pass to ``simxStart``."""
 SEND_TIMEOUT_S = 10.0
 """A reply the client does not take within this long closes its connection."""
 
@@ -61,12 +64,14 @@ def parse_endpoint(endpoint: str) -> tuple[str, int]:
 
 
 class _Peer:
-    __slots__ = ("sock", "buffer", "greeted")
+    __slots__ = ("sock", "buffer", "greeted", "address", "requests")
 
-    def __init__(self, sock: socket.socket) -> None:
+    def __init__(self, sock: socket.socket, address: str) -> None:
         self.sock = sock
         self.buffer = bytearray()   # the start of a frame not yet complete
         self.greeted = False
+        self.address = address
+        self.requests = 0
 
 
 class StreamServer:
@@ -75,10 +80,12 @@ class StreamServer:
     ``endpoint`` like ``rob1a://127.0.0.1:19997``; port 0 binds a free port, then
     :attr:`endpoint` tells which. Same use as :class:`~rob1a_vrep.transport.ZmqServer`:
     :meth:`poll` from an external loop, or :meth:`serve`. ``log`` gets one line per
-    connection closed for a protocol error."""
+    connection closed for a protocol error, naming the client's address and this endpoint;
+    with ``log_clients`` also one line per client that connects and one when it leaves (a
+    learner's terminal shows that the program reached the bridge)."""
 
     def __init__(self, handler: RequestHandler, endpoint: str = "rob1a://127.0.0.1:0", *,
-                 log: Callable[[str], None] | None = None) -> None:
+                 log: Callable[[str], None] | None = None, log_clients: bool = False) -> None:
         self.handler = handler
         host, port = parse_endpoint(endpoint)
         try:
@@ -88,6 +95,7 @@ class StreamServer:
         self._listener.setblocking(False)
         self.endpoint = f"{SCHEME}{host}:{self._listener.getsockname()[1]}"
         self._log = log or (lambda text: None)
+        self._log_clients = log_clients
         self._poller = select.poll()
         self._poller.register(self._listener.fileno(), select.POLLIN)
         self._peers: dict[int, _Peer] = {}
@@ -127,15 +135,18 @@ class StreamServer:
 
     def _accept(self) -> None:
         try:
-            sock, _ = self._listener.accept()
+            sock, address = self._listener.accept()
         except (BlockingIOError, InterruptedError, ConnectionAbortedError):
             return
+        peer = _Peer(sock, f"{address[0]}:{address[1]}")
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         # Blocking with a timeout: a recv after POLLIN never waits, and a reply the client
         # does not take (it stopped reading) ends its connection, not the server.
         sock.settimeout(SEND_TIMEOUT_S)
-        self._peers[sock.fileno()] = _Peer(sock)
+        self._peers[sock.fileno()] = peer
         self._poller.register(sock.fileno(), select.POLLIN)
+        if self._log_clients:
+            self._log(f"a client connected from {peer.address} to {self.endpoint}")
 
     def _serve(self, fd: int) -> int:
         """Read what a connection sent; answer every complete frame. Returns frames answered."""
@@ -147,6 +158,8 @@ class StreamServer:
         except OSError:
             data = b""
         if not data:
+            if self._log_clients:
+                self._log(f"the client from {peer.address} left {self.endpoint} after {peer.requests} requests")
             self._close(fd)
             return 0
         if peer.buffer:   # the rest of a frame begun before (a bytearray: long frames grow in place)
@@ -160,7 +173,8 @@ class StreamServer:
                 peer.buffer = bytearray(buffer)
                 return 0
             if buffer[:len(MAGIC)] != MAGIC:
-                self._close(fd, "a client that does not speak rob1a's framing (no rob1a:// client) connected: "
+                self._close(fd, f"a client from {peer.address} that does not speak rob1a's framing (no rob1a:// "
+                                f"client: a ZMQ client sent to the legacy port?) connected to {self.endpoint}: "
                                 "closed its connection")
                 return 0
             peer.greeted = True
@@ -169,7 +183,8 @@ class StreamServer:
         while len(buffer) - pos >= 4:
             size = _HEADER.unpack_from(buffer, pos)[0]
             if size > MAX_FRAME:
-                self._close(fd, f"a client sent a frame of {size} bytes (at most {MAX_FRAME}): closed its connection")
+                self._close(fd, f"a client from {peer.address} sent a frame of {size} bytes (at most {MAX_FRAME}) "
+                                f"to {self.endpoint}: closed its connection")
                 return 0
             end = pos + 4 + size
             if len(buffer) < end:
@@ -180,6 +195,7 @@ class StreamServer:
             pos = end
         peer.buffer = bytearray(buffer[pos:]) if pos < len(buffer) else bytearray()
         answered = len(replies) // 2
+        peer.requests += answered
         self.requests += answered   # before the replies go: a client that has its reply sees it counted
         if replies:
             try:
