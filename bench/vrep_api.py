@@ -11,11 +11,14 @@ Over ROS (the real paths, the figures the targets are about): each front end as 
 controller of a whole ``rob1a run`` in fast lockstep (sim node, program bridge, recorder,
 monitor; ``--program`` for the ZMQ and legacy programs, a child process; ``--lua`` for the
 script), on p3dx_arena for ``--sim-time`` sim seconds. Printed: the run's running real-time
-factor (first tick to result, from summary.json), for the programs also their own steady
-rate (wall clock read with ``os.times``, which the sim-time patch leaves alone, from their
-20th tick on), and, measured in the same invocation, the same stack with the stock control
-node (``p3dx_wall_follow``) as the reference: the ratio to it says what the front end costs
-whatever the machine's load.
+factor (first tick to result, from summary.json; n/a for a run that ended without a result,
+as the stock scenario cut off by a short ``--sim-time`` does), for the programs also their
+own steady rate (wall clock read with ``os.times``, which the sim-time patch leaves alone,
+from their 20th tick on), the steady state's sim seconds per wall and per CPU second (a
+short run's taken off), and, measured in the same invocation, the same stack with the stock
+control node (``p3dx_wall_follow``) as the reference: the ratio of the steady wall rates
+says what the front end costs whatever the machine's load. A figure that could not be
+measured is printed n/a, never divided by.
 
 Alone (``SimulationLink``, no ROS): the server in this process, the clients in a child
 (the official client over ZMQ; the legacy module over rob1a's own transport, rob1a://, as
@@ -41,6 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import cbor2
@@ -333,27 +337,61 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def bench_run(folder: Path, name: str, args: list[str], sim_time: float) -> tuple[float, float | None, float]:
+@dataclass(frozen=True)
+class RunFigures:
+    """What one front end's pair of runs measured; None where a figure was not measured."""
+
+    running: float | None   # the long run's running real-time factor (summary.json; None: no result)
+    steady: float | None    # the program's own steady rate (program.log), programs only
+    wall: float | None      # sim seconds per wall second of the long run minus the short one
+    cpu: float | None       # sim seconds per CPU second of the long run minus the short one
+
+
+def _per_second(sim_s: float, seconds: float) -> float | None:
+    """sim_s / seconds, or None when the denominator was not measured (none, or not positive)."""
+    return sim_s / seconds if seconds > 0 else None
+
+
+def _run_once(cmd: list[str], out: Path) -> tuple[dict, float, float | None]:
+    """One ``rob1a run``: its summary, the CPU it and its program took, the program's steady rate."""
+    cpu = _children_cpu()
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=900, check=False)
+    cpu = _children_cpu() - cpu
+    summary = json.loads((out / "summary.json").read_text())
+    steady = None
+    log = out / "program.log"
+    if log.is_file():
+        lines = [line for line in log.read_text().splitlines() if line.startswith("steady ")]
+        steady = float(lines[-1].split()[1]) if lines else None
+    return summary, cpu, steady
+
+
+def bench_run(folder: Path, name: str, args: list[str], sim_time: float) -> RunFigures:
     """A whole ``rob1a run`` in fast lockstep (a child process, as a user starts it), once for
-    ``sim_time`` and once for :data:`SHORT_RUN_S`: (running real-time factor from summary.json,
-    the program's own steady rate or None, sim seconds per CPU second of the steady state)."""
-    figures: list[tuple[float, float | None, float]] = []
+    ``sim_time`` and once for :data:`SHORT_RUN_S`. The running real-time factor exists only
+    for a run that ended with a result (a stock scenario cut off by ``--max-time`` has none);
+    the wall and CPU figures of the steady state (the short run taken off) always can be."""
+    runs = []
     for label, limit in ((name, sim_time), (f"{name}-short", SHORT_RUN_S)):
         out = folder / label
         cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "--scene", "p3dx_arena", "--seed", "1",
                "--max-time", str(limit), "-o", str(out), *args]
-        cpu = _children_cpu()
-        subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=900, check=False)
-        cpu = _children_cpu() - cpu
-        summary = json.loads((out / "summary.json").read_text())
-        steady = None
-        log = out / "program.log"
-        if log.is_file():
-            lines = [line for line in log.read_text().splitlines() if line.startswith("steady ")]
-            steady = float(lines[-1].split()[1]) if lines else None
-        figures.append((float(summary["real_time_factor"] or 0.0), steady, cpu))
-    (rtf, steady, cpu_long), (_, _, cpu_short) = figures
-    return rtf, steady, (sim_time - SHORT_RUN_S) / max(1e-9, cpu_long - cpu_short)
+        runs.append(_run_once(cmd, out))
+    (long, cpu_long, steady), (short, cpu_short, _) = runs
+    sim = float(long["run_sim_time_s"]) - float(short["run_sim_time_s"])
+    running = long.get("real_time_factor")
+    return RunFigures(running=float(running) if running else None, steady=steady,
+                      wall=_per_second(sim, float(long["wall_time_s"]) - float(short["wall_time_s"])),
+                      cpu=_per_second(sim, cpu_long - cpu_short))
+
+
+def _x(value: float | None, width: int = 6) -> str:
+    """A factor, or n/a for one not measured."""
+    return f"{value:{width}.1f}x" if value is not None else f"{'n/a':>{width + 1}s}"
+
+
+def _met(value: float | None, target: float) -> str:
+    return "not measured" if value is None else "met" if value >= target else "NOT met"
 
 
 def bench_ros(sim_time: float) -> None:
@@ -364,24 +402,26 @@ def bench_ros(sim_time: float) -> None:
         (folder / "legacy_tick.py").write_text(LEGACY_PROGRAM)
         (folder / "lua_tick.lua").write_text(LUA_SCRIPT)
         print(f"over ROS: rob1a run --scene p3dx_arena --max-time {sim_time:g}, fast lockstep, one process, recorded")
-        print("  wall: the run's running real-time factor (and the program's own steady rate); cpu: sim seconds")
-        print("  per CPU second of the steady state (runner + program), what one free core would give")
+        print("  running: the run's running real-time factor (n/a: the run ended without a result); own: the")
+        print("  program's steady rate; wall, cpu: sim seconds per wall / CPU second (runner + program) of the")
+        print(f"  steady state (a {SHORT_RUN_S:g} s run's taken off); ratios: wall to the reference's wall")
         reference = bench_run(folder, "reference", ["--scenario", "p3dx_wall_follow"], sim_time)
-        print(f"  {'reference: stock control node':30s} wall {reference[0]:6.1f}x               "
-              f"cpu {reference[2]:6.1f}x")
+        print(f"  {'reference: stock control node':30s} running {_x(reference.running)} {' ' * 13} "
+              f"wall {_x(reference.wall)} cpu {_x(reference.cpu)}")
         runs = {
             "zmq (official client)": bench_run(folder, "zmq", ["--program", str(folder / "zmq_tick.py")], sim_time),
             "legacy vrep module": bench_run(folder, "legacy", ["--program", str(folder / "legacy_tick.py")],
                                             sim_time),
             "lua child script": bench_run(folder, "lua", ["--lua", str(folder / "lua_tick.lua")], sim_time),
         }
-        for name, (rtf, steady, cpu) in runs.items():
+        for name, run in runs.items():
             target = TARGETS[name]
-            own = f"(own {steady:6.1f}x)" if steady is not None else " " * 13
-            best = max(rtf, steady or 0.0)
-            print(f"  {name:30s} wall {rtf:6.1f}x {own} cpu {cpu:6.1f}x; {best / reference[0]:4.2f} x the "
-                  f"reference's wall   (target >= {target:.0f}x: wall {'met' if best >= target else 'NOT met'}, "
-                  f"cpu {'met' if cpu >= target else 'NOT met'})")
+            own = f"(own {_x(run.steady)})" if run.steady is not None else " " * 13
+            best = max((v for v in (run.running, run.steady) if v is not None), default=None)
+            ratio = (f"{run.wall / reference.wall:4.2f} x the reference's wall"
+                     if run.wall is not None and reference.wall is not None else "ratio to the reference: n/a")
+            print(f"  {name:30s} running {_x(run.running)} {own} wall {_x(run.wall)} cpu {_x(run.cpu)}; {ratio}"
+                  f"   (target >= {target:.0f}x: running/own {_met(best, target)}, cpu {_met(run.cpu, target)})")
     print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring)")
 
 
