@@ -1,17 +1,21 @@
 """By hand, in three terminals: rob1a-sim (realtime), rob1a-vrep-bridge, and `python lab.py`
-unchanged on the wall clock (legacy vrep / sim modules, the official ZMQ client)."""
+(or `rob1a vrep-run lab.py`) unchanged on the wall clock (legacy vrep / sim modules, the
+official ZMQ client)."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import socket
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import pytest
 
@@ -151,29 +155,56 @@ def stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
-@pytest.fixture()
-def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
+def wait_for(what: Callable[[], bool], why: Callable[[], str], proc: subprocess.Popen | None = None,
+             timeout: float = 60.0) -> None:
+    """Wait until ``what()`` (a line in a log, say), failing with ``why()`` at the deadline or
+    when ``proc`` ended first."""
+    deadline = time.monotonic() + timeout
+    while not what():
+        assert time.monotonic() < deadline and (proc is None or proc.poll() is None), why()
+        time.sleep(0.05)
+
+
+@contextmanager
+def started_sim_and_bridge(tmp_path: Path, bridge_params: list[str]) -> Iterator[Path]:
     """Terminal 1 and 2: the realtime sim and the bridge, as a learner starts them (on a ROS
-    domain of their own: nothing else of the test session hears them)."""
-    zmq_port, legacy_port = free_port(), free_port()
+    domain of their own: nothing else of the test session hears them); yields the bridge's
+    log once it serves."""
     claim = claim_domain(use_exported=False)
     env = claim.pass_to(dict(os.environ))
+    log = tmp_path / "bridge.out"
     sim = subprocess.Popen([str(BIN / "rob1a-sim"), "--ros-args", "-p", "scene:=p3dx_arena", "-p", "lockstep:=true",
                             "-p", "seed:=3"], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "sim.err", "w"),
                            stdin=subprocess.DEVNULL, env=env)
-    bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", "-p", f"zmq_port:={zmq_port}",
-                               "-p", f"legacy_port:={legacy_port}", "-p", "stepping_timeout:=1.0"], stdout=open(tmp_path / "bridge.out", "w"),
+    params = [word for param in bridge_params for word in ("-p", param)]
+    bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", *params], stdout=open(log, "w"),
                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     try:
-        deadline = time.monotonic() + 30
-        while "serving" not in (tmp_path / "bridge.out").read_text() and time.monotonic() < deadline:
-            assert bridge.poll() is None, (tmp_path / "bridge.out").read_text()
-            time.sleep(0.1)
-        yield zmq_port, legacy_port
+        wait_for(lambda: "serving" in log.read_text(), log.read_text, bridge)
+        yield log
     finally:
         stop(bridge)
         stop(sim)
         claim.release()
+
+
+@pytest.fixture()
+def sim_and_bridge(tmp_path: Path) -> Iterator[tuple[int, int]]:
+    zmq_port, legacy_port = free_port(), free_port()
+    with started_sim_and_bridge(tmp_path, [f"zmq_port:={zmq_port}", f"legacy_ports:=[{legacy_port}]",
+                                           "stepping_timeout:=1.0"]):
+        yield zmq_port, legacy_port
+
+
+@pytest.fixture()
+def bridge_on_the_default_legacy_ports(tmp_path: Path) -> Iterator[tuple[int, Path]]:
+    """The sim and a bridge started without ports (the legacy ones by default: 19997, 19999;
+    the ZMQ one free). The lock keeps two test sessions of this machine off the fixed ports."""
+    with open(Path(tempfile.gettempdir()) / "rob1a-test-legacy-ports.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        zmq_port = free_port()
+        with started_sim_and_bridge(tmp_path, [f"zmq_port:={zmq_port}"]) as log:
+            yield zmq_port, log
 
 
 def run_by_hand(folder: Path, text: str, code: int = 0) -> dict:
@@ -184,6 +215,14 @@ def run_by_hand(folder: Path, text: str, code: int = 0) -> dict:
                             env=env, stdin=subprocess.DEVNULL)
     assert result.returncode == code, result.stderr
     return json.loads(result.stdout.strip().splitlines()[-1]) if code == 0 else {}
+
+
+def vrep_run(folder: Path, text: str, *args: str) -> subprocess.Popen:
+    """Terminal 3: ``rob1a vrep-run lab.py`` in a folder with no vrep.py (nothing copied)."""
+    (folder / "lab.py").write_text(textwrap.dedent(text).lstrip())
+    env = {k: v for k, v in os.environ.items() if k != "ROB1A_VREP_ENDPOINT"}
+    return subprocess.Popen([str(BIN / "rob1a"), "vrep-run", "lab.py", *args], cwd=folder, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, stdin=subprocess.DEVNULL)
 
 
 def moved(out: dict) -> float:
@@ -221,3 +260,57 @@ def test_legacy_and_zmq_programs_by_hand_against_sim_and_bridge(sim_and_bridge, 
     run_by_hand(folder, ZMQ_LEFT_STEPPING.format(port=zmq_port), code=3)
     out = run_by_hand(folder, LEGACY.format(module="sim", port=legacy_port, speed=-4.0))
     assert out["end"][0] < out["start"][0] - 0.3   # the bridge let the sim go on after stepping_timeout
+
+
+NO_SERVER = '''
+import sys
+import sim
+
+clientID = sim.simxStart("127.0.0.1", int(sys.argv[1]), True, True, 2000, 5)
+sys.exit(5 if clientID == -1 else 0)
+'''
+
+ZMQ_ON_A_LEGACY_PORT = '''
+from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+
+RemoteAPIClient("127.0.0.1", 19997).require("sim")   # the legacy port: no ZMQ server answers there
+'''
+
+
+def test_a_legacy_program_on_port_19999_runs_by_hand_with_vrep_run(bridge_on_the_default_legacy_ports, tmp_path):
+    zmq_port, log = bridge_on_the_default_legacy_ports
+    bridge_text = log.read_text
+    assert "rob1a://127.0.0.1:19997" in bridge_text() and "rob1a://127.0.0.1:19999" in bridge_text()
+    folder = tmp_path / "lab"
+    folder.mkdir()
+
+    program = vrep_run(folder, LEGACY.format(module="vrep", port=19999, speed=4.0))
+    stdout, stderr = program.communicate(timeout=120)
+    assert program.returncode == 0, stderr
+    out = json.loads(stdout.strip().splitlines()[-1])
+    assert not (folder / "vrep.py").exists()         # rob1a's own module, from its path
+    assert out["first"] == [1] * 16 and out["seen"] > 30   # its sonars: streamed, then read with detections
+    assert 0.5 < moved(out) < 1.0 and out["end"][0] > out["start"][0]   # 2 wall seconds forwards at 0.39 m/s
+    text = bridge_text()
+    assert text.index("(waiting for the sim's ticks)") < text.index("the sim is there")
+    wait_for(lambda: "left rob1a://127.0.0.1:19999" in bridge_text(), bridge_text)   # its simxFinish
+    assert "a client connected from 127.0.0.1:" in text and "to rob1a://127.0.0.1:19999" in text
+
+    # A port nothing listens on: the program's own exit code, and one line saying so at once.
+    port = free_port()
+    program = vrep_run(folder, NO_SERVER, str(port))
+    _, stderr = program.communicate(timeout=60)
+    assert program.returncode == 5
+    assert f"simxStart('127.0.0.1', {port}, ...) returned -1: nothing listens on 127.0.0.1:{port}" in stderr
+    assert "19997 and 19999" in stderr and "Traceback" not in stderr
+
+    # The official client sent to a legacy port: the bridge names it, vrep-run says what is wrong.
+    program = vrep_run(folder, ZMQ_ON_A_LEGACY_PORT)
+    try:
+        assert program.stderr is not None
+        line = program.stderr.readline()   # the client itself would wait for ever, silently
+        assert "tcp://127.0.0.1:19997 closed the program's ZMQ connection" in line, line
+    finally:
+        stop(program)
+    wait_for(lambda: "does not speak rob1a's framing" in bridge_text(), bridge_text)
+    assert "to rob1a://127.0.0.1:19997" in bridge_text().split("does not speak rob1a's framing")[1].splitlines()[0]

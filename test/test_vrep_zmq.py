@@ -105,3 +105,41 @@ def test_free_running_client_advances_after_the_poll_budget() -> None:
     request = cbor2.dumps({"func": "sim.getSimulationTime", "args": [], "uuid": "u"})
     times = [cbor2.loads(handler.handle(request))["ret"][0] for _ in range(25)]
     assert times[8] == 0.0 and times[9] == pytest.approx(0.05) and times[19] == pytest.approx(0.10)
+
+
+def test_the_server_logs_each_client_and_one_that_does_not_speak_zmq() -> None:
+    """A learner's bridge terminal shows who connected; a legacy (rob1a://) client sent to the
+    ZMQ port is named, not left waiting unseen."""
+    import time
+
+    from rob1a_vrep.stream_transport import StreamConnection
+
+    log: list[str] = []
+    server = ZmqServer(RemoteApiHandler(ObjectModel(SimulationLink("p3dx", "basic", seed=2))), "tcp://127.0.0.1:0",
+                       log_clients=log.append)
+    port = int(server.endpoint.rsplit(":", 1)[1])
+
+    def serve_until(what: str) -> None:
+        deadline = time.monotonic() + 30
+        while not any(what in line for line in log):
+            assert time.monotonic() < deadline, log
+            server.poll(10)
+
+    try:
+        client = RemoteAPIClient("localhost", port)
+        result: list[float] = []
+        thread = threading.Thread(target=lambda: result.append(client.require("sim").getSimulationTime()))
+        thread.start()
+        while thread.is_alive():
+            server.poll(10)
+        assert result == [0.0]
+        serve_until("a client connected from 127.0.0.1:")
+        client.socket.close(0)   # what its __del__ does when the program ends
+        serve_until("left " + server.endpoint)
+        legacy = StreamConnection(f"rob1a://127.0.0.1:{port}")
+        assert legacy.call(b"\x80", 0.5) is None   # libzmq answers no rob1a frame
+        serve_until("does not speak ZMQ")
+        legacy.close()
+    finally:
+        server.close()
+    assert all(server.endpoint in line for line in log)

@@ -284,6 +284,10 @@ def _main(argv: list[str] | None) -> int:
     # V-REP legacy modules (rob1a_vrep): one block.
     vrep_files = sub.add_parser("vrep-files", help="copy the legacy vrep.py / sim.py modules into a folder")
     vrep_files.add_argument("dir", help="folder to copy them into (created if missing)")
+    vrep_run = sub.add_parser("vrep-run", help="run a V-REP program by hand: python lab.py with rob1a's vrep / sim "
+                              "modules on its path (rob1a_vrep.run, docs/vrep.md)")
+    vrep_run.add_argument("program", help="the program (lab.py), run unchanged on the wall clock")
+    vrep_run.add_argument("args", nargs=argparse.REMAINDER, help="its own arguments")
 
     # rob1a compare: report 003's Table II over method x gain x seed (no ROS; rob1a_bringup.compare)
     comp = sub.add_parser("compare", help="report 003's Table II: wall-follow variants method x gain x seed")
@@ -303,6 +307,9 @@ def _main(argv: list[str] | None) -> int:
     add_map_arguments(sub.add_parser("map", help=map_help, description=map_help))
 
     args = parser.parse_args(argv)
+    if args.command == "vrep-run":
+        from rob1a_vrep.run import main as vrep_run_main
+        return vrep_run_main([args.program, *args.args], prog="rob1a vrep-run")
     if args.command == "compare":
         from rob1a_bringup.compare import main_compare
         from rob1a_interfaces.errors import Rob1aError

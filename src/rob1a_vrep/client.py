@@ -44,7 +44,12 @@ class RemoteError(Exception):
 
 
 class ServerUnreachable(Rob1aError):
-    """No remote API server answered at the endpoint within the timeout."""
+    """No remote API server answered at the endpoint within the timeout; :attr:`nothing_listens`
+    when nothing even accepted a connection there (rob1a:// endpoints; ZMQ connects lazily)."""
+
+    def __init__(self, message: str, *, nothing_listens: bool = False) -> None:
+        super().__init__(message)
+        self.nothing_listens = nothing_listens
 
 
 class RunFinished(SystemExit):
@@ -84,7 +89,7 @@ class Client:
                 raw = stream.call(payload, limit)
             except ConnectionLost as exc:
                 self._sent = 0
-                raise ServerUnreachable(str(exc)) from None
+                raise ServerUnreachable(str(exc), nothing_listens=exc.nothing_listens) from None
             if raw is None:
                 self._sent = 0
                 raise ServerUnreachable(f"no remote API server answered at {self.endpoint} within {limit:g} s")

@@ -31,7 +31,7 @@ from rob1a_vrep.client import ENDPOINT_ENV, get_session
 from rob1a_vrep.stream_transport import is_stream_endpoint
 from rob1a_vrep.transport import DEFAULT_PORT
 
-__all__ = ["legacy_folder", "main", "redirect_default_port"]
+__all__ = ["legacy_folder", "main", "redirect_default_port", "run_as_main"]
 
 _DEFAULT_ADDRESSES = {f"tcp://{host}:{DEFAULT_PORT}" for host in ("localhost", "127.0.0.1", "0.0.0.0", "*")}
 
@@ -58,6 +58,30 @@ def redirect_default_port(endpoint: str) -> None:
     zmq.Socket.send = send  # type: ignore[method-assign]
 
 
+def run_as_main(program: Path, args: list[str]) -> int:
+    """Run ``program`` in this process as ``python program args`` would, with its folder then
+    the legacy modules' folder first on ``sys.path``; returns its exit code (0 when it ends,
+    its ``sys.exit`` code, 130 for Ctrl-C, 1 with its traceback on stderr when it raises)."""
+    sys.path[:0] = [str(program.parent), str(legacy_folder())]
+    sys.argv = [str(program), *args]
+    try:
+        runpy.run_path(str(program), run_name="__main__")
+    except SystemExit as exc:
+        code = exc.code
+        if code is None or code == 0:
+            return 0
+        if isinstance(code, int):
+            return code
+        print(code, file=sys.stderr)   # sys.exit("message"), as Python prints it
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    except BaseException:  # noqa: BLE001 - the student's error, reported as Python would
+        traceback.print_exc()
+        return 1
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the program; returns its exit code."""
     parser = argparse.ArgumentParser(prog="python -m rob1a_vrep.launch", description=(__doc__ or "").splitlines()[0])
@@ -75,30 +99,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rob1a_vrep.launch: error: program {ns.program!r} not found", file=sys.stderr)
         return 2
     os.environ[ENDPOINT_ENV] = ns.endpoint
-    sys.path[:0] = [str(program.parent), str(legacy_folder())]
     zmq_endpoint = ns.zmq_endpoint or (None if is_stream_endpoint(ns.endpoint) else ns.endpoint)
     if zmq_endpoint:
         redirect_default_port(zmq_endpoint)
     if not ns.wall_clock:
         from rob1a_vrep import sim_time
         sim_time.install(get_session(ns.endpoint))
-    sys.argv = [str(program), *ns.args]
-    try:
-        runpy.run_path(str(program), run_name="__main__")
-    except SystemExit as exc:
-        code = exc.code
-        if code is None or code == 0:
-            return 0
-        if isinstance(code, int):
-            return code
-        print(code, file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        return 130
-    except BaseException:  # noqa: BLE001 - the student's error, reported as Python would
-        traceback.print_exc()
-        return 1
-    return 0
+    return run_as_main(program, ns.args)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from __future__ import annotations
 import atexit
 import time as _time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from rob1a_vrep import legacy_const as C
 from rob1a_vrep.client import ENDPOINT_ENV, RemoteError, RunFinished, ServerUnreachable, Session, get_session
@@ -61,6 +61,29 @@ _connections: dict[int, _Connection] = {}
 _next_id = 0
 
 
+@dataclass(frozen=True)
+class ConnectFailure:
+    """A ``simxStart`` that returned -1: what the program asked for and why no server answered."""
+
+    address: str
+    port: int
+    timeout_s: float
+    endpoint: str            # where it was sought (``rob1a://address:port`` by hand)
+    reason: str
+    nothing_listens: bool    # no connection could be opened at all (not: one opened, no answer)
+
+
+_connect_failure_hook: Callable[[ConnectFailure], None] | None = None
+
+
+def on_connect_failure(hook: Callable[[ConnectFailure], None] | None) -> None:
+    """Have ``hook`` told of every ``simxStart`` that returns -1 (``rob1a vrep-run`` says why
+    on stderr; the real module, and this one without a hook, only return -1). Not one of the
+    ``simx*`` functions: ``import vrep`` does not give it."""
+    global _connect_failure_hook
+    _connect_failure_hook = hook
+
+
 def _conn(client_id: int) -> _Connection | None:
     conn = _connections.get(client_id)
     return conn if conn is not None and conn.open else None
@@ -79,7 +102,10 @@ def simxStart(connectionAddress: str, connectionPort: int, waitUntilConnected: b
     session = get_session(endpoint)
     try:
         session.client.call_raw("rob1a.time", [], timeout_s=timeout)
-    except (ServerUnreachable, RemoteError):
+    except (ServerUnreachable, RemoteError) as exc:
+        if _connect_failure_hook is not None:
+            _connect_failure_hook(ConnectFailure(str(connectionAddress), int(connectionPort), timeout, endpoint,
+                                                 str(exc), isinstance(exc, ServerUnreachable) and exc.nothing_listens))
         return -1
     client_id = _next_id
     _next_id += 1

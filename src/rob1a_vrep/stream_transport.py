@@ -227,7 +227,12 @@ class StreamServer:
 
 
 class ConnectionLost(Rob1aError):
-    """The server closed the connection, or none could be opened, before the reply came."""
+    """The server closed the connection, or none could be opened, before the reply came;
+    :attr:`nothing_listens` when no connection could be opened at all (refused until the timeout)."""
+
+    def __init__(self, message: str, *, nothing_listens: bool = False) -> None:
+        super().__init__(message)
+        self.nothing_listens = nothing_listens
 
 
 class StreamConnection:
@@ -248,7 +253,8 @@ class StreamConnection:
                 break
             except OSError as exc:
                 if _monotonic() >= deadline:
-                    raise ConnectionLost(f"cannot connect to {self.endpoint}: {exc.strerror or exc}") from None
+                    raise ConnectionLost(f"cannot connect to {self.endpoint}: {exc.strerror or exc}",
+                                         nothing_listens=True) from None
                 select.select([], [], [], min(0.05, max(0.0, deadline - _monotonic())))
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = sock

@@ -9,10 +9,13 @@ from one such loop.
 
 from __future__ import annotations
 
+import os
+import socket as _socket
 import time
 from typing import Callable, Protocol
 
 import zmq
+from zmq.utils.monitor import recv_monitor_message
 
 __all__ = ["DEFAULT_PORT", "PolledServer", "RequestHandler", "ServerGroup", "ZmqServer"]
 
@@ -26,12 +29,30 @@ class RequestHandler(Protocol):
     def handle(self, raw: bytes) -> bytes: ...
 
 
+_CLIENT_EVENTS = (zmq.EVENT_ACCEPTED | zmq.EVENT_DISCONNECTED | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
+                  | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL)
+
+
+def _peer_address(fd: int) -> str:
+    """The address at the other end of an accepted connection's file descriptor (libzmq's own:
+    read from a duplicate, which is closed at once), or ``?`` when it is gone already."""
+    try:
+        with _socket.socket(fileno=os.dup(fd)) as sock:
+            host, port = sock.getpeername()[:2]
+            return f"{host}:{port}"
+    except (OSError, ValueError):
+        return "?"
+
+
 class ZmqServer:
     """A REP socket serving ``handler``. ``endpoint`` like ``tcp://127.0.0.1:23000``;
-    port 0 (``tcp://127.0.0.1:0``) binds a free port, then :attr:`endpoint` tells which."""
+    port 0 (``tcp://127.0.0.1:0``) binds a free port, then :attr:`endpoint` tells which.
+    With ``log_clients`` (a function taking one line) each client that connects, leaves or
+    fails ZMQ's handshake (not a ZMQ client: a legacy program sent to this port, say) is
+    logged, from the socket's monitor."""
 
     def __init__(self, handler: RequestHandler, endpoint: str = "tcp://127.0.0.1:0", *,
-                 context: zmq.Context | None = None) -> None:
+                 context: zmq.Context | None = None, log_clients: Callable[[str], None] | None = None) -> None:
         self.handler = handler
         self._own_context = context is None
         self._context = context or zmq.Context()
@@ -45,14 +66,41 @@ class ZmqServer:
             self._socket.bind(endpoint)
             self.endpoint = endpoint
         self.requests = 0
+        self._log_clients = log_clients
+        self._monitor = self._socket.get_monitor_socket(_CLIENT_EVENTS) if log_clients else None
+        self._peers: dict[int, str] = {}   # file descriptor -> the client's address
+        self._last_peer = "?"
+        self._failed: set[str] = set()
 
     def pollables(self) -> list[object]:
-        """What to wait on for this server's requests (for a ``zmq.Poller``)."""
-        return [self._socket]
+        """What to wait on for this server's requests (for a ``zmq.Poller``); its monitor's
+        events too, so a client that fails the handshake is logged without a request."""
+        return [self._socket] if self._monitor is None else [self._socket, self._monitor]
+
+    def _client_events(self) -> None:
+        """Log the monitor's events that are there (never waits)."""
+        assert self._monitor is not None and self._log_clients is not None
+        while self._monitor.poll(0, zmq.POLLIN):
+            event = recv_monitor_message(self._monitor)
+            kind, value = event["event"], int(event["value"])
+            if kind == zmq.EVENT_ACCEPTED:   # value: the connection's file descriptor
+                self._peers[value] = self._last_peer = _peer_address(value)
+                self._log_clients(f"a client connected from {self._last_peer} to {self.endpoint}")
+            elif kind == zmq.EVENT_DISCONNECTED:
+                peer = self._peers.pop(value, "?")
+                if peer not in self._failed:
+                    self._log_clients(f"the client from {peer} left {self.endpoint}")
+                self._failed.discard(peer)
+            else:   # a failed handshake (value: an error number): the connection accepted last
+                self._failed.add(self._last_peer)
+                self._log_clients(f"the client from {self._last_peer} does not speak ZMQ (a legacy vrep/sim "
+                                  f"program sent to the ZMQ port?): {self.endpoint} closed its connection")
 
     def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int:
         """Handle the requests that are ready (waiting up to ``timeout_ms`` for the first);
         returns how many were handled."""
+        if self._monitor is not None:
+            self._client_events()
         socket = self._socket
         handled = 0
         wait = timeout_ms
@@ -71,6 +119,9 @@ class ZmqServer:
 
     def close(self) -> None:
         """Close the socket (and the context if this server made it)."""
+        if self._monitor is not None:
+            self._socket.disable_monitor()
+            self._monitor.close(0)
         self._socket.close(0)
         if self._own_context:
             self._context.term()
