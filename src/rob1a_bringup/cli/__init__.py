@@ -96,5 +96,6 @@ def _main(argv: list[str] | None) -> int:
     args = parser.parse_args(argv)
     handlers = {"run": run.run_command, "drive": labs.drive_command, "track": labs.track_command,
                 "grade": grade.grade_command, "view": view.main_view, "map": labs.map_command,
-                "compare": labs.compare_command, "vrep-files": labs.vrep_files_command}
+                "compare": labs.compare_command, "vrep-files": labs.vrep_files_command,
+                "vrep-run": labs.vrep_run_command}
     return handlers[args.command](args)

@@ -12,11 +12,11 @@ import time
 from pathlib import Path
 
 __all__ = ["add_lab_arguments", "compare_command", "drive_command", "map_command", "track_command",
-           "vrep_files_command"]
+           "vrep_files_command", "vrep_run_command"]
 
 
 def add_lab_arguments(sub) -> None:
-    """The ``drive``, ``track``, ``compare``, ``map`` and ``vrep-files`` sub-commands."""
+    """The ``drive``, ``track``, ``compare``, ``map``, ``vrep-files`` and ``vrep-run`` sub-commands."""
     drive = sub.add_parser("drive", help="drive a square by wheel ticks through SimNode")
     drive.add_argument("--scene", default="basic")
     drive.add_argument("--seed", type=int, default=0)
@@ -31,6 +31,10 @@ def add_lab_arguments(sub) -> None:
     # V-REP legacy modules (rob1a_vrep): one block.
     vrep_files = sub.add_parser("vrep-files", help="copy the legacy vrep.py / sim.py modules into a folder")
     vrep_files.add_argument("dir", help="folder to copy them into (created if missing)")
+    vrep_run = sub.add_parser("vrep-run", help="run a V-REP program by hand: python lab.py with rob1a's vrep / sim "
+                              "modules on its path (rob1a_vrep.run, docs/vrep.md)")
+    vrep_run.add_argument("program", help="the program (lab.py), run unchanged on the wall clock")
+    vrep_run.add_argument("args", nargs=argparse.REMAINDER, help="its own arguments")
 
     # rob1a compare: report 003's Table II over method x gain x seed (no ROS; rob1a_bringup.labs.compare)
     comp = sub.add_parser("compare", help="report 003's Table II: wall-follow variants method x gain x seed")
@@ -176,6 +180,13 @@ def map_command(args: argparse.Namespace) -> int:
           f"walls found {figures['walls_found']:.1%}, free marked free {figures['free_marked_free']:.1%}; "
           f"wrote {args.out}/hits.csv, hits.png, grid.png, map.json")
     return 0 if figures["result"] == "succeeded" else 1
+
+
+def vrep_run_command(args: argparse.Namespace) -> int:
+    """``rob1a vrep-run lab.py [ARGS]``: the program's own exit code (rob1a_vrep.run)."""
+    from rob1a_vrep.run import main as vrep_run_main
+
+    return vrep_run_main([args.program, *args.args], prog="rob1a vrep-run")
 
 
 def vrep_files_command(args: argparse.Namespace) -> int:
