@@ -23,13 +23,12 @@ module per command (``run``, ``grade``, ``labs``, ``view``, ``ros_tools``), each
 
 from __future__ import annotations
 
+# Nothing of rob1a is imported with the package: a Ctrl-C that comes while `python -m
+# rob1a_bringup.cli` starts must reach main()'s handler, not the import machinery.
 import os
 import sys
 
-from rob1a_bringup.cli.parser import Parser
-from rob1a_bringup.cli.run import run_request_from_args
-
-__all__ = ["main", "run_request_from_args"]
+__all__ = ["main"]
 
 _RECORDING_COMMANDS = {"record": "main_record", "bag": "main_bag", "plot": "main_plot"}
 _ROS_TOOLS = ("topic", "node", "param")
@@ -85,6 +84,7 @@ def _main(argv: list[str] | None) -> int:
 
         return ros_tools_main(argv)
     from rob1a_bringup.cli import grade, labs, run, view
+    from rob1a_bringup.cli.parser import Parser
 
     parser = Parser(prog="rob1a", description="rob1a: the Rob1A lab on ROS 2; also: rob1a record | "
                     "bag info|repair <bag> | plot <bag> | topic | node | param (see rob1a record --help ...)")
@@ -99,3 +99,4 @@ def _main(argv: list[str] | None) -> int:
                 "compare": labs.compare_command, "vrep-files": labs.vrep_files_command,
                 "vrep-run": labs.vrep_run_command}
     return handlers[args.command](args)
+

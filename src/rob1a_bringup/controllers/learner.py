@@ -37,6 +37,7 @@ class NodeRunSettings:
     node_params: Mapping[str, Any]
     verbose: bool = False
     realtime: bool = False
+    rtf: float = 1.0
 
 
 class LearnerNode:
@@ -85,7 +86,7 @@ class LearnerNode:
             why = ("its parameter lockstep is false" if participant
                    else "it declares no 'participant' parameter; a LockstepController would")
             self.decision = (f"node {self.settings.label} does not take part in the lockstep ({why}): the run is "
-                             f"realtime without lockstep (at --rtf)")
+                             f"realtime without lockstep at {self.settings.rtf:g}x (--rtf)")
             start.notice(self.decision)
             max_wall = start.realtime_max_wall
         from rob1a_bringup.run.monitor import LogLine

@@ -172,7 +172,7 @@ class LuaController:
     def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
         return None
 
-    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> ProgramRuntime:
+    def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ProgramRuntime:
         def make(bridge: Any, context: Any, spin: Callable[[float], None], keep_waiting: Callable[[], bool]) -> LuaRun:
             return LuaRun(self.path, context.out_dir, bridge, spin, keep_waiting, log=run_log(context, bridge))
         return ProgramRuntime(make)

@@ -92,9 +92,9 @@ class NodeController:
     def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
         return None
 
-    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> LearnerNode:
+    def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> LearnerNode:
         settings = NodeRunSettings(label=self.label, node_params=dict(self.node_params), verbose=self.verbose,
-                                   realtime=realtime)
+                                   realtime=realtime, rtf=rtf)
         if isinstance(plan.loaded, type):
             return InProcessNode(settings, plan.loaded)
         assert self.command is not None

@@ -289,7 +289,7 @@ class ProgramController:
     def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
         return None
 
-    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> ProgramRuntime:
+    def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ProgramRuntime:
         def make(bridge: Any, context: RunContext, spin: Callable[[float], None],
                  keep_waiting: Callable[[], bool]) -> ProgramRun:
             return ProgramRun(self.path, context.out_dir, bridge, spin, keep_waiting,

@@ -53,5 +53,5 @@ class ScenarioController:
 
         build_tasks(cast("Scenario", plan.loaded), robot)
 
-    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> PassiveRuntime:
+    def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> PassiveRuntime:
         return PassiveRuntime()

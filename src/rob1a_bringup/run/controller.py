@@ -169,8 +169,8 @@ class Controller(Protocol):
         """Check it against the run's robot (e.g. every sonar a scenario names exists)."""
         ...
 
-    def runtime(self, plan: ControllerPlan, *, realtime: bool) -> ControllerRuntime:
-        """A fresh runtime for one run."""
+    def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ControllerRuntime:
+        """A fresh runtime for one run (asked to be ``realtime`` or not, at ``rtf``)."""
         ...
 
 

@@ -101,7 +101,7 @@ def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
     from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
 
     request = prepared.request
-    runtime = request.controller.runtime(prepared.inputs.plan, realtime=request.realtime)
+    runtime = request.controller.runtime(prepared.inputs.plan, realtime=request.realtime, rtf=request.rtf)
     clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
     settings = RunSettings(description=prepared.description, out_dir=prepared.out, controller=runtime,
                            processes=request.processes, run_metadata=prepared.metadata, max_wall=request.max_wall,
