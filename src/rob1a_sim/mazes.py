@@ -70,6 +70,7 @@ def generate_maze(seed: int, *, cols: int | None = None, rows: int | None = None
         "name": name or f"maze_seed{seed}",
         "description": f"P3-DX maze {cols} x {rows} cells of {cell} m, exit at cell {list(far)} ({exit_side})",
         "robot": "p3dx",
+        "lab": "maze",
         "walls": [{"points": [list(_r(a)), list(_r(b))], "thickness": THICKNESS} for a, b in walls],
         "start": {"x": _r1(0.5 * cell), "y": _r1(0.5 * cell), "heading": _HEADING[start_dir]},
         "waypoints": [{"name": "exit", "x": _r1(exit_point[0]), "y": _r1(exit_point[1]),

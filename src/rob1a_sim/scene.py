@@ -65,6 +65,12 @@ class NoiseOverrides:
     battery_max: float | None = None
 
 
+LABS = ("wall_follow", "maze", "mapping")
+"""The P3-DX labs a scene can be made for (``lab:``): report 003's wall follower (a loop
+closed within 7 cm), report 002's maze (its exit reached) and report 001's mapping room;
+each lab forbids wall contacts. Their rules are applied in rob1a_bringup.run.lab_rules."""
+
+
 @dataclass(frozen=True)
 class Scene:
     """A world the robot drives in."""
@@ -79,6 +85,7 @@ class Scene:
     challenge: str = ""   # basic, qualify1, qualify2, lite, advanced
     points: float = 0.0   # the challenge's points (Q1 2, Q2 2, lite 8, advanced 6)
     robot: str | None = None  # the robot the scene is made for (a name or a path); None = rob1a
+    lab: str | None = None    # the P3-DX lab whose rules judge a program's run here (LABS); None: no lab
 
 
 def load_scene(name_or_path: str | Path) -> Scene:
@@ -115,11 +122,16 @@ def parse_scene(data: dict, file: str | Path = "<scene>") -> Scene:
     robot = top.raw("robot", None)
     if robot is not None and (not isinstance(robot, str) or not robot.strip()):
         raise top.error("robot", f"must be a robot name or a path, got {robot!r}")
+    lab = top.raw("lab", None)
+    if lab is not None and lab not in LABS:
+        raise top.error("lab", f"must be one of {', '.join(LABS)}, got {lab!r}")
+    if lab == "maze" and not any(w.name == "exit" for w in waypoints):
+        raise top.error("lab", "maze: the scene needs a waypoint named 'exit'")
     top.raw("generator", None)  # how a generated track was made (seed, parameters): information only
     top.finish()
     return Scene(name=name, file=str(file), walls=tuple(walls), start=start, waypoints=tuple(waypoints),
                  noise=noise, description=str(description), challenge=challenge, points=points,
-                 robot=robot.strip() if robot is not None else None)
+                 robot=robot.strip() if robot is not None else None, lab=lab)
 
 
 def _walls(w: Fields) -> list[Wall]:

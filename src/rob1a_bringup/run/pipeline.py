@@ -114,8 +114,32 @@ def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
         raise LabRunError(outcome.exit_problem or outcome.reason)
     summary = summarize_run(outcome, prepared.inputs, seed=request.seed, mode=request.mode, layout=request.layout)
     runtime.summarize(summary, outcome.control_result)
+    if request.controller.kind != "scenario":   # a scenario judges itself; the others by the scene's lab
+        _judge_by_lab(prepared, outcome, summary)
     _add_map_files(prepared, outcome, summary)
     return outcome, summary
+
+
+def _judge_by_lab(prepared: PreparedRun, outcome: RunOutcome, summary: dict[str, Any]) -> None:
+    """On a scene made for a P3-DX lab, the lab's rules give the result (run.lab_rules)."""
+    from rob1a_bringup.run.folder import recorded_run
+    from rob1a_bringup.run.lab_rules import judge_lab_run
+    from rob1a_recording import BagError
+
+    scene = prepared.inputs.scene
+    if scene.lab is None:
+        return
+    trajectory: list[tuple[float, float, float]] = []
+    if outcome.bag is not None and outcome.bag.exists():
+        try:
+            trajectory = [(p.t, p.x, p.y) for p in recorded_run(outcome.bag).truth]
+        except BagError:
+            pass
+    verdict = judge_lab_run(scene, summary["result"], summary["reason"], collisions=summary["collisions"],
+                            trajectory=trajectory)
+    if verdict is not None:
+        summary["lab"] = {"lab": scene.lab, "ended": summary["result"], "ended_reason": summary["reason"]}
+        summary["result"], summary["reason"] = verdict.result, verdict.reason
 
 
 def _add_map_files(prepared: PreparedRun, outcome: RunOutcome, summary: dict[str, Any]) -> None:

@@ -4,6 +4,7 @@
 name: maze1
 description: P3-DX maze 4 x 4 cells of 1.2 m, exit at cell [3, 0] (E)
 robot: p3dx
+lab: maze                # judges a program's run here by the lab's rules (docs/p3dx.md)
 walls:
 - points:
   - [0.0, 0.0]

@@ -4,6 +4,7 @@
 name: maze2
 description: P3-DX maze 5 x 4 cells of 1.2 m, exit at cell [0, 2] (W)
 robot: p3dx
+lab: maze                # judges a program's run here by the lab's rules (docs/p3dx.md)
 walls:
 - points:
   - [0.0, 0.0]

@@ -4,6 +4,7 @@
 name: maze3
 description: P3-DX maze 6 x 5 cells of 1.2 m, exit at cell [5, 0] (E)
 robot: p3dx
+lab: maze                # judges a program's run here by the lab's rules (docs/p3dx.md)
 walls:
 - points:
   - [0.0, 0.0]

@@ -7,6 +7,7 @@
 name: p3dx_arena
 description: Report 003 arena - 15 m^2 room, L-shaped corner, central T wall; one loop has 90 deg inside, 90 deg outside and 180 deg outside corners
 robot: p3dx
+lab: wall_follow                # judges a program's run here by the lab's rules (docs/p3dx.md)
 walls:
   - points: [[0.0, 0.0], [5.4, 0.0], [5.4, 1.8], [4.4, 1.8], [4.4, 3.0], [0.0, 3.0]]
     closed: true

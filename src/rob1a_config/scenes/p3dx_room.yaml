@@ -3,6 +3,7 @@
 name: p3dx_room
 description: Report 001 room - 6 m x 5 m with three obstacles, for subsumption (avoid, follow edge, wander) and mapping
 robot: p3dx
+lab: mapping                # judges a program's run here by the lab's rules (docs/p3dx.md)
 walls:
   - points: [[0.0, 0.0], [6.0, 0.0], [6.0, 5.0], [0.0, 5.0]]
     closed: true

@@ -9,6 +9,7 @@
 name: p3dx_table2
 description: Report 003 Table II arena - 20 m x 11 m room, L-shaped corner, central T wall; a 0.23 m loop is about 88.5 m with 90 deg inside, 90 deg outside and 180 deg outside corners
 robot: p3dx
+lab: wall_follow                # judges a program's run here by the lab's rules (docs/p3dx.md)
 walls:
   - points: [[0.0, 0.0], [20.0, 0.0], [20.0, 6.5], [16.0, 6.5], [16.0, 11.0], [0.0, 11.0]]
     closed: true

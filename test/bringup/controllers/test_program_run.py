@@ -331,18 +331,47 @@ def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
     program = Path(shutil.copy(PROGRAMS / "legacy_wall_follow.py", folder / "wall_follow.py"))
     code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "15")
     assert summary["robot"] == "p3dx"
-    # it loops while connected: the end of the run ends it (exit 0, the next sleep)
-    assert summary["result"] == "time limit" and code == 1
+    # it loops while connected: the end of the run ends it (exit 0, the next sleep); the arena
+    # is report 003's lab, whose rule is a closed loop: 15 s is not enough for one
+    assert summary["lab"]["ended"] == "time limit" and code == 1
+    assert summary["result"] == "failed" and "the loop is not closed within 7 cm" in summary["reason"]
     assert summary["run_sim_time_s"] == pytest.approx(15.0)
     assert summary["distance_m"] > 2.0 and summary["collisions"] == 0
     for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
         assert (out / name).is_file(), name
     assert summary["program"]["exit_code"] == 0  # ended by itself when the run was over
-    assert summary["reason"] == "the program was stopped at the time limit, 15 s sim (--max-time)"
+    assert summary["lab"]["ended_reason"] == "the program was stopped at the time limit, 15 s sim (--max-time)"
     # the legacy module reached the run over rob1a's own transport, the faster one
     assert summary["program"]["stream_endpoint"].startswith("rob1a://127.0.0.1:")
     assert summary["program"]["requests_by_transport"]["zmq"] == 0
     assert summary["program"]["requests_by_transport"]["rob1a"] >= 15 / 0.05
+
+
+def test_a_program_on_a_p3dx_lab_scene_is_judged_by_the_labs_rules(tmp_path):
+    """Report 003's arena: a program that follows the walls round it and closes its loop passes;
+    one that drives into a wall fails on the contact, whatever it says of itself."""
+    program = Path(shutil.copy(PROGRAMS / "legacy_wall_follow.py", tmp_path / "wall_follow.py"))
+    code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "120")
+    assert code == 0 and summary["result"] == "succeeded", summary["reason"]
+    assert summary["reason"].startswith("the loop is closed: the robot ended ") and summary["collisions"] == 0
+    assert summary["lab"] == {"lab": "wall_follow", "ended": "time limit",
+                              "ended_reason": "the program was stopped at the time limit, 120 s sim (--max-time)"}
+    crash = tmp_path / "into_the_wall.py"
+    crash.write_text(textwrap.dedent("""
+        import time
+        import sim
+        client = sim.simxStart("127.0.0.1", 19997, True, True, 5000, 5)
+        _, left = sim.simxGetObjectHandle(client, "Pioneer_p3dx_leftMotor", sim.simx_opmode_blocking)
+        _, right = sim.simxGetObjectHandle(client, "Pioneer_p3dx_rightMotor", sim.simx_opmode_blocking)
+        for motor in (left, right):
+            sim.simxSetJointTargetVelocity(client, motor, 3.0, sim.simx_opmode_oneshot)
+        time.sleep(8.0)
+        sim.simxFinish(client)
+    """))
+    code, _, summary = run_program(tmp_path, crash, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "30",
+                                   name="crash")
+    assert code == 1 and summary["result"] == "failed" and summary["collisions"] > 0
+    assert "wall contact(s): the wall_follow lab allows none (finished: the program ended at t = " in summary["reason"]
 
 
 def test_a_report_003_style_legacy_task_list_follows_the_walls_round_an_arena(tmp_path):
