@@ -32,3 +32,24 @@ sys.path.insert(0, str(REPO / "test"))
 def config_dir() -> Path:
     """The repository's config/ folder."""
     return CONFIG
+
+
+TIMING_MODULES = frozenset({
+    "test_control_realtime_pacing.py",   # the wall-clock period of a realtime control loop
+    "test_rob1a_v02_by_hand.py",         # a handout program on the wall clock
+    "test_vrep_by_hand.py",              # V-REP programs by hand against a realtime sim
+    "test_recording_signals.py",         # how much of a realtime run a killed recorder keeps
+    "test_ros_tools_commands.py",        # `rob1a topic hz` against a realtime sim
+    "test_interfaces_spinning.py",       # wall-time bounds of the executor's slices
+    "test_vrep_stream_transport.py",     # timeouts of the transport
+})
+"""Test files that measure the wall clock: under pytest-xdist (``--dist loadgroup``) they
+run one after the other on one worker (the group ``timing``), never beside each other."""
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    # Before xdist's own hook, which turns the group into the test's scheduling key.
+    for item in items:
+        if item.path.name in TIMING_MODULES:
+            item.add_marker(pytest.mark.xdist_group("timing"))
