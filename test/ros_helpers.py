@@ -80,3 +80,30 @@ class LockstepDriver:
         ack.stamp = msg.stamp
         ack.frame_id = self._format_ack(manifest.run, self.participant, self.sent)
         self._ack_pub.publish(ack)
+
+
+class RosoutLines:
+    """Every ``/rosout`` line that ``node``'s context hears, as (level, node name, text):
+    what a user sees in the nodes' terminals, read from the topic that carries it."""
+
+    LEVELS = {10: "debug", 20: "info", 30: "warning", 40: "error", 50: "fatal"}
+
+    def __init__(self, node) -> None:
+        from rcl_interfaces.msg import Log
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self.lines: list[tuple[str, str, str]] = []
+        profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(Log, "/rosout", self._on_log, profile)
+
+    def _on_log(self, msg) -> None:
+        self.lines.append((self.LEVELS.get(int(msg.level), str(msg.level)), msg.name, msg.msg))
+
+    def of(self, node_name: str, level: str | None = None) -> list[str]:
+        """The texts ``node_name`` logged (at ``level``, if given)."""
+        return [text for lv, name, text in self.lines if name == node_name and level in (None, lv)]
+
+    def has(self, node_name: str, fragment: str, level: str | None = None) -> bool:
+        """True once ``node_name`` logged a line containing ``fragment``."""
+        return any(fragment in text for text in self.of(node_name, level))

@@ -14,7 +14,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import spin_for, spin_until
+from ros_helpers import RosoutLines, spin_for, spin_until
 from rob1a_control.errors import ScenarioError
 from rob1a_interfaces.config import ConfigError
 from rob1a_interfaces import topics
@@ -241,6 +241,44 @@ def test_timer_mode_without_lockstep(ros_context, short_scenario):
     finally:
         executor.shutdown()
         control.destroy_node()
+
+
+def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, tmp_path):
+    """4000 wheel_ticks as fast as they go, bad ones (no wheel names, NaN) mixed in, while a
+    task starts (an info line) and fails at its timeout (an error line from the same place)."""
+    path = tmp_path / "stuck.yaml"
+    path.write_text("period: 0.05\ntasks:\n  - move: {distance: 5.0, speed: 50, timeout: 0.5}\n")
+    control = make_control(ros_context, scenario=str(path), lockstep=False, use_filtered=False)
+    sim = FakeSim(ros_context)
+    rosout = RosoutLines(sim.node)
+    executor = spin_pair(ros_context, control, sim.node)
+    try:
+        assert spin_until(executor, lambda: sim.ticks_pub.get_subscription_count() > 0, timeout=10.0)
+        sim.data(0, (0, 0))
+        assert spin_until(executor, lambda: rosout.has("control", "task 0 (move) started", "info"), timeout=10.0)
+        for i in range(4000):
+            ns = (i + 1) * 1_000_000
+            if i % 10 == 0:
+                joints = {"a": 1.0, "b": 2.0} if i % 20 == 0 else {"left_wheel": math.nan, "right_wheel": 0.0}
+                sim.ticks_pub.publish(sim.JointState(header=sim.header(ns), name=list(joints),
+                                                     position=list(joints.values())))
+            else:
+                sim.ticks_pub.publish(sim.JointState(header=sim.header(ns), name=["left_wheel", "right_wheel"],
+                                                     position=[float(i), float(i)]))
+            if i % 25 == 0:
+                executor.spin_once(timeout_sec=0.0)
+        assert spin_until(executor, lambda: bool(sim.results), timeout=20.0)
+        assert json.loads(sim.results[-1])["result"] == "failed"
+        assert spin_until(executor, lambda: rosout.has("control", "scenario failed", "error"), timeout=10.0)
+        assert rosout.has("control", "ignored wheel_ticks", "warning")
+        sent = len(sim.cmds)
+        assert spin_until(executor, lambda: len(sim.cmds) > sent + 5, timeout=10.0)  # the loop goes on
+        obs = control.observation(0.0)
+        assert obs is not None and obs.ticks_left > 0                                  # good ones were taken
+    finally:
+        executor.shutdown()
+        control.destroy_node()
+    assert len(rosout.of("control", "warning")) < 20   # a flood is a few lines, not one per message
 
 
 @pytest.mark.parametrize(

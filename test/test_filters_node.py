@@ -32,7 +32,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import Imu, Range  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
-from ros_helpers import spin_for, spin_until  # noqa: E402
+from ros_helpers import RosoutLines, spin_for, spin_until  # noqa: E402
 
 from rob1a_filters import compass_from_yaw, quaternion_from_yaw, wrap_degrees_signed, yaw_from_compass, yaw_from_quaternion  # noqa: E402
 from rob1a_interfaces.ros.params import ParameterError  # noqa: E402
@@ -286,6 +286,33 @@ def test_runtime_reconfiguration_rebuilds_the_chains(ros):
     assert heading_of(sim.filtered["filtered/heading"][-1]) == pytest.approx(45.0, abs=1e-3)
     assert not node.set_parameters([Parameter("sonars", value=["front"])])[0].successful  # read only
     assert not node.set_parameters([Parameter("sonar_reset_gap", value=0)])[0].successful
+
+
+def test_a_flood_of_bad_and_good_readings_and_ticks_never_stops_the_node(ros):
+    """4000 sonar readings as fast as they go, no-detections and garbage mixed in, with
+    malformed and foreign ticks among them, while a bias stage reports (an info line) and
+    the relay refuses ticks (warnings): the node goes on filtering and says what it refused."""
+    node, sim, executor = start(ros, sonar_chain=["bias:20:1.0", "median:3"])
+    rosout = RosoutLines(sim)
+    run_tick(sim, executor, 0, {"front": 1.0, "left": 1.0}, 90.0)   # the run this relay follows
+    bad = [math.nan, -math.inf, 0.0, -1.0, math.inf]
+    for i in range(4000):
+        t_ns = (i + 2) * TICK_NS
+        value = bad[i % 5] if i % 4 == 0 else 1.05
+        sim.send_data(t_ns, {"front": value, "left": 1.05}, 90.0)
+        if i % 7 == 0:
+            sim.tick_pub.publish(Header(stamp=stamp_of(t_ns), frame_id="not a manifest"))
+        if i % 11 == 0:
+            sim.tick_pub.publish(Header(stamp=stamp_of(t_ns), frame_id=format_manifest("otherrun", i + 1, [])))
+        if i % 25 == 0:
+            executor.spin_once(timeout_sec=0.0)
+    assert spin_until(executor, lambda: rosout.has("filters", "bias", "info"), timeout=20.0)
+    assert spin_until(executor, lambda: rosout.has("filters", "ignored a malformed lockstep tick", "warning")
+                      and rosout.has("filters", "of another run ('otherrun')", "warning"), timeout=20.0)
+    # Still filtering in step: a tick after the flood completes, with its filtered readings.
+    run_tick(sim, executor, 5000, {"front": 1.05, "left": 1.05}, 90.0)
+    assert math.isfinite(sim.filtered["filtered/sonar/left"][-1].range)
+    assert len(rosout.of("filters", "warning")) < 20   # a flood is a few lines, not one per message
 
 
 def test_without_lockstep_outputs_are_published_at_once(ros):

@@ -11,7 +11,6 @@ below the 10 % a speed layer must buy (issue 11).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
@@ -20,6 +19,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 from rob1a_control.angles import compass_from_quaternion
 from rob1a_control.observation import Observation
 from rob1a_interfaces.heading import quaternion_to_yaw
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.serialized import MessageLayout, header_stamp_ns
 
 NS_PER_S = 1_000_000_000
@@ -67,8 +67,8 @@ class ControlInputs:
     """The latest of each control input, read from the bytes (or the typed message) as they
     come; only a newer stamp replaces a value. :meth:`observation` is what a task sees."""
 
-    def __init__(self, logger: Any) -> None:
-        self._logger = logger
+    def __init__(self, log: NodeLog) -> None:
+        self._log = log
         self._decode = InputDecoders()
         self._stamps: dict[str, int] = {}
         self.sonars: dict[str, float] = {}
@@ -112,7 +112,7 @@ class ControlInputs:
         positions = typed_wheel_positions(msg)
         stamp = stamp_msg.sec * NS_PER_S + stamp_msg.nanosec
         if isinstance(positions, str):
-            self._logger.warning(f"ignored wheel_ticks: {positions}", throttle_duration_sec=5.0)
+            self._log.warning(f"ignored wheel_ticks: {positions}", every=5.0, key="wheel_ticks")
             return False
         left, right = positions
         if math.isfinite(left) and math.isfinite(right) and self._newest("/wheel_ticks", stamp):

@@ -34,6 +34,7 @@ from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import RelayEndpoint
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageLayout, header_stamp_ns
 
@@ -76,6 +77,7 @@ class FilterNode(Node):
 
     def __init__(self, node_name: str = "filters", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        self._log = NodeLog(self.get_logger())
         p = declare_parameters(self, PARAMETERS)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._sonar_spec: ChainSpec = parse_chain_spec(list(p["sonar_chain"]))
@@ -115,11 +117,11 @@ class FilterNode(Node):
             self._reset_gap = int(names["sonar_reset_gap"])
         if {"sonar_chain", "sonar_reset_gap"} & names.keys():
             self._rebuild_sonar_filters()
-            self.get_logger().info(f"sonar chains rebuilt: {self._sonar_spec}, reset gap {self._reset_gap}")
+            self._log.info(f"sonar chains rebuilt: {self._sonar_spec}, reset gap {self._reset_gap}")
         if "heading_chain" in names:
             self._heading_spec = parse_chain_spec(list(names["heading_chain"]), angular=True)
             self._heading_filter = SensorFilter.for_heading(self._heading_spec)
-            self.get_logger().info(f"heading chain rebuilt: {self._heading_spec}")
+            self._log.info(f"heading chain rebuilt: {self._heading_spec}")
 
     def _rebuild_sonar_filters(self) -> None:
         self._sonar_filters = {name: SensorFilter.for_range(self._sonar_spec, reset_after=self._reset_gap)
@@ -164,11 +166,11 @@ class FilterNode(Node):
     def _report_bias(self, topic: str, sensor_filter: SensorFilter, unit: str) -> None:
         for stage in sensor_filter.new_bias_estimates():
             if stage.correcting:
-                self.get_logger().info(
+                self._log.info(
                     f"{topic}: bias {stage.bias:+.4g} {unit} over {stage.samples} readings "
                     f"(mean {stage.mean:.4g}, reference {stage.reference:.4g}); correcting")
             else:
-                self.get_logger().info(f"{topic}: mean {stage.mean:.4g} {unit} over {stage.samples} readings")
+                self._log.info(f"{topic}: mean {stage.mean:.4g} {unit} over {stage.samples} readings")
 
     # ------------------------------------------------------------------ introspection
 

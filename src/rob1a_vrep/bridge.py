@@ -82,7 +82,7 @@ class HandBridge(ProgramBridge):
 
     def _program_message(self, text: str) -> None:
         """sim.addLog / addStatusbarMessage of a program: the bridge's log."""
-        self.get_logger().info(f"program: {text}")
+        self._log.info(f"program: {text}")
 
     def serve(self, timeout_ms: int = 0) -> int:
         """Answer the requests that are ready (only once a tick is there); wheel targets out."""
@@ -95,7 +95,7 @@ class HandBridge(ProgramBridge):
         if now >= self._next_idle_check:
             self._next_idle_check = now + 0.1
             if self.handler.end_idle_stepping(self._stepping_timeout):
-                self.get_logger().warning(f"a client in stepping mode sent nothing for {self._stepping_timeout:g} s: "
+                self._log.warning(f"a client in stepping mode sent nothing for {self._stepping_timeout:g} s: "
                                           "the sim goes on")
                 self.release()
         return handled

@@ -39,6 +39,7 @@ from rob1a_interfaces.heading import quaternion_to_compass, quaternion_to_yaw
 from rob1a_interfaces.robot import RobotSpec, load_robot
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageTemplate, header_stamp_ns
 from rob1a_vrep.drawing_msg import drawing_cloud
@@ -86,6 +87,7 @@ class ProgramBridge(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(kwargs.pop("node_name", "control"), **kwargs)
+        self._log = NodeLog(self.get_logger())
         p = declare_parameters(self, self.parameters)
         self._robot = load_robot(p["robot"] or "rob1a")
         self._limit_ns = round(p["time_limit"] * NS_PER_S)
@@ -109,7 +111,7 @@ class ProgramBridge(Node):
         self._speeds = (0.0, 0.0)
         self._pose = (0.0, 0.0, 0.0)
         self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
-        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
         self._drawing_pub = self.create_publisher(PointCloud2, topics.VREP_DRAWING, qos.EVENTS)
         self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
         self.participant = ParticipantEndpoint(self, participant=p["participant"], on_complete=self._on_complete,
@@ -147,7 +149,7 @@ class ProgramBridge(Node):
     def _on_ticks(self, msg: JointState) -> bool:
         values = wheel_values(msg)
         if isinstance(values, str):
-            self.get_logger().warning(f"ignored wheel_ticks: {values}", throttle_duration_sec=5.0)
+            self._log.warning(f"ignored wheel_ticks: {values}", every=5.0, key="wheel_ticks")
             return False
         stamp = msg.header.stamp
         if self._newest_stamp("/wheel_ticks", stamp.sec * 1_000_000_000 + stamp.nanosec) \

@@ -26,6 +26,7 @@ from std_msgs.msg import String
 from rob1a_bringup.view.live_feed import LiveFeed
 from rob1a_interfaces import topics
 from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.node_log import NodeLog
 
 __all__ = ["ViewBridgeNode"]
 
@@ -38,6 +39,7 @@ class ViewBridgeNode(Node):
 
     def __init__(self, feed: LiveFeed, **kwargs: Any) -> None:
         super().__init__(kwargs.pop("node_name", "view"), **kwargs)
+        self._log = NodeLog(self.get_logger())
         self._feed = feed
         self._sonar_topics: set[str] = set()
         # Frequent topics: raw bytes into the feed's inboxes (see live_feed); the others folded.
@@ -69,8 +71,8 @@ class ViewBridgeNode(Node):
                 if topic == topics.SIM_SCENE:
                     self._subscribe_sonars(feed.sonar_names())
             except Exception as exc:  # a bug of the view must not stop the run it watches
-                self.get_logger().warning(f"view: {topic} message not shown ({type(exc).__name__}: {exc})",
-                                          throttle_duration_sec=5.0)
+                self._log.warning(f"view: {topic} message not shown ({type(exc).__name__}: {exc})",
+                                  every=5.0, key=topic)
         return receive
 
     def _subscribe_sonars(self, names: list[str]) -> None:

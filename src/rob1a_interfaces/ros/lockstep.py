@@ -31,6 +31,7 @@ from rob1a_interfaces.lockstep import (
     TickEvent,
 )
 from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.serialized import decode_header, encode_header, header_stamp_ns
 
 __all__ = ["ParticipantEndpoint", "RelayEndpoint", "ServerEndpoint"]
@@ -40,13 +41,13 @@ class _Warnings:
     """Log each distinct warning once."""
 
     def __init__(self, node: Node) -> None:
-        self._node = node
+        self.log = NodeLog(node.get_logger())
         self._seen: set[str] = set()
 
     def once(self, key: str, text: str) -> None:
         if key not in self._seen and len(self._seen) < 64:
             self._seen.add(key)
-            self._node.get_logger().warning(text)
+            self.log.warning(text)
 
 
 def _foreign_warning(warnings: _Warnings, run: RunIdentity, topic: str) -> None:
@@ -110,9 +111,9 @@ class RelayEndpoint:
             publisher.publish(data)
             return
         if self.core.overflows:
-            self._node.get_logger().warning(
+            self._warnings.log.warning(
                 "lockstep is on but no lockstep/tick completes: is the simulator in lockstep? "
-                "(start this node with -p lockstep:=false otherwise)", throttle_duration_sec=10.0)
+                "(start this node with -p lockstep:=false otherwise)", every=10.0, key="overflow")
         if held:
             self._release()
 
