@@ -11,7 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import LockstepDriver, spin_for, spin_until
+from ros_helpers import LockstepDriver, RosoutLines, spin_for, spin_until
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError
 from rob1a_sim.node import SimNode
@@ -116,6 +116,49 @@ def test_nan_command_is_ignored(ros_context):
     assert abs(y) < 1e-9
 
 
+def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
+    """The fault probe's flood: the watchdog's warning, then non-finite commands mixed into
+    4000 valid ones as fast as they can be sent (its 'cmd_vel is back' is an info line from
+    the same place as the warnings: rclpy refuses that from one call site)."""
+    from geometry_msgs.msg import Twist
+
+    sim = make_sim(ros_context, mode="fast", cmd_timeout=0.2, seed=3)
+    probe = Node("flooder", context=ros_context)
+    rosout = RosoutLines(probe)
+    pub = probe.create_publisher(Twist, "cmd_vel", qos.COMMAND)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(probe)
+
+    def twist(linear, angular):
+        msg = Twist()
+        msg.linear.x, msg.angular.z = linear, angular
+        return msg
+
+    bad = [twist(math.nan, 0.0), twist(math.inf, 0.0), twist(0.0, -math.inf)]
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=10.0)
+        pub.publish(twist(0.2, 0.0))
+        assert spin_until(executor, lambda: sim.session.watchdog_tripped, timeout=10.0)
+        for i in range(4000):
+            pub.publish(bad[i % 3] if i < 30 or i % 10 == 0 else twist(0.1, 0.0))
+            if i % 25 == 0:
+                executor.spin_once(timeout_sec=0.0)
+        assert spin_until(executor, lambda: rosout.has("sim", "cmd_vel is back", "info"), timeout=10.0)
+        assert rosout.has("sim", "ignored cmd_vel with non-finite values (linear.x=", "warning")
+        # Still stepping, still driven: a command after the flood turns the robot.
+        tick = sim.sim.readings.tick
+        assert spin_until(executor, lambda: sim.sim.readings.tick > tick + 20, timeout=10.0)
+        pub.publish(twist(0.0, 0.5))
+        assert spin_until(executor, lambda: sim.sim.wheel_command[0] < 0 < sim.sim.wheel_command[1], timeout=10.0)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        sim.destroy_node()
+    # A flood is a few lines, not one per message.
+    assert len(rosout.of("sim", "warning")) < 20
+
+
 def test_watchdog_stops_the_robot_when_commands_stop(ros_context):
     # Commands for ticks 0..9 (0.5 s), then acks without commands; cmd_timeout 1 s.
     sim, driver = run_lockstep(ros_context, lambda i: (0.2, 0.0) if i < 10 else None, 80, seed=3)
@@ -211,3 +254,50 @@ def test_acks_of_another_run_never_step_the_sim(ros_context):
         executor.shutdown()
         probe.destroy_node()
         sim.destroy_node()
+
+
+def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_holding_still(ros_context):
+    """sim + filters + control as in the README's three terminals (fast lockstep, in one
+    process): the run ends at full marks; the sim's log says so; a later
+    ``rob1a topic echo sim/marks --once`` prints those final marks, not the first ones of
+    the run; and the sim steps no more (/clock stands still) while the echo runs."""
+    from rosgraph_msgs.msg import Clock
+
+    from rob1a_control.node import ControlNode
+    from rob1a_filters.node import FilterNode
+
+    sim = make_sim(ros_context, scene="qualify1", seed=1, mode="fast", lockstep=True)
+    filters = FilterNode(context=ros_context, parameter_overrides=params(use_sim_time=True))
+    control = ControlNode(context=ros_context, parameter_overrides=params(use_sim_time=True, scenario="qualify1"))
+    probe = Node("probe", context=ros_context)
+    rosout = RosoutLines(probe)
+    clocks: list[int] = []
+    probe.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                              qos.CLOCK)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (sim, filters, control, probe):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: rosout.has("sim", "final marks"), timeout=120.0), rosout.of("sim")
+        assert "succeeded" in control.result_json
+        assert rosout.has("sim", "run over at t = ", "info") and rosout.has("sim", "control result succeeded")
+        assert rosout.has("sim", "final marks at t = ") and rosout.has("sim", "1.00 / 1 (wp1 1.00), score 2.00 / 2")
+        ended_at, seen = sim.sim.time_ns, len(clocks)
+        echo = subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "topic", "echo", "sim/marks", "--once",
+                                 "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            while echo.poll() is None:   # the nodes go on spinning while the echo joins
+                executor.spin_once(timeout_sec=0.05)
+            out, err = echo.communicate(timeout=10)
+        finally:
+            if echo.poll() is None:
+                echo.kill()
+        assert echo.returncode == 0, err
+        assert "message: final" in out
+        assert "key: wp1\n  value: '1.0000'" in out and "key: total\n  value: '1.0000'" in out, out
+        assert sim.sim.time_ns == ended_at                           # held still: no step after the result
+        assert set(clocks[seen:]) <= {ended_at}                       # and no /clock ahead of it
+    finally:
+        executor.shutdown()
+        for node in (probe, control, filters, sim):
+            node.destroy_node()

@@ -73,7 +73,7 @@ class LearnerNode:
         from rob1a_interfaces.ros import qos
 
         self._monitor = start.monitor
-        self._result_pub = start.monitor.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self._result_pub = start.monitor.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
         params_dir = start.settings.out_dir / "params"
         params_dir.mkdir(parents=True, exist_ok=True)
         params_file = params_dir / "node.yaml"

@@ -41,6 +41,7 @@ from rob1a_interfaces.robot import load_robot
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParameterError, declare_parameters
 from rob1a_interfaces.ros.serialized import MessageTemplate
 
@@ -53,6 +54,7 @@ class ControlNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(kwargs.pop("node_name", "control"), **kwargs)
+        self._log = NodeLog(self.get_logger())
         try:
             self._setup(declare_parameters(self, PARAMETERS))
         except BaseException:
@@ -81,13 +83,13 @@ class ControlNode(Node):
                                           offset=p["realtime_offset"]) if self.realtime and self.lockstep else None)
         self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
         self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
-        self._state_pub = self.create_publisher(String, topics.CONTROL_STATE, qos.STATUS)
-        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self._state_pub = self.create_publisher(String, topics.CONTROL_STATE, qos.STATE)
+        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
         self.participant = ParticipantEndpoint(
             self, participant=p["participant"], on_complete=self._on_complete, run_id=p["run_id"],
             sources=[topics.LOCKSTEP_TICK] + ([topics.FILTERS_TICK] if self.use_filtered else []),
             period_ns=round(self.period * NS_PER_S), command_publisher=self._cmd_pub)
-        self.inputs = inputs = ControlInputs(self.get_logger())
+        self.inputs = inputs = ControlInputs(self._log)
         source = topics.filtered if self.use_filtered else (lambda raw: raw)
         subscribe = self.participant.subscribe if self.lockstep else functools.partial(self._plain_subscription)
         self._sonar_topic = {m.name: subscribe(Range, source(topics.sonar(m.name)),
@@ -192,11 +194,11 @@ class ControlNode(Node):
         missing += [self._ticks_topic] if inputs.ticks is None else []
         if missing:
             hint = " (is the filter node filtering them? see its 'sonars' parameter)" if self.use_filtered else ""
-            self.get_logger().warning(f"no message yet on {', '.join(missing)}{hint}")
+            self._log.warning(f"no message yet on {', '.join(missing)}{hint}")
 
     def _report(self, step: RunnerStep) -> None:
         for level, text in self._progress.update(step):
-            (self.get_logger().error if level == "error" else self.get_logger().info)(text)
+            self._log.at(level, text)
         self._publish_state(step.state_text)
         result = self.runner.result
         if result is not None and self.result_json is None:
@@ -210,9 +212,9 @@ class ControlNode(Node):
             self._state_pub.publish(String(data=text))
 
     def _on_overrun(self, report: IterationReport) -> None:
-        self.get_logger().warning(
+        self._log.warning(
             f"control iteration {report.index} took {report.exec_time * 1000:.1f} ms, "
-            f"{report.overrun * 1000:.1f} ms over the {self.period * 1000:.0f} ms period", throttle_duration_sec=5.0)
+            f"{report.overrun * 1000:.1f} ms over the {self.period * 1000:.0f} ms period", every=5.0, key="overrun")
 
 
 def main(args: list[str] | None = None) -> int:

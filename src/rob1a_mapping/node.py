@@ -73,7 +73,7 @@ class MapperNode(Node):
         self.pose: tuple[float, float, float] | None = None
         self._count = 0
         self._last_update: dict[str, float] = {}   # sim time of each sonar's last grid update
-        self.map_pub = self.create_publisher(GridMsg, "map", qos.STATUS)
+        self.map_pub = self.create_publisher(GridMsg, "map", qos.STATE)
         if self.params["pose_source"] == "ground_truth":
             self.create_subscription(PoseStamped, topics.GROUND_TRUTH, self._on_pose_stamped, qos.SENSOR)
         else:

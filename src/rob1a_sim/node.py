@@ -25,6 +25,7 @@ from rob1a_interfaces.lockstep import LockstepServer, new_run_id
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import ServerEndpoint
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_interfaces.robot import load_robot
@@ -36,6 +37,9 @@ from rob1a_sim.scene_description import describe_scene
 from rob1a_sim.session import SimSession
 
 __all__ = ["PARAMETERS", "SimNode", "main"]
+
+REPEAT_EVERY = 5.0
+"""Wall seconds between two log lines of one kind that a flood of messages can repeat."""
 
 PARAMETERS = (
     ParamSpec("scene", "basic", "Scene name (scenes/<name>.yaml) or path to a scene file", read_only=True),
@@ -67,7 +71,7 @@ PARAMETERS = (
               minimum=0.0, maximum=1e7),
     ParamSpec("publish_ground_truth", True, "Publish the true pose on ground_truth", read_only=True),
     ParamSpec("stop_on_result", False, "Stop stepping once a controller publishes control/result (the end "
-              "of a run)", read_only=True),
+              "of a run); a fast sim always does", read_only=True),
 )
 
 
@@ -83,6 +87,7 @@ class SimNode(Node):
         super().__init__(kwargs.pop("node_name", "sim"), **kwargs)
         # The sim owns time: its own clock is the wall clock, whatever was passed.
         self.set_parameters([Parameter("use_sim_time", value=False)])
+        self._log = NodeLog(self.get_logger())
         p = declare_parameters(self, PARAMETERS)
         scene = load_scene(p["scene"])
         robot = load_robot(p["robot"] or scene.robot or "rob1a")
@@ -91,9 +96,11 @@ class SimNode(Node):
                                   physics_step=p["physics_step"])
         except SimulationError as exc:
             raise SimulationError(f"robot {robot.file}, scene {scene.file}: {exc}") from None
-        self.session = SimSession(self.sim, cmd_timeout=p["cmd_timeout"], duration=p["duration"],
-                                  stop_on_result=p["stop_on_result"])
         self._fast = p["mode"] == "fast"
+        # A fast sim's time would only run on after the result (nobody drives, nobody
+        # watches): it always stops there; a realtime one goes on, as V-REP does.
+        self.session = SimSession(self.sim, cmd_timeout=p["cmd_timeout"], duration=p["duration"],
+                                  stop_on_result=p["stop_on_result"] or self._fast)
         # The sim always announces its ticks (a participant can follow them); with
         # ``lockstep`` it also waits for the participants' acks.
         self.waits = p["lockstep"]
@@ -103,11 +110,11 @@ class SimNode(Node):
         self._endpoint = ServerEndpoint(self, self.lockstep,
                                         on_ack=self._advance_if_acked if self._fast else None)
         self._messages = SimTemplates(self, self.sim, ground_truth=p["publish_ground_truth"])
-        self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATUS)
-        self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATUS)
+        self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATE)
+        self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATE)
         self._events_pub = self.create_publisher(String, topics.SIM_EVENTS, qos.EVENTS)
         # The scene and robot geometry, once and latched, for viewers (rob1a view).
-        self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATUS)
+        self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATE)
         self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
         # The end of a run (the controller's result) freezes the marks.
         qos.subscribe_any_publisher(self, String, topics.CONTROL_RESULT, self._on_control_result)  # any QoS
@@ -118,10 +125,12 @@ class SimNode(Node):
         self.stalls = 0
 
         self._publish_tick(self.sim.readings)
+        self._step_timer = None
         if not self._fast:
-            self.create_timer(self.sim.tick_period / p["real_time_factor"], self._on_realtime_timer)
+            self._step_timer = self.create_timer(self.sim.tick_period / p["real_time_factor"],
+                                                 self._on_realtime_timer)
         elif not self.waits:
-            self.create_timer(0.0, self._advance_if_acked)
+            self._step_timer = self.create_timer(0.0, self._advance_if_acked)
         if self.waits or self.lockstep.start_participants:
             self.create_timer(min(p["lockstep_resend"], 0.05), self._maybe_resend)
         self.get_logger().info(
@@ -137,16 +146,18 @@ class SimNode(Node):
         try:
             linear, angular = self._twist.decode(data)
         except Exception as exc:  # bytes of another layout: nothing a topic carries stops the sim
-            self.get_logger().warning(f"ignored an undecodable cmd_vel ({exc})", throttle_duration_sec=5.0)
+            self._log.warning(f"ignored an undecodable cmd_vel ({exc})", every=REPEAT_EVERY, key="undecodable cmd_vel")
         else:
             self.session.command(linear, angular)
             self._log_notes()
         if self.waits and self._fast:
             self._advance_if_acked()
 
-    def _on_control_result(self, _msg: String) -> None:
+    def _on_control_result(self, msg: String) -> None:
+        stopped = self.session.result_arrived(msg.data)
         self.finish_marks("the controller published its result")
-        if self.session.result_arrived():
+        if stopped:
+            self._stop_timers()
             self._publish_status(self.sim.readings, force=True)
         self._log_notes()
 
@@ -184,11 +195,17 @@ class SimNode(Node):
         if readings is None:
             if not was_finished:  # the duration ended the run at this call
                 self.finish_marks("duration reached")
+                self._stop_timers()
                 self._publish_status(self.sim.readings, force=True)
                 self._log_notes()
             return
         self._log_notes()
         self._publish_tick(readings)
+
+    def _stop_timers(self) -> None:
+        """The run is over: the sim holds still, idle (no timer spins on a finished run)."""
+        if self._step_timer is not None:
+            self._step_timer.cancel()
 
     def _maybe_resend(self) -> None:
         now = time.monotonic()
@@ -235,7 +252,7 @@ class SimNode(Node):
 
     def _log_notes(self) -> None:
         for note in self.session.take_notes():
-            (self.get_logger().warning if note.level == "warning" else self.get_logger().info)(note.text)
+            self._log.at(note.level, note.text, every=REPEAT_EVERY if note.key else 0.0, key=note.key)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,19 +10,34 @@ What a node should log comes back as :class:`Note` values; the node only convert
 
 from __future__ import annotations
 
+import json
 import math
 from typing import NamedTuple
 
 from rob1a_sim.engine import NS_PER_S, Simulation, TickReadings
 
-__all__ = ["Note", "SimSession"]
+__all__ = ["Note", "SimSession", "result_summary"]
+
+
+def result_summary(result_text: str) -> tuple[str, str]:
+    """The result word and reason of a ``control/result`` JSON text; any other text (a
+    controller of one's own may publish plain words) is the result itself."""
+    try:
+        data = json.loads(result_text)
+    except ValueError:
+        data = None
+    if isinstance(data, dict):
+        return str(data.get("result", "?")), str(data.get("reason", "") or "")
+    return (result_text.strip()[:200] or "?"), ""
 
 
 class Note(NamedTuple):
-    """A line for the node's log: ``level`` is ``info`` or ``warning``."""
+    """A line for the node's log: ``level`` is ``info`` or ``warning``. Lines that can come
+    once per message (a flood of bad commands) carry a ``key``: the node may throttle them."""
 
     level: str
     text: str
+    key: str = ""
 
 
 class SimSession:
@@ -40,6 +55,7 @@ class SimSession:
         self._last_status_ns = -NS_PER_S
         self._last_collisions = 0
         self.notes: list[Note] = []
+        self.result_text: str | None = None   # the first control/result, once it came
 
     def take_notes(self) -> list[Note]:
         """The log lines since the last call."""
@@ -52,7 +68,7 @@ class SimSession:
         """A ``cmd_vel`` (m/s, rad/s); False (and a warning note) when it is refused."""
         if not (math.isfinite(linear) and math.isfinite(angular)):
             self.notes.append(Note("warning", f"ignored cmd_vel with non-finite values (linear.x={linear}, "
-                                              f"angular.z={angular})"))
+                                              f"angular.z={angular})", key="cmd_vel non-finite"))
             return False
         self.sim.command_twist(linear, angular)
         self._last_cmd_ns = self.sim.time_ns
@@ -61,21 +77,34 @@ class SimSession:
             self.notes.append(Note("info", "cmd_vel is back: watchdog released"))
         return True
 
-    def result_arrived(self) -> bool:
-        """The controller published its result: with ``stop_on_result`` stepping stops.
-        True when that stopped the run now (the caller freezes the marks either way)."""
-        if self.stop_on_result and not self.finished:
-            self.finished = True
-            self.notes.append(Note("info", f"control result at t = {self.sim.time:.3f} s: stopped stepping"))
-            return True
-        return False
+    def result_arrived(self, result_text: str = "") -> bool:
+        """The controller published its result (``result_text``: the ``control/result``
+        JSON): the first one is logged; with ``stop_on_result`` stepping stops. True when
+        that stopped the run now (the caller freezes the marks either way)."""
+        if self.result_text is not None:
+            return False
+        self.result_text = result_text
+        result, reason = result_summary(result_text)
+        stops = self.stop_on_result and not self.finished
+        self.finished = self.finished or stops
+        level = "info" if result == "succeeded" else "warning"
+        self.notes.append(Note(level, f"run over at t = {self.sim.time:.2f} s: control result {result}"
+                                      + (f" ({reason})" if reason else "")
+                                      + ("; stopped stepping (restart the sim for another run)" if stops else "")))
+        return stops
 
     def finish_marks(self) -> bool:
         """Freeze the marks (stop waypoints marked where the robot is now); True if they
-        were not frozen yet."""
+        were not frozen yet. A run with waypoints logs its final marks."""
         if self.sim.marks.finalized:
             return False
         self.sim.finish_marks()
+        marks = self.sim.marks
+        if marks.waypoints:
+            each = ", ".join(f"wp{i + 1} {m:.2f}" for i, m in enumerate(marks.marks))
+            self.notes.append(Note("info", f"final marks at t = {self.sim.time:.2f} s: {marks.total:.2f} / "
+                                           f"{len(marks.waypoints)} ({each}), score {marks.score:.2f} / "
+                                           f"{marks.points:g}"))
         return True
 
     # -- stepping -----------------------------------------------------------------------

@@ -72,7 +72,7 @@ class LockstepController:
         self.period = p["period"]
         self.lockstep = p["lockstep"]
         self._cmd_pub = node.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
-        self._result_pub = node.create_publisher(String, topics.CONTROL_RESULT, qos.STATUS)
+        self._result_pub = node.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
         self.result: dict[str, Any] | None = None
         self._endpoint = ParticipantEndpoint(
             node, participant=p["participant"], on_complete=self._on_tick, run_id=p["run_id"],

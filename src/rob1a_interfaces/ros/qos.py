@@ -39,13 +39,26 @@ CLOCK = QoSProfile(
 )
 """``/clock`` publisher (rclpy's time source subscribes best effort, which matches)."""
 
+STATE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""Publishers of the state topics (``sim/status``, ``sim/marks``, ``sim/scene``,
+``control/state``, ``control/result``, ``map``): latched, and a state keeps only its latest
+value, so a late subscriber (``rob1a topic echo sim/marks --once`` after a run) gets the
+state now, never an old one. The history of a run is ``sim/events``."""
+
 STATUS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-"""Latched state and result topics: a late subscriber still gets the last message."""
+"""Subscribers of the state topics: latched (a late one gets the latest value from a
+:data:`STATE` publisher), with room for the few changes that come while the executor is
+busy (the run log counts every ``control/state`` change)."""
 
 EVENTS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -62,7 +75,7 @@ RESULT_RELIABLE = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 """``control/result`` as read by the sim and the runner: volatile, so it matches a latched
-(``STATUS``) publisher and a plain one (``create_publisher(String, topic, 10)``) alike."""
+(``STATE``) publisher and a plain one (``create_publisher(String, topic, 10)``) alike."""
 
 RESULT_BEST_EFFORT = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
