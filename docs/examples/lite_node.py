@@ -96,7 +96,7 @@ def main() -> None:
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        pass  # Ctrl-C, or the context shut down from outside: a clean end, no traceback
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
