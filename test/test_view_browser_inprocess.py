@@ -7,6 +7,7 @@ import math
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from view_browser import canvas_pixels, changed_pixels, chromium, drawn_robot, open_view
@@ -107,4 +108,63 @@ def test_p3dx_sixteen_cones_occupancy_grid_and_two_tabs(ros_context):
         stop_view()
         executor.shutdown()
         driver.destroy_node()
+        sim.destroy_node()
+
+
+def test_the_task_line_names_a_repeat_and_the_finish_label_is_not_under_the_robot(ros_context, tmp_path):
+    """A robot standing by the finish, where the label used to go (right of the red circle),
+    and a lite-style repeat on control/state: the panel names the repeat, its round and
+    inner task; the finish label is drawn where the robot is not, and can be seen."""
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from rob1a_bringup.view import start_live_view
+    from rob1a_interfaces import topics
+    from rob1a_interfaces.ros import qos
+    from rob1a_interfaces.ros.entry import events_executor
+    from rob1a_sim.node import SimNode
+
+    scene = tmp_path / "by_the_finish.yaml"
+    scene.write_text("name: by_the_finish\npoints: 2.0\nwalls:\n"
+                     "  - {points: [[-3, -3], [3, -3], [3, 3], [-3, 3]], closed: true, thickness: 0.05}\n"
+                     "start: {x: 0.0, y: 0.0, heading: 90.0}\n"
+                     "waypoints:\n  - {name: finish, x: -0.5, y: 0.0, green_radius: 0.12, red_radius: 0.45,"
+                     " kind: stop}\n")
+    sim = SimNode(context=ros_context, parameter_overrides=[Parameter("scene", value=str(scene)),
+                                                            Parameter("mode", value="realtime")])
+    control = Node("control", context=ros_context)
+    state = control.create_publisher(String, topics.CONTROL_STATE, qos.STATE)
+    state.publish(String(data="0 corners round 3 move approaching"))
+    executor = events_executor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(control)
+    url, stop_view = start_live_view(ros_context, executor, "127.0.0.1", 0)
+    spinner = SpinThread(executor)
+    try:
+        with chromium() as browser:
+            page = open_view(browser, url, width=900, height=600)
+            page.wait_for_function("() => { const v = window.rob1aView; return v.drawn && v.labels.length === 1"
+                                   " && v.frame.task; }", timeout=30_000)
+            assert page.text_content("#task") == "0 corners (repeat), round 3: move"
+            assert page.text_content("#state") == "approaching"
+            label, robot = page.evaluate("window.rob1aView.labels[0]"), drawn_robot(page)["box"]
+            assert label["text"] == "finish 0.00"
+            apart = (label["x1"] <= robot["x0"] or robot["x1"] <= label["x0"]
+                     or label["y1"] <= robot["y0"] or robot["y1"] <= label["y0"])
+            assert apart, (label, robot)
+            # What the user sees: the label's dark text in its box, and no robot blue there.
+            pixels = canvas_pixels(page)
+            scale = pixels.shape[1] / page.evaluate("document.querySelector('#view').clientWidth")
+            box = pixels[int(label["y0"] * scale):int(label["y1"] * scale) + 1,
+                         int(label["x0"] * scale):int(label["x1"] * scale) + 1]
+            assert (box.max(axis=2) < 90).sum() > 20                                   # text drawn
+            blue = (np.abs(box - np.array([36, 99, 235])).sum(axis=2) < 60).sum()
+            assert blue == 0
+            assert page.view_errors == []
+    finally:
+        spinner.stop()
+        stop_view()
+        executor.shutdown()
+        control.destroy_node()
         sim.destroy_node()

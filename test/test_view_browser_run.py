@@ -68,6 +68,8 @@ def test_live_view_shows_the_robot_driving_its_cones_and_the_sims_marks(browser,
     # The sonar panel has the four sonars; the log shows what the controller does.
     assert set(page.evaluate("Object.keys(window.rob1aView.frame.sonars)")) == {"front", "back", "left", "right"}
     assert "control:" in page.text_content("#log")
+    # The lite scenario's task 0 is a repeat (the summary's word): the line says so, with its round.
+    assert page.text_content("#task").startswith("0 corners (repeat), round "), page.text_content("#task")
 
     # The run ends; the page keeps its last frame: the marks it shows are the sim's final marks.
     assert proc.wait(timeout=180) == 0, "\n".join(reader.lines[-20:])

@@ -58,6 +58,32 @@ def lite_scene() -> String:
     return String(data=json.dumps(describe_scene(load_scene("lite1"), load_robot("rob1a"))))
 
 
+def test_the_task_line_of_a_repeat_names_it_and_its_round_and_inner_task():
+    """The lite scenario's task 0 is a repeat named 'corners' (the summary says 'repeat'):
+    the line says both, and which round and inner task runs now; its state is the inner one."""
+    from rob1a_control.observation import Observation
+    from rob1a_control.runner import ScenarioRunner
+    from rob1a_control.scenario import load_scenario
+    from rob1a_interfaces.config import resolve_config
+
+    runner = ScenarioRunner(load_scenario(resolve_config("scenarios", "lite")), load_robot("rob1a"))
+    free = {"front": 1.0, "back": math.inf, "left": math.inf, "right": math.inf}
+    published = runner.step(Observation(0.0, free, 90.0, 0, 0, None, None)).state_text   # what control/state carries
+    s = ViewState()
+    s.fold("control/state", String(data=published), wall=0.0)
+    f = s.frame(ClientCursor(), now=0.0)
+    assert (f["task"], f["state"]) == ("0 corners (repeat), round 1: move", "approaching")
+    for text, line, state in [
+        ("0 repeat round 2 turn_side turning", "0 repeat, round 2: turn_side", "turning"),   # an unnamed repeat
+        ("0 outer round 2 inner round 5 move ", "0 outer (repeat), round 2: inner (repeat), round 5: move", ""),
+        ("0 corners starting", "0 corners", "starting"),
+        ("1 stop succeeded", "1 stop", "succeeded"),
+    ]:
+        s.fold("control/state", String(data=text), wall=0.0)
+        f = s.frame(ClientCursor(), now=0.0)
+        assert (f["task"], f["state"]) == (line, state), text
+
+
 def test_true_pose_sonars_marks_state_and_log_reach_the_frame():
     s = ViewState()
     s.fold("/clock", clock(2.5), wall=0.0)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import re
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
@@ -310,9 +311,26 @@ def _extend(trail: list[tuple[float, float]], pose: Pose) -> None:
     trail.append((pose.x, pose.y))
 
 
+_ROUND = re.compile(r"round (\d+) (\S+) ?(.*)", re.S)
+"""A repeat's state: ``round <n> <inner task> <inner state>`` (rob1a_control.tasks.repeat)."""
+
+
 def _split_state(text: str) -> tuple[str, str]:
-    """``"2 wall_follow following"`` -> (``"2 wall_follow"``, ``"following"``)."""
+    """``control/state`` -> the task line and the state the panel shows.
+
+    ``"2 wall_follow following"`` -> (``"2 wall_follow"``, ``"following"``). A repeat's
+    state names its round and inner task, so the line says that it is a repeat (the
+    summary's word for the task) and what it does now: ``"0 corners round 3 move
+    approaching"`` -> (``"0 corners (repeat), round 3: move"``, ``"approaching"``); nested
+    repeats the same way.
+    """
     parts = text.split(" ", 2)
-    if len(parts) == 3:
-        return f"{parts[0]} {parts[1]}", parts[2]
-    return text, ""
+    if len(parts) != 3:
+        return text, ""
+    index, name, state = parts
+    line = f"{index} {name}"
+    while (match := _ROUND.fullmatch(state)) is not None:
+        round_, inner, state = match.groups()
+        line += ("" if name == "repeat" else " (repeat)") + f", round {round_}: {inner}"
+        name = inner
+    return line, state
