@@ -46,6 +46,7 @@ from rob1a_recording.start_gate import SETTLE_TIME, START_REPORT_AFTER, start_bl
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParameterError, declare_parameters
 from rob1a_interfaces.ros.serialized import decode_header, encode_header
 
@@ -159,6 +160,7 @@ class RecorderNode(Node):
         self._last_new_topic = time.monotonic()
         self._created = time.monotonic()
         self._slow_start_reported = False
+        self._log = NodeLog(self.get_logger())   # what timer and graph callbacks log
         if self._participant:
             from std_msgs.msg import Header
 
@@ -257,18 +259,18 @@ class RecorderNode(Node):
         if self._slow_start_reported or time.monotonic() - self._created < START_REPORT_AFTER:
             return
         self._slow_start_reported = True
-        self.get_logger().warning(f"the run has not started after {START_REPORT_AFTER:g} s: the recorder "
-                                  f"waits for {'; '.join(blockers)}")
+        self._log.warning(f"the run has not started after {START_REPORT_AFTER:g} s: the recorder "
+                          f"waits for {'; '.join(blockers)}")
 
     def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
         msgtype = types[0]
         if len(types) > 1:
-            self.get_logger().warning(f"{topic} has several types {types}: recording {msgtype}")
+            self._log.warning(f"{topic} has several types {types}: recording {msgtype}")
         try:
             cls = _message_class(msgtype)
             msgdef, store_hash = message_definition(msgtype, cls)
         except Exception as exc:  # unknown package, no definition
-            self.get_logger().warning(f"not recording {topic}: type {msgtype} unavailable ({exc})")
+            self._log.warning(f"not recording {topic}: type {msgtype} unavailable ({exc})")
             self._skipped.add(topic)
             return
         offered = [i.qos_profile for i in infos]
@@ -289,7 +291,7 @@ class RecorderNode(Node):
         # A lockstep recorder waits SETTLE_TIME after the last new subscription, whoever made it.
         self._last_new_topic = time.monotonic()
         if record:
-            self.get_logger().debug(f"recording {topic} ({msgtype})")
+            self._log.debug(f"recording {topic} ({msgtype})")
 
     def _callback(self, channel: int):
         if self._sim_time:
@@ -311,8 +313,8 @@ class RecorderNode(Node):
         # A lockstep participant knows a sim is coming (the run cannot start without its
         # ack): it holds early messages for the first /clock however long that takes.
         if not self._participant and self._inbox.held_for(time.monotonic()) >= wait:
-            self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
-                                      "(record with use_sim_time:=false for wall-clock times)")
+            self._log.warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
+                              "(record with use_sim_time:=false for wall-clock times)")
             self._inbox.give_up_waiting()
         self._bag.flush_if_due()
 
