@@ -256,16 +256,38 @@ def test_acks_of_another_run_never_step_the_sim(ros_context):
         sim.destroy_node()
 
 
-def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_holding_still(ros_context):
+@pytest.fixture
+def own_domain():
+    """A ROS domain of the test's own and a Context in it: the by-hand tests read latched
+    topics, and in-process nodes of earlier tests may linger in the session's domain."""
+    import rclpy
+    from rclpy.context import Context
+
+    from rob1a_interfaces.ros.domain import claim_domain
+
+    claim = claim_domain(use_exported=False)
+    context = Context()
+    rclpy.init(context=context, domain_id=claim.domain_id)
+    try:
+        yield claim, context
+    finally:
+        rclpy.try_shutdown(context=context)
+        claim.release()
+
+
+def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_holding_still(own_domain):
     """sim + filters + control as in the README's three terminals (fast lockstep, in one
     process): the run ends at full marks; the sim's log says so; a later
     ``rob1a topic echo sim/marks --once`` prints those final marks, not the first ones of
     the run; and the sim steps no more (/clock stands still) while the echo runs."""
     from rosgraph_msgs.msg import Clock
 
+    import os
+
     from rob1a_control.node import ControlNode
     from rob1a_filters.node import FilterNode
 
+    claim, ros_context = own_domain
     sim = make_sim(ros_context, scene="qualify1", seed=1, mode="fast", lockstep=True)
     filters = FilterNode(context=ros_context, parameter_overrides=params(use_sim_time=True))
     control = ControlNode(context=ros_context, parameter_overrides=params(use_sim_time=True, scenario="qualify1"))
@@ -284,7 +306,8 @@ def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_h
         assert rosout.has("sim", "final marks at t = ") and rosout.has("sim", "1.00 / 1 (wp1 1.00), score 2.00 / 2")
         ended_at, seen = sim.sim.time_ns, len(clocks)
         echo = subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "topic", "echo", "sim/marks", "--once",
-                                 "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                 "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=claim.pass_to(dict(os.environ)))
         try:
             while echo.poll() is None:   # the nodes go on spinning while the echo joins
                 executor.spin_once(timeout_sec=0.05)
@@ -301,3 +324,62 @@ def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_h
         executor.shutdown()
         for node in (probe, control, filters, sim):
             node.destroy_node()
+
+
+@pytest.mark.slow
+def test_three_terminals_by_hand_the_sims_terminal_tells_the_end_and_the_echo_reads_the_final_marks(tmp_path,
+                                                                                                    own_domain):
+    """The README's three terminals (qualify 1, fast lockstep), as processes: the sim's own
+    terminal prints the result and the final marks at its default log level; then
+    ``rob1a topic echo sim/marks --once`` prints the final marks and ``sim/status`` says
+    the sim has finished at the time of the result."""
+    import os
+    import re
+    import signal
+    import time
+
+    bin_dir = os.path.dirname(sys.executable)
+    env = own_domain[0].pass_to(dict(os.environ))   # three terminals with the same environment
+    sim_err = tmp_path / "sim.err"
+    started = []
+    try:
+        for cmd, err in [
+            ([f"{bin_dir}/rob1a-sim", "--ros-args", "-p", "scene:=qualify1", "-p", "seed:=1", "-p", "mode:=fast",
+              "-p", "lockstep:=true"], sim_err),
+            ([f"{bin_dir}/rob1a-filters", "--ros-args", "-p", "use_sim_time:=true"], tmp_path / "filters.err"),
+            ([f"{bin_dir}/rob1a-control", "--ros-args", "-p", "use_sim_time:=true", "-p", "scenario:=qualify1"],
+             tmp_path / "control.err"),
+        ]:
+            started.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(err, "w"),
+                                            stdin=subprocess.DEVNULL, env=env))
+        deadline = time.monotonic() + 180
+        while "final marks" not in sim_err.read_text() and time.monotonic() < deadline:
+            assert all(p.poll() is None for p in started), sim_err.read_text()
+            time.sleep(0.1)
+        text = sim_err.read_text()
+        assert "[INFO]" in text and "[sim]: run over at t = " in text, text
+        assert "control result succeeded (all 3 tasks succeeded); stopped stepping" in text
+        assert "final marks at t = " in text and "1.00 / 1 (wp1 1.00), score 2.00 / 2" in text
+        ended = re.search(r"run over at t = (\d+\.\d+) s", text).group(1)
+
+        def echo(topic: str) -> str:
+            proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "topic", "echo", topic, "--once",
+                                   "--timeout", "60"], capture_output=True, text=True, timeout=120, env=env)
+            assert proc.returncode == 0, proc.stderr
+            return proc.stdout
+
+        marks = echo("sim/marks")
+        assert "message: final" in marks and "key: total\n  value: '1.0000'" in marks, marks
+        status = echo("sim/status")
+        assert "message: finished" in status and f"key: sim_time\n  value: '{ended}0'" in status, status
+    finally:
+        for proc in reversed(started):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in started:
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    assert [p.returncode for p in started] == [0, 0, 0]
+    assert "Traceback" not in sim_err.read_text()
