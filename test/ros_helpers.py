@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from typing import Callable
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 
 def spin_until(executor, condition: Callable[[], bool], timeout: float = 10.0, step: float = 0.01) -> bool:
@@ -107,3 +108,23 @@ class RosoutLines:
     def has(self, node_name: str, fragment: str, level: str | None = None) -> bool:
         """True once ``node_name`` logged a line containing ``fragment``."""
         return any(fragment in text for text in self.of(node_name, level))
+
+
+@contextmanager
+def own_domain() -> Iterator[tuple]:
+    """A ROS domain of the caller's own, claimed, and an initialised Context in it: for tests
+    that read the graph or latched topics, since in-process nodes of earlier tests may
+    linger in the session's domain. Subprocesses join it with ``claim.pass_to(env)``."""
+    import rclpy
+    from rclpy.context import Context
+
+    from rob1a_interfaces.ros.domain import claim_domain
+
+    claim = claim_domain(use_exported=False)
+    context = Context()
+    rclpy.init(context=context, domain_id=claim.domain_id)
+    try:
+        yield claim, context
+    finally:
+        rclpy.try_shutdown(context=context)
+        claim.release()

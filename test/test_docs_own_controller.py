@@ -3,6 +3,7 @@ the Jazzy main()), and that file, run as a script, ends quietly on Ctrl-C."""
 
 from __future__ import annotations
 
+import os
 import re
 import signal
 import subprocess
@@ -12,6 +13,8 @@ from pathlib import Path
 
 import pytest
 from rclpy.node import Node
+
+from ros_helpers import own_domain
 
 pytestmark = pytest.mark.ros
 
@@ -48,19 +51,28 @@ def wait_for_node(probe: Node, name: str, proc: subprocess.Popen, timeout: float
     return False
 
 
-def test_the_documented_node_ends_on_ctrl_c_with_no_traceback(ros_context):
-    """SIGINT once it is in the graph, spinning (waiting for ticks), as Ctrl-C in its terminal."""
-    proc = subprocess.Popen([sys.executable, str(NODE_FILE), "--ros-args", "-p", "use_sim_time:=true"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    probe = Node("probe", context=ros_context)
+def test_the_documented_node_ends_on_ctrl_c_with_no_traceback():
+    """SIGINT once it is in the graph, spinning (waiting for ticks), as Ctrl-C in its terminal.
+    On a domain of its own: a node of that name left by another test must not be taken for it."""
+    with own_domain() as (claim, context):
+        proc = subprocess.Popen([sys.executable, str(NODE_FILE), "--ros-args", "-p", "use_sim_time:=true"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=claim.pass_to(dict(os.environ)))
+        probe = Node("probe", context=context)
+        err = interrupt_when_up(proc, probe)
+    assert proc.returncode in (0, 130), (proc.returncode, err)
+    assert "Traceback" not in err and "Exception" not in err, err
+
+
+def interrupt_when_up(proc: subprocess.Popen, probe: Node) -> str:
+    """Ctrl-C to ``proc`` once its node is in the graph; its standard error."""
     try:
         assert wait_for_node(probe, "lite_controller", proc), proc.communicate(timeout=10)
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=30)
+        return err
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
         probe.destroy_node()
-    assert proc.returncode in (0, 130), (proc.returncode, err)
-    assert "Traceback" not in err and "Exception" not in err, err

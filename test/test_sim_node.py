@@ -11,6 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+import ros_helpers
 from ros_helpers import LockstepDriver, RosoutLines, spin_for, spin_until
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError
@@ -258,21 +259,9 @@ def test_acks_of_another_run_never_step_the_sim(ros_context):
 
 @pytest.fixture
 def own_domain():
-    """A ROS domain of the test's own and a Context in it: the by-hand tests read latched
-    topics, and in-process nodes of earlier tests may linger in the session's domain."""
-    import rclpy
-    from rclpy.context import Context
-
-    from rob1a_interfaces.ros.domain import claim_domain
-
-    claim = claim_domain(use_exported=False)
-    context = Context()
-    rclpy.init(context=context, domain_id=claim.domain_id)
-    try:
-        yield claim, context
-    finally:
-        rclpy.try_shutdown(context=context)
-        claim.release()
+    """The by-hand tests read latched topics: a ROS domain of their own (ros_helpers.own_domain)."""
+    with ros_helpers.own_domain() as claimed:
+        yield claimed
 
 
 def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_holding_still(own_domain):
