@@ -253,9 +253,9 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
     rosout = RosoutLines(sim.node)
     executor = spin_pair(ros_context, control, sim.node)
     try:
-        assert spin_until(executor, lambda: sim.ticks_pub.get_subscription_count() > 0, timeout=10.0)
-        sim.data(0, (0, 0))
-        assert spin_until(executor, lambda: rosout.has("control", "task 0 (move) started", "info"), timeout=10.0)
+        # The first data, sent until it arrives (the match may take a while).
+        assert spin_until(executor, lambda: bool(sim.data(0, (0, 0))) and rosout.has("control", "task 0 (move) started",
+                                                                                     "info"), timeout=10.0)
         for i in range(4000):
             ns = (i + 1) * 1_000_000
             if i % 10 == 0:

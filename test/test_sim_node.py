@@ -138,8 +138,9 @@ def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
 
     bad = [twist(math.nan, 0.0), twist(math.inf, 0.0), twist(0.0, -math.inf)]
     try:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout=10.0)
-        pub.publish(twist(0.2, 0.0))
+        # Sent until it arrives (the match may take a while), then never again: the watchdog stops it.
+        assert spin_until(executor, lambda: pub.publish(twist(0.2, 0.0)) or sim.sim.wheel_command != (0.0, 0.0),
+                          timeout=10.0)
         assert spin_until(executor, lambda: sim.session.watchdog_tripped, timeout=10.0)
         for i in range(4000):
             pub.publish(bad[i % 3] if i < 30 or i % 10 == 0 else twist(0.1, 0.0))

@@ -47,14 +47,16 @@ def test_a_flood_of_bad_and_good_wheel_ticks_and_odd_program_text_never_stop_the
     bad = [JointState(name=["a", "b"], position=[1.0, 2.0]), JointState(position=[3.0]),
            JointState(name=["left_wheel", "right_wheel"], position=[math.nan, 0.0])]
     try:
-        assert spin_until(executor, lambda: bridge.holding is not None and ticks.get_subscription_count() > 0,
-                          timeout=30.0)
+        assert spin_until(executor, lambda: bridge.holding is not None, timeout=30.0)
+        # Bad ones until the bridge says it ignores them (the match may take a while), then the flood.
+        assert spin_until(executor, lambda: ticks.publish(bad[0]) or rosout.has("control", "ignored wheel_ticks"),
+                          timeout=10.0)
         for i in range(4000):
             ticks.publish(bad[i % 3])
             if i % 25 == 0:
                 executor.spin_once(timeout_sec=0.0)
         bridge.handler.log("a program's text with a lone surrogate \udcff and a NUL \0 in it")
-        assert spin_until(executor, lambda: rosout.has("control", "ignored wheel_ticks", "warning"), timeout=10.0)
+        assert rosout.has("control", "ignored wheel_ticks", "warning")
         assert spin_until(executor, lambda: rosout.has("control", "lone surrogate \\udcff and a NUL \\0", "info"),
                           timeout=10.0)
         held = bridge.holding
