@@ -85,7 +85,12 @@ class LockstepDriver:
 
 class RosoutLines:
     """Every ``/rosout`` line that ``node``'s context hears, as (level, node name, text):
-    what a user sees in the nodes' terminals, read from the topic that carries it."""
+    what a user sees in the nodes' terminals, read from the topic that carries it.
+
+    rcl sends a logger's lines through the rosout publisher of the first node of that name
+    the process made: while a node of an earlier test named ``sim`` lingers, a new ``sim``
+    logs through it, into that test's domain. Name the node under test uniquely
+    (``SimNode(node_name="sim_flood", ...)``)."""
 
     LEVELS = {10: "debug", 20: "info", 30: "warning", 40: "error", 50: "fatal"}
 

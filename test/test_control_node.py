@@ -31,10 +31,11 @@ REPO = Path(__file__).resolve().parents[1]
 MPT = 2 * math.pi * 0.03 / 200   # Rob1A metres per tick
 
 
-def make_control(ctx, **values):
+def make_control(ctx, node_name: str = "control", **values):
     from rob1a_control.node import ControlNode
 
-    return ControlNode(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+    return ControlNode(node_name=node_name, context=ctx,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
 
 
 @pytest.fixture
@@ -248,13 +249,14 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
     task starts (an info line) and fails at its timeout (an error line from the same place)."""
     path = tmp_path / "stuck.yaml"
     path.write_text("period: 0.05\ntasks:\n  - move: {distance: 5.0, speed: 50, timeout: 0.5}\n")
-    control = make_control(ros_context, scenario=str(path), lockstep=False, use_filtered=False)
+    control = make_control(ros_context, node_name="control_flood", scenario=str(path), lockstep=False,
+                           use_filtered=False)
     sim = FakeSim(ros_context)
     rosout = RosoutLines(sim.node)
     executor = spin_pair(ros_context, control, sim.node)
     try:
         # The first data, sent until it arrives (the match may take a while).
-        assert spin_until(executor, lambda: bool(sim.data(0, (0, 0))) and rosout.has("control", "task 0 (move) started",
+        assert spin_until(executor, lambda: bool(sim.data(0, (0, 0))) and rosout.has("control_flood", "task 0 (move) started",
                                                                                      "info"), timeout=10.0)
         for i in range(4000):
             ns = (i + 1) * 1_000_000
@@ -269,8 +271,8 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
                 executor.spin_once(timeout_sec=0.0)
         assert spin_until(executor, lambda: bool(sim.results), timeout=20.0)
         assert json.loads(sim.results[-1])["result"] == "failed"
-        assert spin_until(executor, lambda: rosout.has("control", "scenario failed", "error"), timeout=10.0)
-        assert rosout.has("control", "ignored wheel_ticks", "warning")
+        assert spin_until(executor, lambda: rosout.has("control_flood", "scenario failed", "error"), timeout=10.0)
+        assert rosout.has("control_flood", "ignored wheel_ticks", "warning")
         sent = len(sim.cmds)
         assert spin_until(executor, lambda: len(sim.cmds) > sent + 5, timeout=10.0)  # the loop goes on
         obs = control.observation(0.0)
@@ -278,7 +280,7 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
     finally:
         executor.shutdown()
         control.destroy_node()
-    assert len(rosout.of("control", "warning")) < 20   # a flood is a few lines, not one per message
+    assert len(rosout.of("control_flood", "warning")) < 20   # a flood is a few lines, not one per message
 
 
 @pytest.mark.parametrize(

@@ -128,10 +128,10 @@ def ros(ros_context):
         executor.shutdown()
 
 
-def start(ros, **params):
+def start(ros, node_name: str = "filters", **params):
     context, executor, add = ros
     overrides = [Parameter("sonars", value=SONARS)] + [Parameter(k, value=v) for k, v in params.items()]
-    node = add(FilterNode(context=context, parameter_overrides=overrides))
+    node = add(FilterNode(node_name, context=context, parameter_overrides=overrides))
     sim = add(FakeSim(context))
     assert spin_until(executor, sim.connected, timeout=15.0), "discovery failed"
     return node, sim, executor
@@ -292,7 +292,7 @@ def test_a_flood_of_bad_and_good_readings_and_ticks_never_stops_the_node(ros):
     """4000 sonar readings as fast as they go, no-detections and garbage mixed in, with
     malformed and foreign ticks among them, while a bias stage reports (an info line) and
     the relay refuses ticks (warnings): the node goes on filtering and says what it refused."""
-    node, sim, executor = start(ros, sonar_chain=["bias:20:1.0", "median:3"])
+    node, sim, executor = start(ros, node_name="filters_flood", sonar_chain=["bias:20:1.0", "median:3"])
     rosout = RosoutLines(sim)
     run_tick(sim, executor, 0, {"front": 1.0, "left": 1.0}, 90.0)   # the run this relay follows
     bad = [math.nan, -math.inf, 0.0, -1.0, math.inf]
@@ -306,13 +306,13 @@ def test_a_flood_of_bad_and_good_readings_and_ticks_never_stops_the_node(ros):
             sim.tick_pub.publish(Header(stamp=stamp_of(t_ns), frame_id=format_manifest("otherrun", i + 1, [])))
         if i % 25 == 0:
             executor.spin_once(timeout_sec=0.0)
-    assert spin_until(executor, lambda: rosout.has("filters", "bias", "info"), timeout=20.0)
-    assert spin_until(executor, lambda: rosout.has("filters", "ignored a malformed lockstep tick", "warning")
-                      and rosout.has("filters", "of another run ('otherrun')", "warning"), timeout=20.0)
+    assert spin_until(executor, lambda: rosout.has("filters_flood", "bias", "info"), timeout=20.0)
+    assert spin_until(executor, lambda: rosout.has("filters_flood", "ignored a malformed lockstep tick", "warning")
+                      and rosout.has("filters_flood", "of another run ('otherrun')", "warning"), timeout=20.0)
     # Still filtering in step: a tick after the flood completes, with its filtered readings.
     run_tick(sim, executor, 5000, {"front": 1.05, "left": 1.05}, 90.0)
     assert math.isfinite(sim.filtered["filtered/sonar/left"][-1].range)
-    assert len(rosout.of("filters", "warning")) < 20   # a flood is a few lines, not one per message
+    assert len(rosout.of("filters_flood", "warning")) < 20   # a flood is a few lines, not one per message
 
 
 def test_without_lockstep_outputs_are_published_at_once(ros):

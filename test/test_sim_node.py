@@ -123,7 +123,8 @@ def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
     the same place as the warnings: rclpy refuses that from one call site)."""
     from geometry_msgs.msg import Twist
 
-    sim = make_sim(ros_context, mode="fast", cmd_timeout=0.2, seed=3)
+    sim = SimNode(node_name="sim_flood", context=ros_context, parameter_overrides=params(mode="fast", cmd_timeout=0.2,
+                                                                                       seed=3))
     probe = Node("flooder", context=ros_context)
     rosout = RosoutLines(probe)
     pub = probe.create_publisher(Twist, "cmd_vel", qos.COMMAND)
@@ -146,8 +147,8 @@ def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
             pub.publish(bad[i % 3] if i < 30 or i % 10 == 0 else twist(0.1, 0.0))
             if i % 25 == 0:
                 executor.spin_once(timeout_sec=0.0)
-        assert spin_until(executor, lambda: rosout.has("sim", "cmd_vel is back", "info"), timeout=10.0)
-        assert rosout.has("sim", "ignored cmd_vel with non-finite values (linear.x=", "warning")
+        assert spin_until(executor, lambda: rosout.has("sim_flood", "cmd_vel is back", "info"), timeout=10.0)
+        assert rosout.has("sim_flood", "ignored cmd_vel with non-finite values (linear.x=", "warning")
         # Still stepping, still driven: a command after the flood turns the robot.
         tick = sim.sim.readings.tick
         assert spin_until(executor, lambda: sim.sim.readings.tick > tick + 20, timeout=10.0)
@@ -158,7 +159,7 @@ def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
         probe.destroy_node()
         sim.destroy_node()
     # A flood is a few lines, not one per message.
-    assert len(rosout.of("sim", "warning")) < 20
+    assert len(rosout.of("sim_flood", "warning")) < 20
 
 
 def test_watchdog_stops_the_robot_when_commands_stop(ros_context):
@@ -278,7 +279,8 @@ def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_h
     from rob1a_filters.node import FilterNode
 
     claim, ros_context = own_domain
-    sim = make_sim(ros_context, scene="qualify1", seed=1, mode="fast", lockstep=True)
+    sim = SimNode(node_name="sim_by_hand", context=ros_context,
+                  parameter_overrides=params(scene="qualify1", seed=1, mode="fast", lockstep=True))
     filters = FilterNode(context=ros_context, parameter_overrides=params(use_sim_time=True))
     control = ControlNode(context=ros_context, parameter_overrides=params(use_sim_time=True, scenario="qualify1"))
     probe = Node("probe", context=ros_context)
@@ -290,10 +292,10 @@ def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_h
     for node in (sim, filters, control, probe):
         executor.add_node(node)
     try:
-        assert spin_until(executor, lambda: rosout.has("sim", "final marks"), timeout=120.0), rosout.of("sim")
+        assert spin_until(executor, lambda: rosout.has("sim_by_hand", "final marks"), timeout=120.0), rosout.of("sim_by_hand")
         assert "succeeded" in control.result_json
-        assert rosout.has("sim", "run over at t = ", "info") and rosout.has("sim", "control result succeeded")
-        assert rosout.has("sim", "final marks at t = ") and rosout.has("sim", "1.00 / 1 (wp1 1.00), score 2.00 / 2")
+        assert rosout.has("sim_by_hand", "run over at t = ", "info") and rosout.has("sim_by_hand", "control result succeeded")
+        assert rosout.has("sim_by_hand", "final marks at t = ") and rosout.has("sim_by_hand", "1.00 / 1 (wp1 1.00), score 2.00 / 2")
         ended_at, seen = sim.sim.time_ns, len(clocks)
         echo = subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "topic", "echo", "sim/marks", "--once",
                                  "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

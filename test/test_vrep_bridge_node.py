@@ -36,7 +36,7 @@ def test_a_flood_of_bad_and_good_wheel_ticks_and_odd_program_text_never_stop_the
     sim = SimNode(context=ros_context, parameter_overrides=[
         Parameter("scene", value="p3dx_arena"), Parameter("mode", value="realtime"),
         Parameter("real_time_factor", value=4.0)])
-    bridge = HandBridge(context=ros_context, parameter_overrides=[
+    bridge = HandBridge(node_name="bridge_flood", context=ros_context, parameter_overrides=[
         Parameter("zmq_port", value=free_port()), Parameter("legacy_port", value=free_port())])
     probe = Node("flooder", context=ros_context)
     rosout = RosoutLines(probe)
@@ -49,15 +49,15 @@ def test_a_flood_of_bad_and_good_wheel_ticks_and_odd_program_text_never_stop_the
     try:
         assert spin_until(executor, lambda: bridge.holding is not None, timeout=30.0)
         # Bad ones until the bridge says it ignores them (the match may take a while), then the flood.
-        assert spin_until(executor, lambda: ticks.publish(bad[0]) or rosout.has("control", "ignored wheel_ticks"),
+        assert spin_until(executor, lambda: ticks.publish(bad[0]) or rosout.has("bridge_flood", "ignored wheel_ticks"),
                           timeout=10.0)
         for i in range(4000):
             ticks.publish(bad[i % 3])
             if i % 25 == 0:
                 executor.spin_once(timeout_sec=0.0)
         bridge.handler.log("a program's text with a lone surrogate \udcff and a NUL \0 in it")
-        assert rosout.has("control", "ignored wheel_ticks", "warning")
-        assert spin_until(executor, lambda: rosout.has("control", "lone surrogate \\udcff and a NUL \\0", "info"),
+        assert rosout.has("bridge_flood", "ignored wheel_ticks", "warning")
+        assert spin_until(executor, lambda: rosout.has("bridge_flood", "lone surrogate \\udcff and a NUL \\0", "info"),
                           timeout=10.0)
         held = bridge.holding
         assert spin_until(executor, lambda: bridge.holding is not None and bridge.holding > held + 10 * 50_000_000,
@@ -66,4 +66,4 @@ def test_a_flood_of_bad_and_good_wheel_ticks_and_odd_program_text_never_stop_the
         executor.shutdown()
         for node in (probe, bridge, sim):
             node.destroy_node()
-    assert len(rosout.of("control", "warning")) < 20   # a flood is a few lines, not one per message
+    assert len(rosout.of("bridge_flood", "warning")) < 20   # a flood is a few lines, not one per message
