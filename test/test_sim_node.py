@@ -45,6 +45,8 @@ def run_lockstep(ctx, command, ticks, **values):
         executor.remove_node(sim)
         executor.remove_node(driver.node)
         executor.shutdown()
+        driver.node.destroy_node()   # no node lingers into later tests (their graph, their rosout)
+        sim.destroy_node()
 
 
 def test_every_topic_appears_with_its_type_and_frame(ros_context):
@@ -72,6 +74,8 @@ def test_every_topic_appears_with_its_type_and_frame(ros_context):
         types = dict(probe.get_topic_names_and_types())
     finally:
         executor.shutdown()
+        probe.destroy_node()
+        sim.destroy_node()
     type_names = {
         Range: "sensor_msgs/msg/Range", Imu: "sensor_msgs/msg/Imu", JointState: "sensor_msgs/msg/JointState",
         Odometry: "nav_msgs/msg/Odometry", PoseStamped: "geometry_msgs/msg/PoseStamped",
@@ -186,6 +190,7 @@ def test_lockstep_waits_for_the_participant(ros_context):
     sim = make_sim(ros_context, mode="fast", lockstep=True, lockstep_resend=0.05)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
+    driver = None
     try:
         spin_until(executor, lambda: False, timeout=0.5)
         assert sim.sim.readings.tick == 0  # nobody acked: time stands still
@@ -195,6 +200,9 @@ def test_lockstep_waits_for_the_participant(ros_context):
         assert driver.ticks[:10] == list(range(10))  # the re-sent tick 0 reached it
     finally:
         executor.shutdown()
+        if driver is not None:
+            driver.node.destroy_node()
+        sim.destroy_node()
 
 
 def test_bad_parameter_raises_a_clear_error(ros_context):
