@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import time
-from typing import Callable
+from contextlib import contextmanager
+from typing import Callable, Iterator
 
 
 def spin_until(executor, condition: Callable[[], bool], timeout: float = 10.0, step: float = 0.01) -> bool:
@@ -140,3 +141,55 @@ class LockstepDriver:
         ack.stamp = msg.stamp
         ack.frame_id = self._format_ack(manifest.run, self.participant, self.sent)
         self._ack_pub.publish(ack)
+
+
+class RosoutLines:
+    """Every ``/rosout`` line that ``node``'s context hears, as (level, node name, text):
+    what a user sees in the nodes' terminals, read from the topic that carries it.
+
+    rcl sends a logger's lines through the rosout publisher of the first node of that name
+    the process made: while a node of an earlier test named ``sim`` lingers, a new ``sim``
+    logs through it, into that test's domain. Name the node under test uniquely
+    (``SimNode(node_name="sim_flood", ...)``)."""
+
+    LEVELS = {10: "debug", 20: "info", 30: "warning", 40: "error", 50: "fatal"}
+
+    def __init__(self, node) -> None:
+        from rcl_interfaces.msg import Log
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self.lines: list[tuple[str, str, str]] = []
+        profile = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(Log, "/rosout", self._on_log, profile)
+
+    def _on_log(self, msg) -> None:
+        self.lines.append((self.LEVELS.get(int(msg.level), str(msg.level)), msg.name, msg.msg))
+
+    def of(self, node_name: str, level: str | None = None) -> list[str]:
+        """The texts ``node_name`` logged (at ``level``, if given)."""
+        return [text for lv, name, text in self.lines if name == node_name and level in (None, lv)]
+
+    def has(self, node_name: str, fragment: str, level: str | None = None) -> bool:
+        """True once ``node_name`` logged a line containing ``fragment``."""
+        return any(fragment in text for text in self.of(node_name, level))
+
+
+@contextmanager
+def own_domain() -> Iterator[tuple]:
+    """A ROS domain of the caller's own, claimed, and an initialised Context in it: for tests
+    that read the graph or latched topics, since in-process nodes of earlier tests may
+    linger in the session's domain. Subprocesses join it with ``claim.pass_to(env)``."""
+    import rclpy
+    from rclpy.context import Context
+
+    from rob1a_interfaces.ros.domain import claim_domain
+
+    claim = claim_domain(use_exported=False)
+    context = Context()
+    rclpy.init(context=context, domain_id=claim.domain_id)
+    try:
+        yield claim, context
+    finally:
+        rclpy.try_shutdown(context=context)
+        claim.release()

@@ -48,6 +48,7 @@ from rob1a_recording.start_gate import START_REPORT_AFTER, start_blockers
 from rob1a_interfaces import topics as topic_names
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
+from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParameterError, declare_parameters
 from rob1a_interfaces.ros.serialized import decode_header, encode_header
 
@@ -95,6 +96,7 @@ class RecorderNode(Node):
         overrides = list(kwargs.pop("parameter_overrides", None) or [])
         given = _add_options(overrides, options or RecorderOptions())
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
+        self._log = NodeLog(self.get_logger())   # what timer and graph callbacks log: one call site per severity
         # Every node of the stack runs on the sim's /clock; so does the recorder's log time,
         # unless use_sim_time:=false is given. The recorder reads /clock itself (its raw
         # subscription records it too), so the node's own clock is not switched to sim time:
@@ -251,18 +253,18 @@ class RecorderNode(Node):
         if self._slow_start_reported or time.monotonic() - self._created < START_REPORT_AFTER:
             return
         self._slow_start_reported = True
-        self.get_logger().warning(f"the run has not started after {START_REPORT_AFTER:g} s: the recorder "
+        self._log.warning(f"the run has not started after {START_REPORT_AFTER:g} s: the recorder "
                                   f"waits for {'; '.join(blockers)}")
 
     def _subscribe(self, topic: str, types: list[str], infos: list, record: bool) -> None:
         msgtype = types[0]
         if len(types) > 1:
-            self.get_logger().warning(f"{topic} has several types {types}: recording {msgtype}")
+            self._log.warning(f"{topic} has several types {types}: recording {msgtype}")
         try:
             cls = _message_class(msgtype)
             msgdef, store_hash = message_definition(msgtype, cls)
         except Exception as exc:  # unknown package, no definition
-            self.get_logger().warning(f"not recording {topic}: type {msgtype} unavailable ({exc})")
+            self._log.warning(f"not recording {topic}: type {msgtype} unavailable ({exc})")
             self._skipped.add(topic)
             return
         offered = [i.qos_profile for i in infos]
@@ -283,7 +285,7 @@ class RecorderNode(Node):
         # A lockstep recorder waits SETTLE_TIME after the last new subscription, whoever made it.
         self._last_new_topic = time.monotonic()
         if record:
-            self.get_logger().debug(f"recording {topic} ({msgtype})")
+            self._log.debug(f"recording {topic} ({msgtype})")
 
     def _callback(self, channel: int):
         if self._sim_time:
@@ -305,7 +307,7 @@ class RecorderNode(Node):
         # A lockstep participant knows a sim is coming (the run cannot start without its
         # ack): it holds early messages for the first /clock however long that takes.
         if not self._participant and self._inbox.held_for(time.monotonic()) >= wait:
-            self.get_logger().warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
+            self._log.warning(f"no /clock after {wait:g} s: logging at time 0 until one comes "
                                       "(record with use_sim_time:=false for wall-clock times)")
             self._inbox.give_up_waiting()
         self._bag.flush_if_due()

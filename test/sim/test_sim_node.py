@@ -11,7 +11,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import LockstepDriver, spin_for, spin_until
+import ros_helpers
+from ros_helpers import LockstepDriver, RosoutLines, spin_for, spin_until
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.params import ParameterError
 from rob1a_sim.node import SimNode
@@ -44,6 +45,8 @@ def run_lockstep(ctx, command, ticks, **values):
         executor.remove_node(sim)
         executor.remove_node(driver.node)
         executor.shutdown()
+        driver.node.destroy_node()   # no node lingers into later tests (their graph, their rosout)
+        sim.destroy_node()
 
 
 def test_every_topic_appears_with_its_type_and_frame(ros_context):
@@ -71,6 +74,8 @@ def test_every_topic_appears_with_its_type_and_frame(ros_context):
         types = dict(probe.get_topic_names_and_types())
     finally:
         executor.shutdown()
+        probe.destroy_node()
+        sim.destroy_node()
     type_names = {
         Range: "sensor_msgs/msg/Range", Imu: "sensor_msgs/msg/Imu", JointState: "sensor_msgs/msg/JointState",
         Odometry: "nav_msgs/msg/Odometry", PoseStamped: "geometry_msgs/msg/PoseStamped",
@@ -116,6 +121,51 @@ def test_nan_command_is_ignored(ros_context):
     assert abs(y) < 1e-9
 
 
+def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
+    """The fault probe's flood: the watchdog's warning, then non-finite commands mixed into
+    4000 valid ones as fast as they can be sent (its 'cmd_vel is back' is an info line from
+    the same place as the warnings: rclpy refuses that from one call site)."""
+    from geometry_msgs.msg import Twist
+
+    sim = SimNode(node_name="sim_flood", context=ros_context, parameter_overrides=params(mode="fast", cmd_timeout=0.2,
+                                                                                       seed=3))
+    probe = Node("flooder", context=ros_context)
+    rosout = RosoutLines(probe)
+    pub = probe.create_publisher(Twist, "cmd_vel", qos.COMMAND)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(probe)
+
+    def twist(linear, angular):
+        msg = Twist()
+        msg.linear.x, msg.angular.z = linear, angular
+        return msg
+
+    bad = [twist(math.nan, 0.0), twist(math.inf, 0.0), twist(0.0, -math.inf)]
+    try:
+        # Sent until it arrives (the match may take a while), then never again: the watchdog stops it.
+        assert spin_until(executor, lambda: pub.publish(twist(0.2, 0.0)) or sim.sim.wheel_command != (0.0, 0.0),
+                          timeout=10.0)
+        assert spin_until(executor, lambda: sim.session.watchdog_tripped, timeout=10.0)
+        for i in range(4000):
+            pub.publish(bad[i % 3] if i < 30 or i % 10 == 0 else twist(0.1, 0.0))
+            if i % 25 == 0:
+                executor.spin_once(timeout_sec=0.0)
+        assert spin_until(executor, lambda: rosout.has("sim_flood", "cmd_vel is back", "info"), timeout=10.0)
+        assert rosout.has("sim_flood", "ignored cmd_vel with non-finite values (linear.x=", "warning")
+        # Still stepping, still driven: a command after the flood turns the robot.
+        tick = sim.sim.readings.tick
+        assert spin_until(executor, lambda: sim.sim.readings.tick > tick + 20, timeout=10.0)
+        pub.publish(twist(0.0, 0.5))
+        assert spin_until(executor, lambda: sim.sim.wheel_command[0] < 0 < sim.sim.wheel_command[1], timeout=10.0)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        sim.destroy_node()
+    # A flood is a few lines, not one per message.
+    assert len(rosout.of("sim_flood", "warning")) < 20
+
+
 def test_watchdog_stops_the_robot_when_commands_stop(ros_context):
     # Commands for ticks 0..9 (0.5 s), then acks without commands; cmd_timeout 1 s.
     sim, driver = run_lockstep(ros_context, lambda i: (0.2, 0.0) if i < 10 else None, 80, seed=3)
@@ -140,6 +190,7 @@ def test_lockstep_waits_for_the_participant(ros_context):
     sim = make_sim(ros_context, mode="fast", lockstep=True, lockstep_resend=0.05)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
+    driver = None
     try:
         spin_until(executor, lambda: False, timeout=0.5)
         assert sim.sim.readings.tick == 0  # nobody acked: time stands still
@@ -149,6 +200,9 @@ def test_lockstep_waits_for_the_participant(ros_context):
         assert driver.ticks[:10] == list(range(10))  # the re-sent tick 0 reached it
     finally:
         executor.shutdown()
+        if driver is not None:
+            driver.node.destroy_node()
+        sim.destroy_node()
 
 
 def test_bad_parameter_raises_a_clear_error(ros_context):
@@ -211,3 +265,121 @@ def test_acks_of_another_run_never_step_the_sim(ros_context):
         executor.shutdown()
         probe.destroy_node()
         sim.destroy_node()
+
+
+@pytest.fixture
+def own_domain():
+    """The by-hand tests read latched topics: a ROS domain of their own (ros_helpers.own_domain)."""
+    with ros_helpers.own_domain() as claimed:
+        yield claimed
+
+
+def test_a_run_by_hand_ends_with_its_marks_in_the_terminal_latched_and_the_sim_holding_still(own_domain):
+    """sim + filters + control as in the README's three terminals (fast lockstep, in one
+    process): the run ends at full marks; the sim's log says so; a later
+    ``rob1a topic echo sim/marks --once`` prints those final marks, not the first ones of
+    the run; and the sim steps no more (/clock stands still) while the echo runs."""
+    from rosgraph_msgs.msg import Clock
+
+    import os
+
+    from rob1a_control.node import ControlNode
+    from rob1a_filters.node import FilterNode
+
+    claim, ros_context = own_domain
+    sim = SimNode(node_name="sim_by_hand", context=ros_context,
+                  parameter_overrides=params(scene="qualify1", seed=1, mode="fast", lockstep=True))
+    filters = FilterNode(context=ros_context, parameter_overrides=params(use_sim_time=True))
+    control = ControlNode(context=ros_context, parameter_overrides=params(use_sim_time=True, scenario="qualify1"))
+    probe = Node("probe", context=ros_context)
+    rosout = RosoutLines(probe)
+    clocks: list[int] = []
+    probe.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                              qos.CLOCK)
+    executor = SingleThreadedExecutor(context=ros_context)
+    for node in (sim, filters, control, probe):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: rosout.has("sim_by_hand", "final marks"), timeout=120.0), rosout.of("sim_by_hand")
+        assert "succeeded" in control.result_json
+        assert rosout.has("sim_by_hand", "run over at t = ", "info") and rosout.has("sim_by_hand", "control result succeeded")
+        assert rosout.has("sim_by_hand", "final marks at t = ") and rosout.has("sim_by_hand", "1.00 / 1 (wp1 1.00), score 2.00 / 2")
+        ended_at, seen = sim.sim.time_ns, len(clocks)
+        echo = subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "topic", "echo", "sim/marks", "--once",
+                                 "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=claim.pass_to(dict(os.environ)))
+        try:
+            while echo.poll() is None:   # the nodes go on spinning while the echo joins
+                executor.spin_once(timeout_sec=0.05)
+            out, err = echo.communicate(timeout=10)
+        finally:
+            if echo.poll() is None:
+                echo.kill()
+        assert echo.returncode == 0, err
+        assert "message: final" in out
+        assert "key: wp1\n  value: '1.0000'" in out and "key: total\n  value: '1.0000'" in out, out
+        assert sim.sim.time_ns == ended_at                           # held still: no step after the result
+        assert set(clocks[seen:]) <= {ended_at}                       # and no /clock ahead of it
+    finally:
+        executor.shutdown()
+        for node in (probe, control, filters, sim):
+            node.destroy_node()
+
+
+@pytest.mark.slow
+def test_three_terminals_by_hand_the_sims_terminal_tells_the_end_and_the_echo_reads_the_final_marks(tmp_path,
+                                                                                                    own_domain):
+    """The README's three terminals (qualify 1, fast lockstep), as processes: the sim's own
+    terminal prints the result and the final marks at its default log level; then
+    ``rob1a topic echo sim/marks --once`` prints the final marks and ``sim/status`` says
+    the sim has finished at the time of the result."""
+    import os
+    import re
+    import signal
+    import time
+
+    bin_dir = os.path.dirname(sys.executable)
+    env = own_domain[0].pass_to(dict(os.environ))   # three terminals with the same environment
+    sim_err = tmp_path / "sim.err"
+    started = []
+    try:
+        for cmd, err in [
+            ([f"{bin_dir}/rob1a-sim", "--ros-args", "-p", "scene:=qualify1", "-p", "seed:=1", "-p", "mode:=fast",
+              "-p", "lockstep:=true"], sim_err),
+            ([f"{bin_dir}/rob1a-filters", "--ros-args", "-p", "use_sim_time:=true"], tmp_path / "filters.err"),
+            ([f"{bin_dir}/rob1a-control", "--ros-args", "-p", "use_sim_time:=true", "-p", "scenario:=qualify1"],
+             tmp_path / "control.err"),
+        ]:
+            started.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(err, "w"),
+                                            stdin=subprocess.DEVNULL, env=env))
+        deadline = time.monotonic() + 180
+        while "final marks" not in sim_err.read_text() and time.monotonic() < deadline:
+            assert all(p.poll() is None for p in started), sim_err.read_text()
+            time.sleep(0.1)
+        text = sim_err.read_text()
+        assert "[INFO]" in text and "[sim]: run over at t = " in text, text
+        assert "control result succeeded (all 3 tasks succeeded); stopped stepping" in text
+        assert "final marks at t = " in text and "1.00 / 1 (wp1 1.00), score 2.00 / 2" in text
+        ended = re.search(r"run over at t = (\d+\.\d+) s", text).group(1)
+
+        def echo(topic: str) -> str:
+            proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "topic", "echo", topic, "--once",
+                                   "--timeout", "60"], capture_output=True, text=True, timeout=120, env=env)
+            assert proc.returncode == 0, proc.stderr
+            return proc.stdout
+
+        marks = echo("sim/marks")
+        assert "message: final" in marks and "key: total\n  value: '1.0000'" in marks, marks
+        status = echo("sim/status")
+        assert "message: finished" in status and f"key: sim_time\n  value: '{ended}0'" in status, status
+    finally:
+        for proc in reversed(started):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in started:
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    assert [p.returncode for p in started] == [0, 0, 0]
+    assert "Traceback" not in sim_err.read_text()
