@@ -22,6 +22,7 @@ Every wait is bounded and fails the test with what it waited for (``WaitTimeout`
 
 from __future__ import annotations
 
+import gc
 import os
 from typing import Any, Callable, Iterator, Protocol, TypeVar
 
@@ -95,6 +96,11 @@ def ros_context(rob1a_domain: int) -> Iterator[Any]:
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+        # A node the test did not destroy keeps its context's DDS participant, so it stays
+        # in the domain's graph for the tests after (a second /sim makes their runs void):
+        # nodes live in reference cycles (their callbacks are their bound methods), and the
+        # collector frees the unreferenced ones now, with their participant.
+        gc.collect()
 
 
 def _harnesses(harness_class: Callable[..., _Harness], ros_context: Any) -> Iterator[Callable[..., _Harness]]:
