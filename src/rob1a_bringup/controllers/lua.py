@@ -25,10 +25,14 @@ from __future__ import annotations
 
 from pathlib import Path
 from dataclasses import dataclass
-from typing import IO, Any, Callable, Mapping
+from typing import IO, TYPE_CHECKING, Any, Callable
 
 from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramError, ProgramRuntime, run_log
-from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan
+from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan, Overrides
+
+if TYPE_CHECKING:
+    from rob1a_interfaces.robot import RobotSpec
+    from rob1a_sim import Scene
 
 __all__ = ["LuaController", "LuaRun", "check_lua"]
 
@@ -162,14 +166,14 @@ class LuaController:
         """The script named on a command line (checked: an existing ``.lua`` file)."""
         return cls(check_lua(str(text)))
 
-    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
         return {name: dict(values) for name, values in overrides.items()}
 
-    def plan(self, scene: Any) -> ControllerPlan:
+    def plan(self, scene: Scene) -> ControllerPlan:
         return ControllerPlan(name=self.path.name, source=str(self.path), run_description="program",
                               folder_stem=self.path.name)
 
-    def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
+    def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
         return None
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ProgramRuntime:

@@ -25,14 +25,18 @@ import dataclasses
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from rob1a_bringup.controllers.learner import LearnerNode, NodeRunSettings
 from rob1a_bringup.controllers.node_command import NodeProcess
 from rob1a_bringup.controllers.node_in_process import InProcessNode
 from rob1a_bringup.controllers.node_spec import NodeCommand, NodeSpec, load_node_class
-from rob1a_bringup.run.controller import ControllerPlan
+from rob1a_bringup.run.controller import ControllerPlan, Overrides
 from rob1a_bringup.run.request import LabRunError
+
+if TYPE_CHECKING:
+    from rob1a_interfaces.robot import RobotSpec
+    from rob1a_sim import Scene
 
 __all__ = ["NodeController", "node_run_argv"]
 
@@ -65,7 +69,7 @@ class NodeController:
         assert self.command is not None
         return " ".join(Path(w).name if i == 0 else w for i, w in enumerate(self.command.argv))
 
-    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
         """``node.X`` are the learner's node's own (kept for its params file); ``control.X`` is refused."""
         if "control" in overrides:
             name, value = next(iter(overrides["control"].items()))
@@ -74,7 +78,7 @@ class NodeController:
         object.__setattr__(self, "node_params", dict(overrides.get("node", {})))
         return {name: dict(values) for name, values in overrides.items() if name != "node"}
 
-    def plan(self, scene: Any) -> ControllerPlan:
+    def plan(self, scene: Scene) -> ControllerPlan:
         """The node's class is loaded now (before anything starts), so a bad one is one line."""
         cls = None
         if self.node is not None:
@@ -89,7 +93,7 @@ class NodeController:
         return ControllerPlan(name=self.label, source="", run_description="node", folder_stem=stem,
                               replaces=("control",), metadata={"node": self.label}, loaded=cls)
 
-    def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
+    def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
         return None
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> LearnerNode:

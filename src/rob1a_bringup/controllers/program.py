@@ -38,13 +38,20 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 from rob1a_bringup.controllers.program_log import CappedLog
-from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan, ControllerStart, RunContext, Turn
+from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan, ControllerStart, Overrides, RunContext, Summary, Turn
 from rob1a_bringup.run.processes import stop_process
 from rob1a_interfaces.children import PARENT_FD_ENV, start_child
 from rob1a_interfaces.errors import Rob1aError
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+    
+    from rob1a_interfaces.robot import RobotSpec
+    from rob1a_interfaces.ros.spinning import SpinSlices
+    from rob1a_sim import Scene
 
 __all__ = ["PROGRAM_ENV_DROPPED", "PROGRAM_LOG", "ControllerEnd", "ProgramRun", "check_program",
            "program_environment",
@@ -279,14 +286,14 @@ class ProgramController:
         """The program named on a command line (checked: an existing ``.py`` file)."""
         return cls(check_program(str(text)))
 
-    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
         return {name: dict(values) for name, values in overrides.items()}
 
-    def plan(self, scene: Any) -> ControllerPlan:
+    def plan(self, scene: Scene) -> ControllerPlan:
         return ControllerPlan(name=self.path.name, source=str(self.path), run_description="program",
                               folder_stem=self.path.name)
 
-    def check_robot(self, plan: ControllerPlan, robot: Any) -> None:
+    def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
         return None
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ProgramRuntime:
@@ -320,12 +327,13 @@ class ProgramRuntime:
         self._context = context
         return ControllerStart(context.description)
 
-    def attach(self, nodes: Sequence[Any], slices: Any) -> Turn:
+    def attach(self, nodes: Sequence[Node], slices: SpinSlices) -> Turn:
         from rob1a_bringup.run.checks import RunCheckError
+        from rob1a_vrep.node import ProgramBridge
 
         context = self._context
         assert context is not None
-        bridges = [n for n in nodes if hasattr(n, "publish_result") and hasattr(n, "holding")]
+        bridges = [n for n in nodes if isinstance(n, ProgramBridge)]
         if not bridges:
             raise RunCheckError(f"run description {context.description.name!r} has no program bridge node "
                                 "(rob1a_vrep.node:ProgramBridge): use --run program")
@@ -355,6 +363,6 @@ class ProgramRuntime:
         if self.program is not None:
             self.program.close()
 
-    def summarize(self, summary: dict[str, Any], control_result: Mapping[str, Any] | None) -> None:
+    def summarize(self, summary: Summary, control_result: Mapping[str, object] | None) -> None:
         if self.program is not None:
             summary["program"] = self.program.summary()

@@ -9,9 +9,9 @@ of the run description runs it, so while the run goes there is nothing more to d
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Mapping, cast
+from typing import TYPE_CHECKING, cast
 
-from rob1a_bringup.run.controller import ControllerPlan, PassiveRuntime
+from rob1a_bringup.run.controller import ControllerPlan, Overrides, PassiveRuntime
 
 if TYPE_CHECKING:
     from rob1a_control import Scenario
@@ -34,7 +34,7 @@ class ScenarioController:
     in_processes = True
     layout = None
 
-    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
         return {name: dict(values) for name, values in overrides.items()}
 
     def plan(self, scene: Scene) -> ControllerPlan:

@@ -24,17 +24,29 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence, TypeAlias
 
 if TYPE_CHECKING:
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+
     from rob1a_bringup.run.description import RunDescription
     from rob1a_bringup.run.interrupts import StopRequests
     from rob1a_bringup.run.monitor import RunMonitorNode
     from rob1a_interfaces.robot import RobotSpec
+    from rob1a_interfaces.ros.spinning import SpinSlices
     from rob1a_sim import Scene
 
-__all__ = ["Controller", "ControllerEnd", "ControllerPlan", "ControllerRuntime", "ControllerStart", "PassiveRuntime",
-           "RunContext", "Turn"]
+__all__ = ["Attach", "Controller", "ControllerEnd", "ControllerPlan", "ControllerRuntime", "ControllerStart", "PassiveRuntime",
+           "Overrides", "RunContext", "Summary", "Turn"]
+
+Overrides = Mapping[str, Mapping[str, object]]
+"""``-p node.param=value`` overrides, per node: {node: {param: value}}."""
+Summary = dict[str, Any]
+"""What summary.json holds (JSON values)."""
+Attach: TypeAlias = "Callable[[Context, Executor], Callable[[], None]]"
+"""Started once a run's context and executor exist (the live view); returns its stop."""
 
 
 @dataclass(frozen=True)
@@ -117,7 +129,7 @@ class ControllerRuntime(Protocol):
         """Before the run's nodes are built."""
         ...
 
-    def attach(self, nodes: Sequence[Any], slices: Any, /) -> Turn | None:
+    def attach(self, nodes: Sequence[Node], slices: SpinSlices, /) -> Turn | None:
         """Once the run's nodes are built (in this process); a Turn to take over the loop."""
         ...
 
@@ -133,7 +145,7 @@ class ControllerRuntime(Protocol):
         """Stop whatever it started; called once, whatever happened."""
         ...
 
-    def summarize(self, summary: dict[str, Any], control_result: Mapping[str, Any] | None, /) -> None:
+    def summarize(self, summary: Summary, control_result: Mapping[str, object] | None, /) -> None:
         """Add what summary.json says about it."""
         ...
 
@@ -156,7 +168,7 @@ class Controller(Protocol):
         """Where it runs, as the summary says, when not where the request's nodes run."""
         ...
 
-    def split_params(self, overrides: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
         """The ``-p node.param=value`` overrides of the run's nodes, with those meant for the
         controller itself taken out (raises for overrides it refuses)."""
         ...
@@ -183,7 +195,7 @@ class PassiveRuntime:
     def start(self, context: RunContext) -> ControllerStart:
         return ControllerStart(context.description)
 
-    def attach(self, nodes: Sequence[Any], slices: Any) -> Turn | None:
+    def attach(self, nodes: Sequence[Node], slices: SpinSlices) -> Turn | None:
         return None
 
     def check(self) -> ControllerEnd | None:
@@ -195,5 +207,5 @@ class PassiveRuntime:
     def close(self) -> None:
         return None
 
-    def summarize(self, summary: dict[str, Any], control_result: Mapping[str, Any] | None) -> None:
+    def summarize(self, summary: Summary, control_result: Mapping[str, object] | None) -> None:
         return None

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from rob1a_bringup.run.controller import ControllerRuntime, RunContext, Turn
+from rob1a_bringup.run.controller import Attach, ControllerRuntime, RunContext, Turn
 from rob1a_bringup.run.description import RunDescription, with_run_identity
 from rob1a_bringup.run.interrupts import StopRequests
 from rob1a_bringup.run.processes import NodeProcess, start_node_processes, stop_node_processes
@@ -68,7 +68,7 @@ class RunSettings:
     run_metadata: dict[str, str] = field(default_factory=dict)   # stored in the bag
     # Called with (context, executor) once they exist, e.g. to start the live view; what it
     # returns is called when the run ends.
-    attach: Callable[[Any, Any], Callable[[], None]] | None = None
+    attach: Attach | None = None
     stop: StopRequests | None = None  # Ctrl-C / SIGTERM noted by the caller (else by the run itself)
     foreign_check_period: float = 1.0  # wall seconds between looks for foreign traffic
 

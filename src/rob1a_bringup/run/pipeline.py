@@ -17,6 +17,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+from rob1a_bringup.run.controller import Attach, Summary
 from rob1a_bringup.run.checks import RunCheckError, check_overrides, check_participants
 from rob1a_bringup.run.description import RunDescription, load_run_description, parse_override
 from rob1a_bringup.run.engine import RunOutcome, RunSettings, execute_run
@@ -79,8 +80,8 @@ def prepare_run(request: RunRequest) -> PreparedRun:
     return PreparedRun(request, inputs, description, out, metadata)
 
 
-def _parse_overrides(texts: tuple[str, ...]) -> dict[str, dict[str, Any]]:
-    overrides: dict[str, dict[str, Any]] = {}
+def _parse_overrides(texts: tuple[str, ...]) -> dict[str, dict[str, object]]:
+    overrides: dict[str, dict[str, object]] = {}
     for text in texts:
         try:
             node, param, value = parse_override(text)
@@ -93,7 +94,7 @@ def _parse_overrides(texts: tuple[str, ...]) -> dict[str, dict[str, Any]]:
 def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
                      status: Callable[[str], None] | None = None,
                      notice: Callable[[str], None] | None = None,
-                     attach: Callable[[Any, Any], Callable[[], None]] | None = None) -> tuple[RunOutcome, dict[str, Any]]:
+                     attach: Attach | None = None) -> tuple[RunOutcome, Summary]:
     """Start the prepared run, watch it to its end (``stop`` notes Ctrl-C and SIGTERM; None:
     the run notes them itself) and summarize it. A node that refused its parameters is bad
     input: LabRunError. ``status`` gets the live status line, ``notice`` the lines for the
@@ -154,7 +155,7 @@ def _add_map_files(prepared: PreparedRun, outcome: RunOutcome, summary: dict[str
 
 def run(request: RunRequest, *, status: Callable[[str], None] | None = None,
         notice: Callable[[str], None] | None = None,
-        attach: Callable[[Any, Any], Callable[[], None]] | None = None) -> FinishedRun:
+        attach: Attach | None = None) -> FinishedRun:
     """Prepare, execute and write one run. From the start on, Ctrl-C and SIGTERM only ask
     the run to stop: the run folder is written in full whatever comes, and a second signal
     changes nothing. Bad input raises LabRunError."""
