@@ -1,0 +1,163 @@
+"""A whole batch, in two steps: :func:`plan_grading` checks a :class:`GradeRequest` against
+the files (the submissions, tracks, scenario, run description), makes the grade folder and
+the generated tracks, and says what will run (:class:`GradePlan`, its ``header`` the line
+every table starts with); :func:`grade_plan` runs it and writes the tables
+(:class:`GradeResult`). Nothing is printed here: ``rob1a grade`` (:mod:`rob1a_bringup.cli.grade`)
+prints the header, the progress and the tables."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from rob1a_bringup.grade.batch import GradeRow, Progress, run_batch, scene_points
+from rob1a_bringup.grade.checks import check_grade_inputs
+from rob1a_bringup.grade.errors import GradeError
+from rob1a_bringup.grade.jobs import TrackJob, build_jobs
+from rob1a_bringup.grade.maze import MAZE_MARK_RULE, MAZE_POINTS, MazeRow, maze_rows, maze_scored, write_maze_tables
+from rob1a_bringup.grade.request import GradeRequest
+from rob1a_bringup.grade.submissions import NodeSubmission, ProgramSubmission, ScenarioSubmission, find_submissions
+from rob1a_bringup.grade.tables import StudentRow, student_rows, write_student_tables, write_tables
+from rob1a_bringup.run.output_folder import make_output_folder
+
+__all__ = ["GradePlan", "GradeResult", "check_grade_folder", "describe_grading", "grade_plan", "plan_grading"]
+
+
+@dataclass(frozen=True)
+class GradePlan:
+    """A checked batch, ready to run: its jobs, its submissions (none: the ``scenario``), the
+    ``run`` description, ``workers`` runs at a time, and the ``header`` of its tables."""
+
+    request: GradeRequest
+    jobs: tuple[TrackJob, ...]
+    submissions: tuple[ProgramSubmission, ...]
+    scenario: str
+    run: str
+    workers: int
+    header: str
+
+    @property
+    def total(self) -> int:
+        """The runs to make: each job of each submission that can be run (of the scenario)."""
+        runnable = [s for s in self.submissions if not s.missing()]
+        return len(self.jobs) * (len(runnable) if self.submissions else 1)
+
+
+@dataclass(frozen=True)
+class GradeResult:
+    """A batch graded: a row per run (``mazes``, their maze figures, for ``--challenge
+    maze``), a row per student (none for a scenario), the Markdown tables as written (without
+    the header) and the files, and the batch's wall time."""
+
+    rows: tuple[GradeRow, ...]
+    mazes: tuple[MazeRow, ...]
+    students: tuple[StudentRow, ...]
+    marks_table: str
+    students_table: str
+    tables: tuple[Path, ...]
+    elapsed: float
+
+
+def plan_grading(request: GradeRequest) -> GradePlan:
+    """Check ``request`` against the files (nothing is written on bad input: GradeError),
+    then make the grade folder and the generated tracks."""
+    out = request.out
+    check_grade_folder(out, resume=request.resume)
+    submissions = _submissions(request)
+    scenario = request.scenario_name
+    run = request.run or ("program" if request.programs else "node" if request.nodes
+                          else request.challenge if _has_run(request.challenge) else "lab")
+    with tempfile.TemporaryDirectory(prefix="rob1a-grade-check-") as scratch:
+        # checked with generated tracks in a scratch folder: nothing is written on bad input
+        check_grade_inputs(request.challenge, build_jobs(request, Path(scratch)), submissions,
+                           entry=request.entry_name, scenario=scenario, run=run)
+    make_output_folder(out, "grade folder", may_hold_files=True)
+    jobs = build_jobs(request, out)
+    return GradePlan(request, tuple(jobs), tuple(submissions), scenario, run,
+                     workers=request.jobs or max(1, os.cpu_count() or 1),
+                     header=describe_grading(request, scenario=scenario, run=run, submissions=submissions))
+
+
+def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeResult:
+    """Run every job of ``plan`` (``progress`` told after each run) and write its tables."""
+    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
+
+    clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
+    request, out = plan.request, plan.request.out
+    extra = ["--max-time", f"{request.max_time:g}"] if request.max_time else []
+    started = time.monotonic()
+    rows = run_batch(plan.jobs, plan.submissions or [ScenarioSubmission(plan.scenario)], run=plan.run, out=out,
+                     workers=plan.workers, timeout=request.timeout, extra=extra, resume=request.resume,
+                     progress=progress)
+    elapsed = time.monotonic() - started
+    mazes: list[MazeRow] = []
+    scored, points = rows, scene_points(plan.jobs[0].scene)
+    if request.challenge == "maze":  # exit reached, time to the exit, collisions (not waypoint marks)
+        # rows come in submission then job order, each submission that ran with every job
+        mazes = maze_rows(rows, [job.scene for _ in range(len(rows) // len(plan.jobs)) for job in plan.jobs])
+        marks_table = write_maze_tables(mazes, out, header=plan.header)
+        scored, points = maze_scored(rows, mazes), MAZE_POINTS
+    else:
+        marks_table = write_tables(rows, out, header=plan.header)
+    tables = [out / "marks.csv", out / "marks.md"]
+    students: list[StudentRow] = []
+    students_table = ""
+    if plan.submissions:
+        students = student_rows(scored, plan.submissions, points)
+        students_table = write_student_tables(students, plan.jobs, out, header=plan.header)
+        tables += [out / "students.csv", out / "students.md"]
+    return GradeResult(tuple(rows), tuple(mazes), tuple(students), marks_table, students_table, tuple(tables),
+                       elapsed)
+
+
+def describe_grading(request: GradeRequest, *, scenario: str, run: str,
+                     submissions: Sequence[ProgramSubmission]) -> str:
+    """The tables' first line: what was graded (challenge, scenario or programs, run
+    description, tracks, seeds, generated tracks, time limits; for a maze how a run is marked)."""
+    count = f"({len(submissions)} submission{'' if len(submissions) == 1 else 's'})"
+    if submissions and isinstance(submissions[0], NodeSubmission):
+        what = f"nodes {Path(request.nodes) / '*' / (request.entry_name or '(its Node class)')} {count}"
+    elif submissions:
+        what = f"programs {Path(request.programs) / '*' / request.entry_name} {count}"
+    else:
+        what = f"scenario {scenario}"
+    parts = [f"challenge {request.challenge}", what, f"run description {run}",
+             f"tracks {' '.join(request.tracks) if request.tracks else '-'}",
+             f"seeds {request.seeds if request.tracks else '-'}", f"generated tracks {request.generate or '-'}",
+             f"max time {request.run_time_limit:g} s sim", f"timeout {request.timeout:g} s wall"]
+    if request.challenge == "maze":
+        parts.append(MAZE_MARK_RULE)
+    return "Graded: " + ", ".join(parts)
+
+
+def check_grade_folder(out: Path, *, resume: bool) -> None:
+    """Refuse a file, and a folder holding an earlier batch's runs unless ``resume``."""
+    if out.exists() and not out.is_dir():
+        raise GradeError(f"grade folder {out} is a file, not a folder: choose another with -o/--out")
+    runs = out / "runs"
+    earlier = sorted(p.name for p in runs.iterdir()) if runs.is_dir() else []
+    if earlier and not resume:
+        raise GradeError(f"grade folder {out} already holds {len(earlier)} run folder(s) of an earlier batch: "
+                         f"choose another -o, remove it, or give --resume to keep its finished runs and run the rest")
+
+
+def _submissions(request: GradeRequest) -> list[ProgramSubmission]:
+    if request.programs:
+        return find_submissions(request.programs, request.entry_name)
+    if request.nodes:
+        return find_submissions(request.nodes, request.entry_name, option="--nodes", kind=NodeSubmission)
+    return []
+
+
+def _has_run(challenge: str) -> bool:
+    from rob1a_interfaces.config import ConfigNotFound, resolve_config
+
+    try:
+        resolve_config("runs", challenge)
+        return True
+    except ConfigNotFound:
+        return False
