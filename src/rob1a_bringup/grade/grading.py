@@ -90,6 +90,8 @@ def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeRes
     request, out = plan.request, plan.request.out
     extra = ["--max-time", f"{request.max_time:g}"] if request.max_time else []
     started = time.monotonic()
+    if progress and request.challenge == "maze":
+        progress = _maze_progress(progress, plan.jobs)
     rows = run_batch(plan.jobs, plan.submissions or [ScenarioSubmission(plan.scenario)], run=plan.run, out=out,
                      workers=plan.workers, timeout=request.timeout, extra=extra, resume=request.resume,
                      progress=progress)
@@ -112,6 +114,15 @@ def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeRes
         tables += [out / "students.csv", out / "students.md"]
     return GradeResult(tuple(rows), tuple(mazes), tuple(students), marks_table, students_table, tuple(tables),
                        elapsed)
+
+
+def _maze_progress(progress: Progress, jobs: Sequence[TrackJob]) -> Progress:
+    """``progress`` told each maze run's mark as its score (out of :data:`MAZE_POINTS`)."""
+    scenes = {(job.label, job.seed): job.scene for job in jobs}
+
+    def show(done: int, total: int, row: GradeRow) -> None:
+        progress(done, total, maze_scored([row], maze_rows([row], [scenes[(row.track, row.seed)]]))[0])
+    return show
 
 
 def describe_grading(request: GradeRequest, *, scenario: str, run: str,

@@ -31,10 +31,10 @@ COLLISION_PENALTY = 2.0
 """Marks a maze run that reached the exit loses per collision (a wall touched)..."""
 EXITED_AT_LEAST = 4.0
 """... down to this: getting out with collisions is worth more than not getting out (0)."""
-MAZE_MARK_RULE = (f"maze mark per run out of {MAZE_POINTS:g}: the exit reached within the time limit "
-                  f"{MAZE_POINTS:g}, less {COLLISION_PENALTY:g} per collision down to {EXITED_AT_LEAST:g}; "
-                  "the exit not reached 0; a run that does not count (crashed, hung, a program that did not "
-                  "finish) 0")
+MAZE_MARK_RULE = (f"maze mark per run out of {MAZE_POINTS:g}: {MAZE_POINTS:g} for the exit reached within the time "
+                  f"limit without a collision, {COLLISION_PENALTY:g} less per collision (at least "
+                  f"{EXITED_AT_LEAST:g} with the exit reached), 0 when the exit is not reached or the run does not "
+                  "count (crashed, hung, a program that did not finish)")
 """How :func:`maze_mark` marks a run, as the tables' header line says it."""
 
 

@@ -59,3 +59,31 @@ def test_bad_grader_input_gives_one_line_and_exit_code_2(tmp_path, args, message
     assert proc.returncode == 2
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_grade_request_is_checked_when_built_and_fills_in_the_challenges_defaults(tmp_path):
+    from dataclasses import FrozenInstanceError
+
+    from rob1a_bringup.grade import GradeError, GradeRequest
+
+    request = GradeRequest(challenge="maze", tracks=["maze1"], seeds="0,2-3", out=str(tmp_path))
+    assert (request.tracks, request.out, request.seed_list(), request.generated_seeds()) == \
+        (("maze1",), tmp_path, [0, 2, 3], [])
+    assert (request.scenario_name, request.entry_name, request.run_time_limit) == ("maze_explorer", "maze.py", 600.0)
+    assert GradeRequest(challenge="lite", nodes="subs", generate="4").entry_name == ""
+    with pytest.raises(FrozenInstanceError):
+        request.entry = "other.py"  # type: ignore[misc]
+    for kwargs, message in [
+        ({"challenge": "nope", "tracks": ["lite1"]}, "--challenge must be one of qualify1, qualify2, lite, advanced, "
+                                                     "maze, got 'nope'"),
+        ({"tracks": ["lite1"], "jobs": 0}, "--jobs must be >= 1, got 0"),
+        ({"tracks": ["lite1"], "programs": "a", "nodes": "b"}, "--programs and --nodes: give one kind of submission"),
+        ({"tracks": ["lite1"], "nodes": "b", "scenario": "lite"}, "--scenario and --nodes: give one"),
+        ({"tracks": ["lite1"], "seeds": "2-1"}, "--seeds must look like 1,2,5-9, got '2-1'"),
+        ({}, "nothing to grade: give --tracks and/or --generate"),
+        ({"generate": "1", "timeout": float("nan")}, "--timeout must be a positive number of wall seconds, got nan"),
+        ({"generate": "1", "max_time": 0.0}, "--max-time must be a positive number of sim seconds, got 0.0"),
+    ]:
+        with pytest.raises(GradeError) as caught:
+            GradeRequest(**{"challenge": "lite", **kwargs})
+        assert str(caught.value).startswith(message)
