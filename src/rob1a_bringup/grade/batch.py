@@ -51,7 +51,7 @@ class GradeRow:
     wall_time: float = 0.0
     run_folder: str = ""
     student: str = ""
-    counted: bool = True       # False: its marks do not count (a crash, a hung run, a program that did not finish)
+    counted: bool = True       # False: its marks do not count (a crash, a hung run, a program that did not end)
 
     @property
     def full(self) -> bool:

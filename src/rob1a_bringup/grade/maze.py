@@ -34,7 +34,7 @@ EXITED_AT_LEAST = 4.0
 MAZE_MARK_RULE = (f"maze mark per run out of {MAZE_POINTS:g}: {MAZE_POINTS:g} for the exit reached within the time "
                   f"limit without a collision, {COLLISION_PENALTY:g} less per collision (at least "
                   f"{EXITED_AT_LEAST:g} with the exit reached), 0 when the exit is not reached or the run does not "
-                  "count (crashed, hung, a program that did not finish)")
+                  "count (crashed, stalled, hung)")
 """How :func:`maze_mark` marks a run, as the tables' header line says it."""
 
 

@@ -66,7 +66,10 @@ class ProgramSubmission:
     Each run gets a private copy of the folder (the program cannot change the original or
     another run's files through it), run with ``rob1a run`` :attr:`RUN_OPTION` (a student's
     node is the same with ``--node``: a subclass that changes it). Only a program that
-    ``finished`` (exit code 0) keeps its marks: crashed, stopped at the time limit or hung is 0."""
+    ``finished`` (exit code 0) keeps its marks: crashed, stalled, stopped at the time limit
+    or hung is 0. On a scene made for a P3-DX lab (the scene's ``lab:``) the run's result is
+    the lab's verdict on a program that finished or reached the time limit
+    (rob1a_bringup.run.lab_rules): ``succeeded`` and ``failed`` keep their marks too."""
 
     student: str
     folder: Path
@@ -84,7 +87,7 @@ class ProgramSubmission:
         return [self.RUN_OPTION, str(private / self.entry)]
 
     def counts(self, result: str) -> bool:
-        return result == "finished"
+        return result in ("finished", "succeeded", "failed")
 
 
 @dataclass(frozen=True)

@@ -142,13 +142,25 @@ def test_grading_maze_programs_gives_each_student_a_mark_out_of_10(tmp_path):
         ("0.000", "10", "no maze.py")
     head, _, table = (tmp_path / "g" / "students.md").read_text().partition("\n\n")
     assert head.startswith("Graded: challenge maze, programs ") and head.endswith(MAZE_MARK_RULE)
-    assert "| ann | 0.00 | 0.00 / 10 | - |" in table and "| bob | - | 0.00 / 10 | no maze.py |" in table
+    # the maze lab's verdict on a program that ended inside the maze: failed, and counted (0 of 10)
+    assert "| ann | 0.00 (failed) | 0.00 / 10 | maze1 seed 0: failed: did not reach the maze's exit" in table
+    assert "| bob | - | 0.00 / 10 | no maze.py |" in table
     assert "out of 10;" in table and "/ 0 " not in proc.stdout
     runs = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
     assert [(r["student"], r["exit_reached"], r["result"], r["mark"], r["points"]) for r in runs] == [
-        ("ann", "no", "finished", "0.000", "10")]
+        ("ann", "no", "failed", "0.000", "10")]
     assert "| ann | maze1 | 0 | no | - |" in proc.stdout
-    assert "0.00/10 finished" in proc.stderr   # the progress bar tells the maze mark
+    assert "0.00/10 failed" in proc.stderr   # the progress bar tells the maze mark
+
+
+def test_a_program_judged_by_a_labs_rules_keeps_its_marks_one_stopped_or_crashed_does_not(tmp_path):
+    from rob1a_bringup.grade import NodeSubmission, ProgramSubmission
+
+    program = ProgramSubmission("ann", tmp_path, "maze.py")
+    # succeeded / failed: a lab's verdict on a program that finished or reached the time limit
+    assert [program.counts(r) for r in ("finished", "succeeded", "failed")] == [True, True, True]
+    assert not any(program.counts(r) for r in ("time limit", "crashed", "stalled", "hung", "interrupted"))
+    assert NodeSubmission("ann", tmp_path, "").counts("time limit")
 
 
 @pytest.mark.parametrize("args, message", [
