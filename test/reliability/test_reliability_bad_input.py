@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from test_recording_cli import make_run
+from synthetic_run import make_run
 
 pytestmark = pytest.mark.ros
 
