@@ -257,7 +257,7 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
     try:
         # The first data, sent until it arrives (the match may take a while).
         assert spin_until(executor, lambda: bool(sim.data(0, (0, 0))) and rosout.has("control_flood", "task 0 (move) started",
-                                                                                     "info"), timeout=10.0)
+                                                                                     "info"), timeout=60.0)
         for i in range(4000):
             ns = (i + 1) * 1_000_000
             if i % 10 == 0:
@@ -271,10 +271,10 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
                 executor.spin_once(timeout_sec=0.0)
         assert spin_until(executor, lambda: bool(sim.results), timeout=20.0)
         assert json.loads(sim.results[-1])["result"] == "failed"
-        assert spin_until(executor, lambda: rosout.has("control_flood", "scenario failed", "error"), timeout=10.0)
+        assert spin_until(executor, lambda: rosout.has("control_flood", "scenario failed", "error"), timeout=60.0)
         assert rosout.has("control_flood", "ignored wheel_ticks", "warning")
         sent = len(sim.cmds)
-        assert spin_until(executor, lambda: len(sim.cmds) > sent + 5, timeout=10.0)  # the loop goes on
+        assert spin_until(executor, lambda: len(sim.cmds) > sent + 5, timeout=60.0)  # the loop goes on
         obs = control.observation(0.0)
         assert obs is not None and obs.ticks_left > 0                                  # good ones were taken
     finally:

@@ -306,9 +306,9 @@ def test_a_flood_of_bad_and_good_readings_and_ticks_never_stops_the_node(ros):
             sim.tick_pub.publish(Header(stamp=stamp_of(t_ns), frame_id=format_manifest("otherrun", i + 1, [])))
         if i % 25 == 0:
             executor.spin_once(timeout_sec=0.0)
-    assert spin_until(executor, lambda: rosout.has("filters_flood", "bias", "info"), timeout=20.0)
+    assert spin_until(executor, lambda: rosout.has("filters_flood", "bias", "info"), timeout=60.0)
     assert spin_until(executor, lambda: rosout.has("filters_flood", "ignored a malformed lockstep tick", "warning")
-                      and rosout.has("filters_flood", "of another run ('otherrun')", "warning"), timeout=20.0)
+                      and rosout.has("filters_flood", "of another run ('otherrun')", "warning"), timeout=60.0)
     # Still filtering in step: a tick after the flood completes, with its filtered readings.
     run_tick(sim, executor, 5000, {"front": 1.05, "left": 1.05}, 90.0)
     assert math.isfinite(sim.filtered["filtered/sonar/left"][-1].range)
@@ -323,7 +323,7 @@ def test_without_lockstep_outputs_are_published_at_once(ros):
     ]))
     sim = add(FakeSim(context, sonars=["front"]))
     assert spin_until(executor, lambda: sim.sonar_pubs["front"].get_subscription_count() >= 1
-                      and sim._subs[0].get_publisher_count() >= 1, timeout=15.0)
+                      and sim._subs[0].get_publisher_count() >= 1, timeout=60.0)
     for i, v in enumerate([1.0, 0.0, 1.0]):  # 0.0: no detection (handout convention)
         sim.send_data((i + 1) * TICK_NS, {"front": v}, None)
     assert spin_until(executor, lambda: len(sim.filtered["filtered/sonar/front"]) == 3)

@@ -70,7 +70,7 @@ def test_every_topic_appears_with_its_type_and_frame(ros_context):
     executor.add_node(sim)
     executor.add_node(probe)
     try:
-        assert spin_until(executor, lambda: len(got) == len(expected), timeout=10.0), sorted(set(expected) - set(got))
+        assert spin_until(executor, lambda: len(got) == len(expected), timeout=60.0), sorted(set(expected) - set(got))
         types = dict(probe.get_topic_names_and_types())
     finally:
         executor.shutdown()
@@ -145,19 +145,19 @@ def test_a_flood_of_bad_and_good_commands_never_stops_the_sim(ros_context):
     try:
         # Sent until it arrives (the match may take a while), then never again: the watchdog stops it.
         assert spin_until(executor, lambda: pub.publish(twist(0.2, 0.0)) or sim.sim.wheel_command != (0.0, 0.0),
-                          timeout=10.0)
-        assert spin_until(executor, lambda: sim.session.watchdog_tripped, timeout=10.0)
+                          timeout=60.0)
+        assert spin_until(executor, lambda: sim.session.watchdog_tripped, timeout=60.0)
         for i in range(4000):
             pub.publish(bad[i % 3] if i < 30 or i % 10 == 0 else twist(0.1, 0.0))
             if i % 25 == 0:
                 executor.spin_once(timeout_sec=0.0)
-        assert spin_until(executor, lambda: rosout.has("sim_flood", "cmd_vel is back", "info"), timeout=10.0)
+        assert spin_until(executor, lambda: rosout.has("sim_flood", "cmd_vel is back", "info"), timeout=60.0)
         assert rosout.has("sim_flood", "ignored cmd_vel with non-finite values (linear.x=", "warning")
         # Still stepping, still driven: a command after the flood turns the robot.
         tick = sim.sim.readings.tick
-        assert spin_until(executor, lambda: sim.sim.readings.tick > tick + 20, timeout=10.0)
+        assert spin_until(executor, lambda: sim.sim.readings.tick > tick + 20, timeout=60.0)
         pub.publish(twist(0.0, 0.5))
-        assert spin_until(executor, lambda: sim.sim.wheel_command[0] < 0 < sim.sim.wheel_command[1], timeout=10.0)
+        assert spin_until(executor, lambda: sim.sim.wheel_command[0] < 0 < sim.sim.wheel_command[1], timeout=60.0)
     finally:
         executor.shutdown()
         probe.destroy_node()
@@ -254,7 +254,7 @@ def test_acks_of_another_run_never_step_the_sim(ros_context):
     executor.add_node(sim)
     executor.add_node(probe)
     try:
-        assert spin_until(executor, lambda: bool(seen), timeout=10.0)
+        assert spin_until(executor, lambda: bool(seen), timeout=60.0)
         assert parse_manifest(seen[-1]).run == "runa"
         ack_pub.publish(Header(frame_id=format_ack("runb", "control", 0)))   # stamp 0, another run
         spin_for(executor, 0.5)

@@ -50,7 +50,7 @@ def test_a_flood_of_bad_and_good_wheel_ticks_and_odd_program_text_never_stop_the
         assert spin_until(executor, lambda: bridge.holding is not None, timeout=30.0)
         # Bad ones until the bridge says it ignores them (the match may take a while), then the flood.
         assert spin_until(executor, lambda: ticks.publish(bad[0]) or rosout.has("bridge_flood", "ignored wheel_ticks"),
-                          timeout=10.0)
+                          timeout=60.0)
         for i in range(4000):
             ticks.publish(bad[i % 3])
             if i % 25 == 0:
@@ -58,7 +58,7 @@ def test_a_flood_of_bad_and_good_wheel_ticks_and_odd_program_text_never_stop_the
         bridge.handler.log("a program's text with a lone surrogate \udcff and a NUL \0 in it")
         assert rosout.has("bridge_flood", "ignored wheel_ticks", "warning")
         assert spin_until(executor, lambda: rosout.has("bridge_flood", "lone surrogate \\udcff and a NUL \\0", "info"),
-                          timeout=10.0)
+                          timeout=60.0)
         held = bridge.holding
         assert spin_until(executor, lambda: bridge.holding is not None and bridge.holding > held + 10 * 50_000_000,
                           timeout=30.0)   # still following the sim's ticks

@@ -47,7 +47,9 @@ def distance_to_walls(x: float, y: float) -> float:
 def test_report_001_style_child_script_runs_unchanged_and_maps_the_arena(tmp_path):
     script = Path(shutil.copy(PROGRAMS / "child_script_pid_edge_map.lua", tmp_path / "pid_edge_map.lua"))
     code, out, summary = run_lua(tmp_path, script, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "40")
-    assert code == 1 and summary["result"] == "time limit"  # it runs until the run is over, as in CoppeliaSim
+    # it runs until the run is over, as in CoppeliaSim; the arena's lab (report 003) then
+    # judges the run: 40 s close no loop
+    assert code == 1 and summary["lab"]["ended"] == "time limit" and summary["result"] == "failed"
     assert summary["robot"] == "p3dx" and summary["collisions"] == 0 and summary["distance_m"] > 6.0
     for name in ("bag/metadata.yaml", "run.log", "trajectory.csv", "summary.json", "plot.png", "program.log"):
         assert (out / name).is_file(), name
@@ -91,7 +93,9 @@ def test_stop_simulation_finishes_the_run_after_cleanup(tmp_path):
         function sysCall_cleanup() print("cleanup at", sim.getSimulationTime()) end
     """)
     code, out, summary = run_lua(tmp_path, script, "--scene", "p3dx_arena", "--seed", "1", "--max-time", "20")
-    assert code == 0 and summary["result"] == "finished", summary["reason"]
+    # the script ended the run; on the arena the lab's verdict follows (no loop driven)
+    assert summary["lab"]["ended"] == "finished", summary["reason"]
+    assert code == 1 and summary["result"] == "failed" and "no lap driven" in summary["reason"]
     assert 1.0 < summary["sim_time_s"] < 20.0 and summary["collisions"] == 0
     lines = (out / "run.log").read_text()
     assert "lua: wall at\t0.4" in lines and "lua: cleanup at\t" in lines

@@ -393,7 +393,7 @@ def test_a_report_003_style_legacy_task_list_follows_the_walls_round_an_arena(tm
 def test_an_official_zmq_client_program_runs_unchanged(tmp_path):
     program = Path(shutil.copy(PROGRAMS / "zmq_wall_follow.py", tmp_path / "zmq_wall_follow.py"))
     code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "10")
-    assert summary["result"] == "time limit" and summary["program"]["exit_code"] == 0
+    assert summary["lab"]["ended"] == "time limit" and summary["program"]["exit_code"] == 0
     assert "stopped at 10.0" in (out / "program.log").read_text()
     assert summary["distance_m"] > 1.0 and (out / "plot.png").is_file()
     # the official client's default address reached the run's ZMQ server (the sim-time patch
