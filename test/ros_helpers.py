@@ -1,10 +1,16 @@
-"""Helpers for in-process tests with real rclpy nodes: spin until a condition holds."""
+"""Helpers shared by the tests: spin real rclpy nodes until a condition holds, run the
+``rob1a`` command (in a process of its own or in this one), start a sim in its own process."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 import time
 from contextlib import contextmanager
-from typing import Callable, Iterator
+from pathlib import Path
+from typing import Callable, Iterator, Mapping, NamedTuple, Sequence
 
 
 def spin_until(executor, condition: Callable[[], bool], timeout: float = 10.0, step: float = 0.01) -> bool:
@@ -193,3 +199,125 @@ def own_domain() -> Iterator[tuple]:
     finally:
         rclpy.try_shutdown(context=context)
         claim.release()
+
+
+# ---------------------------------------------------------------- the rob1a command
+
+ROB1A_CLI = (sys.executable, "-m", "rob1a_bringup.cli")
+"""``rob1a`` as this interpreter runs it (the console script's own entry point)."""
+
+
+class CliResult(NamedTuple):
+    """What one ``rob1a`` command left: its exit code and what it printed."""
+
+    code: int
+    stdout: str
+    stderr: str
+
+
+def session_env() -> dict[str, str]:
+    """This environment for a child of the test session: the session's claimed ROS domain
+    (the child claims no other) and localhost-only discovery."""
+    from rob1a_interfaces.ros.domain import process_domain
+
+    env = dict(os.environ)
+    process_domain(use_exported=False).pass_to(env)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def start_cli(*args: str | Path, cwd: Path | None = None, env: Mapping[str, str] | None = None,
+              stdout=subprocess.PIPE, stderr=subprocess.PIPE) -> subprocess.Popen:
+    """``rob1a ARGS`` started in a process of its own, text mode, stdin closed; ``env`` is its
+    whole environment (default :func:`session_env`)."""
+    return subprocess.Popen([*ROB1A_CLI, *map(str, args)], cwd=cwd, env=session_env() if env is None else dict(env),
+                            stdout=stdout, stderr=stderr, stdin=subprocess.DEVNULL, text=True)
+
+
+def run_cli(*args: str | Path, cwd: Path | None = None, env: Mapping[str, str] | None = None,
+            timeout: float = 120.0) -> CliResult:
+    """``rob1a ARGS`` in a process of its own, to its end: for what only a real process
+    shows (its exit code, signals, what reaches its stderr, its stdout alone); killed and
+    ``subprocess.TimeoutExpired`` after ``timeout`` wall seconds."""
+    proc = start_cli(*args, cwd=cwd, env=env)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
+    return CliResult(proc.returncode, out, err)
+
+
+def cli_main(capture, *args: str | Path) -> CliResult:
+    """``rob1a ARGS`` in this process (``rob1a_bringup.cli.main``), what it printed read from
+    ``capture`` (pytest's ``capsys`` or ``capfd``; what was printed before is dropped). A
+    usage error of argparse ends in SystemExit: its code is the result's."""
+    from rob1a_bringup.cli import main
+
+    capture.readouterr()
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    out, err = capture.readouterr()
+    return CliResult(code, out, err)
+
+
+# ---------------------------------------------------------------- a sim process
+
+SIM_COMMAND = (sys.executable, "-m", "rob1a_sim.node")
+"""``rob1a-sim`` as this interpreter runs it."""
+
+
+class SimProcess:
+    """A sim in a process of its own, started as a learner starts ``rob1a-sim``; everything it
+    prints goes to ``log`` (a file: a full pipe would block the sim)."""
+
+    def __init__(self, proc: subprocess.Popen, log: Path) -> None:
+        self.proc = proc
+        self.log = log
+
+    def log_text(self) -> str:
+        return self.log.read_text(errors="replace")
+
+    def wait_for_line(self, text: str, timeout: float = 60.0) -> None:
+        """Until ``text`` is in the log; fails with the log when the sim ended first or after
+        ``timeout`` wall seconds."""
+        deadline = time.monotonic() + timeout
+        while text not in self.log_text():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise AssertionError(f"the sim never logged {text!r} (exit code {self.proc.poll()}):\n"
+                                     + self.log_text())
+            time.sleep(0.05)
+
+    def stop(self, grace: float = 10.0) -> int:
+        """Ctrl-C (a node's clean shutdown), SIGKILL if it still runs ``grace`` s later; the exit code."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        return self.proc.wait()
+
+
+@contextmanager
+def running_sim(log: Path, *params: str, env: Mapping[str, str] | None = None,
+                command: Sequence[str | Path] = SIM_COMMAND, ready: str | None = "; mode ",
+                timeout: float = 60.0) -> Iterator[SimProcess]:
+    """A sim started with ``--ros-args -p P`` for each ``name:=value`` of ``params``, in
+    ``env`` (default :func:`session_env`), its output in ``log``; yielded once it logged
+    ``ready`` (its start line, written after its publishers, /clock's among them, exist;
+    None: at once), and always stopped on the way out."""
+    with open(log, "w") as out:
+        proc = subprocess.Popen([*map(str, command), "--ros-args", *[w for p in params for w in ("-p", p)]],
+                                env=session_env() if env is None else dict(env), stdout=out,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    sim = SimProcess(proc, log)
+    try:
+        if ready is not None:
+            sim.wait_for_line(ready, timeout)
+        yield sim
+    finally:
+        sim.stop()

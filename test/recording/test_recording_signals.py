@@ -7,7 +7,6 @@ Both subprocesses inherit the session's ROS_DOMAIN_ID and localhost-only discove
 
 from __future__ import annotations
 
-import os
 import random
 import signal
 import subprocess
@@ -18,7 +17,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from ros_helpers import spin_for
+from ros_helpers import running_sim, session_env, spin_for
 from rob1a_recording.bag_reader import locate_bag, read_bag_info, read_messages
 from rob1a_recording.repair import repair_bag
 
@@ -28,51 +27,12 @@ RTF = 5.0
 TICK_NS = 50_000_000
 PER_TICK = ("/clock", "/wheel_ticks", "/odom", "/ground_truth", "/heading", "/lockstep/tick")
 
-# The sim as `python -m rob1a_sim.node --ros-args -p mode:=realtime -p real_time_factor:=5.0`
-# runs it, but spun with spin_once: with rclpy 7.1.6, EventsExecutor.spin() (used by
-# rob1a_interfaces.ros.entry.run_node) never fires timers, so a realtime sim started with
-# `-m rob1a_sim.node` publishes nothing and ignores SIGINT (reported to the lead).
-SIM_CODE = """
-import sys, rclpy
-from rclpy.experimental import EventsExecutor
-from rob1a_sim.node import SimNode
-rclpy.init(args=sys.argv)
-node = SimNode()
-executor = EventsExecutor()
-executor.add_node(node)
-try:
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
-except Exception:
-    pass
-finally:
-    rclpy.try_shutdown()
-"""
-
-
-def _env():
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    assert env.get("ROS_DOMAIN_ID")  # set by conftest for the whole session
-    return env
-
-
 @pytest.fixture(scope="module")
 def sim_process(tmp_path_factory):
-    log = open(tmp_path_factory.mktemp("sim") / "sim.log", "w")  # a file: a full pipe would block the sim
-    proc = subprocess.Popen([sys.executable, "-c", SIM_CODE, "--ros-args", "-p", "mode:=realtime",
-                             "-p", f"real_time_factor:={RTF}"], env=_env(),
-                            stdout=subprocess.DEVNULL, stderr=log, text=True)
-    try:
-        yield proc
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        log.close()
+    """``rob1a-sim`` in realtime mode x5 in its own process (the session's domain)."""
+    with running_sim(tmp_path_factory.mktemp("sim") / "sim.log", "mode:=realtime",
+                     f"real_time_factor:={RTF}") as sim:
+        yield sim
 
 
 @pytest.fixture
@@ -104,7 +64,7 @@ def clock_probe(ros_context, sim_process):
 
 def start_recorder(bag):
     return subprocess.Popen([sys.executable, "-m", "rob1a_recording", "record", "--output", str(bag),
-                             "--scene", "basic"], env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             "--scene", "basic"], env=session_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
 

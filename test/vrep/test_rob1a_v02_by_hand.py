@@ -4,14 +4,14 @@ it reads the sonars, moves the robot, on the wall clock, and ends cleanly."""
 from __future__ import annotations
 
 import json
-import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+
+from ros_helpers import running_sim
 
 pytestmark = pytest.mark.ros
 
@@ -63,24 +63,9 @@ def _port_free(port: int) -> bool:
 @pytest.fixture
 def sim(tmp_path):
     """``rob1a-sim`` in realtime mode x4 on lite1, started as a learner would (own process)."""
-    log = tmp_path / "sim.log"
-    with open(log, "w") as out:
-        proc = subprocess.Popen([sys.executable, "-m", "rob1a_sim.node", "--ros-args", "-p", "mode:=realtime",
-                                 "-p", f"real_time_factor:={RTF}", "-p", "seed:=3", "-p", "scene:=lite1"],
-                                stdout=out, stderr=subprocess.STDOUT)
-    try:
-        deadline = time.monotonic() + 60
-        while "mode realtime" not in log.read_text():
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            time.sleep(0.1)
-        yield proc
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    with running_sim(tmp_path / "sim.log", "mode:=realtime", f"real_time_factor:={RTF}", "seed:=3", "scene:=lite1",
+                     ready="mode realtime") as sim:
+        yield sim
 
 
 def test_a_handout_program_started_by_hand_reads_sonars_and_moves_the_robot(sim, tmp_path):
