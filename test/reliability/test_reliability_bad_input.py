@@ -1,30 +1,27 @@
 """Bad input to ``rob1a run``, ``track``, ``grade`` and ``bag repair``: one line naming what
-is wrong, exit code 2, no traceback, and nothing created (issue 12)."""
+is wrong, exit code 2, no traceback, and nothing created (issue 12).
+
+The refusals run in this process (``rob1a_bringup.cli.main``; ``capfd``, so a line that C
+code writes on the standard error counts too); whole runs and gradings run as a user
+starts them, in a process of their own."""
 
 from __future__ import annotations
 
 import csv
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-from test_recording_cli import make_run
+from ros_helpers import CliResult, cli_main, run_cli
+from synthetic_runs import make_run
 
 pytestmark = pytest.mark.ros
 
 
-def rob1a(*args: str, cwd: Path, timeout: float = 120.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout, stdin=subprocess.DEVNULL)
-
-
-def assert_one_line(proc: subprocess.CompletedProcess, *needles: str) -> None:
+def assert_one_line(proc: CliResult, *needles: str) -> None:
     """Exit 2, one line on stderr, no traceback, every needle in it."""
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert proc.returncode == 2, proc.stderr
+    assert proc.code == 2, proc.stderr
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     for needle in needles:
         assert needle in lines[0], lines[0]
@@ -51,26 +48,29 @@ start: {x: 0.0, y: 0.0, heading: 90.0}
     ({}, ["run", "-p", "control.participant=bob"], ["'bob'", "lockstep_participants: [control]"]),
     ({}, ["run", "-p", "sim.lockstep_participants=[]"], ["non-empty list of names", "[control]"]),
 ])
-def test_bad_run_input_is_one_line_before_anything_is_created(tmp_path, files, args, needles):
+def test_bad_run_input_is_one_line_before_anything_is_created(tmp_path, monkeypatch, capfd, files, args, needles):
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
-    proc = rob1a(*args, "--quiet", "-o", "out", cwd=tmp_path)
+    monkeypatch.chdir(tmp_path)
+    proc = cli_main(capfd, *args, "--quiet", "-o", "out")
     assert_one_line(proc, *needles)
     assert not (tmp_path / "out").exists()
     assert "BYTE_ARRAY" not in proc.stderr
 
 
-def test_unusable_output_folders_are_refused(tmp_path):
+def test_unusable_output_folders_are_refused(tmp_path, monkeypatch, capfd):
     (tmp_path / "a_file").write_text("x")
-    assert_one_line(rob1a("run", "-o", "a_file", cwd=tmp_path), "a_file", "is a file")
-    assert_one_line(rob1a("run", "-o", "/proc/x", cwd=tmp_path), "/proc/x", "cannot be created")
-    assert_one_line(rob1a("grade", "--challenge", "qualify1", "--tracks", "qualify1", "-o", "a_file",
-                          cwd=tmp_path), "a_file", "is a file")
+    monkeypatch.chdir(tmp_path)
+    assert_one_line(cli_main(capfd, "run", "-o", "a_file"), "a_file", "is a file")
+    assert_one_line(cli_main(capfd, "run", "-o", "/proc/x"), "/proc/x", "cannot be created")
+    assert_one_line(cli_main(capfd, "grade", "--challenge", "qualify1", "--tracks", "qualify1", "-o", "a_file"),
+                    "a_file", "is a file")
 
 
 @pytest.mark.parametrize("seed", ["-1", "2147483648", "99999999999999999999999"])
-def test_track_seeds_outside_int32_are_refused(tmp_path, seed):
-    assert_one_line(rob1a("track", "lite", "--seed", seed, cwd=tmp_path), "--seed", seed)
+def test_track_seeds_outside_int32_are_refused(tmp_path, monkeypatch, capfd, seed):
+    monkeypatch.chdir(tmp_path)
+    assert_one_line(cli_main(capfd, "track", "lite", "--seed", seed), "--seed", seed)
 
 
 @pytest.mark.parametrize(("args", "needles"), [
@@ -78,53 +78,53 @@ def test_track_seeds_outside_int32_are_refused(tmp_path, seed):
     (["--seeds", "3000000000"], ["seeds", "2147483647"]),
     (["--scenario", "nosuch"], ["nosuch"]),
 ])
-def test_bad_grader_input_is_one_line_before_any_run(tmp_path, args, needles):
-    proc = rob1a("grade", "--challenge", "qualify1", "--tracks", "qualify1", "-o", "g", *args, cwd=tmp_path)
+def test_bad_grader_input_is_one_line_before_any_run(tmp_path, monkeypatch, capfd, args, needles):
+    monkeypatch.chdir(tmp_path)
+    proc = cli_main(capfd, "grade", "--challenge", "qualify1", "--tracks", "qualify1", "-o", "g", *args)
     assert_one_line(proc, *needles)
     assert not (tmp_path / "g" / "runs").exists()
 
 
 @pytest.mark.slow
 def test_regrading_into_a_used_folder_is_refused_unless_resumed(tmp_path):
-    first = rob1a("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "3", "-o", "g",
-                  cwd=tmp_path, timeout=300)
-    assert first.returncode == 0, first.stderr
+    first = run_cli("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "3", "-o", "g",
+                    cwd=tmp_path, timeout=300)
+    assert first.code == 0, first.stderr
     marks = (tmp_path / "g" / "marks.csv").read_text()
-    again = rob1a("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "3", "-o", "g", cwd=tmp_path)
+    again = run_cli("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "3", "-o", "g",
+                    cwd=tmp_path)
     assert_one_line(again, "already holds 1 run folder", "--resume")
-    resumed = rob1a("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "3", "-o", "g",
-                    "--resume", cwd=tmp_path)
-    assert resumed.returncode == 0, resumed.stderr
+    resumed = run_cli("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "3", "-o", "g",
+                      "--resume", cwd=tmp_path)
+    assert resumed.code == 0, resumed.stderr
     rows = list(csv.DictReader((tmp_path / "g" / "marks.csv").open()))
     before = list(csv.DictReader(marks.splitlines()))
     assert [(r["track"], r["seed"], r["score"], r["sim_time_s"]) for r in rows] == \
         [(r["track"], r["seed"], r["score"], r["sim_time_s"]) for r in before]
 
 
-def test_repair_of_a_loose_file_writes_no_metadata_beside_other_bags(tmp_path):
+def test_repair_of_a_loose_file_writes_no_metadata_beside_other_bags(tmp_path, capfd):
     make_run(tmp_path / "run")
     loose = tmp_path / "loose"
     loose.mkdir()
     data = next((tmp_path / "run").glob("*.mcap")).read_bytes()
     (loose / "a.mcap").write_bytes(data[: len(data) // 2])   # killed: no summary, no footer
     (loose / "b.mcap").write_bytes(data)
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "bag", "repair", str(loose / "a.mcap")],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0, proc.stderr
+    proc = cli_main(capfd, "bag", "repair", loose / "a.mcap")
+    assert proc.code == 0, proc.stderr
     assert "no metadata.yaml written" in proc.stdout + proc.stderr
     assert not (loose / "metadata.yaml").exists()
     # Alone in its folder, the same file gets its metadata.yaml.
     (loose / "b.mcap").unlink()
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "bag", "repair", str(loose / "a.mcap")],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0 and (loose / "metadata.yaml").is_file(), proc.stderr
+    proc = cli_main(capfd, "bag", "repair", loose / "a.mcap")
+    assert proc.code == 0 and (loose / "metadata.yaml").is_file(), proc.stderr
 
 
 @pytest.mark.slow
 def test_trajectory_csv_has_one_row_per_tick(tmp_path):
-    proc = rob1a("run", "--scene", "qualify1", "--scenario", "qualify1", "--seed", "3", "--quiet", "-o", "r",
-                 cwd=tmp_path, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("run", "--scene", "qualify1", "--scenario", "qualify1", "--seed", "3", "--quiet", "-o", "r",
+                   cwd=tmp_path, timeout=300)
+    assert proc.code == 0, proc.stderr
     times = [row["t"] for row in csv.DictReader((tmp_path / "r" / "trajectory.csv").open())]
     assert len(times) == len(set(times)) and times == sorted(times, key=float)
     assert float(times[0]) == 0.0

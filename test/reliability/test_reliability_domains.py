@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from conftest import SESSION_DOMAIN
+from ros_helpers import running_sim, start_cli
 from rob1a_interfaces.ros.domain import CLAIMED_ENV, claim_domain
 
 pytestmark = pytest.mark.ros
@@ -67,11 +68,6 @@ def test_the_test_session_has_a_claimed_domain_of_its_own():
     again = claim_in_child(SESSION_DOMAIN.domain_id)
     out, _ = again.communicate(timeout=30)
     assert int(out.split()[0]) != SESSION_DOMAIN.domain_id   # held by this session
-
-
-def rob1a(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", *args], cwd=cwd, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
 
 
 def wait_for_publisher(domain: int, topic: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
@@ -138,12 +134,12 @@ def test_runs_and_grading_batches_side_by_side_give_their_solo_results(tmp_path)
     env = unclaimed_env(SESSION_DOMAIN.domain_id)
     solo = {}
     for seed, args in RUNS.items():
-        code, _, err = finish(rob1a(["run", *args, "--quiet", "-o", f"solo{seed}"], tmp_path, env))
+        code, _, err = finish(start_cli("run", *args, "--quiet", "-o", f"solo{seed}", cwd=tmp_path, env=env))
         assert code == 0, err
         solo[seed] = run_result(tmp_path / f"solo{seed}")
     assert solo[3][0] == solo[4][0] == "succeeded" and solo[3][2] != solo[4][2]
 
-    together = {seed: rob1a(["run", *args, "--quiet", "-o", f"both{seed}"], tmp_path, env)
+    together = {seed: start_cli("run", *args, "--quiet", "-o", f"both{seed}", cwd=tmp_path, env=env)
                 for seed, args in RUNS.items()}
     notes = []
     for seed, proc in together.items():
@@ -153,8 +149,8 @@ def test_runs_and_grading_batches_side_by_side_give_their_solo_results(tmp_path)
         notes.append(next(line for line in err.splitlines() if "is in use by another rob1a run" in line))
     assert len({note.rsplit(" ", 1)[1] for note in notes}) == 2   # two different domains
 
-    batches = {seed: rob1a(["grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", str(seed),
-                            "-o", f"grade{seed}"], tmp_path, env) for seed in RUNS}
+    batches = {seed: start_cli("grade", "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", str(seed),
+                               "-o", f"grade{seed}", cwd=tmp_path, env=env) for seed in RUNS}
     for seed, proc in batches.items():
         code, _, err = finish(proc)
         assert code == 0, err
@@ -180,8 +176,8 @@ def test_a_stray_publisher_in_the_runs_domain_makes_it_void(tmp_path):
         publisher = stray.create_publisher(Twist, "cmd_vel", 10)
         # Realtime: the run lasts its sim time on the wall clock (a lap of the arena), so it
         # cannot end before the stray publisher is found, however fast the machine.
-        proc = rob1a(["run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o", "run"],
-                     tmp_path, unclaimed_env(domain))
+        proc = start_cli("run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o", "run",
+                         cwd=tmp_path, env=unclaimed_env(domain))
         deadline = time.monotonic() + 300
         while proc.poll() is None and time.monotonic() < deadline:
             publisher.publish(Twist())
@@ -202,16 +198,11 @@ def test_a_sim_started_by_hand_in_the_runs_domain_makes_it_void(tmp_path):
     domain = probe.domain_id
     probe.release()
     env = unclaimed_env(domain)
-    stray = subprocess.Popen([sys.executable, "-m", "rob1a_sim.node", "--ros-args", "-p", "scene:=qualify2"],
-                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        wait_for_publisher(domain, "/clock", stray)   # the stray sim is in the domain before the run starts
+    with running_sim(tmp_path / "stray_sim.log", "scene:=qualify2", env=env) as stray:
+        wait_for_publisher(domain, "/clock", stray.proc)   # the stray sim is in the domain before the run starts
         # Realtime: the run cannot end before the stray sim is found.
-        code, _, err = finish(rob1a(["run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet", "-o",
-                                     "run"], tmp_path, env), timeout=300)
-    finally:
-        stray.kill()
-        stray.wait()
+        code, _, err = finish(start_cli("run", "--scenario", "wall_follow_basic", "--mode", "realtime", "--quiet",
+                                        "-o", "run", cwd=tmp_path, env=env), timeout=300)
     assert code == 3, err
     assert f"foreign ROS traffic on domain {domain}: " in err and "the run is void" in err
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["result"] == "void"

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from rob1a_interfaces.ros.domain import CLAIMED_ENV
+from ros_helpers import run_cli
 from rob1a_interfaces.ros.shm_cleanup import SHM_DIR, clean_stale_shm, lock_is_held
 
 pytestmark = pytest.mark.ros
@@ -120,7 +121,6 @@ def test_rob1a_run_cleans_stale_files_at_start(tmp_path: Path):
     # A domain of its own, not this session's, where an earlier test's nodes may still be
     # leaving the graph (however long that takes, they would make the run void).
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", CLAIMED_ENV)}
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "--max-time", "1", "--quiet",
-                           "-o", str(tmp_path / "run")], capture_output=True, text=True, timeout=300, env=env)
-    assert proc.returncode in (0, 1), proc.stderr
+    proc = run_cli("run", "--max-time", "1", "--quiet", "-o", tmp_path / "run", timeout=300, env=env)
+    assert proc.code in (0, 1), proc.stderr
     assert not still_there(stale), sorted(still_there(stale))

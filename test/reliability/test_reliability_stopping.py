@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from rob1a_interfaces.ros.domain import CLAIMED_ENV
+from ros_helpers import start_cli
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -26,9 +27,7 @@ def start_run(out: Path, *args: str) -> subprocess.Popen:
     """``rob1a run`` as a user starts it: it claims a domain of its own, not this session's
     (where an earlier test's nodes may still be leaving the graph)."""
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", CLAIMED_ENV)}
-    return subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "-o", str(out), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
-                            env=env)
+    return start_cli("run", "--quiet", "-o", out, *args, env=env)
 
 
 def node_processes(out: Path) -> list[int]:

@@ -21,6 +21,7 @@ import pytest
 
 from rob1a_bringup.cli import main as rob1a
 from rob1a_interfaces.ros.domain import claim_domain
+from ros_helpers import running_sim
 
 pytestmark = pytest.mark.ros
 
@@ -173,18 +174,18 @@ def started_sim_and_bridge(tmp_path: Path, bridge_params: list[str]) -> Iterator
     claim = claim_domain(use_exported=False)
     env = claim.pass_to(dict(os.environ))
     log = tmp_path / "bridge.out"
-    sim = subprocess.Popen([str(BIN / "rob1a-sim"), "--ros-args", "-p", "scene:=p3dx_arena", "-p", "lockstep:=true",
-                            "-p", "seed:=3"], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "sim.err", "w"),
-                           stdin=subprocess.DEVNULL, env=env)
-    params = [word for param in bridge_params for word in ("-p", param)]
-    bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", *params], stdout=open(log, "w"),
-                              stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
     try:
-        wait_for(lambda: "serving" in log.read_text(), log.read_text, bridge)
-        yield log
+        with running_sim(tmp_path / "sim.err", "scene:=p3dx_arena", "lockstep:=true", "seed:=3", env=env,
+                         command=[BIN / "rob1a-sim"]):
+            params = [word for param in bridge_params for word in ("-p", param)]
+            bridge = subprocess.Popen([str(BIN / "rob1a-vrep-bridge"), "--ros-args", *params], stdout=open(log, "w"),
+                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+            try:
+                wait_for(lambda: "serving" in log.read_text(), log.read_text, bridge)
+                yield log
+            finally:
+                stop(bridge)
     finally:
-        stop(bridge)
-        stop(sim)
         claim.release()
 
 

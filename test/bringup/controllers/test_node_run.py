@@ -4,8 +4,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -15,6 +13,7 @@ import pytest
 from rob1a_bringup.cli import main as rob1a
 from rob1a_bringup.controllers.node import node_run_argv
 from rob1a_bringup.controllers.node_spec import NodeSpecError, find_node_entry, parse_node_spec
+from ros_helpers import run_cli, session_env
 
 REPO = Path(__file__).resolve().parents[3]
 LITE_NODE = REPO / "docs" / "examples" / "lite_node.py"
@@ -205,10 +204,10 @@ def test_a_node_that_cannot_be_built_is_one_line_and_exit_2_before_anything_star
                        ("raises.py", RAISES)]:
         (tmp_path / name).write_text(text)
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", "lite1", "--node", spec,
-                           "-o", str(out)], cwd=tmp_path, capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ, PYTHONPATH=""))
-    assert proc.returncode == 2, proc.stderr
+    # A process of its own: the learner's modules are imported (and cached) by name.
+    proc = run_cli("run", "--scene", "lite1", "--node", spec, "-o", out, cwd=tmp_path,
+                   env=dict(session_env(), PYTHONPATH=""))
+    assert proc.code == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert proc.stderr.startswith(f"rob1a run: error: {expected}"), proc.stderr
     assert not out.exists()

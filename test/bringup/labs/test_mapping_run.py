@@ -8,12 +8,11 @@ from __future__ import annotations
 import base64
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
 
 from rob1a_recording import read_bag_info, read_messages
+from ros_helpers import cli_main, run_cli
 
 SCENARIO = """\
 name: short_subsumption
@@ -26,11 +25,6 @@ tasks:
 """
 
 
-def rob1a(*args, timeout=400):
-    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
 @pytest.fixture(scope="module")
 def mapped_run(tmp_path_factory):
     """20 sim seconds of subsumption in the room; the scenario names its run (mapping)."""
@@ -38,14 +32,15 @@ def mapped_run(tmp_path_factory):
     scenario = tmp / "short_subsumption.yaml"
     scenario.write_text(SCENARIO)
     out = tmp / "run"
-    proc = rob1a("run", "--scene", "p3dx_room", "--scenario", str(scenario), "--seed", "1", "--quiet", "-o", str(out))
+    proc = run_cli("run", "--scene", "p3dx_room", "--scenario", scenario, "--seed", "1", "--quiet", "-o", out,
+                   timeout=400)
     return proc, out
 
 
 @pytest.mark.ros
 def test_the_bag_records_the_mappers_occupancy_grid(mapped_run):
     proc, out = mapped_run
-    assert proc.returncode == 0, proc.stderr + proc.stdout
+    assert proc.code == 0, proc.stderr + proc.stdout
     topics = {t.name: t for t in read_bag_info(out / "bag").topics}
     assert topics["/map"].type == "nav_msgs/msg/OccupancyGrid"
     assert topics["/map"].message_count >= 15          # a grid about every sim second
@@ -93,9 +88,9 @@ def test_the_view_draws_the_recorded_map(mapped_run):
 
 
 def test_rob1a_map_writes_the_hits_the_grid_and_the_score_without_ros(tmp_path):
-    proc = rob1a("map", "--scene", "p3dx_room", "--max-time", "30", "-o", str(tmp_path / "m"), timeout=200)
+    proc = run_cli("map", "--scene", "p3dx_room", "--max-time", "30", "-o", tmp_path / "m", timeout=200)
     # stopped by --max-time before the 180 s behaviour ended: not succeeded, files written
-    assert proc.returncode == 1, proc.stderr
+    assert proc.code == 1, proc.stderr
     figures = json.loads((tmp_path / "m" / "map.json").read_text())
     assert figures["scene"] == "p3dx_room" and figures["collisions"] == 0 and figures["hits"] > 500
     assert f"walls found {figures['walls_found']:.1%}" in proc.stdout
@@ -110,9 +105,9 @@ def test_rob1a_map_writes_the_hits_the_grid_and_the_score_without_ros(tmp_path):
     (["--scenario", "nope"], "rob1a map: error: unknown scenario 'nope'"),
     (["--max-time", "nan"], "rob1a map: error: --max-time must be a positive number of sim seconds, got nan"),
 ])
-def test_bad_map_input_gives_one_line_and_exit_code_2(tmp_path, args, message):
-    proc = rob1a("map", "-o", str(tmp_path / "m"), *args, timeout=60)
-    assert proc.returncode == 2
+def test_bad_map_input_gives_one_line_and_exit_code_2(tmp_path, capfd, args, message):
+    proc = cli_main(capfd, "map", "-o", tmp_path / "m", *args)
+    assert proc.code == 2
     assert proc.stderr.startswith(message)
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "m").exists()

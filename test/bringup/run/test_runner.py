@@ -1,4 +1,5 @@
-"""rob1a run: whole runs in one process and across processes, the run folder, bad input."""
+"""rob1a run: whole runs in one process and across processes, the run folder, bad input
+(refused in this process: ``rob1a_bringup.cli.main``; Ctrl-C of a real ``rob1a run``)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import json
 import re
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,6 +16,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from rob1a_bringup.cli import main as rob1a
+from ros_helpers import cli_main, start_cli
 
 pytestmark = pytest.mark.ros
 
@@ -112,9 +113,8 @@ def test_realtime_pacing_keeps_the_lockstep_run(tmp_path, capsys):
 
 def test_sigint_stops_a_run_with_its_node_processes_and_keeps_a_complete_bag(tmp_path):
     out = tmp_path / "interrupted"
-    proc = subprocess.Popen([sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", "basic",
-                             "--scenario", "wall_follow_basic", "--processes", "--mode", "realtime", "--quiet",
-                             "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = start_cli("run", "--scene", "basic", "--scenario", "wall_follow_basic", "--processes", "--mode", "realtime",
+                     "--quiet", "-o", out)
     # Wait until the run is well under way: the recorder has flushed a few chunks.
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline and sum(f.stat().st_size for f in (out / "bag").glob("*.mcap")) < 40_000:
@@ -148,28 +148,25 @@ def test_sigint_stops_a_run_with_its_node_processes_and_keeps_a_complete_bag(tmp
         (["--mode", "warp"], "rob1a run: error: argument --mode: invalid choice: 'warp'"),
     ],
 )
-def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, args, message):
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "-o", str(tmp_path / "x"), *args],
-                          capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2, proc.stderr
+def test_bad_input_gives_one_line_and_exit_code_2(tmp_path, capfd, args, message):
+    proc = cli_main(capfd, "run", "-o", tmp_path / "x", *args)
+    assert proc.code == 2, proc.stderr
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_malformed_scene_file_names_file_key_and_value(tmp_path):
+def test_malformed_scene_file_names_file_key_and_value(tmp_path, capfd):
     scene = tmp_path / "broken.yaml"
     scene.write_text("name: broken\nwalls: [{points: [[0, 0], [1, 0]], thickness: -2}]\nstart: {x: 0, y: 0}\n")
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(scene),
-                           "-o", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
+    proc = cli_main(capfd, "run", "--scene", scene, "-o", tmp_path / "x")
+    assert proc.code == 2
     assert proc.stderr.strip() == f"rob1a run: error: {scene}: walls[0].thickness: must be > 0, got -2"
 
 
-def test_a_node_refusing_its_parameter_is_reported_as_bad_input(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "run", "-p", "filters.sonar_chain=['iir:1.5']",
-                           "-o", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2
+def test_a_node_refusing_its_parameter_is_reported_as_bad_input(tmp_path, capfd):
+    proc = cli_main(capfd, "run", "-p", "filters.sonar_chain=['iir:1.5']", "-o", tmp_path / "x")
+    assert proc.code == 2
     assert "sonar_chain" in proc.stderr and "1.5" in proc.stderr
     assert "Traceback" not in proc.stderr
 
