@@ -258,8 +258,8 @@ def cli_main(capture, *args: str | Path) -> CliResult:
     capture.readouterr()
     try:
         code = main([str(a) for a in args])
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
+    except SystemExit as exc:  # as the interpreter maps it: None is 0, a message is 1
+        code = 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 1
     out, err = capture.readouterr()
     return CliResult(code, out, err)
 
