@@ -16,8 +16,8 @@ from rclpy.serialization import serialize_message
 
 from rob1a_recording import BagWriter, load_run, main_bag, main_plot, plot_title, summarize_bag, summarize_run
 from rob1a_recording.msgdefs import message_definition
-
-from synthetic_run import make_run  # noqa: E402  (shared with the bad-input tests)
+from ros_helpers import run_cli
+from synthetic_runs import make_run
 
 
 @pytest.fixture
@@ -121,9 +121,8 @@ def test_marks_in_the_plot_title_and_summary_are_the_sims_score_with_two_decimal
 
 
 def test_plot_json_is_alone_on_stdout(run_bag):
-    proc = subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "plot", str(run_bag), "--json"],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("plot", run_bag, "--json")   # a process: nothing else reaches its stdout
+    assert proc.code == 0, proc.stderr
     assert json.loads(proc.stdout)["distance_m"] == pytest.approx(2.0)  # nothing else on stdout
     assert proc.stderr == f"wrote {run_bag / 'plot.png'} and {run_bag / 'trajectory.csv'}\n"
 

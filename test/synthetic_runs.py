@@ -1,4 +1,5 @@
-"""A synthetic recorded run with known answers, for the recording and bad-input tests."""
+"""A synthetic run bag with known answers (20 s, two tasks, two collisions, a result), for
+the tests of the recording tools and of their bad input."""
 
 from __future__ import annotations
 
@@ -14,7 +15,6 @@ from std_msgs.msg import String
 
 from rob1a_recording import BagWriter
 from rob1a_recording.msgdefs import message_definition
-
 
 TYPES = {"/clock": "rosgraph_msgs/msg/Clock", "/ground_truth": "geometry_msgs/msg/PoseStamped",
          "/odom": "nav_msgs/msg/Odometry", "/control/state": "std_msgs/msg/String",
