@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import csv
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from ros_helpers import CliResult, run_cli
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -23,9 +22,8 @@ class Crasher(Node):
 '''
 
 
-def grade(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "grade", *args], capture_output=True, text=True,
-                          timeout=timeout)
+def grade(*args: str, timeout: float = 300) -> CliResult:
+    return run_cli("grade", *args, timeout=timeout)
 
 
 @pytest.mark.ros
@@ -40,7 +38,7 @@ def test_a_folder_of_nodes_gives_a_row_per_student(tmp_path):
     out = tmp_path / "g"
     proc = grade("--challenge", "lite", "--nodes", str(subs), "--tracks", "lite1", "--seeds", "1",
                  "--max-time", "100", "--timeout", "120", "--jobs", "2", "-o", str(out))
-    assert proc.returncode == 0, proc.stderr
+    assert proc.code == 0, proc.stderr
     assert proc.stdout.startswith(f"Graded: challenge lite, nodes {subs / '*' / '(its Node class)'} (3 submissions), "
                                   "run description node, tracks lite1, seeds 1")
     students = {r["student"]: r for r in csv.DictReader(open(out / "students.csv"))}
@@ -65,5 +63,5 @@ def test_bad_node_grading_input_is_one_line_and_exit_2(tmp_path, args, message):
     shutil.copy(ROOT / "docs" / "examples" / "lite_node.py", tmp_path / "subs" / "ann" / "lite_node.py")
     args = [str(tmp_path / "subs") if a == "SUBS" else a for a in args]
     proc = grade("--challenge", "lite", "--tracks", "lite1", *args, "-o", str(tmp_path / "g"), timeout=120)
-    assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+    assert proc.code == 2 and message in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "g").exists()

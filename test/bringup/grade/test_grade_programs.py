@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from ros_helpers import CliResult, run_cli
 from rob1a_bringup.cli import main as rob1a
 from rob1a_bringup.controllers.program_log import CappedLog
 
@@ -197,9 +198,8 @@ def submissions(root: Path) -> Path:
     return root
 
 
-def grade(*args: str, timeout: float = 200) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "grade", *args], capture_output=True, text=True,
-                          timeout=timeout)
+def grade(*args: str, timeout: float = 200) -> CliResult:
+    return run_cli("grade", *args, timeout=timeout)
 
 
 @pytest.mark.ros
@@ -210,7 +210,7 @@ def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(
     args = ["--challenge", "lite", "--programs", str(subs), "--tracks", "lite1", "--seeds", "1", "--max-time", "100",
             "--timeout", "80", "--jobs", "2", "-o", str(out)]
     proc = grade(*args)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.code == 0, proc.stderr
     header = ("Graded: challenge lite, programs " + str(subs / "*" / "lite.py") + " (4 submissions), run description "
               "program, tracks lite1, seeds 1, generated tracks -, max time 100 s sim, timeout 80 s wall")
     assert proc.stdout.startswith(header + "\n")

@@ -3,23 +3,21 @@
 from __future__ import annotations
 
 import csv
-import subprocess
-import sys
 
 import pytest
+from ros_helpers import run_cli
 
 pytestmark = pytest.mark.ros
 
 
 def grade(tmp_path, *args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "grade", "-o", str(tmp_path / "g"), *args],
-                          capture_output=True, text=True, timeout=timeout)
+    return run_cli("grade", "-o", tmp_path / "g", *args, timeout=timeout)
 
 
 def test_grade_runs_tracks_times_seeds_and_writes_the_marks_tables(tmp_path):
     proc = grade(tmp_path, "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "0,1", "--generate", "7",
                  "--jobs", "2")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.code == 0, proc.stderr
     assert "3 of 3 runs at full marks (100 %), mean score 2.00" in proc.stdout
     rows = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
     assert [(r["track"], r["seed"], r["result"], r["score"]) for r in rows] == [
@@ -39,7 +37,7 @@ def test_grade_runs_tracks_times_seeds_and_writes_the_marks_tables(tmp_path):
 
 def test_a_run_that_hangs_is_marked_zero_and_the_batch_goes_on(tmp_path):
     proc = grade(tmp_path, "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "0,1", "--timeout", "1")
-    assert proc.returncode == 0
+    assert proc.code == 0
     rows = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
     assert len(rows) == 2
     assert all(r["result"] == "hung" and r["score"] == "0.000" and "no result within 1 s wall" in r["reason"]
@@ -56,7 +54,7 @@ def test_a_run_that_hangs_is_marked_zero_and_the_batch_goes_on(tmp_path):
 ])
 def test_bad_grader_input_gives_one_line_and_exit_code_2(tmp_path, args, message):
     proc = grade(tmp_path, *args, timeout=60)
-    assert proc.returncode == 2
+    assert proc.code == 2
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
+from ros_helpers import run_cli
 
 from rob1a_bringup.grade import GradeRow, TrackJob, student_rows, students_markdown
 from rob1a_bringup.grade.maze import (MAZE_MARK_RULE, MazeRow, exit_time, maze_exit, maze_mark, maze_markdown,
@@ -16,8 +15,7 @@ from rob1a_bringup.grade.maze import (MAZE_MARK_RULE, MazeRow, exit_time, maze_e
 
 
 def grade(tmp_path, *args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "rob1a_bringup.cli", "grade", "-o", str(tmp_path / "g"), *args],
-                          capture_output=True, text=True, timeout=timeout)
+    return run_cli("grade", "-o", tmp_path / "g", *args, timeout=timeout)
 
 
 def test_exit_time_is_the_first_sample_inside_the_exit_green_disk(tmp_path):
@@ -109,7 +107,7 @@ def test_a_students_maze_mark_is_the_mean_of_their_runs_marks_out_of_10(tmp_path
 @pytest.mark.ros
 def test_grading_a_maze_gives_exit_time_and_collisions(tmp_path):
     proc = grade(tmp_path, "--challenge", "maze", "--tracks", "maze1", "--jobs", "1")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.code == 0, proc.stderr
     rows = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
     assert len(rows) == 1
     row = rows[0]
@@ -134,7 +132,7 @@ def test_grading_maze_programs_gives_each_student_a_mark_out_of_10(tmp_path):
     (subs / "bob" / "notes.txt").write_text("no program\n")
     proc = grade(tmp_path, "--challenge", "maze", "--tracks", "maze1", "--programs", str(subs), "--max-time", "20",
                  "--jobs", "1")
-    assert proc.returncode == 0, proc.stderr
+    assert proc.code == 0, proc.stderr
     students = {r["student"]: r for r in csv.DictReader(open(tmp_path / "g" / "students.csv"))}
     assert (students["ann"]["maze1 seed 0"], students["ann"]["mark"], students["ann"]["points"]) == \
         ("0.00", "0.000", "10")
@@ -171,7 +169,7 @@ def test_a_program_judged_by_a_labs_rules_keeps_its_marks_one_stopped_or_crashed
 ])
 def test_bad_maze_grade_input_gives_one_line_and_exit_code_2(tmp_path, args, message):
     proc = grade(tmp_path, *args, timeout=60)
-    assert proc.returncode == 2
+    assert proc.code == 2
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     if "lite1" in args:

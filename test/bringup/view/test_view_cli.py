@@ -3,28 +3,26 @@
 from __future__ import annotations
 
 import socket
-import subprocess
-import sys
 
 import pytest
+from ros_helpers import CliResult, run_cli
 
-ROB1A = [sys.executable, "-m", "rob1a_bringup.cli"]
 
 
-def run_view(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*ROB1A, "view", *args], capture_output=True, text=True, timeout=60)
+def run_view(*args: str) -> CliResult:
+    return run_cli("view", *args, timeout=60)
 
 
 def test_a_missing_bag_is_one_line_and_exit_2(tmp_path):
     r = run_view(str(tmp_path / "nothing"))
-    assert r.returncode == 2
+    assert r.code == 2
     assert r.stderr.strip().splitlines() == [f"rob1a view: error: {tmp_path / 'nothing'}: no such bag "
                                              "(folder or .mcap file)"]
 
 
 def test_a_folder_that_is_no_bag_is_one_line_and_exit_2(tmp_path):
     r = run_view(str(tmp_path))
-    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.code == 2 and "Traceback" not in r.stderr
     assert r.stderr.count("\n") == 1 and "not a bag" in r.stderr
 
 
@@ -35,14 +33,14 @@ def test_a_port_in_use_is_one_line_and_exit_2():
         taken.listen(1)
         port = taken.getsockname()[1]
         r = run_view("--port", str(port))
-    assert r.returncode == 2
+    assert r.code == 2
     assert r.stderr.strip().splitlines() == [f"rob1a view: error: cannot serve on 127.0.0.1:{port}: "
                                              "Address already in use"]
 
 
 def test_a_port_out_of_range_is_one_line_and_exit_2(tmp_path):
     r = run_view("--port", "70000")
-    assert r.returncode == 2 and r.stderr.strip() == "rob1a view: error: --port must be in 0..65535, got 70000"
+    assert r.code == 2 and r.stderr.strip() == "rob1a view: error: --port must be in 0..65535, got 70000"
 
 
 @pytest.mark.ros
@@ -51,9 +49,8 @@ def test_rob1a_run_view_on_a_port_in_use_is_one_line_and_exit_2(tmp_path):
         taken.bind(("127.0.0.1", 0))
         taken.listen(1)
         port = taken.getsockname()[1]
-        r = subprocess.run([*ROB1A, "run", "--scene", "basic", "--scenario", "square", "--view", "--view-port",
-                            str(port), "--quiet", "-o", str(tmp_path / "run")], capture_output=True, text=True,
-                           timeout=120)
-    assert r.returncode == 2
+        r = run_cli("run", "--scene", "basic", "--scenario", "square", "--view", "--view-port", str(port), "--quiet",
+                    "-o", tmp_path / "run")
+    assert r.code == 2
     assert r.stderr.strip().splitlines() == [f"rob1a run: error: cannot serve on 127.0.0.1:{port}: "
                                              "Address already in use"]
