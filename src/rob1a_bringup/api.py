@@ -23,9 +23,13 @@ import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, NamedTuple, Sequence
 
 from rob1a_interfaces.errors import Rob1aError
+
+if TYPE_CHECKING:
+    from rob1a_bringup.run.controller import Controller
+    from rob1a_bringup.run.request import RunRequest
 
 __all__ = ["LogEntry", "Marks", "Outcome", "Pose", "RunError", "Waypoint", "run", "write_track"]
 
@@ -175,7 +179,7 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
 
 
 def _controller(*, scenario: str | None, program: str | Path | None, lua: str | Path | None, node: str | None,
-                verbose: bool) -> Any:
+                verbose: bool) -> Controller:
     """The one controller the keywords name (none: the scenario ``square``)."""
     from rob1a_bringup.controllers.lua import LuaController
     from rob1a_bringup.controllers.node import NodeController
@@ -197,7 +201,7 @@ def _controller(*, scenario: str | None, program: str | Path | None, lua: str | 
     return ScenarioController(str(scenario)) if scenario is not None else ScenarioController()
 
 
-def _run_request(request: Any, *, keep: bool) -> Outcome:
+def _run_request(request: RunRequest, *, keep: bool) -> Outcome:
     """One run of :func:`run` through the pipeline: a bad input either step reports is a
     :class:`RunError`; an interrupted run is written (when kept), then raised again as
     KeyboardInterrupt."""

@@ -102,7 +102,7 @@ class ProgramBridge(Node):
         self.keep_waiting: Callable[[], bool] = lambda: True
         self.drawing_source: Callable[[], list[tuple[int, float, float, float]]] | None = None
         self.live = bool(p["live"])
-        # Read by the runner (rob1a_bringup.program_run, rob1a_vrep.stall), not by the bridge.
+        # Read by the runner (rob1a_bringup.controllers.program, rob1a_vrep.stall), not by the bridge.
         self.stall_notice, self.stall_limit = float(p["stall_notice"]), float(p["stall_limit"])
         self.hold: Callable[[], bool] | None = None   # live: hold the ticks while this says so (stepping)
         self._acked: int | None = None
