@@ -162,6 +162,7 @@ class RunStack:
 
     def __enter__(self) -> RunStack:
         import rclpy
+        import rclpy.logging
         from rclpy.context import Context
         from rclpy.signals import SignalHandlerOptions
 
@@ -172,6 +173,11 @@ class RunStack:
         settings.out_dir.mkdir(parents=True, exist_ok=True)
         self.context = Context()
         # Without --verbose only warnings and errors: the run log and the summary say the rest.
+        # --log-level sets the process's default logger level, which outlives the context:
+        # put back what it was, or a program that runs rob1a.run() (a test session) loses its
+        # own INFO lines after the run.
+        default_level = rclpy.logging.get_logger_level("")
+        self._stack.callback(rclpy.logging.set_logger_level, "", default_level)
         ros_args = [] if settings.verbose else ["--ros-args", "--log-level", "warn"]
         rclpy.init(args=ros_args, context=self.context, domain_id=self.claim.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)

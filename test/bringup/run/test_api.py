@@ -96,3 +96,14 @@ def test_a_learners_node_through_the_api_is_the_cli_run_with_node(tmp_path, caps
         rows = list(csv.DictReader(handle))
     assert [(p.t, p.x, p.y) for p in outcome.trajectory] == [(float(r["t"]), float(r["x"]), float(r["y"]))
                                                              for r in rows]
+
+
+def test_a_quiet_run_leaves_the_processs_own_info_lines_alone():
+    """A run without verbose shows only its warnings; the process that ran it keeps its own
+    logger level (rclpy's --log-level would set the process's default for good)."""
+    import rclpy.logging
+
+    before = rclpy.logging.get_logger_effective_level("after_the_run")
+    outcome = rob1a.run(scene="basic", scenario="square", seed=1, max_time=5.0)
+    assert outcome.sim_time_s > 0
+    assert rclpy.logging.get_logger_effective_level("after_the_run") == before
