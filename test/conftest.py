@@ -47,9 +47,16 @@ TIMING_MODULES = frozenset({
 run one after the other on one worker (the group ``timing``), never beside each other."""
 
 
+ONE_WORKER_MODULES = {"test_installed_layout.py": "installed"}
+"""Test files whose module-scoped fixture must be made once: the pip install of this checkout
+(two at a time would share its build/ folder)."""
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     # Before xdist's own hook, which turns the group into the test's scheduling key.
     for item in items:
         if item.path.name in TIMING_MODULES:
             item.add_marker(pytest.mark.xdist_group("timing"))
+        elif item.path.name in ONE_WORKER_MODULES:
+            item.add_marker(pytest.mark.xdist_group(ONE_WORKER_MODULES[item.path.name]))

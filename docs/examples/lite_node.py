@@ -92,13 +92,15 @@ class LiteNode(Node):
 
 def main() -> None:
     rclpy.init()
-    node = LiteNode()
+    node = None
     try:
+        node = LiteNode()   # inside the try: a Ctrl-C while it is being built ends cleanly too
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # Ctrl-C, or the context shut down from outside: a clean end, no traceback
     finally:
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
 
 

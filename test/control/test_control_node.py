@@ -272,7 +272,8 @@ def test_a_flood_of_bad_and_good_wheel_ticks_never_stops_the_node(ros_context, t
         assert spin_until(executor, lambda: bool(sim.results), timeout=20.0)
         assert json.loads(sim.results[-1])["result"] == "failed"
         assert spin_until(executor, lambda: rosout.has("control_flood", "scenario failed", "error"), timeout=60.0)
-        assert rosout.has("control_flood", "ignored wheel_ticks", "warning")
+        assert spin_until(executor, lambda: rosout.has("control_flood", "ignored wheel_ticks", "warning"),
+                          timeout=60.0)
         sent = len(sim.cmds)
         assert spin_until(executor, lambda: len(sim.cmds) > sent + 5, timeout=60.0)  # the loop goes on
         obs = control.observation(0.0)
