@@ -27,12 +27,11 @@ from pathlib import Path
 from dataclasses import dataclass
 from typing import IO, TYPE_CHECKING, Any, Callable
 
-from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramError, ProgramRuntime, run_log
-from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan, Overrides
+from rob1a_bringup.controllers.program import PROGRAM_LOG, ProgramError, ProgramRuntime, ScriptController, run_log
+from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan
 
 if TYPE_CHECKING:
-    from rob1a_interfaces.robot import RobotSpec
-    from rob1a_sim import Scene
+    pass
 
 __all__ = ["LuaController", "LuaRun", "check_lua"]
 
@@ -151,30 +150,16 @@ class LuaRun:
 
 
 @dataclass(frozen=True)
-class LuaController:
+class LuaController(ScriptController):
     """``--lua SCRIPT.lua``: a CoppeliaSim child script, run in this process where a program
     would run (the run description ``program``)."""
 
-    path: Path
-
     kind = "lua"
-    in_processes = False
-    layout = None
 
     @classmethod
     def from_text(cls, text: str | Path) -> LuaController:
         """The script named on a command line (checked: an existing ``.lua`` file)."""
         return cls(check_lua(str(text)))
-
-    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
-        return {name: dict(values) for name, values in overrides.items()}
-
-    def plan(self, scene: Scene) -> ControllerPlan:
-        return ControllerPlan(name=self.path.name, source=str(self.path), run_description="program",
-                              folder_stem=self.path.name)
-
-    def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
-        return None
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ProgramRuntime:
         def make(bridge: Any, context: Any, spin: Callable[[float], None], keep_waiting: Callable[[], bool]) -> LuaRun:

@@ -271,20 +271,16 @@ class ProgramRun:
 
 
 @dataclass(frozen=True)
-class ProgramController:
-    """``--program PROGRAM.py``: a student's program (docs/programs.md) in its own process,
-    served the V-REP APIs by the run's program bridge."""
+class ScriptController:
+    """What a program and a Lua script share as a run's controller: a file, run under the
+    run description ``program`` (the sim and the program bridge) in one process, named in
+    the summary by its file name; every ``-p`` goes to the run's nodes."""
 
     path: Path
 
-    kind = "program"
+    kind = "script"
     in_processes = False
     layout = None
-
-    @classmethod
-    def from_text(cls, text: str | Path) -> ProgramController:
-        """The program named on a command line (checked: an existing ``.py`` file)."""
-        return cls(check_program(str(text)))
 
     def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
         return {name: dict(values) for name, values in overrides.items()}
@@ -295,6 +291,19 @@ class ProgramController:
 
     def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
         return None
+
+
+@dataclass(frozen=True)
+class ProgramController(ScriptController):
+    """``--program PROGRAM.py``: a student's program (docs/programs.md) in its own process,
+    served the V-REP APIs by the run's program bridge."""
+
+    kind = "program"
+
+    @classmethod
+    def from_text(cls, text: str | Path) -> ProgramController:
+        """The program named on a command line (checked: an existing ``.py`` file)."""
+        return cls(check_program(str(text)))
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> ProgramRuntime:
         def make(bridge: Any, context: RunContext, spin: Callable[[float], None],
