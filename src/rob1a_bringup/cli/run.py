@@ -6,12 +6,15 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Callable
 
 from rob1a_bringup.run.request import LabRunError
 
 if TYPE_CHECKING:
-    from rob1a_bringup.run.controller import Controller
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+
+    from rob1a_bringup.run.controller import Attach, Controller
     from rob1a_bringup.run.pipeline import FinishedRun
     from rob1a_bringup.run.request import RunRequest
 
@@ -128,9 +131,9 @@ def _notice(text: str) -> None:
     print(f"rob1a run: {text}", file=sys.stderr, flush=True)
 
 
-def _live_view(args: argparse.Namespace) -> Callable[[Any, Any], Callable[[], None]]:
+def _live_view(args: argparse.Namespace) -> Attach:
     """``--view``: the live web view next to the run (rob1a_bringup.view, docs/view.md)."""
-    def attach(context: Any, executor: Any) -> Callable[[], None]:
+    def attach(context: Context, executor: Executor) -> Callable[[], None]:
         from rob1a_bringup.view import ViewError, start_live_view
 
         try:

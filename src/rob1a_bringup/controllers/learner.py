@@ -15,12 +15,17 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import yaml
 
-from rob1a_bringup.run.controller import ControllerEnd, ControllerStart, RunContext, Turn
+from rob1a_bringup.run.controller import ControllerEnd, ControllerStart, RunContext, Summary, Turn
 from rob1a_bringup.run.description import NodeDescription, RunDescription
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+    from rob1a_interfaces.ros.spinning import SpinSlices
 
 __all__ = ["NO_TICK_TIMEOUT_S", "LearnerNode", "NodeRunSettings", "adapt_description"]
 
@@ -124,7 +129,7 @@ class LearnerNode:
         self._result_pub.publish(String(data=json.dumps({"result": end.result, "reason": end.reason,
                                                          "sim_time_s": round(self._monitor.sim_time, 4)})))
 
-    def attach(self, nodes: Sequence[Any], slices: Any) -> Turn | None:
+    def attach(self, nodes: Sequence[Node], slices: SpinSlices) -> Turn | None:
         return None
 
     @property
@@ -138,7 +143,7 @@ class LearnerNode:
                 "participant": self.participant if self.lockstep else None, "mode": self.mode,
                 "decision": self.decision, "exit_code": self.exit_code}
 
-    def summarize(self, summary: dict[str, Any], control_result: Mapping[str, Any] | None) -> None:
+    def summarize(self, summary: Summary, control_result: Mapping[str, object] | None) -> None:
         summary["mode"] = self.mode
         summary["lockstep"] = self.lockstep
         summary["node"] = {**self.summary(), "result_message": control_result}

@@ -33,6 +33,7 @@ from rob1a_filters import SensorFilter, compass_from_yaw, parse_chain_spec, quat
     yaw_from_compass, yaw_from_quaternion
 from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_sim import Simulation
+from rob1a_sim.engine import TickReadings
 from rob1a_sim.marks import STILL_SPEED, STILL_TURN_RATE
 
 __all__ = ["FILTER_DEFAULTS", "MAX_TIME", "RunRecord", "StackSettings", "run_once", "stack_settings"]
@@ -135,7 +136,7 @@ class _StandStill:
         self._since: float | None = None
         self._last = pose
 
-    def update(self, r: Any, dt: float) -> None:
+    def update(self, r: TickReadings, dt: float) -> None:
         if r.tick > 0:
             speed = math.hypot(r.pose.x - self._last.x, r.pose.y - self._last.y) / dt
             turn = abs(math.remainder(r.pose.yaw - self._last.yaw, math.tau)) / dt
@@ -161,7 +162,7 @@ class _FilterStage:
         self.sonars: dict[str, float] = {}
         self.heading: float | None = None
 
-    def update(self, r: Any) -> None:
+    def update(self, r: TickReadings) -> None:
         for name in r.fresh_sonars:
             raw = _f32(r.sonar_ranges[name])
             if not self._use_filtered:
@@ -188,7 +189,7 @@ class _ControlStage:
         self._next_due: int | None = None
         self._trace = trace
 
-    def update(self, r: Any, inputs: _FilterStage, sim: Simulation) -> None:
+    def update(self, r: TickReadings, inputs: _FilterStage, sim: Simulation) -> None:
         stamp = r.time_ns
         if self._next_due is not None and stamp < self._next_due - self._period_ns // 100:
             return

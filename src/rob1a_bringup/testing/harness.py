@@ -19,16 +19,21 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, TypeVar
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from rob1a_bringup.api import LogEntry, Marks, Outcome, Pose, Waypoint
 
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
 __all__ = ["LockstepDriver", "SimHarness", "StackHarness", "WaitTimeout", "spin_until"]
 
 NS_PER_S = 1_000_000_000
+NodeT = TypeVar("NodeT", bound="Node")
+"""A node given to a harness: the same node comes back."""
 
 
 class WaitTimeout(AssertionError):
@@ -206,7 +211,7 @@ class SimHarness:
         """Wall contacts so far."""
         return int(self.node.sim.readings.collisions)
 
-    def add_node(self, node: Any) -> Any:
+    def add_node(self, node: NodeT) -> NodeT:
         """Spin ``node`` (made in this harness's context) with the sim; destroyed at close."""
         self.executor.add_node(node)
         self._nodes.append(node)
