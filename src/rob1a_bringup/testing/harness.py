@@ -19,20 +19,17 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING, Any, Callable, TypeVar
+from typing import Any, Callable, TypeVar
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from rob1a_bringup.api import LogEntry, Marks, Outcome, Pose, Waypoint
 
-if TYPE_CHECKING:
-    from rclpy.node import Node
-
 __all__ = ["LockstepDriver", "SimHarness", "StackHarness", "WaitTimeout", "spin_until"]
 
 NS_PER_S = 1_000_000_000
-NodeT = TypeVar("NodeT", bound="Node")
+NodeT = TypeVar("NodeT", bound=Node)
 """A node given to a harness: the same node comes back."""
 
 
