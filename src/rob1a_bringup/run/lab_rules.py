@@ -8,7 +8,9 @@ teacher would:
 
 - every lab: no wall contact (the P3-DX labs' ``max_collisions: 0``);
 - ``wall_follow`` (report 003): the loop is closed: the robot ends within
-  :data:`LOOP_CLOSURE_M` of a point it passed at least :data:`LAP_MIN_M` of travel before;
+  :data:`LOOP_CLOSURE_M` of a point it passed at least :data:`LAP_MIN_M` of travel before,
+  and that lap goes round the arena (it encloses at least :data:`LAP_AREA_SHARE` of the
+  walls' bounding box: circling on the spot closes no loop);
 - ``maze`` (report 002): the robot reached the exit (inside the ``exit`` waypoint's green
   disk) within the time limit;
 - ``mapping`` (report 001): driving the room without a contact is the task.
@@ -31,6 +33,9 @@ LOOP_CLOSURE_M = 0.07
 """Report 003: the loop is closed when the robot is back within 7 cm of where it passed."""
 LAP_MIN_M = 2.0
 """Travel (m) between the two passes of a closed loop: a robot standing still closes nothing."""
+LAP_AREA_SHARE = 0.25
+"""The least area a lap encloses, as a share of the walls' bounding box: a loop along the
+walls of report 003's arena encloses most of it, a robot circling in a corner a few percent."""
 JUDGED = ("finished", "time limit", "succeeded", "failed")
 """The results a lab's rules turn into succeeded or failed (the others stand)."""
 
@@ -56,7 +61,7 @@ def judge_lab_run(scene: Scene, result: str, reason: str, *, collisions: int,
     if scene.lab == "maze":
         return _judge_maze(scene, trajectory, ended)
     if scene.lab == "wall_follow":
-        return _judge_loop(trajectory, ended)
+        return _judge_loop(scene, trajectory, ended)
     return LabVerdict("succeeded", f"the room driven without a wall contact ({ended})")
 
 
@@ -70,19 +75,40 @@ def _judge_maze(scene: Scene, trajectory: Sequence[tuple[float, float, float]], 
                       f"{exit_wp.green_radius:g} m) ({ended})")
 
 
-def _judge_loop(trajectory: Sequence[tuple[float, float, float]], ended: str) -> LabVerdict:
+def _judge_loop(scene: Scene, trajectory: Sequence[tuple[float, float, float]], ended: str) -> LabVerdict:
     if len(trajectory) < 2:
         return LabVerdict("failed", f"no loop: nothing was driven ({ended})")
     travelled = [0.0]
     for (_, x0, y0), (_, x1, y1) in zip(trajectory, trajectory[1:]):
         travelled.append(travelled[-1] + math.hypot(x1 - x0, y1 - y0))
     _, end_x, end_y = trajectory[-1]
-    best = math.inf
-    for (_, x, y), done in zip(trajectory, travelled):
-        if travelled[-1] - done >= LAP_MIN_M:
-            best = min(best, math.hypot(end_x - x, end_y - y))
-    if best <= LOOP_CLOSURE_M:
-        return LabVerdict("succeeded", f"the loop is closed: the robot ended {best * 100:.1f} cm from where it "
-                          f"passed before ({ended})")
-    where = "no lap driven" if best == math.inf else f"the nearest earlier pass is {best * 100:.1f} cm away"
-    return LabVerdict("failed", f"the loop is not closed within {LOOP_CLOSURE_M * 100:.0f} cm: {where} ({ended})")
+    best, lap_start = math.inf, None
+    for i, ((_, x, y), done) in enumerate(zip(trajectory, travelled)):
+        if travelled[-1] - done < LAP_MIN_M:
+            break
+        gap = math.hypot(end_x - x, end_y - y)
+        best = min(best, gap)
+        if gap <= LOOP_CLOSURE_M:
+            lap_start = i   # the latest such pass: one lap back, not several
+    if lap_start is None:
+        where = "no lap driven" if best == math.inf else f"the nearest earlier pass is {best * 100:.1f} cm away"
+        return LabVerdict("failed", f"the loop is not closed within {LOOP_CLOSURE_M * 100:.0f} cm: {where} ({ended})")
+    area, box = _lap_area(trajectory[lap_start:]), _box_area(scene)
+    if area < LAP_AREA_SHARE * box:
+        return LabVerdict("failed", f"the robot went round a small lap ({area:.2f} m^2, {area / box:.0%} of the "
+                          f"arena's {box:.1f} m^2 box), not round the arena ({ended})")
+    gap = math.hypot(end_x - trajectory[lap_start][1], end_y - trajectory[lap_start][2])
+    return LabVerdict("succeeded", f"the loop is closed: the robot ended {gap * 100:.1f} cm from where it passed "
+                      f"a lap of {travelled[-1] - travelled[lap_start]:.1f} m before ({ended})")
+
+
+def _lap_area(lap: Sequence[tuple[float, float, float]]) -> float:
+    """The area the lap's path encloses (shoelace; the path is closed by its own end)."""
+    twice = sum(x0 * y1 - x1 * y0 for (_, x0, y0), (_, x1, y1) in zip(lap, [*lap[1:], lap[0]]))
+    return abs(twice) / 2.0
+
+
+def _box_area(scene: Scene) -> float:
+    xs = [p for w in scene.walls for p in (w.a[0], w.b[0])]
+    ys = [p for w in scene.walls for p in (w.a[1], w.b[1])]
+    return (max(xs) - min(xs)) * (max(ys) - min(ys)) if xs else 0.0

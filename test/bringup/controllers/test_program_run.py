@@ -348,12 +348,13 @@ def test_a_legacy_vrep_program_runs_on_a_p3dx_scene(tmp_path):
 
 
 def test_a_program_on_a_p3dx_lab_scene_is_judged_by_the_labs_rules(tmp_path):
-    """Report 003's arena: a program that follows the walls round it and closes its loop passes;
-    one that drives into a wall fails on the contact, whatever it says of itself."""
+    """Report 003's arena: a program that ends up circling in a corner closes no loop of the
+    arena, and one that drives into a wall fails on the contact, whatever each says of itself
+    (a loop along the walls passing: test/bringup/run/test_lab_rules.py)."""
     program = Path(shutil.copy(PROGRAMS / "legacy_wall_follow.py", tmp_path / "wall_follow.py"))
     code, out, summary = run_program(tmp_path, program, "--scene", "p3dx_arena", "--seed", "4", "--max-time", "120")
-    assert code == 0 and summary["result"] == "succeeded", summary["reason"]
-    assert summary["reason"].startswith("the loop is closed: the robot ended ") and summary["collisions"] == 0
+    assert code == 1 and summary["result"] == "failed" and summary["collisions"] == 0
+    assert summary["reason"].startswith("the robot went round a small lap ("), summary["reason"]
     assert summary["lab"] == {"lab": "wall_follow", "ended": "time limit",
                               "ended_reason": "the program was stopped at the time limit, 120 s sim (--max-time)"}
     crash = tmp_path / "into_the_wall.py"

@@ -23,14 +23,35 @@ def _circle(laps: float, radius: float = 1.0, steps: int = 400, miss: float = 0.
     return points
 
 
-def test_a_closed_loop_passes_the_wall_follow_lab_and_an_open_one_fails():
-    arena = load_scene("p3dx_arena")
-    passed = judge_lab_run(arena, "finished", "the program ended", collisions=0, trajectory=_circle(1.0))
+def test_a_closed_loop_passes_the_wall_follow_lab_and_an_open_or_small_one_fails():
+    arena = load_scene("p3dx_arena")   # walls' box 5.4 m x 3.0 m
+    passed = judge_lab_run(arena, "finished", "the program ended", collisions=0, trajectory=_circle(1.0, radius=1.4))
     assert passed is not None and passed.result == "succeeded" and "the loop is closed" in passed.reason
-    short = judge_lab_run(arena, "time limit", "", collisions=0, trajectory=_circle(0.2))
+    short = judge_lab_run(arena, "time limit", "", collisions=0, trajectory=_circle(0.2, radius=1.4))
     assert short is not None and short.result == "failed" and "no lap driven" in short.reason
-    off = judge_lab_run(arena, "finished", "", collisions=0, trajectory=_circle(1.0, miss=LOOP_CLOSURE_M * 1.5))
+    off = judge_lab_run(arena, "finished", "", collisions=0,
+                        trajectory=_circle(1.0, radius=1.4, miss=LOOP_CLOSURE_M * 1.5))
     assert off is not None and off.result == "failed" and "not closed within 7 cm" in off.reason
+    # circling on the spot, round and round: laps that close, but none round the arena
+    orbit = judge_lab_run(arena, "time limit", "", collisions=0, trajectory=_circle(6.0, radius=0.5, steps=2400))
+    assert orbit is not None and orbit.result == "failed" and "went round a small lap" in orbit.reason
+
+
+def test_the_reference_loop_along_the_arenas_walls_passes_the_labs_rule():
+    """Report 003's loop as the reference scenario drives it (the no-ROS harness): one lap of
+    about 20 m along the walls, closed within 7 cm."""
+    from rob1a_bringup.labs.sweep import run_once, stack_settings
+    from rob1a_interfaces.config import resolve_config
+
+    arena = load_scene("p3dx_arena")
+    trace: list = []
+    record = run_once(arena, resolve_config("scenarios", "p3dx_loop_min"), 1,
+                      stack_settings("lab", sonars=[f"s{i}" for i in range(16)]), trace=trace)
+    assert record.final_result == "succeeded" and record.collisions == 0
+    verdict = judge_lab_run(arena, "finished", "", collisions=0,
+                            trajectory=[(t, pose.x, pose.y) for t, pose, _, _ in trace])
+    assert verdict is not None and verdict.result == "succeeded", verdict
+    assert "from where it passed a lap of 19." in verdict.reason or "lap of 20." in verdict.reason
 
 
 def test_every_lab_fails_a_run_with_a_wall_contact():
