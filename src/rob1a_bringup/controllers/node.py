@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Sequence
 
 from rob1a_bringup.controllers.learner import LearnerNode, NodeRunSettings
 from rob1a_bringup.controllers.node_command import NodeProcess
@@ -48,7 +48,6 @@ class NodeController:
     node: NodeSpec | None = None
     command: NodeCommand | None = None
     verbose: bool = False
-    node_params: Mapping[str, Any] = field(default_factory=dict)   # -p node.NAME=VALUE, set by split_params
 
     kind = "node"
     in_processes = False
@@ -61,43 +60,35 @@ class NodeController:
     def layout(self) -> str:
         return "one process" if self.node is not None else "node in its own process"
 
-    @property
-    def label(self) -> str:
-        """The node as the summary names it: its spec, or its command (the program's file name first)."""
-        if self.node is not None:
-            return self.node.label
-        assert self.command is not None
-        return " ".join(Path(w).name if i == 0 else w for i, w in enumerate(self.command.argv))
-
-    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
-        """``node.X`` are the learner's node's own (kept for its params file); ``control.X`` is refused."""
+    def split_params(self, overrides: Overrides) -> tuple[dict[str, dict[str, object]], dict[str, object]]:
+        """``node.X`` are the learner's node's own (for its params file); ``control.X`` is refused."""
         if "control" in overrides:
             name, value = next(iter(overrides["control"].items()))
             raise LabRunError(f"-p control.{name}={value}: with --node your node is the controller: its parameters are "
                               "-p node.NAME=VALUE")
-        object.__setattr__(self, "node_params", dict(overrides.get("node", {})))
-        return {name: dict(values) for name, values in overrides.items() if name != "node"}
+        return ({name: dict(values) for name, values in overrides.items() if name != "node"},
+                dict(overrides.get("node", {})))
 
     def plan(self, scene: Scene) -> ControllerPlan:
-        """The node's class is loaded now (before anything starts), so a bad one is one line."""
-        cls = None
+        """The node's class is loaded now (before anything starts), so a bad one is one line;
+        the summary names the node by its spec with the class found, or by its command (the
+        program's file name first)."""
         if self.node is not None:
             cls = load_node_class(self.node)
-            if self.node.class_name is None:
-                object.__setattr__(self, "node", dataclasses.replace(self.node, class_name=cls.__name__))
-        if self.node is not None:
-            stem = self.node.class_name or self.node.module
+            spec = self.node if self.node.class_name else dataclasses.replace(self.node, class_name=cls.__name__)
+            label, stem, loaded = spec.label, spec.class_name or spec.module, cls
         else:
             assert self.command is not None
-            stem = Path(self.command.argv[-1]).stem
-        return ControllerPlan(name=self.label, source="", run_description="node", folder_stem=stem,
-                              replaces=("control",), metadata={"node": self.label}, loaded=cls)
+            label = " ".join(Path(w).name if i == 0 else w for i, w in enumerate(self.command.argv))
+            stem, loaded = Path(self.command.argv[-1]).stem, None
+        return ControllerPlan(name=label, source="", run_description="node", folder_stem=stem,
+                              replaces=("control",), metadata={"node": label}, loaded=loaded)
 
     def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
         return None
 
     def runtime(self, plan: ControllerPlan, *, realtime: bool, rtf: float) -> LearnerNode:
-        settings = NodeRunSettings(label=self.label, node_params=dict(self.node_params), verbose=self.verbose,
+        settings = NodeRunSettings(label=plan.name, node_params=dict(plan.params), verbose=self.verbose,
                                    realtime=realtime, rtf=rtf)
         if isinstance(plan.loaded, type):
             return InProcessNode(settings, plan.loaded)

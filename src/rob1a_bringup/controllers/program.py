@@ -282,8 +282,8 @@ class ScriptController:
     in_processes = False
     layout = None
 
-    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
-        return {name: dict(values) for name, values in overrides.items()}
+    def split_params(self, overrides: Overrides) -> tuple[dict[str, dict[str, object]], dict[str, object]]:
+        return {name: dict(values) for name, values in overrides.items()}, {}
 
     def plan(self, scene: Scene) -> ControllerPlan:
         return ControllerPlan(name=self.path.name, source=str(self.path), run_description="program",

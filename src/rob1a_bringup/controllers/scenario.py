@@ -34,8 +34,8 @@ class ScenarioController:
     in_processes = True
     layout = None
 
-    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
-        return {name: dict(values) for name, values in overrides.items()}
+    def split_params(self, overrides: Overrides) -> tuple[dict[str, dict[str, object]], dict[str, object]]:
+        return {name: dict(values) for name, values in overrides.items()}, {}
 
     def plan(self, scene: Scene) -> ControllerPlan:
         from rob1a_control import load_scenario

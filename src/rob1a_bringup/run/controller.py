@@ -79,7 +79,8 @@ class ControllerPlan:
     replaces: tuple[str, ...] = ()
     max_collisions: int | None = None
     metadata: Mapping[str, str] = field(default_factory=dict)
-    loaded: object = None             # what plan() loaded (a Scenario), for check_robot()
+    loaded: object = None             # what plan() loaded (a Scenario, a node class), for check_robot()/runtime()
+    params: Mapping[str, object] = field(default_factory=dict)   # the controller's own -p values (node.NAME)
 
 
 @dataclass
@@ -168,9 +169,9 @@ class Controller(Protocol):
         """Where it runs, as the summary says, when not where the request's nodes run."""
         ...
 
-    def split_params(self, overrides: Overrides) -> dict[str, dict[str, object]]:
-        """The ``-p node.param=value`` overrides of the run's nodes, with those meant for the
-        controller itself taken out (raises for overrides it refuses)."""
+    def split_params(self, overrides: Overrides) -> tuple[dict[str, dict[str, object]], dict[str, object]]:
+        """The ``-p node.param=value`` overrides split into the run's nodes' and the
+        controller's own (the plan's ``params``); raises for overrides it refuses."""
         ...
 
     def plan(self, scene: Scene) -> ControllerPlan:

@@ -12,6 +12,7 @@ The run folder holds ``bag/`` (rosbag2, MCAP), ``run.log`` (what the robot did),
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -56,9 +57,10 @@ def prepare_run(request: RunRequest) -> PreparedRun:
     """Load and check everything a run needs (controller, inputs, overrides, run
     description), then create its run folder; raises LabRunError before anything starts."""
     controller = request.controller
-    overrides = controller.split_params(_parse_overrides(request.params))
+    overrides, own_params = controller.split_params(_parse_overrides(request.params))
     inputs = check_inputs(request.scene, request.robot, controller)
-    plan = inputs.plan
+    plan = dataclasses.replace(inputs.plan, params=own_params)
+    inputs = dataclasses.replace(inputs, plan=plan)
     variables = run_variables(inputs, seed=request.seed, mode=request.mode, real_time_factor=request.rtf,
                               max_sim_time=request.max_time)
     from rob1a_interfaces.config import ConfigError
