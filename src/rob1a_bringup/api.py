@@ -181,24 +181,14 @@ def run(*, scene: str = "basic", scenario: str | None = None, program: str | Pat
 def _controller(*, scenario: str | None, program: str | Path | None, lua: str | Path | None, node: str | None,
                 verbose: bool) -> Controller:
     """The one controller the keywords name (none: the scenario ``square``)."""
-    from rob1a_bringup.controllers.lua import LuaController
-    from rob1a_bringup.controllers.node import NodeController
-    from rob1a_bringup.controllers.node_spec import parse_node_spec
-    from rob1a_bringup.controllers.program import ProgramController
-    from rob1a_bringup.controllers.scenario import ScenarioController
+    from rob1a_bringup.controllers.choice import choose_controller
 
     given = {k: v for k, v in (("scenario", scenario), ("program", program), ("lua", lua), ("node", node))
              if v is not None}
     if len(given) > 1:
         raise RunError("give one controller, a scenario, a program, a Lua script or a node (got "
                        + " and ".join(f"{k} {v!r}" for k, v in given.items()) + ")")
-    if program is not None:
-        return ProgramController.from_text(program)
-    if lua is not None:
-        return LuaController.from_text(lua)
-    if node is not None:
-        return NodeController(node=parse_node_spec(node), verbose=verbose)
-    return ScenarioController(str(scenario)) if scenario is not None else ScenarioController()
+    return choose_controller(scenario=scenario, program=program, lua=lua, node=node, verbose=verbose)
 
 
 def _run_request(request: RunRequest, *, keep: bool) -> Outcome:

@@ -101,28 +101,6 @@ def run_result(folder: Path) -> tuple[str, float | None, float]:
     return s["result"], s["score"], s["sim_time_s"]
 
 
-def node_on_graph(domain: int, name: str, timeout: float) -> bool:
-    """Whether a node ``name`` shows on domain ``domain``'s graph within ``timeout`` s (a
-    probe node, gone again before this returns)."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.node import Node
-
-    context = Context()
-    rclpy.init(context=context, domain_id=domain)
-    try:
-        probe = Node("probe", context=context)
-        deadline = time.monotonic() + timeout
-        while name not in probe.get_node_names():
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.05)
-        probe.destroy_node()
-        return True
-    finally:
-        rclpy.try_shutdown(context=context)
-
-
 RUNS = {3: ["--scene", "qualify1", "--scenario", "qualify1", "--seed", "3"],
         4: ["--scene", "qualify1", "--scenario", "qualify1", "--seed", "4"]}
 

@@ -54,11 +54,7 @@ def add_run_arguments(sub) -> None:
 
 def controller_from_args(args: argparse.Namespace) -> Controller:
     """The one controller ``rob1a run``'s options name (none: the scenario ``square``)."""
-    from rob1a_bringup.controllers.lua import LuaController
-    from rob1a_bringup.controllers.node import NodeController
-    from rob1a_bringup.controllers.node_spec import parse_node_cmd, parse_node_spec
-    from rob1a_bringup.controllers.program import ProgramController
-    from rob1a_bringup.controllers.scenario import ScenarioController
+    from rob1a_bringup.controllers.choice import choose_controller
 
     if args.node and args.node_cmd:
         raise LabRunError("--node and --node-cmd: give one (your node in this process, or its command)")
@@ -66,14 +62,8 @@ def controller_from_args(args: argparse.Namespace) -> Controller:
              if getattr(args, name)]
     if len(given) > 1:
         raise LabRunError(f"{' and '.join(given)}: give one controller")
-    if args.program:
-        return ProgramController.from_text(args.program)
-    if args.lua:
-        return LuaController.from_text(args.lua)
-    if args.node or args.node_cmd:
-        return NodeController(node=parse_node_spec(args.node) if args.node else None,
-                              command=parse_node_cmd(args.node_cmd) if args.node_cmd else None, verbose=args.verbose)
-    return ScenarioController(args.scenario) if args.scenario else ScenarioController()
+    return choose_controller(scenario=args.scenario, program=args.program, lua=args.lua, node=args.node,
+                             node_cmd=args.node_cmd, verbose=args.verbose)
 
 
 def run_request_from_args(args: argparse.Namespace) -> RunRequest:

@@ -45,7 +45,8 @@ class ScenarioController:
         scenario = load_scenario(path)
         return ControllerPlan(name=scenario.name, source=str(path), run_description=scenario.run or "lab",
                               folder_stem=scenario.name, robot=scenario.robot_path(),
-                              max_collisions=scenario.max_collisions, loaded=scenario)
+                              max_collisions=scenario.max_collisions, loaded=scenario,
+                              judges_itself=True)
 
     def check_robot(self, plan: ControllerPlan, robot: RobotSpec) -> None:
         """Every task is built against the robot: each sonar it names must exist."""

@@ -81,6 +81,7 @@ class ControllerPlan:
     metadata: Mapping[str, str] = field(default_factory=dict)
     loaded: object = None             # what plan() loaded (a Scenario, a node class), for check_robot()/runtime()
     params: Mapping[str, object] = field(default_factory=dict)   # the controller's own -p values (node.NAME)
+    judges_itself: bool = False       # it says when the run succeeded (a scenario); else the scene's lab may
 
 
 @dataclass

@@ -117,7 +117,7 @@ def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
         raise LabRunError(outcome.exit_problem or outcome.reason)
     summary = summarize_run(outcome, prepared.inputs, seed=request.seed, mode=request.mode, layout=request.layout)
     runtime.summarize(summary, outcome.control_result)
-    if request.controller.kind != "scenario":   # a scenario judges itself; the others by the scene's lab
+    if not prepared.inputs.plan.judges_itself:   # a program, a script, a node: the scene's lab judges
         _judge_by_lab(prepared, outcome, summary)
     _add_map_files(prepared, outcome, summary)
     return outcome, summary
