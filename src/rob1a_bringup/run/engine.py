@@ -201,12 +201,17 @@ class RunStack:
         self._stack.callback(guarded)
 
     def _destroy_nodes(self) -> None:
+        # Each node on its own: one that fails to go must not keep the others (and their DDS
+        # participant) in the domain.
         for node in [*reversed(self.nodes), self.recorder, self.monitor]:
             if node is None:
                 continue
             with contextlib.suppress(Exception):   # a node a failed start never added
                 self.executor.remove_node(node)
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except Exception as exc:
+                self.teardown_problems.append(f"could not destroy a {type(node).__name__}: {type(exc).__name__}: {exc}")
 
     # -- starting ---------------------------------------------------------------------------
 
