@@ -45,7 +45,7 @@ def check_grade_inputs(challenge: str, jobs: Sequence[TrackJob], submissions: Se
         controller = ProgramController(program) if program else ScenarioController(scenario)
         inputs = [check_inputs(scene, None, controller) for scene in scenes]
         description = load_run_description(run, run_variables(inputs[0], seed=jobs[0].seed))
-        if not nodes:  # a node run leaves the control node out (rob1a_bringup.controllers.node_run)
+        if not nodes:  # a node run leaves the control node out (ControllerPlan.replaces)
             check_participants(description)
     except (LabRunError, ConfigError, RunCheckError) as exc:
         raise GradeError(str(exc)) from None

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
@@ -88,15 +87,14 @@ def maze_exit(scene: Path) -> tuple[float, float, float]:
 def exit_time(trajectory: Path, exit_point: tuple[float, float, float]) -> float | None:
     """The first time (s) of ``trajectory.csv`` whose true position is inside the exit's
     green disk; None when it never was (or there is no trajectory)."""
-    x, y, radius = exit_point
+    from rob1a_bringup.run.lab_rules import first_time_inside
+
     try:
         with open(trajectory, newline="") as handle:
-            for row in csv.DictReader(handle):
-                if math.hypot(float(row["x"]) - x, float(row["y"]) - y) <= radius:
-                    return float(row["t"])
+            rows = ((float(r["t"]), float(r["x"]), float(r["y"])) for r in csv.DictReader(handle))
+            return first_time_inside(rows, *exit_point)
     except (OSError, KeyError, ValueError):
         return None
-    return None
 
 
 def maze_rows(rows: Sequence[GradeRow], scenes: Sequence[Path]) -> list[MazeRow]:

@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 if TYPE_CHECKING:
     from rob1a_sim import Scene
 
-__all__ = ["JUDGED", "LAP_MIN_M", "LOOP_CLOSURE_M", "LabVerdict", "judge_lab_run"]
+__all__ = ["JUDGED", "LAP_MIN_M", "LOOP_CLOSURE_M", "LabVerdict", "first_time_inside", "judge_lab_run"]
 
 LOOP_CLOSURE_M = 0.07
 """Report 003: the loop is closed when the robot is back within 7 cm of where it passed."""
@@ -65,11 +65,21 @@ def judge_lab_run(scene: Scene, result: str, reason: str, *, collisions: int,
     return LabVerdict("succeeded", f"the room driven without a wall contact ({ended})")
 
 
+def first_time_inside(trajectory: Iterable[tuple[float, float, float]], x: float, y: float,
+                      radius: float) -> float | None:
+    """The first time of ``trajectory`` ((t, x, y), in order) within ``radius`` m of (x, y);
+    None when it never was (a maze's exit reached: report 002's figure)."""
+    for t, px, py in trajectory:
+        if math.hypot(px - x, py - y) <= radius:
+            return t
+    return None
+
+
 def _judge_maze(scene: Scene, trajectory: Sequence[tuple[float, float, float]], ended: str) -> LabVerdict:
     exit_wp = next(w for w in scene.waypoints if w.name == "exit")
-    for t, x, y in trajectory:
-        if math.hypot(x - exit_wp.x, y - exit_wp.y) <= exit_wp.green_radius:
-            return LabVerdict("succeeded", f"reached the maze's exit at t = {t:.2f} s ({ended})")
+    reached = first_time_inside(trajectory, exit_wp.x, exit_wp.y, exit_wp.green_radius)
+    if reached is not None:
+        return LabVerdict("succeeded", f"reached the maze's exit at t = {reached:.2f} s ({ended})")
     closest = min((math.hypot(x - exit_wp.x, y - exit_wp.y) for _, x, y in trajectory), default=math.inf)
     return LabVerdict("failed", f"did not reach the maze's exit (closest {closest:.2f} m, the exit's disk "
                       f"{exit_wp.green_radius:g} m) ({ended})")
