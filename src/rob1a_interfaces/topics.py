@@ -16,6 +16,8 @@ SIM_STATUS = "sim/status"         # diagnostic_msgs/DiagnosticStatus: collisions
 SIM_MARKS = "sim/marks"           # diagnostic_msgs/DiagnosticStatus: waypoint marks, total, score
 SIM_EVENTS = "sim/events"         # std_msgs/String: run-log lines ("entered waypoint 3, mark 0.82")
 SIM_SCENE = "sim/scene"           # std_msgs/String (JSON), latched: walls, waypoints, start, robot geometry
+MARKERS_WORLD = "markers/world"   # visualization_msgs/MarkerArray, latched, frame "map": walls, waypoints, start
+MARKERS_ROBOT = "markers/robot"   # visualization_msgs/MarkerArray, frame "map": footprint, heading, sonar cones
 
 # Mapping (a mapper node's output, drawn by the view when present).
 MAP = "map"                       # nav_msgs/OccupancyGrid, frame "map"

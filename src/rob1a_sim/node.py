@@ -30,6 +30,7 @@ from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_interfaces.robot import load_robot
 from rob1a_sim.engine import Simulation, SimulationError, TickReadings
+from rob1a_sim.ros_markers import SimMarkers
 from rob1a_sim.ros_messages import SimTemplates, compass_yaw_quaternion, diagnostic
 from rob1a_sim.odometry import TickOdometry
 from rob1a_sim.scene import load_scene
@@ -70,6 +71,10 @@ PARAMETERS = (
     ParamSpec("duration", 0.0, "Sim seconds after which the simulation stops stepping (0 = never)",
               minimum=0.0, maximum=1e7),
     ParamSpec("publish_ground_truth", True, "Publish the true pose on ground_truth", read_only=True),
+    ParamSpec("markers", True, "Publish markers/world and markers/robot (visualization_msgs/MarkerArray, frame "
+              "map) for ROS viewers; false: neither topic exists", read_only=True),
+    ParamSpec("markers_rate", 10.0, "Robot markers (footprint, heading, sonar cones) per sim second; at most one "
+              "per tick", read_only=True, minimum=0.0, maximum=1000.0, exclusive_minimum=True),
     ParamSpec("stop_on_result", False, "Stop stepping once a controller publishes control/result (the end "
               "of a run); a fast sim always does", read_only=True),
 )
@@ -116,6 +121,8 @@ class SimNode(Node):
         # The scene and robot geometry, once and latched, for viewers (rob1a view).
         self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATE)
         self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
+        # The same world as markers any ROS viewer draws, and the robot at markers_rate.
+        self._markers = SimMarkers(self, self.sim, rate=p["markers_rate"]) if p["markers"] else None
         # The end of a run (the controller's result) freezes the marks.
         qos.subscribe_any_publisher(self, String, topics.CONTROL_RESULT, self._on_control_result)  # any QoS
         self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)
@@ -165,6 +172,8 @@ class SimNode(Node):
         """Freeze the marks (stop waypoints marked where the robot is now) and publish them."""
         if self.session.finish_marks():
             self._publish_marks(why)
+            if self._markers is not None:
+                self._markers.check_marks()
 
     @property
     def finished(self) -> bool:
@@ -229,6 +238,8 @@ class SimNode(Node):
         self._publish_status(r)
         if self.sim.marks.waypoints and (r.tick == 0 or self.sim.has_mark_events):
             self._publish_marks()
+        if self._markers is not None:
+            self._markers.tick(r)
 
     def _publish_marks(self, why: str = "") -> None:
         events = self.sim.take_mark_events()

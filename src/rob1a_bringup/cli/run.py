@@ -32,6 +32,8 @@ def add_run_arguments(sub) -> None:
     run.add_argument("--rtf", type=float, default=1.0, help="real-time factor in realtime mode")
     run.add_argument("--max-time", type=float, default=600.0, help="sim seconds before the run is stopped")
     run.add_argument("--processes", action="store_true", help="each node in its own process, over DDS")
+    run.add_argument("--no-markers", dest="markers", action="store_false",
+                     help="no markers/world and markers/robot for ROS viewers (the sim's markers:=false)")
     run.add_argument("--run", help="run description under config/runs (default lab; program with --program, node with --node)")
     run.add_argument("--program", metavar="PROGRAM.py", help="run your own program (rob1a_v02, vrep/sim or the "
                      "ZMQ client) as the controller, in place of the filters and control (docs/programs.md)")
@@ -74,7 +76,7 @@ def run_request_from_args(args: argparse.Namespace) -> RunRequest:
     return RunRequest(scene=args.scene, controller=controller_from_args(args), robot=args.robot, seed=args.seed,
                       mode=args.mode, rtf=args.rtf, max_time=args.max_time, processes=args.processes,
                       run_description=args.run, params=tuple(args.param), out=Path(args.out) if args.out else None,
-                      verbose=args.verbose)
+                      verbose=args.verbose, markers=args.markers)
 
 
 def run_command(args: argparse.Namespace) -> int:

@@ -66,7 +66,7 @@ def stack_settings(run: str = "lab", overrides: dict[str, dict[str, Any]] | None
     """Read the filter, control and sim parameters of run description ``run`` (``sonars``:
     the robot's sonar names, for ``${sonars}``)."""
     variables = {"scene": "", "robot": "rob1a", "scenario": "", "seed": 0, "mode": "fast",
-                 "real_time_factor": 1.0, "max_sim_time": MAX_TIME, "sonars": list(sonars)}
+                 "real_time_factor": 1.0, "max_sim_time": MAX_TIME, "sonars": list(sonars), "markers": False}
     description = load_run_description(run, variables, overrides)
     filters = {**FILTER_DEFAULTS, **_params(description, "rob1a_filters.node:FilterNode")}
     control = _params(description, "rob1a_control.node:ControlNode")

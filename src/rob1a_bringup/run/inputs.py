@@ -89,10 +89,10 @@ def check_inputs(scene: str, robot: str | None, controller: Controller) -> Check
 
 
 def run_variables(inputs: CheckedInputs, *, seed: int, mode: str = "fast", real_time_factor: float = 1.0,
-                  max_sim_time: float = 600.0) -> dict[str, Any]:
+                  max_sim_time: float = 600.0, markers: bool = True) -> dict[str, Any]:
     """The ``${...}`` values of a run description for checked inputs."""
     return {
         "scene": str(inputs.scene.file), "robot": str(inputs.robot.file), "scenario": inputs.plan.source,
         "seed": int(seed), "mode": mode, "real_time_factor": float(real_time_factor),
-        "max_sim_time": float(max_sim_time), "sonars": list(inputs.robot.sonar_names),
+        "max_sim_time": float(max_sim_time), "sonars": list(inputs.robot.sonar_names), "markers": bool(markers),
     }

@@ -62,7 +62,7 @@ def prepare_run(request: RunRequest) -> PreparedRun:
     plan = dataclasses.replace(inputs.plan, params=own_params)
     inputs = dataclasses.replace(inputs, plan=plan)
     variables = run_variables(inputs, seed=request.seed, mode=request.mode, real_time_factor=request.rtf,
-                              max_sim_time=request.max_time)
+                              max_sim_time=request.max_time, markers=request.markers)
     from rob1a_interfaces.config import ConfigError
 
     try:

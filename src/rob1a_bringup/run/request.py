@@ -44,7 +44,8 @@ class RunRequest:
     ``controller`` is a scenario, a program, a Lua script or a learner's node (a value of
     rob1a_bringup.controllers). ``params`` are ``node.param=value`` overrides as on the
     command line; ``run_description`` the run description (None: the controller's);
-    ``out`` the run folder (None: ``runs/<scene>-<controller>-seed<N>-<time>``)."""
+    ``out`` the run folder (None: ``runs/<scene>-<controller>-seed<N>-<time>``); ``markers``
+    the sim's marker topics for ROS viewers (its ``markers`` parameter)."""
 
     scene: str
     controller: Controller
@@ -59,6 +60,7 @@ class RunRequest:
     out: Path | None = None
     record: bool = True
     verbose: bool = False
+    markers: bool = True
 
     def __post_init__(self) -> None:
         # Frozen: the normalised values are set through object.__setattr__, here only.

@@ -15,6 +15,7 @@ nodes:
       seed: ${seed}
       mode: ${mode}
       real_time_factor: ${real_time_factor}
+      markers: ${markers}          # markers/world and markers/robot (rob1a run --no-markers: off)
       lockstep: true
       lockstep_participants: [control]
       duration: ${max_sim_time}

@@ -63,8 +63,9 @@ def _field_format(msg: Any, path: str) -> tuple[Any, str, int | None, str]:
     """(object holding the field, attribute, array index or None, struct format) of ``path``."""
     *parents, last = path.split(".")
     obj = msg
-    for name in parents:
-        obj = getattr(obj, name)
+    for name in parents:  # "markers[3]": an element of a sequence of messages
+        name, bracket, rest = name.partition("[")
+        obj = getattr(obj, name)[int(rest[:-1])] if bracket else getattr(obj, name)
     index = None
     if last.endswith("]"):
         last, _, rest = last.partition("[")
@@ -91,39 +92,92 @@ def _sentinel(fmt: str, fill: int) -> Any:
     return struct.unpack("<" + fmt, bytes([fill]) * struct.calcsize(fmt))[0]
 
 
+def _locate(message: Any, paths: Sequence[str]) -> list[tuple[int, str]]:
+    """(byte offset, struct format) of each field in the serialized ``message``.
+
+    All fields at once first: each gets its own sentinel (a marker byte pattern with the
+    field's number in it), the message is serialized twice (two pattern families) and a
+    field is placed where its sentinel stands, once, in both. A field that pass cannot
+    place (a one- or two-byte number, a pattern seen twice) is found alone: its sentinel
+    alone in the message, serialized twice. Either way the offsets are rclpy's own."""
+    found = [_field_format(message, path) for path in paths]
+    originals = [getattr(o, a)[i] if i is not None else getattr(o, a) for o, a, i, _ in found]
+    spots: list[int | None] = [None] * len(paths)
+    try:
+        rounds = []
+        for family in (0xA5, 0x5B):
+            patterns = []
+            for k, (obj, attribute, index, fmt) in enumerate(found):
+                pattern = _numbered(fmt, family, k)
+                if pattern is not None:
+                    _set(obj, attribute, index, struct.unpack("<" + fmt, pattern)[0])
+                patterns.append(pattern)
+            rounds.append((serialize_message(message), patterns))
+        (data_a, pats_a), (data_b, pats_b) = rounds
+        for k, (pat_a, pat_b) in enumerate(zip(pats_a, pats_b)):
+            if pat_a is None or pat_b is None:
+                continue
+            at = data_a.find(pat_a)
+            if at != -1 and data_a.find(pat_a, at + 1) == -1 and data_b[at:at + len(pat_b)] == pat_b:
+                spots[k] = at
+    finally:
+        for (obj, attribute, index, _), original in zip(found, originals):
+            _set(obj, attribute, index, original)
+    out = []
+    for k, ((obj, attribute, index, fmt), original) in enumerate(zip(found, originals)):
+        spot = spots[k]
+        out.append((spot if spot is not None else _locate_alone(message, paths[k], obj, attribute, index, fmt,
+                                                                original), fmt))
+    return out
+
+
+def _numbered(fmt: str, family: int, k: int) -> bytes | None:
+    """A sentinel of field ``k``: ``family`` bytes around k's four bytes; None when the
+    number is too short to carry k (one or two bytes) or k too large."""
+    size = struct.calcsize(fmt)
+    if size < 4 or k >= 1 << (8 * (size - 2)):
+        return None
+    # The first and last byte are the family's: for a float the sign and exponent, so the
+    # value is an ordinary finite number (never a NaN whose bits a conversion may change).
+    middle = k.to_bytes(size - 2, "little")
+    return bytes([family]) + middle + bytes([family & 0x3F])
+
+
+def _locate_alone(message: Any, path: str, obj: Any, attribute: str, index: int | None, fmt: str,
+                  original: Any) -> int:
+    """The offset of one field: its sentinel alone in the message, in two fills."""
+    patterns = []
+    for fill in (0x11, 0x22):
+        value = _sentinel(fmt, fill)
+        _set(obj, attribute, index, value)
+        patterns.append((serialize_message(message), struct.pack("<" + fmt, value)))
+    _set(obj, attribute, index, original)
+    (data_a, pat_a), (data_b, pat_b) = patterns
+    found = []
+    start = data_a.find(pat_a)
+    while start != -1:
+        if data_b[start:start + len(pat_b)] == pat_b:
+            found.append(start)
+        start = data_a.find(pat_a, start + 1)
+    if len(found) != 1:
+        raise ValueError(f"{type(message).__name__}.{path}: could not locate the field "
+                         f"in the serialized message ({len(found)} candidates)")
+    return found[0]
+
+
 class MessageTemplate:
     """A serialized message whose chosen number fields can be rewritten in place.
 
     ``message`` is a complete example (its strings and sequence lengths fixed: they set
-    the layout); ``fields`` are paths such as ``"header.stamp.sec"``, ``"pose.position.x"``
-    or ``"orientation_covariance[0]"``. Fields next to each other in the bytes and in the
-    list are written with one ``struct`` call.
+    the layout); ``fields`` are paths such as ``"header.stamp.sec"``, ``"pose.position.x"``,
+    ``"orientation_covariance[0]"`` or ``"markers[2].points[0].x"``. Fields next to each
+    other in the bytes and in the list are written with one ``struct`` call.
     """
 
     def __init__(self, message: Any, fields: Sequence[str]) -> None:
         self.message_type = type(message)
         self.fields = tuple(fields)
-        spots = []
-        for path in self.fields:
-            obj, attribute, index, fmt = _field_format(message, path)
-            original = getattr(obj, attribute)[index] if index is not None else getattr(obj, attribute)
-            found = []
-            patterns = []
-            for fill in (0x11, 0x22):
-                value = _sentinel(fmt, fill)
-                _set(obj, attribute, index, value)
-                patterns.append((serialize_message(message), struct.pack("<" + fmt, value)))
-            _set(obj, attribute, index, original)
-            (data_a, pat_a), (data_b, pat_b) = patterns
-            start = data_a.find(pat_a)
-            while start != -1:
-                if data_b[start:start + len(pat_b)] == pat_b:
-                    found.append(start)
-                start = data_a.find(pat_a, start + 1)
-            if len(found) != 1:
-                raise ValueError(f"{self.message_type.__name__}.{path}: could not locate the field "
-                                 f"in the serialized message ({len(found)} candidates)")
-            spots.append((found[0], fmt))
+        spots = _locate(message, self.fields)
         self.offsets = tuple(offset for offset, _ in spots)
         self.base = serialize_message(message)
         # Merge runs of fields that follow each other in the bytes into one Struct each.
