@@ -36,16 +36,21 @@ from pathlib import Path
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def fast_run(scene: str, scenario: str, seed: int, out: Path):
+def fast_run(scene: str, scenario: str, seed: int, out: Path, overrides: list[str] | tuple[str, ...] = ()):
+    """One fast lab run; ``overrides``: ``node.param=value`` texts (as ``rob1a run -p``)."""
     from rob1a_bringup.controllers.scenario import ScenarioController
     from rob1a_bringup.run.controller import PassiveRuntime
-    from rob1a_bringup.run.description import load_run_description
+    from rob1a_bringup.run.description import load_run_description, parse_override
     from rob1a_bringup.run.engine import RunSettings, execute_run
     from rob1a_bringup.run.inputs import check_inputs, run_variables
 
     inputs = check_inputs(scene, None, ScenarioController(scenario))
     variables = run_variables(inputs, seed=seed)
-    description = load_run_description("lab", variables)
+    params: dict[str, dict] = {}
+    for text in overrides:
+        node, name, value = parse_override(text)
+        params.setdefault(node, {})[name] = value
+    description = load_run_description("lab", variables, params)
     outcome = execute_run(RunSettings(description=description, out_dir=out, controller=PassiveRuntime(),
                                       run_metadata={"scene": variables["scene"]}))
     return outcome

@@ -7,7 +7,7 @@ Two sets, both in frame ``map`` (the true pose: no transform tree is needed):
   the finish, a ``stop`` waypoint) and its label, and the start (an arrow) with the
   finish's label. Marks are drawn in steps of :data:`MARK_STEP`, so the world changes at
   most ``1 / MARK_STEP`` times per waypoint while the robot closes in
-  (:func:`drawn_marks`);
+  (:func:`drawn_marks`), and only in colours: its layout is that of the scene;
 - the **robot** (:class:`RobotMarkers`): its footprint, its heading and one cone per
   sonar whose length is the reading, greyed at the sonar's range when nothing is detected.
   Every robot marker sits at the robot's pose with its points in the robot frame, so the
@@ -20,7 +20,7 @@ numbers are those of ``visualization_msgs/Marker``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from functools import lru_cache
 from typing import Mapping, NamedTuple, Sequence
 
 from rob1a_interfaces.heading import compass_to_yaw
@@ -64,10 +64,10 @@ ECHO = Rgba(1.0, 0.55, 0.1, 0.45)
 NO_ECHO = Rgba(0.6, 0.63, 0.68, 0.15)
 
 
-@dataclass(frozen=True)
-class MarkerSpec:
+class MarkerSpec(NamedTuple):
     """One marker: namespace and id (its identity), shape, pose in ``map`` (x, y, z, yaw),
-    scale, colour, points (x, y) in the marker's own frame, text; ``action`` ADD or DELETEALL."""
+    scale, colour, points (x, y) in the marker's own frame, text; ``action`` ADD or DELETEALL.
+    A named tuple: quick to build, as the world is described anew at each change of a mark."""
 
     ns: str
     id: int
@@ -135,11 +135,14 @@ def _waypoint(i: int, wp: Waypoint, mark: float) -> list[MarkerSpec]:
     else:
         circle = MarkerSpec("waypoints/red", i, LINE_STRIP, wp.x, wp.y, LIFT, scale=(0.02, 0.0, 0.0),
                             color=RED_CIRCLE, points=ring)
+    # The name only: the mark is the disk's colour (and sim/marks' numbers), so a new mark
+    # changes numbers only and the world's serialized layout stays the same.
     label = MarkerSpec("waypoints/labels", i, TEXT, wp.x, wp.y + wp.red_radius, 0.2, scale=(0.0, 0.0, 0.12),
-                       color=LABEL, text=f"{wp.name} {mark:.2f}")
+                       color=LABEL, text=wp.name)
     return [area, disk, circle, label]
 
 
+@lru_cache(maxsize=64)
 def _circle(radius: float) -> tuple[tuple[float, float], ...]:
     """A closed circle around the origin: CIRCLE_SEGMENTS + 1 points, the last the first."""
     step = math.tau / CIRCLE_SEGMENTS

@@ -2,7 +2,8 @@
 
 The descriptions come from :mod:`rob1a_sim.markers`; this module converts them and
 publishes. The world array is latched (``qos.STATE``: a viewer started later gets it) and
-published again only when a drawn mark changes. The robot array goes out every
+published again only when a drawn mark changes, which changes colours only: it too is
+serialized once, its colours and stamps written in at each publication. The robot array goes out every
 ``rate``-th of a sim second; its layout never changes, so it is serialized once and only
 its numbers (stamps, pose, colours, cone points) are written into the bytes at each
 publication (:class:`~rob1a_interfaces.ros.serialized.MessageTemplate`), as the sim's
@@ -23,7 +24,7 @@ from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_sim.engine import NS_PER_S, Simulation, TickReadings
 from rob1a_sim.markers import BODY, ECHO, HEADING, NO_ECHO, MarkerSpec, RobotMarkers, drawn_marks, world_markers
 
-__all__ = ["FRAME", "RobotArrayTemplate", "SimMarkers", "marker_array", "marker_message"]
+__all__ = ["FRAME", "RobotArrayTemplate", "SimMarkers", "WorldArrayTemplate", "marker_array", "marker_message"]
 
 FRAME = "map"
 
@@ -79,6 +80,25 @@ class RobotArrayTemplate:
         return self._template.encode(values)
 
 
+class WorldArrayTemplate:
+    """The world's MarkerArray serialized once; a change of marks changes colours only
+    (:func:`~rob1a_sim.markers.world_markers`), which :meth:`encode` writes into its bytes."""
+
+    def __init__(self, specs: Sequence[MarkerSpec], stamp_ns: int = 0) -> None:
+        self.layout = _layout(specs)
+        fields = [f"markers[{i}].{f}" for i in range(len(specs))
+                  for f in ("header.stamp.sec", "header.stamp.nanosec", "color.r", "color.g", "color.b", "color.a")]
+        self._template = MessageTemplate(marker_array(specs, stamp_ns), fields)
+
+    def encode(self, specs: Sequence[MarkerSpec], stamp_ns: int) -> bytes:
+        """The serialized MarkerArray of ``specs`` (of this template's layout), stamped ``stamp_ns``."""
+        sec, nanosec = divmod(stamp_ns, NS_PER_S)
+        values: list[float] = []
+        for spec in specs:
+            values += (sec, nanosec, *spec.color)
+        return self._template.encode(values)
+
+
 def _layout(specs: Sequence[MarkerSpec]) -> tuple:
     return tuple((s.ns, s.id, s.type, len(s.points), s.text) for s in specs)
 
@@ -95,6 +115,7 @@ class SimMarkers:
         self._robot = RobotMarkers(sim.robot)
         self._template = RobotArrayTemplate(self._robot)
         self._drawn: tuple[int, ...] | None = None
+        self._world: WorldArrayTemplate | None = None
 
     def tick(self, r: TickReadings) -> None:
         """At the marker rate: the robot, and the world when a drawn mark changed."""
@@ -113,4 +134,7 @@ class SimMarkers:
             return
         self._drawn = drawn
         stamp = self.sim.time_ns if stamp_ns is None else stamp_ns
-        self.world_pub.publish(marker_array(world_markers(self.sim.scene, marks), stamp))
+        specs = world_markers(self.sim.scene, marks)
+        if self._world is None or self._world.layout != _layout(specs):
+            self._world = WorldArrayTemplate(specs, stamp)
+        self.world_pub.publish(self._world.encode(specs, stamp))
