@@ -115,6 +115,7 @@ class SimMarkers:
         self._robot = RobotMarkers(sim.robot)
         self._template = RobotArrayTemplate(self._robot)
         self._drawn: tuple[int, ...] | None = None
+        self._marks: list[float] | None = None
         self._world: WorldArrayTemplate | None = None
 
     def tick(self, r: TickReadings) -> None:
@@ -129,6 +130,9 @@ class SimMarkers:
     def check_marks(self, stamp_ns: int | None = None) -> None:
         """Publish the world (latched) at first and whenever a waypoint's drawn mark changed."""
         marks = self.sim.marks.marks
+        if marks == self._marks:  # most ticks: no mark moved (one list comparison)
+            return
+        self._marks = list(marks)
         drawn = drawn_marks(marks)
         if drawn == self._drawn:
             return

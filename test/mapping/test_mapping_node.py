@@ -102,6 +102,8 @@ def test_with_a_scene_the_odometry_map_is_drawn_in_the_world_frame():
         assert got, "no map published"
         grid = got[-1]
         assert (grid.info.origin.position.x, grid.info.origin.position.y) == (-0.5, -0.5)
+        # Drawn by a ROS viewer in the markers' frame: map, the origin unrotated (row-major from it).
+        assert grid.header.frame_id == "map" and grid.info.origin.orientation.w == 1.0
         assert (grid.info.width, grid.info.height) == (140, 120)
         res = grid.info.resolution
         occupied = [(i, j) for j in range(grid.info.height) for i in range(grid.info.width)
