@@ -3,8 +3,8 @@
     python docs/examples/marker_dump.py runs/qualify1-qualify1-seed3-.../bag
 
 The bag is read with the ``mcap`` package and ``mcap_ros2``'s decoder alone (what any
-tool that reads rosbag2 MCAP does): the first and the last ``markers/world`` and the last
-``markers/robot``.
+tool that reads rosbag2 MCAP does): the last ``markers/world`` and the last ``markers/robot``
+(``--first``: the first of each).
 """
 
 from __future__ import annotations
@@ -39,15 +39,14 @@ def describe(marker) -> str:
     return line
 
 
-def main(bag: Path) -> None:
+def main(bag: Path, which: str = "last") -> None:
     arrays: dict[str, list] = {"/markers/world": [], "/markers/robot": []}
     with open(next(bag.glob("*.mcap")), "rb") as handle:
         reader = make_reader(handle, decoder_factories=[DecoderFactory()])
         for _, channel, message, decoded in reader.iter_decoded_messages(topics=list(arrays)):
             arrays[channel.topic].append((message.log_time, decoded))
-    picks = [("/markers/world", 0, "first"), ("/markers/world", -1, "last"), ("/markers/robot", -1, "last")]
-    for topic, index, which in picks:
-        _, array = arrays[topic][index]
+    for topic in arrays:
+        _, array = arrays[topic][0 if which == "first" else -1]
         stamp = array.markers[-1].header.stamp
         print(f"{topic}: {len(arrays[topic])} messages in the bag; the {which}, stamped "
               f"{stamp.sec + stamp.nanosec * 1e-9:.2f} s, {len(array.markers)} markers, frame "
@@ -57,4 +56,4 @@ def main(bag: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]))
+    main(Path(sys.argv[1]), "first" if "--first" in sys.argv[2:] else "last")
