@@ -230,6 +230,10 @@ class SimNode(Node):
         o = self._odometry
         o.update(r.ticks, self.sim.tick_period)
         out, topic_text = self._messages.tick(r, o, compass_yaw_quaternion(r))
+        robot = self._markers.tick(r) if self._markers is not None else None
+        if robot is not None and self._markers is not None:  # with the tick's data, before /clock
+            out.insert(len(out) - 1, robot)                     # (last), and named in the manifest
+            topic_text += self._markers.manifest_text
         out.append((self._endpoint.publisher, self._endpoint.tick_message(r.time_ns, r.tick, topic_text)))
         for pub, data in out:
             pub.publish(data)
@@ -238,8 +242,6 @@ class SimNode(Node):
         self._publish_status(r)
         if self.sim.marks.waypoints and (r.tick == 0 or self.sim.has_mark_events):
             self._publish_marks()
-        if self._markers is not None:
-            self._markers.tick(r)
 
     def _publish_marks(self, why: str = "") -> None:
         events = self.sim.take_mark_events()

@@ -104,12 +104,15 @@ def _layout(specs: Sequence[MarkerSpec]) -> tuple:
 
 
 class SimMarkers:
-    """The sim's two marker publishers, fed at each tick by the sim node."""
+    """The sim's two marker publishers, fed at each tick by the sim node. The robot's
+    array goes out with the tick's data and is named in its manifest (a recorder then
+    records it from the first tick on, as the sensors); the latched world goes out alone."""
 
     def __init__(self, node: Any, sim: Simulation, *, rate: float) -> None:
         self.sim = sim
         self.world_pub = node.create_publisher(MarkerArray, topics.MARKERS_WORLD, qos.STATE)
         self.robot_pub = node.create_publisher(MarkerArray, topics.MARKERS_ROBOT, qos.SENSOR)
+        self.manifest_text = " " + self.robot_pub.topic_name
         # Every n-th tick, n from the rate in sim time (at least every tick).
         self.every = max(1, round(1.0 / (rate * sim.tick_period)))
         self._robot = RobotMarkers(sim.robot)
@@ -118,14 +121,15 @@ class SimMarkers:
         self._marks: list[float] | None = None
         self._world: WorldArrayTemplate | None = None
 
-    def tick(self, r: TickReadings) -> None:
-        """At the marker rate: the robot, and the world when a drawn mark changed."""
+    def tick(self, r: TickReadings) -> tuple[Any, bytes] | None:
+        """At the marker rate: publishes the world when a drawn mark changed, and returns the
+        robot's (publisher, bytes) for the sim to publish with the tick's other messages."""
         if r.tick % self.every:
-            return
+            return None
         self.check_marks(r.time_ns)
         pose = r.pose
         cones = self._robot.cones(r.sonar_ranges)
-        self.robot_pub.publish(self._template.encode(pose.x, pose.y, pose.yaw, cones, r.time_ns))
+        return self.robot_pub, self._template.encode(pose.x, pose.y, pose.yaw, cones, r.time_ns)
 
     def check_marks(self, stamp_ns: int | None = None) -> None:
         """Publish the world (latched) at first and whenever a waypoint's drawn mark changed."""

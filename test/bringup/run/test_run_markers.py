@@ -40,10 +40,16 @@ def test_a_recorded_run_holds_both_marker_topics_with_the_scenes_walls(tmp_path)
         assert schemas[topic].name == "visualization_msgs/msg/MarkerArray"
         assert schemas[topic].encoding == "ros2msg" and b"MSG: visualization_msgs/Marker" in schemas[topic].data
     counts = collections.Counter(topic for topic, _ in messages)
-    # 10 robot arrays per sim second (every 2nd tick of 50 ms); the world at the start and
-    # when a drawn mark changed (qualify1's finish is marked at the end of the run).
-    ticks = len({(m.stamp.sec, m.stamp.nanosec) for t, m in messages if t == "/lockstep/tick"})
-    assert counts["/markers/robot"] == pytest.approx(ticks / 2, abs=2)
+    # The robot's arrays go with their ticks and the ticks' manifests name them: every one
+    # published is in the bag, from the first tick on: 10 per sim second (every 2nd tick).
+    manifests = [m.frame_id.split() for t, m in messages if t == "/lockstep/tick"]
+    assert counts["/markers/robot"] == sum(f.count("/markers/robot") for f in manifests)
+    ticks = {int(f[1]): (m.stamp.sec, m.stamp.nanosec) for f, m in
+             zip(manifests, (m for t, m in messages if t == "/lockstep/tick"))}
+    robot_stamps = {(m.markers[0].header.stamp.sec, m.markers[0].header.stamp.nanosec)
+                    for t, m in messages if t == "/markers/robot"}
+    assert robot_stamps == {stamp for index, stamp in ticks.items() if index % 2 == 0}
+    # The world at the start and when a drawn mark changed (qualify1's finish: at the end).
     assert 2 <= counts["/markers/world"] <= 25
     scene = load_scene("qualify1")
     worlds = [m for t, m in messages if t == "/markers/world"]
