@@ -126,3 +126,27 @@ def test_a_message_of_another_layout_is_refused():
     data = serialize_message(Imu())  # a header with an empty frame_id, then something else
     with pytest.raises(ValueError, match="a Range of .* bytes does not have the layout"):
         layout.decode(data)
+
+
+def test_fields_inside_a_sequence_of_messages_and_one_byte_numbers_beside_them():
+    """Paths into a sequence of messages (``markers[2].points[1].x``), many fields placed in
+    one pass and a one-byte field (placed alone) among them: rclpy reads what was written."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    array = MarkerArray(markers=[Marker(id=i, ns=f"n{i}", points=[Point(), Point()]) for i in range(4)])
+    array.markers[2].texture.data = [0, 0]
+    fields = [f"markers[{i}].{f}" for i in range(4) for f in ("id", "pose.position.x", "color.a", "points[1].x")]
+    fields.insert(12, "markers[2].texture.data[1]")   # in the order of the bytes: after markers[2]'s points
+    template = MessageTemplate(array, fields)
+    values = [v for i in range(4) for v in (10 + i, 0.5 * i - 3.25, 0.25 * i, 7.0 + i)]
+    values.insert(12, 200)
+    got = deserialize_message(template.encode(values), MarkerArray)
+    for i, m in enumerate(got.markers):
+        assert (m.id, m.pose.position.x, m.color.a, m.points[1].x) == (10 + i, 0.5 * i - 3.25, 0.25 * i, 7.0 + i)
+        assert m.ns == f"n{i}" and m.points[0].x == 0.0
+    assert list(got.markers[2].texture.data) == [0, 200]
+    assert template.decode(template.encode(values)) == pytest.approx(values)
+
+    with pytest.raises(ValueError, match=r"markers\[0\].id: list the fields in the order of the message's bytes"):
+        MessageTemplate(array, ["markers[0].color.a", "markers[0].id"])

@@ -178,6 +178,10 @@ class MessageTemplate:
         self.message_type = type(message)
         self.fields = tuple(fields)
         spots = _locate(message, self.fields)
+        for (before, _), (after, _), path in zip(spots, spots[1:], self.fields[1:]):
+            if after <= before:  # encode packs the fields in one pass along the bytes
+                raise ValueError(f"{self.message_type.__name__}.{path}: list the fields in the order of the "
+                                 f"message's bytes (it comes before the field listed ahead of it)")
         self.offsets = tuple(offset for offset, _ in spots)
         self.base = serialize_message(message)
         # Merge runs of fields that follow each other in the bytes into one Struct each.
