@@ -28,8 +28,9 @@ from rob1a_interfaces.robot import RobotSpec
 from rob1a_sim.scene import Scene, Waypoint
 
 __all__ = [
-    "ARROW", "BODY", "CUBE", "CYLINDER", "DELETEALL", "ECHO", "HEADING", "NO_ECHO", "LINE_LIST", "LINE_STRIP", "MARK_STEP", "TEXT", "TRIANGLE_LIST",
-    "MarkerSpec", "Rgba", "RobotMarkers", "drawn_marks", "is_finish", "mark_color", "world_markers",
+    "ARROW", "BODY", "CUBE", "CYLINDER", "DELETEALL", "ECHO", "HEADING", "LINE_LIST", "LINE_STRIP",
+    "MARK_COLOURED", "MARK_STEP", "MarkerSpec", "NO_ECHO", "Rgba", "RobotMarkers", "TEXT", "TRIANGLE_LIST",
+    "drawn_marks", "is_finish", "mark_color", "world_markers",
 ]
 
 # visualization_msgs/Marker's types and actions.
@@ -38,6 +39,9 @@ ADD, DELETEALL = 0, 3
 
 MARK_STEP = 0.05
 """The world is drawn with each mark rounded to this step (and republished when one changes)."""
+
+MARK_COLOURED = ("waypoints/area", "waypoints/green")
+"""The namespaces of the world whose colours follow the marks (nothing else in it changes)."""
 
 WALL_HEIGHT = 0.25   # m: low walls, so the robot stays visible from above at an angle
 CIRCLE_SEGMENTS = 36

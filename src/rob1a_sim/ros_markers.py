@@ -22,7 +22,8 @@ from rob1a_interfaces.heading import yaw_to_quaternion
 from rob1a_interfaces.ros import qos
 from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_sim.engine import NS_PER_S, Simulation, TickReadings
-from rob1a_sim.markers import BODY, ECHO, HEADING, NO_ECHO, MarkerSpec, RobotMarkers, drawn_marks, world_markers
+from rob1a_sim.markers import (BODY, ECHO, HEADING, MARK_COLOURED, NO_ECHO, MarkerSpec, RobotMarkers, drawn_marks,
+                               world_markers)
 
 __all__ = ["FRAME", "RobotArrayTemplate", "SimMarkers", "WorldArrayTemplate", "marker_array", "marker_message"]
 
@@ -81,21 +82,27 @@ class RobotArrayTemplate:
 
 
 class WorldArrayTemplate:
-    """The world's MarkerArray serialized once; a change of marks changes colours only
-    (:func:`~rob1a_sim.markers.world_markers`), which :meth:`encode` writes into its bytes."""
+    """The world's MarkerArray serialized once; a change of marks changes the waypoints'
+    disk colours only (:func:`~rob1a_sim.markers.world_markers`): :meth:`encode` writes
+    those and the stamps into its bytes."""
 
     def __init__(self, specs: Sequence[MarkerSpec], stamp_ns: int = 0) -> None:
         self.layout = _layout(specs)
-        fields = [f"markers[{i}].{f}" for i in range(len(specs))
-                  for f in ("header.stamp.sec", "header.stamp.nanosec", "color.r", "color.g", "color.b", "color.a")]
+        # Only the colours that follow the marks are fields: fewer fields, a quicker start.
+        self._coloured = tuple(spec.ns in MARK_COLOURED for spec in specs)
+        fields: list[str] = []
+        for i, coloured in enumerate(self._coloured):
+            fields += [f"markers[{i}].header.stamp.sec", f"markers[{i}].header.stamp.nanosec"]
+            if coloured:
+                fields += [f"markers[{i}].color.{c}" for c in "rgba"]
         self._template = MessageTemplate(marker_array(specs, stamp_ns), fields)
 
     def encode(self, specs: Sequence[MarkerSpec], stamp_ns: int) -> bytes:
         """The serialized MarkerArray of ``specs`` (of this template's layout), stamped ``stamp_ns``."""
         sec, nanosec = divmod(stamp_ns, NS_PER_S)
         values: list[float] = []
-        for spec in specs:
-            values += (sec, nanosec, *spec.color)
+        for spec, coloured in zip(specs, self._coloured):
+            values += (sec, nanosec, *spec.color) if coloured else (sec, nanosec)
         return self._template.encode(values)
 
 
