@@ -37,9 +37,9 @@ The bench makes itself a child subreaper (Linux ``PR_SET_CHILD_SUBREAPER``): a d
 whose parent ended without waiting for it (a Dask worker its nanny left, multiprocessing's
 resource tracker, a daemonised helper) becomes the bench's child, and after the grader exits
 the bench waits up to 30 s for such orphans. A Dask ``LocalCluster``'s workers (children of
-the grader, whose nannies run in it; ``rob1a run``s and students' programs their children)
-are thus counted whether or not the grader joins them; the number of orphans the bench had
-to reap is printed. The CPU is ``getrusage(RUSAGE_CHILDREN)``'s difference around the batch.
+the grader when their nannies run in it, grandchildren when the cluster has a process of
+its own; ``rob1a run``s and students' programs below them) are thus counted whether or not
+the grader joins them; the number of orphans the bench had to reap is printed. The CPU is ``getrusage(RUSAGE_CHILDREN)``'s difference around the batch.
 Not counted: a descendant still running 30 s after the grader ended (printed as "still
 alive"), processes outside the grader's tree (a cluster started elsewhere with
 ``--scheduler``, a ROS 2 daemon), time the hypervisor takes away, and this bench itself.
