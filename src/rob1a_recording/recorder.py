@@ -32,7 +32,7 @@ import datetime as _dt
 import importlib
 import time
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -42,7 +42,8 @@ from rob1a_recording.bag_writer import RUN_METADATA, BagWriter
 from rob1a_recording.msgdefs import message_definition
 from rob1a_recording.recorder_options import RecorderOptions
 from rob1a_recording.recorder_params import LIST_PARAMETERS, PARAMETERS, declare_string_lists, default_output
-from rob1a_recording.recorder_qos import qos_dict, subscription_qos
+from rob1a_recording.recorder_qos import latched_depth, qos_dict, subscription_qos
+from rob1a_recording.recorder_tap import RecordingTap
 from rob1a_recording.sim_time_inbox import SimTimeInbox
 from rob1a_recording.start_gate import START_REPORT_AFTER, start_blockers
 from rob1a_interfaces import topics as topic_names
@@ -89,10 +90,12 @@ class RecorderNode(Node):
     record, where and how; each sets a parameter (see :data:`PARAMETERS`) that
     ``parameter_overrides`` does not set already. Other keyword arguments go to
     :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ``namespace``...).
+    ``taps`` (:class:`~rob1a_recording.recorder_tap.RecordingTap`) see every message as the
+    bag gets it.
     """
 
     def __init__(self, options: RecorderOptions | None = None, *, node_name: str = "recorder",
-                 **kwargs: Any) -> None:
+                 taps: Sequence[RecordingTap] = (), **kwargs: Any) -> None:
         overrides = list(kwargs.pop("parameter_overrides", None) or [])
         given = _add_options(overrides, options or RecorderOptions())
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
@@ -112,7 +115,10 @@ class RecorderNode(Node):
         # Sim time: messages that arrive before the first /clock (latched history, a sim
         # running already) wait for it and take its time, so the bag starts at the first
         # clock, not at 0. Without a clock for PRE_CLOCK_WAIT wall seconds they go out at 0.
-        self._inbox = SimTimeInbox(self._bag.write_grouped, sim_time=self._sim_time)
+        self._taps = tuple(taps)
+        # Without taps the inbox writes to the bag directly: no extra call per tick.
+        self._inbox = SimTimeInbox(self._write_grouped if self._taps else self._bag.write_grouped,
+                                   sim_time=self._sim_time)
         self._clock_topic = self.resolve_topic_name(topic_names.CLOCK)
         self._subscriptions_by_topic: dict[str, Any] = {}
         self._channel_of: dict[str, int] = {}
@@ -275,6 +281,8 @@ class RecorderNode(Node):
             channel = self._bag.add_topic(topic, msgtype, msgdef=msgdef, type_hash=type_hash,
                                           offered_qos_profiles=[qos_dict(q) for q in offered])
             self._channel_of[topic] = channel
+            keep = latched_depth(offered)
+            self._tell_taps(lambda tap: tap.topic_added(channel, topic, msgtype, msgdef, latched=keep))
         if topic == self._clock_topic and self._sim_time:
             callback = self._clock_callback(channel)
         else:
@@ -295,8 +303,24 @@ class RecorderNode(Node):
         write = self._bag.write
 
         def on_message(data: bytes) -> None:
-            write(channel, time.time_ns(), data)
+            now = time.time_ns()
+            write(channel, now, data)
+            if self._taps:
+                self._tell_taps(lambda tap: tap.messages(now, ((channel, (data,)),)))
         return on_message
+
+    def _write_grouped(self, log_time_ns: int, groups: Sequence[tuple[int, list[bytes]]]) -> None:
+        """The bag's batch write, then the taps' (sim time, with taps)."""
+        self._bag.write_grouped(log_time_ns, groups)
+        self._tell_taps(lambda tap: tap.messages(log_time_ns, groups))
+
+    def _tell_taps(self, call) -> None:
+        for tap in self._taps:
+            try:
+                call(tap)
+            except Exception as exc:  # a tap's bug must not cost the bag anything
+                self._log.warning(f"recording tap {type(tap).__name__} failed: {type(exc).__name__}: {exc}",
+                                  every=5.0, key="tap")
 
     def _clock_callback(self, channel: int | None):
         return lambda data: self._inbox.on_clock(data, channel)

@@ -8,7 +8,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from rob1a_interfaces.ros import qos
 
-__all__ = ["RECORDER_DEPTH", "qos_dict", "subscription_qos"]
+__all__ = ["RECORDER_DEPTH", "latched_depth", "qos_dict", "subscription_qos"]
 
 RECORDER_DEPTH = 1000
 """History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
@@ -44,3 +44,11 @@ def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else base.reliability,
         durability=base.durability,
     )
+
+
+def latched_depth(offered: Sequence[QoSProfile]) -> int:
+    """How many of a topic's last messages a late subscriber gets: the publishers' history
+    depth when every one is transient local (latched), else 0. Keep-all: RECORDER_DEPTH."""
+    if not offered or any(p.durability != DurabilityPolicy.TRANSIENT_LOCAL for p in offered):
+        return 0
+    return max((int(p.depth) if p.history == HistoryPolicy.KEEP_LAST else RECORDER_DEPTH) for p in offered)

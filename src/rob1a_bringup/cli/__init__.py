@@ -9,6 +9,8 @@
 - ``rob1a grade``: the batch grader.
 - ``rob1a topic|node|param``: ros2cli look-alikes (:mod:`rob1a_bringup.cli.ros_tools`).
 - ``rob1a view [bag]``: the live web view of a running stack, or a bag's replay.
+- ``rob1a foxglove [bag]``: the stack (or a bag's replay) served to Foxglove; ``--layout PATH``
+  writes the shipped Foxglove layout.
 - ``rob1a compare``: report 003's Table II over wall-follow variants (no ROS; :mod:`rob1a_bringup.labs.compare`).
 - ``rob1a map``: report 001's sonar map of a run (no ROS; :mod:`rob1a_bringup.labs.mapping`).
 
@@ -17,7 +19,7 @@ stopped by Ctrl-C or SIGTERM exits 130 (its folder written from what was recorde
 made void by foreign ROS traffic in its domain exits 3.
 
 The only room of rob1a_bringup with argparse, printing to the terminal and exit codes: one
-module per command (``run``, ``grade``, ``labs``, ``view``, ``ros_tools``), each with its
+module per command (``run``, ``grade``, ``labs``, ``view``, ``foxglove``, ``ros_tools``), each with its
 ``add_*_arguments`` and its ``*_command(args) -> exit code``.
 """
 
@@ -83,7 +85,7 @@ def _main(argv: list[str] | None) -> int:
         from rob1a_bringup.cli.ros_tools import main as ros_tools_main
 
         return ros_tools_main(argv)
-    from rob1a_bringup.cli import grade, labs, run, view
+    from rob1a_bringup.cli import foxglove, grade, labs, run, view
     from rob1a_bringup.cli.parser import Parser
 
     parser = Parser(prog="rob1a", description="rob1a: the Rob1A lab on ROS 2; also: rob1a record | "
@@ -93,9 +95,11 @@ def _main(argv: list[str] | None) -> int:
     labs.add_lab_arguments(sub)
     grade.add_grade_arguments(sub)
     view.add_view_arguments(sub.add_parser("view", help="web view of the running stack (or replay of a bag)"))
+    foxglove.add_foxglove_arguments(sub)
     args = parser.parse_args(argv)
     handlers = {"run": run.run_command, "drive": labs.drive_command, "track": labs.track_command,
-                "grade": grade.grade_command, "view": view.main_view, "map": labs.map_command,
+                "grade": grade.grade_command, "view": view.main_view, "foxglove": foxglove.foxglove_command,
+                "map": labs.map_command,
                 "compare": labs.compare_command, "vrep-files": labs.vrep_files_command,
                 "vrep-run": labs.vrep_run_command}
     return handlers[args.command](args)

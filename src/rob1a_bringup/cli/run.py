@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
+from rob1a_bringup.cli.foxglove import start_run_server
 from rob1a_bringup.run.request import LabRunError
 
 if TYPE_CHECKING:
@@ -49,7 +50,11 @@ def add_run_arguments(sub) -> None:
     run.add_argument("--view", action="store_true", help="serve the live web view of the run (docs/view.md)")
     run.add_argument("--view-host", default="127.0.0.1", help="address of the live view (default 127.0.0.1)")
     run.add_argument("--view-port", type=int, default=8765, help="port of the live view, 0 = any free one")
-
+    run.add_argument("--foxglove", action="store_true", help="serve the run to Foxglove (WebSocket, every topic "
+                     "as on the wire; docs/tools.md#foxglove)")
+    run.add_argument("--foxglove-host", default="127.0.0.1", help="address of the Foxglove server (default 127.0.0.1)")
+    run.add_argument("--foxglove-port", type=int, default=8765,
+                     help="port of the Foxglove server, or the next free one; 0 = any free one (default 8765)")
 
 
 def controller_from_args(args: argparse.Namespace) -> Controller:
@@ -86,13 +91,22 @@ def run_command(args: argparse.Namespace) -> int:
 
     use_localhost_discovery()
     status = None if args.quiet or not sys.stderr.isatty() else _status_printer()
+    server = None
+    taps: tuple = ()
     try:
-        finished = pipeline.run(run_request_from_args(args), status=status, notice=_notice,
-                                attach=_live_view(args) if args.view else None)
+        request = run_request_from_args(args)
+        if args.foxglove:
+            server, taps = start_run_server(args.foxglove_host, args.foxglove_port)
+            print(f"foxglove: {server.url}  (open it in Foxglove: Open connection > Foxglove WebSocket)", flush=True)
+        finished = pipeline.run(request, status=status, notice=_notice,
+                                attach=_live_view(args) if args.view else None, recording_taps=taps)
     except Rob1aError as exc:
         _clear_status(status)
         print(f"rob1a run: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if server is not None:
+            server.stop()
     _clear_status(status)
     return print_run_end(finished)
 

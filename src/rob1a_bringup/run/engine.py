@@ -69,6 +69,9 @@ class RunSettings:
     # Called with (context, executor) once they exist, e.g. to start the live view; what it
     # returns is called when the run ends.
     attach: Attach | None = None
+    # See every message the recorder writes, as it writes it (e.g. the Foxglove server of
+    # ``rob1a run --foxglove``): no second subscription per topic. Nothing without record.
+    recording_taps: tuple[Any, ...] = ()
     stop: StopRequests | None = None  # Ctrl-C / SIGTERM noted by the caller (else by the run itself)
     foreign_check_period: float = 1.0  # wall seconds between looks for foreign traffic
 
@@ -269,7 +272,8 @@ class RunStack:
         wait_for += settings.controller.names
         self.recorder = RecorderNode(RecorderOptions(
             output=settings.out_dir / "bag", run_metadata={**settings.run_metadata, "run_id": self.run_id},
-            lockstep=LockstepOptions("recorder", run_id=self.run_id, wait_for_nodes=wait_for)), context=self.context)
+            lockstep=LockstepOptions("recorder", run_id=self.run_id, wait_for_nodes=wait_for)),
+            taps=settings.recording_taps, context=self.context)
         self.executor.add_node(self.recorder)
         self._closing("the recorder", self._close_recorder)
         self.own_names.append(self.recorder.get_name())

@@ -96,11 +96,13 @@ def _parse_overrides(texts: tuple[str, ...]) -> dict[str, dict[str, object]]:
 def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
                      status: Callable[[str], None] | None = None,
                      notice: Callable[[str], None] | None = None,
-                     attach: Attach | None = None) -> tuple[RunOutcome, Summary]:
+                     attach: Attach | None = None,
+                     recording_taps: tuple[Any, ...] = ()) -> tuple[RunOutcome, Summary]:
     """Start the prepared run, watch it to its end (``stop`` notes Ctrl-C and SIGTERM; None:
     the run notes them itself) and summarize it. A node that refused its parameters is bad
     input: LabRunError. ``status`` gets the live status line, ``notice`` the lines for the
-    person at the terminal, ``attach(context, executor)`` starts e.g. the live view."""
+    person at the terminal, ``attach(context, executor)`` starts e.g. the live view,
+    ``recording_taps`` see every message the recorder writes (rob1a_recording.recorder_tap)."""
     from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
 
     request = prepared.request
@@ -110,7 +112,7 @@ def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
                            processes=request.processes, run_metadata=prepared.metadata, max_wall=request.max_wall,
                            realtime_max_wall=wall_limit(request.max_time, request.rtf, realtime=True),
                            status=status, notice=notice, record=request.record, verbose=request.verbose,
-                           realtime=request.realtime, stop=stop, attach=attach)
+                           realtime=request.realtime, stop=stop, attach=attach, recording_taps=recording_taps)
     outcome = execute_run(settings)
     if outcome.exit_problem or (outcome.result == "crashed" and "exited with code 2" in outcome.reason):
         # A node refused its parameters: that is bad input too.
@@ -157,13 +159,14 @@ def _add_map_files(prepared: PreparedRun, outcome: RunOutcome, summary: dict[str
 
 def run(request: RunRequest, *, status: Callable[[str], None] | None = None,
         notice: Callable[[str], None] | None = None,
-        attach: Attach | None = None) -> FinishedRun:
+        attach: Attach | None = None, recording_taps: tuple[Any, ...] = ()) -> FinishedRun:
     """Prepare, execute and write one run. From the start on, Ctrl-C and SIGTERM only ask
     the run to stop: the run folder is written in full whatever comes, and a second signal
     changes nothing. Bad input raises LabRunError."""
     prepared = prepare_run(request)
     with StopRequests() as stop:
-        outcome, summary = execute_prepared(prepared, stop, status=status, notice=notice, attach=attach)
+        outcome, summary = execute_prepared(prepared, stop, status=status, notice=notice, attach=attach,
+                                            recording_taps=recording_taps)
         written = write_run_folder(prepared.out, outcome, summary)
     return FinishedRun(prepared, outcome, summary, written)
 
