@@ -99,3 +99,104 @@ class FoxgloveClient:
 def address_in(line: str) -> str:
     """The ws:// address in a line the CLI printed."""
     return next(word for word in line.split() if word.startswith("ws://"))
+
+
+class LineReader:
+    """A child's stdout lines, collected in a thread, so a test can wait for one."""
+
+    def __init__(self, proc) -> None:
+        import threading
+
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self._thread.start()
+
+    def _read(self, proc) -> None:
+        for line in proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    def wait_for(self, needle: str, timeout: float, proc=None) -> str:
+        """The first line containing ``needle``; fails after ``timeout`` s or when ``proc`` ended without it."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for line in list(self.lines):
+                if needle in line:
+                    return line
+            if proc is not None and proc.poll() is not None:
+                self._thread.join(5)
+                if not any(needle in line for line in self.lines):
+                    raise AssertionError(f"the process ended ({proc.returncode}) without {needle!r}: {self.lines}"
+                                         f"\n{proc.stderr.read() if proc.stderr else ''}")
+            time.sleep(0.05)
+        raise AssertionError(f"no line with {needle!r} within {timeout} s; got {self.lines}")
+
+
+class StalledClient:
+    """A raw WebSocket client over a plain socket with a small receive buffer: it does the
+    handshake, reads until the topics it wants are advertised, subscribes to every channel
+    advertised, reads until the first message arrives, and then never reads again."""
+
+    def __init__(self, url: str) -> None:
+        import base64
+        import os
+        import socket
+
+        host, port = url.removeprefix("ws://").rsplit(":", 1)
+        self.sock = socket.socket()
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        self.sock.settimeout(60)
+        self.sock.connect((host, int(port)))
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((f"GET / HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                           f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                           f"Sec-WebSocket-Protocol: {SUBPROTOCOLS[0]}\r\n\r\n").encode())
+        self._buffer = b""
+        while b"\r\n\r\n" not in self._buffer:
+            self._buffer += self.sock.recv(4096)
+        head, self._buffer = self._buffer.split(b"\r\n\r\n", 1)
+        assert head.startswith(b"HTTP/1.1 101"), head
+        self.channels: dict[str, int] = {}
+
+    def _frame(self) -> tuple[int, bytes]:
+        def need(n: int) -> bytes:
+            while len(self._buffer) < n:
+                chunk = self.sock.recv(65536)
+                if not chunk:
+                    raise ConnectionError("closed")
+                self._buffer += chunk
+            out, self._buffer = self._buffer[:n], self._buffer[n:]
+            return out
+        b0, b1 = need(2)
+        length = b1 & 0x7F
+        if length == 126:
+            length = struct.unpack(">H", need(2))[0]
+        elif length == 127:
+            length = struct.unpack(">Q", need(8))[0]
+        return b0 & 0x0F, need(length)
+
+    def read_until_advertised(self, topics: set[str]) -> None:
+        while not topics <= set(self.channels):
+            opcode, payload = self._frame()
+            if opcode == 1:
+                data = json.loads(payload)
+                if data["op"] == "advertise":
+                    self.channels.update({ch["topic"]: ch["id"] for ch in data["channels"]})
+
+    def subscribe_all_and_stall(self) -> None:
+        import os
+
+        subs = [{"id": k + 1, "channelId": cid} for k, cid in enumerate(self.channels.values())]
+        payload = json.dumps({"op": "subscribe", "subscriptions": subs}).encode()
+        mask = os.urandom(4)
+        header = bytes([0x81]) + (bytes([0x80 | 126]) + struct.pack(">H", len(payload)) if len(payload) > 125
+                                  else bytes([0x80 | len(payload)]))
+        self.sock.sendall(header + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+        while True:   # the first message, then nothing is read any more
+            opcode, payload = self._frame()
+            if opcode == 2 and payload[:1] == bytes([MESSAGE_DATA]):
+                return
+
+    def close(self) -> None:
+        self.sock.close()
