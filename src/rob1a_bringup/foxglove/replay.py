@@ -40,6 +40,7 @@ class BagReplay:
         self.bag = Path(bag)
         self.topics: list[TopicInfo] = list(info.topics)
         self.duration_s = info.duration_ns / 1e9
+        self.message_count = info.message_count
 
     def serve(self, server: FoxgloveServer, *, speed: float | None = 1.0,
               on_end: Callable[[int], None] | None = None, wait: bool = True) -> int:

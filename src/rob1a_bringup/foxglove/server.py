@@ -100,17 +100,20 @@ class _Subscriptions(ServerListener):
 class FoxgloveServer:
     """A Foxglove WebSocket server on ``host:port``, or the next free port (0: any free one).
 
+    ``backlog``: messages queued per client before its oldest is dropped (a replay queues
+    its whole bag: nothing lost to a client slower than ``--as-fast``; a live run keeps the
+    default, so a stalled client costs it nothing but that queue).
     Raises FoxgloveError when no port can be had or the address is bad. ``url`` is what to
     open in Foxglove; :meth:`advertise` adds a topic (also once clients are connected: they
     are told at once), :meth:`stop` ends it."""
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, *, name: str = "rob1a",
-                 tries: int = PORT_TRIES) -> None:
+                 tries: int = PORT_TRIES, backlog: int = MESSAGE_BACKLOG) -> None:
         if not 0 <= port <= 65535:
             raise FoxgloveError(f"port must be in 0..65535, got {port}")
         self._context = foxglove.Context()
         self._subscriptions = _Subscriptions()
-        self._server = self._bind(host, port, name, tries)
+        self._server = self._bind(host, port, name, tries, backlog)
         shown = f"[{host}]" if ":" in host else host
         self.url = f"ws://{shown}:{self._server.port}"
         self.port = self._server.port
@@ -118,14 +121,14 @@ class FoxgloveServer:
         self._last_time = 0.0
         self._stopped = False
 
-    def _bind(self, host: str, port: int, name: str, tries: int) -> foxglove.WebSocketServer:
+    def _bind(self, host: str, port: int, name: str, tries: int, backlog: int) -> foxglove.WebSocketServer:
         last = ""
         for candidate in ([0] if port == 0 else range(port, min(port + max(1, tries), 65536))):
             try:
                 return foxglove.start_server(name=name, host=host, port=candidate, context=self._context,
                                              server_listener=self._subscriptions, capabilities=[Capability.Time],
                                              supported_encodings=[MESSAGE_ENCODING],
-                                             message_backlog_size=MESSAGE_BACKLOG)
+                                             message_backlog_size=backlog)
             except RuntimeError as exc:
                 last = str(exc).removeprefix("FoxgloveError: ")
                 if "in use" not in last:

@@ -21,6 +21,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 SONARS = {f"/sonar/{name}" for name in ("front", "back", "left", "right")}
 WANTED = {"/ground_truth", "/sim/scene", "/clock", "/wheel_ticks", *SONARS}
+"""Waited for before subscribing: foxglove-sdk may refuse a subscription sent the instant a
+channel's advertisement arrived; /wheel_ticks and the sonars come after the two subscribed."""
 
 
 def schema_decoder(channel: dict):
