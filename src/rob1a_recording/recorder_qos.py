@@ -8,7 +8,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from rob1a_interfaces.ros import qos
 
-__all__ = ["RECORDER_DEPTH", "latched_depth", "qos_dict", "subscription_qos"]
+__all__ = ["LATCHED_DEPTH", "RECORDER_DEPTH", "latched_depth", "qos_dict", "subscription_qos"]
 
 RECORDER_DEPTH = 1000
 """History depth of the recorder's subscriptions: deeper than the stack's 50 so a recorder
@@ -46,9 +46,16 @@ def subscription_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
     )
 
 
+LATCHED_DEPTH = 100
+"""The history kept of a latched topic whose publishers' depth is not known: DDS discovery
+does not carry a writer's history (rmw reports it UNKNOWN, depth 0). The stack's deepest
+latched topic, ``sim/events``, keeps 100."""
+
+
 def latched_depth(offered: Sequence[QoSProfile]) -> int:
-    """How many of a topic's last messages a late subscriber gets: the publishers' history
-    depth when every one is transient local (latched), else 0. Keep-all: RECORDER_DEPTH."""
+    """How many of a topic's last messages a late subscriber gets: 0 unless every publisher
+    is transient local (latched); then their depth where it is known, else LATCHED_DEPTH."""
     if not offered or any(p.durability != DurabilityPolicy.TRANSIENT_LOCAL for p in offered):
         return 0
-    return max((int(p.depth) if p.history == HistoryPolicy.KEEP_LAST else RECORDER_DEPTH) for p in offered)
+    known = [int(p.depth) for p in offered if p.history == HistoryPolicy.KEEP_LAST and p.depth > 0]
+    return max(known) if len(known) == len(offered) else LATCHED_DEPTH

@@ -84,7 +84,8 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"rob1a foxglove: error: --speed must be > 0, got {args.speed:g}", file=sys.stderr)
         return 2
     replay = BagReplay(args.bag)   # the bag is checked before the port is taken
-    server = FoxgloveServer(args.host, args.port, backlog=replay.message_count + 1024)
+    server = FoxgloveServer(args.host, args.port, backlog=replay.message_count + 1024, rate=None,
+                            batched=False)
     try:
         pace = "as fast as it goes" if args.as_fast else f"at {args.speed:g}x"
         print(f"rob1a foxglove: replay of {args.bag} ({replay.duration_s:.1f} s, {len(replay.topics)} topics) "

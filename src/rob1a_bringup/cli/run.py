@@ -96,7 +96,10 @@ def run_command(args: argparse.Namespace) -> int:
     try:
         request = run_request_from_args(args)
         if args.foxglove:
-            server, taps = start_run_server(args.foxglove_host, args.foxglove_port)
+            # The live view takes its port when the run starts: the same port (both default
+            # to 8765) leaves it to the view, the Foxglove server takes the next free one.
+            clash = args.view and args.view_port == args.foxglove_port and args.foxglove_port != 0
+            server, taps = start_run_server(args.foxglove_host, args.foxglove_port + clash)
             print(f"foxglove: {server.url}  (open it in Foxglove: Open connection > Foxglove WebSocket)", flush=True)
         finished = pipeline.run(request, status=status, notice=_notice,
                                 attach=_live_view(args) if args.view else None, recording_taps=taps)

@@ -19,7 +19,7 @@ from rclpy.node import Node
 
 from rob1a_bringup.foxglove.errors import FoxgloveError
 from rob1a_bringup.foxglove.schemas import message_class, topic_schema
-from rob1a_bringup.foxglove.server import FoxgloveServer, ServedTopic
+from rob1a_bringup.foxglove.server import SEND_PERIOD, FoxgloveServer, ServedTopic
 from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_recording.recorder_node import clock_stamp_ns, latched_depth, subscription_qos
 
@@ -43,7 +43,9 @@ class TopicRelayNode(Node):
         self._subscribed: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self.clock_ns: int | None = None
-        self.create_timer(DISCOVERY_PERIOD, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DISCOVERY_PERIOD, self.discover, clock=steady)
+        self.create_timer(SEND_PERIOD, server.send_due, clock=steady)   # what waits goes out in batches
         self.discover()
 
     def discover(self) -> None:

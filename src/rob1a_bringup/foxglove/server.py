@@ -38,19 +38,34 @@ TIME_PERIOD = 0.05
 """Wall seconds between two broadcasts of the run's clock."""
 MESSAGE_BACKLOG = 1024
 """Messages queued per client before the oldest is dropped."""
+LIVE_RATE = 30.0
+"""Messages per wall second and topic a live server sends at most (bursts of as many pass):
+a fast run makes hundreds per second of each per-tick topic, more than a viewer draws. A
+realtime run's topics (20 Hz) pass whole; rare topics (events, log lines, results) too."""
+SEND_PERIOD = 1 / 30
+"""Wall seconds a live server gathers messages before handing them to the SDK in one go.
+Each hand-over after a pause wakes the SDK's sending thread, which cost the caller about
+100 us of CPU (measured here: 109 us per message sent alone, 2.5 us each in a batch);
+message by message, a client subscribed to everything took a quarter of a fast run's
+sim seconds per CPU second (bench/foxglove_cost.py)."""
 
 
 class ServedTopic:
     """One advertised topic; :meth:`log` sends its CDR bytes to the clients subscribed."""
 
-    __slots__ = ("_channel", "_kept", "subscribers", "topic")
+    __slots__ = ("_channel", "_kept", "_last", "_outbox", "_rate", "_tokens", "subscribers", "topic")
 
-    def __init__(self, channel: foxglove.Channel, topic: str, latched: int) -> None:
+    def __init__(self, channel: foxglove.Channel, topic: str, latched: int, rate: float | None,
+                 outbox: list | None) -> None:
         self._channel = channel
+        self._outbox = outbox
         self.topic = topic
         self.subscribers = 0
         self._kept: collections.deque[tuple[bytes, int]] | None = (
             collections.deque(maxlen=latched) if latched > 0 else None)
+        self._rate = rate
+        self._tokens = rate or 0.0
+        self._last = time.monotonic()
 
     @property
     def channel_id(self) -> int:
@@ -60,8 +75,22 @@ class ServedTopic:
         """Send one message (nothing to do without a subscriber, but for a latched topic's history)."""
         if self._kept is not None:
             self._kept.append((data, log_time_ns))
-        if self.subscribers:
-            self._channel.log(data, log_time=log_time_ns)
+        if self.subscribers and (self._rate is None or self._admit()):
+            if self._outbox is None:
+                self._channel.log(data, log_time=log_time_ns)
+            else:
+                self._outbox.append((self._channel, data, log_time_ns))
+
+    def _admit(self) -> bool:
+        """A token bucket of ``rate`` messages per wall second, bursts of as many."""
+        assert self._rate is not None
+        now = time.monotonic()
+        self._tokens = min(self._rate, self._tokens + (now - self._last) * self._rate)
+        self._last = now
+        if self._tokens < 1.0:
+            return False
+        self._tokens -= 1.0
+        return True
 
     def log_all(self, items: Iterable[bytes], log_time_ns: int) -> None:
         """Send several messages of one log time, in order."""
@@ -102,13 +131,18 @@ class FoxgloveServer:
 
     ``backlog``: messages queued per client before its oldest is dropped (a replay queues
     its whole bag: nothing lost to a client slower than ``--as-fast``; a live run keeps the
-    default, so a stalled client costs it nothing but that queue).
+    default, so a stalled client costs it nothing but that queue). ``rate``: messages per wall
+    second and topic sent at most (LIVE_RATE; None: all, as a replay does; latched history
+    is kept whole either way). ``batched``: messages wait up to SEND_PERIOD and go out
+    together, in the order they came, from :meth:`send_due` (the feeder calls it) or
+    :meth:`stop`; unbatched, each goes out as it is logged (a replay).
     Raises FoxgloveError when no port can be had or the address is bad. ``url`` is what to
     open in Foxglove; :meth:`advertise` adds a topic (also once clients are connected: they
     are told at once), :meth:`stop` ends it."""
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, *, name: str = "rob1a",
-                 tries: int = PORT_TRIES, backlog: int = MESSAGE_BACKLOG) -> None:
+                 tries: int = PORT_TRIES, backlog: int = MESSAGE_BACKLOG, rate: float | None = LIVE_RATE,
+                 batched: bool = True) -> None:
         if not 0 <= port <= 65535:
             raise FoxgloveError(f"port must be in 0..65535, got {port}")
         self._context = foxglove.Context()
@@ -118,6 +152,10 @@ class FoxgloveServer:
         self.url = f"ws://{shown}:{self._server.port}"
         self.port = self._server.port
         self._topics: dict[str, ServedTopic] = {}
+        self._rate = rate
+        self._outbox: list[tuple[foxglove.Channel, bytes, int]] | None = [] if batched else None
+        self._last_send = time.monotonic()
+        self._clock_ns: int | None = None
         self._last_time = 0.0
         self._stopped = False
 
@@ -149,7 +187,7 @@ class FoxgloveServer:
             channel = foxglove.Channel(topic, message_encoding=MESSAGE_ENCODING, context=self._context,
                                        schema=foxglove.Schema(name=schema.name, encoding=SCHEMA_ENCODING,
                                                               data=schema.definition.encode()))
-            served = self._topics[topic] = ServedTopic(channel, topic, latched)
+            served = self._topics[topic] = ServedTopic(channel, topic, latched, self._rate, self._outbox)
             self._subscriptions.by_channel[served.channel_id] = served
         return served
 
@@ -164,15 +202,35 @@ class FoxgloveServer:
         return changed
 
     def broadcast_time(self, time_ns: int, *, force: bool = False) -> None:
-        """Tell the clients the run's clock (at most every TIME_PERIOD wall seconds, unless ``force``)."""
+        """Tell the clients the run's clock (at most every TIME_PERIOD wall seconds, unless
+        ``force``; batched: with the next batch of messages)."""
+        if self._outbox is not None and not force:
+            self._clock_ns = time_ns
+            return
         now = time.monotonic()
         if self._stopped or (not force and now - self._last_time < TIME_PERIOD):
             return
         self._last_time = now
         self._server.broadcast_time(time_ns)
 
+    def send_due(self, *, force: bool = False) -> None:
+        """Hand the gathered messages to the SDK once SEND_PERIOD has passed (or ``force``)."""
+        outbox = self._outbox
+        now = time.monotonic()
+        if outbox is None or self._stopped or (not force and now - self._last_send < SEND_PERIOD):
+            return
+        self._last_send = now
+        batch = outbox[:]
+        outbox.clear()
+        for channel, data, log_time_ns in batch:
+            channel.log(data, log_time=log_time_ns)
+        if self._clock_ns is not None:
+            self._server.broadcast_time(self._clock_ns)
+            self._clock_ns = None
+
     def stop(self) -> None:
-        """Close every client's connection and stop serving (idempotent)."""
+        """Send what waits, close every client's connection and stop serving (idempotent)."""
         if not self._stopped:
+            self.send_due(force=True)
             self._stopped = True
             self._server.stop()

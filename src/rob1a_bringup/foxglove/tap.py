@@ -32,4 +32,5 @@ class RecorderRelay:
             served = by_channel.get(channel)
             if served is not None:
                 served.log_all(items, log_time_ns)
+        self._server.send_due()
         self._server.broadcast_time(log_time_ns)

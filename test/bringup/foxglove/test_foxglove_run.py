@@ -72,7 +72,7 @@ def test_a_live_run_is_served_with_every_topic_as_on_the_wire(tmp_path):
                 assert await client.until(lambda got: WANTED <= set(got.channels), 120), sorted(client.got.channels)
                 second = ["/markers/world"] if "/markers/world" in client.got.channels else []
                 await client.subscribe("/ground_truth", "/sim/scene", *second)
-                assert await client.until(lambda got: len(got.of("/ground_truth")) >= 200 and got.of("/sim/scene"), 120)
+                assert await client.until(lambda got: len(got.of("/ground_truth")) >= 60 and got.of("/sim/scene"), 120)
                 return client.got, second
         got, second = asyncio.run(watch())
         assert reader.wait_for("run folder:", 300, proc)
