@@ -69,3 +69,11 @@ def test_the_installed_copy_ships_the_public_package_and_its_pytest_plugin(insta
     assert where.startswith(str(installed)) and module == "rob1a_bringup.api"
     entry_points = next(installed.glob("rob1a-*.dist-info")) / "entry_points.txt"
     assert "[pytest11]\nrob1a = rob1a.pytest_plugin" in entry_points.read_text()
+
+
+def test_the_installed_copy_ships_the_foxglove_layouts(installed, tmp_path):
+    result = run_installed(installed, tmp_path, "-m", "rob1a_bringup.cli", "foxglove", "--layout", "fox.json",
+                           "--robot", "p3dx")
+    assert result.returncode == 0, result.stderr[-2000:]
+    layout = json.loads((tmp_path / "fox.json").read_text())
+    assert "/sonar/s15.range" in json.dumps(layout["configById"])
