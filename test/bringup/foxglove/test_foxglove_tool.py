@@ -184,3 +184,17 @@ def test_a_missing_bag_is_one_line_and_exit_2(tmp_path):
     assert r.code == 2
     assert r.stderr.strip().splitlines() == [f"rob1a foxglove: error: {tmp_path / 'nothing'}: no such bag "
                                              "(folder or .mcap file)"]
+
+
+@pytest.mark.ros
+def test_rob1a_run_with_the_view_and_foxglove_on_one_port_gives_foxglove_the_next(tmp_path):
+    with socket.socket() as probe:   # a port free a moment ago; both servers ask for it
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    r = run_cli("run", "--scene", "basic", "--scenario", "square", "--quiet", "--view", "--view-port", str(port),
+                "--foxglove", "--foxglove-port", str(port), "-o", tmp_path / "run", timeout=300)
+    assert r.code == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert f"live view: http://127.0.0.1:{port}/" in lines
+    (fox,) = [line for line in lines if line.startswith("foxglove: ws://")]
+    assert port < int(address_in(fox).rsplit(":", 1)[1]) < port + 20
