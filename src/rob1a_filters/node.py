@@ -126,21 +126,28 @@ class FilterNode(Node):
     def _rebuild_sonar_filters(self) -> None:
         self._sonar_filters = {name: SensorFilter.for_range(self._sonar_spec, reset_after=self._reset_gap)
                                for name in self._sonar_names}
+        # What a sonar's message needs, in one lookup: a P3-DX tick brings 16 of them, and
+        # per-message Python is what a 16-sonar tick pays 16 times (issue 26).
+        self._sonar_slots = {name: (self._sonar_raw[name], self._sonar_pub[name], f,
+                                    bool(f.chain.bias_estimators)) for name, f in self._sonar_filters.items()}
 
     # ------------------------------------------------------------------ data
 
     def _on_sonar(self, name: str, data: bytes) -> None:
+        raw_topic, publisher, sensor_filter, has_bias = self._sonar_slots[name]
         stamp = header_stamp_ns(data)
-        raw_topic = self._sonar_raw[name]
-        if self.relay is not None and not self.relay.core.is_new(raw_topic, stamp):
+        relay = self.relay
+        if relay is not None and not relay.core.is_new(raw_topic, stamp):
             return  # a re-sent tick's data: filtered once already
-        sensor_filter = self._sonar_filters[name]
         layout = self._range_layout.template_for(data)
         (reading,) = layout.decode(data)
         out = layout.patch(data, (float(sensor_filter.update(reading)),))  # the raw message, range filtered
-        if sensor_filter.bias_pending:
+        if has_bias and sensor_filter.bias_pending:
             self._report_bias(raw_topic, sensor_filter, "m")
-        self._emit(raw_topic, self._sonar_pub[name], out, stamp)
+        if relay is None:
+            publisher.publish(out)
+        else:
+            relay.output(raw_topic, stamp, publisher, out)
 
     def _on_heading(self, data: bytes) -> None:
         stamp = header_stamp_ns(data)

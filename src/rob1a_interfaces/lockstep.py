@@ -236,7 +236,10 @@ class TickBarrier:
     def add_message(self, topic: str, stamp_ns: int) -> bool:
         """Record a data message on an input topic. True when every source has announced
         its tick already (so the message may complete it), as for :meth:`add_tick`."""
-        if topic not in self._inputs or self.is_stale(stamp_ns):
+        if topic not in self._inputs:
+            return False
+        last = self._last_completed   # is_stale(), inlined: called for every data message
+        if last is not None and stamp_ns <= last:
             return False
         received = self._received.get(stamp_ns)
         if received is None:
@@ -404,13 +407,18 @@ class LockstepRelay(Generic[M]):
 
         Returns None when the tick completed already (publish the output at once), else
         whether the tick may be complete now (call :meth:`pop_release`)."""
-        announced = self.barrier.add_message(input_topic, stamp_ns)
-        if self.barrier.is_stale(stamp_ns):
+        barrier = self.barrier
+        announced = barrier.add_message(input_topic, stamp_ns)
+        if barrier.is_stale(stamp_ns):
             return None
-        self._pending.setdefault(stamp_ns, {})[output_topic] = output
-        while len(self._pending) > self._max_pending:
-            del self._pending[min(self._pending)]
-            self.overflows += 1
+        pending = self._pending
+        held = pending.get(stamp_ns)
+        if held is None:
+            held = pending[stamp_ns] = {}
+            while len(pending) > self._max_pending:
+                del pending[min(pending)]
+                self.overflows += 1
+        held[output_topic] = output
         return announced
 
     def take_tick(self, stamp_ns: int, text: str) -> TickEvent:

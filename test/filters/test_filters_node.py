@@ -394,3 +394,41 @@ def test_main_with_the_example_params_file_and_ctrl_c():
             proc.wait()
     assert proc.returncode == 0
     assert "Traceback" not in out
+
+
+P3DX_SONARS = [f"s{i}" for i in range(16)]
+
+
+@pytest.mark.parametrize("chain", [["median:3", "iir:0.6"], ["bias:5:0.5", "median:3"]])
+def test_every_filtered_sonar_is_the_raw_message_with_the_chains_range(ros, chain):
+    """16 sonars (a P3-DX tick): each filtered message equals the raw one built field by
+    field with only its range replaced by a reference chain's output, for every sonar and
+    tick, no detections and bias stages included."""
+    import struct
+
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from rob1a_filters.chain_spec import parse_chain_spec
+    from rob1a_filters.sensor_filters import SensorFilter
+
+    context, executor, add = ros
+    node = add(FilterNode("filters16", context=context, parameter_overrides=[
+        Parameter("sonars", value=P3DX_SONARS), Parameter("sonar_chain", value=chain)]))
+    sim = add(FakeSim(context, sonars=P3DX_SONARS))
+    assert spin_until(executor, sim.connected, timeout=15.0), "discovery failed"
+    reference = {n: SensorFilter.for_range(parse_chain_spec(chain)) for n in P3DX_SONARS}
+    rng = random.Random(26)
+    expected: dict[str, list[Range]] = {n: [] for n in P3DX_SONARS}
+    for i in range(30):
+        values = {n: math.inf if rng.random() < 0.1 else rng.uniform(0.05, 1.4) for n in P3DX_SONARS}
+        t_ns = run_tick(sim, executor, i, values, None)
+        for name, value in values.items():
+            msg = Range(header=Header(stamp=stamp_of(t_ns), frame_id=f"sonar_{name}"))
+            msg.radiation_type = Range.ULTRASOUND
+            msg.field_of_view, msg.min_range, msg.max_range = 0.35, 0.02, 1.5
+            carried = struct.unpack("<f", struct.pack("<f", value))[0]  # the float32 the raw message carries
+            msg.range = float(reference[name].update(carried))
+            expected[name].append(deserialize_message(serialize_message(msg), Range))  # float32 fields as sent
+    for name in P3DX_SONARS:
+        assert sim.filtered[topics.filtered(topics.sonar(name))] == expected[name], name
+    assert node.sonar_filters["s0"].chain is not node.sonar_filters["s15"].chain

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 from geometry_msgs.msg import Twist
@@ -126,3 +127,59 @@ def test_a_message_of_another_layout_is_refused():
     data = serialize_message(Imu())  # a header with an empty frame_id, then something else
     with pytest.raises(ValueError, match="a Range of .* bytes does not have the layout"):
         layout.decode(data)
+
+
+@pytest.mark.parametrize("frame_id", ["", "abc", "sonar_s15"])
+def test_patched_bytes_are_rclpys_serialization_of_the_changed_message(frame_id):
+    """A patch (one field, one run of fields, fields apart) gives the message with those
+    fields changed as rclpy reads it, and leaves every other byte (padding included) alone."""
+    rng = Range(radiation_type=Range.ULTRASOUND, field_of_view=0.26, min_range=0.02, max_range=1.0, range=0.5)
+    rng.header.frame_id = frame_id
+    rng.header.stamp.sec, rng.header.stamp.nanosec = 12, 345
+    imu = Imu()
+    imu.header.frame_id = frame_id
+    imu.orientation.w = 1.0
+    imu.orientation_covariance[8] = 0.02
+    odom = Odometry()
+    odom.header.frame_id = frame_id
+    cases = [
+        (rng, ["range"], [("range", 0.25)]),
+        (imu, ["orientation.x", "orientation.y", "orientation.z", "orientation.w"],
+         [("orientation.z", 0.6), ("orientation.w", 0.8)]),
+        (odom, ["header.stamp.sec", "pose.pose.position.x", "twist.twist.angular.z"],
+         [("header.stamp.sec", 7), ("pose.pose.position.x", -2.5), ("twist.twist.angular.z", 0.125)]),
+    ]
+    for msg, fields, changes in cases:
+        data = serialize_message(msg)
+        template = MessageLayout(type(msg), fields).template_for(data)
+        for path, value in changes:
+            *parents, last = path.split(".")
+            obj = msg
+            for name in parents:
+                obj = getattr(obj, name)
+            setattr(obj, last, value)
+        values = []
+        for path in fields:
+            obj = msg
+            for name in path.split("."):
+                obj = getattr(obj, name)
+            values.append(obj)
+        patched = template.patch(data, values)
+        assert deserialize_message(patched, type(msg)) == deserialize_message(serialize_message(msg), type(msg))
+        written = {offset + k for offset, fmt in zip(template.offsets, _formats(msg, fields))
+                   for k in range(struct.calcsize("<" + fmt))}
+        assert len(patched) == len(data)
+        assert all(patched[k] == data[k] for k in range(len(data)) if k not in written), type(msg).__name__
+
+
+def _formats(msg, fields):
+    """The struct format of each field (its type as rclpy declares it)."""
+    formats = {"double": "d", "float": "f", "int32": "i", "uint32": "I"}
+    out = []
+    for path in fields:
+        *parents, last = path.split(".")
+        obj = msg
+        for name in parents:
+            obj = getattr(obj, name)
+        out.append(formats[obj.get_fields_and_field_types()[last]])
+    return out

@@ -163,6 +163,9 @@ class MessageTemplate:
 
     def patch(self, data: bytes, values: Sequence[Any]) -> bytes:
         """``data`` (a message of this layout) with ``values`` written in."""
+        if len(self._groups) == 1:  # one field or one run of them (a filtered range): slices, no buffer
+            offset, packer, _ = self._groups[0]
+            return data[:offset] + packer.pack(*values) + data[offset + packer.size:]
         buffer = bytearray(data)
         i = 0
         for offset, packer, count in self._groups:
