@@ -70,11 +70,11 @@ def test_a_live_run_is_served_with_every_topic_as_on_the_wire(tmp_path):
                 assert client.got.protocol == "foxglove.sdk.v1"
                 assert client.got.server_info["op"] == "serverInfo" and "time" in client.got.server_info["capabilities"]
                 assert await client.until(lambda got: WANTED <= set(got.channels), 120), sorted(client.got.channels)
-                second = ["/markers/world"] if "/markers/world" in client.got.channels else []
-                await client.subscribe("/ground_truth", "/sim/scene", *second)
-                assert await client.until(lambda got: len(got.of("/ground_truth")) >= 60 and got.of("/sim/scene"), 120)
-                return client.got, second
-        got, second = asyncio.run(watch())
+                await client.subscribe("/ground_truth", "/sim/scene", "/markers/world")
+                assert await client.until(lambda got: len(got.of("/ground_truth")) >= 60 and got.of("/sim/scene")
+                                          and got.of("/markers/world"), 120)
+                return client.got
+        got = asyncio.run(watch())
         assert reader.wait_for("run folder:", 300, proc)
         assert proc.wait(timeout=60) == 0
     finally:
@@ -103,11 +103,16 @@ def test_a_live_run_is_served_with_every_topic_as_on_the_wire(tmp_path):
     assert math.dist(poses[0], poses[-1]) > 0.2 or max(math.dist(poses[0], p) for p in poses) > 0.5, poses[::20]
     scene = json.loads(deserialize_message(got.of("/sim/scene")[0][1], String).data)
     assert scene["walls"]
-    if second:   # the sim's world markers, once that branch is in
-        from visualization_msgs.msg import MarkerArray
+    # The world's markers, in frame map, draw the scene's walls: one cube centred on each wall.
+    from visualization_msgs.msg import Marker, MarkerArray
 
-        markers = deserialize_message(got.of("/markers/world")[0][1], MarkerArray).markers
-        assert markers and all(m.header.frame_id == "map" for m in markers)
+    markers = deserialize_message(got.of("/markers/world")[0][1], MarkerArray).markers
+    assert markers and all(m.header.frame_id == "map" for m in markers if m.action != Marker.DELETEALL)
+    cubes = [m for m in markers if m.ns == "walls" and m.type == Marker.CUBE]
+    centres = [(sum(x for x, _ in w) / len(w), sum(y for _, y in w) / len(w)) for w in scene["walls"]]
+    assert len(cubes) == len(centres)
+    for cube, centre in zip(cubes, centres):
+        assert math.dist((cube.pose.position.x, cube.pose.position.y), centre) < 0.01, (cube.id, centre)
 
 
 def test_a_client_that_subscribes_to_everything_and_stalls_does_not_stall_the_run(tmp_path):
