@@ -1,44 +1,45 @@
-"""Running a batch: each job of each submission a ``rob1a run`` in its own process, one row each.
+"""Running a batch on Dask: a job per run of each submission, one row each.
 
-Each run is fast lockstep and headless, with its own claimed ROS domain, several at once to
-use every core. A run that hangs past its wall-clock budget or crashes is marked 0 with its
-reason and the batch goes on; each run keeps its folder (bag, log, plot) under
-``runs/[<student>/]<track>-seed<N>``.
+Every run is a :class:`~rob1a_bringup.grade.travel.RunJob` made here and sent to a warm
+worker (:mod:`rob1a_bringup.grade.worker`) of the batch's cluster
+(:mod:`rob1a_bringup.grade.cluster`: a running one with ``scheduler``, else a local one), the
+same code path either way. A submission is packed once and sent with each of its jobs. What a job gives back is written into its run folder here,
+``runs/[<student>/]<track>-seed<N>`` (summary.json, run.log, trajectory.csv, the program's
+log; the bag and plot.png too with ``keep_runs``, else they stay on the worker, at the row's
+``where``). Rows come back by their job's index: a job Dask runs again after its worker
+died still gives one row, and a job whose workers kept dying is a row that says so.
 """
 
 from __future__ import annotations
 
 import json
-import os
+import queue
 import shutil
-import subprocess
-import sys
 import time
+import uuid
+from collections import Counter
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import yaml
 
+from rob1a_bringup.grade.identity import rob1a_identity
 from rob1a_bringup.grade.jobs import TrackJob
 from rob1a_bringup.grade.submissions import Submission
-from rob1a_bringup.run.processes import stop_process
-from rob1a_interfaces.children import ParentPipe, start_child
-from rob1a_interfaces.ros.domain import claim_domain
+from rob1a_bringup.grade.travel import JobResult, RunJob, pack_folder, unpack_folder
 
-__all__ = ["STOP_GRACE_S", "UNFINISHED", "GradeRow", "Progress", "run_batch", "run_folder", "scene_points"]
+__all__ = ["UNFINISHED", "BatchInterrupted", "BatchSettings", "BatchStatus", "GradeRow", "Progress", "run_batch",
+           "run_folder", "scene_points"]
 
-STOP_GRACE_S = 10.0
-"""Wall seconds a hung ``rob1a run`` has after SIGTERM to write its folder, before SIGKILL."""
-UNFINISHED = ("interrupted",)
-"""Results of a run the grader stopped (a hung run, a Ctrl-C): ``--resume`` runs it again."""
+UNFINISHED = ("interrupted", "hung")
+"""Results of a run that was stopped before its end (a Ctrl-C, a hung run): ``--resume`` runs it again."""
 
 
 @dataclass
 class GradeRow:
-    """One row of the marks table."""
+    """One row of the marks table (``wall_time``, ``host`` and ``where`` go to where.csv only)."""
 
     track: str
     seed: int
@@ -52,14 +53,68 @@ class GradeRow:
     run_folder: str = ""
     student: str = ""
     counted: bool = True       # False: its marks do not count (a crash, a hung run, a program that did not end)
+    host: str = ""             # the worker's host that made the run ("" for a run kept by --resume)
+    where: str = ""            # the run's folder on that host (its bag, unless --keep-runs)
 
     @property
     def full(self) -> bool:
         return self.points > 0 and abs(self.score - self.points) < 1e-6
 
 
-Progress = Callable[[int, int, GradeRow], None]
-"""Told after each run: (runs done, runs in all, the row of the run that ended)."""
+@dataclass(frozen=True)
+class BatchSettings:
+    """How a batch runs: the ``run`` description, ``max_time`` sim seconds and ``timeout``
+    wall seconds per run, into ``out``; on the cluster at ``scheduler`` (""; a local one of
+    ``workers`` processes); ``resume`` keeps finished runs in ``out``; ``plots`` draws each
+    run's plot; ``keep_runs`` brings each run's bag and plot back."""
+
+    run: str
+    out: Path
+    challenge: str
+    max_time: float = 600.0
+    timeout: float = 300.0
+    workers: int = 2
+    scheduler: str = ""
+    resume: bool = False
+    plots: bool = False
+    keep_runs: bool = False
+
+
+@dataclass(frozen=True)
+class BatchStatus:
+    """The batch at a glance: runs in all, done (of which ``kept`` from an earlier batch by
+    ``--resume``, ``failed``: did not count), running, per worker host the runs it made, the
+    row that just ended (None: a run started or the cluster is ready), the cluster's
+    dashboard ("" without one), its workers, wall seconds since the cluster was ready."""
+
+    total: int
+    done: int
+    kept: int
+    running: int
+    failed: int
+    hosts: dict[str, int]
+    row: GradeRow | None
+    dashboard: str
+    workers: int
+    elapsed: float
+
+    @property
+    def left(self) -> int:
+        """Runs neither done nor running."""
+        return max(0, self.total - self.done - self.running)
+
+
+Progress = Callable[[BatchStatus], None]
+"""Told when the cluster is ready, when a run starts and after each run (from the grader's thread)."""
+
+
+class BatchInterrupted(Exception):
+    """Ctrl-C during a batch: the runs not done were cancelled; ``rows`` are those that ended."""
+
+    def __init__(self, rows: list[GradeRow], total: int) -> None:
+        super().__init__(f"interrupted: {len(rows)} of {total} runs done")
+        self.rows = rows
+        self.total = total
 
 
 def run_folder(out: Path, job: TrackJob, student: str = "") -> Path:
@@ -68,78 +123,150 @@ def run_folder(out: Path, job: TrackJob, student: str = "") -> Path:
     return runs / f"{job.label}-seed{job.seed}"
 
 
-def run_batch(jobs: Sequence[TrackJob], submissions: Sequence[Submission], *, run: str, out: Path, workers: int = 2,
-              timeout: float = 300.0, extra: Sequence[str] = (), resume: bool = False,
+def run_batch(jobs: Sequence[TrackJob], submissions: Sequence[Submission], settings: BatchSettings, *,
               progress: Progress | None = None) -> list[GradeRow]:
-    """Run every job of every submission, ``workers`` at a time; rows in submission then
-    job order. A submission that cannot be run (``missing``) has no runs. With ``resume``,
-    a run whose folder already holds a finished run's summary keeps it; any other is run
-    (again)."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Run every job of every submission; rows in submission then job order. A submission
+    that cannot be run (``missing``) has no runs. With ``resume``, a run whose folder
+    already holds a finished run's summary keeps it; any other is run (again). A submission
+    over the cap is a GradeError before any run; Ctrl-C is :class:`BatchInterrupted`."""
+    settings.out.mkdir(parents=True, exist_ok=True)
     work_list = [(sub, job) for sub in submissions if not sub.missing() for job in jobs]
     rows: dict[int, GradeRow] = {}
-
-    def work(index: int, sub: Submission, job: TrackJob) -> tuple[int, GradeRow]:
-        try:
-            return index, _run_one(job, sub, run=run, out=out, timeout=timeout, extra=extra, resume=resume)
-        except Exception as exc:  # the batch goes on whatever happens to one run
-            return index, GradeRow(job.label, job.seed, "crashed", f"grader error: {exc}",
-                                   points=scene_points(job.scene), student=sub.student, counted=False)
-
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(work, i, sub, job) for i, (sub, job) in enumerate(work_list)]
-        for done, future in enumerate(as_completed(futures), start=1):
-            index, row = future.result()
-            rows[index] = row
-            if progress:
-                progress(done, len(work_list), row)
+    todo = []
+    for index, (sub, job) in enumerate(work_list):
+        kept = _kept_row(job, sub, settings.out) if settings.resume else None
+        if kept is not None:
+            rows[index] = kept
+        else:
+            todo.append(index)
+    if todo:
+        packs = _packs([sub for sub in submissions if not sub.missing()])
+        batch = f"{settings.out.resolve().name}-{uuid.uuid4().hex[:8]}"
+        specs = {i: _job(i, work_list[i][0], work_list[i][1], settings, packs, batch) for i in todo}
+        _run_on_cluster(specs, work_list, rows, settings, progress)
     return [rows[i] for i in range(len(work_list))]
 
 
-def _run_one(job: TrackJob, submission: Submission, *, run: str, out: Path, timeout: float,
-             extra: Sequence[str], resume: bool = False) -> GradeRow:
-    student = submission.student
-    folder = run_folder(out, job, student)
-    if resume and (folder / "summary.json").is_file():
-        row = _row_from_summary(job, folder, wall=0.0, submission=submission)
-        if row.result not in UNFINISHED:
-            return row
-    if folder.exists():
-        shutil.rmtree(folder)  # an unfinished run of an earlier batch (--resume): run it again
-    options = submission.run_options(out / "submissions" / student / folder.name)
-    cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--scene", str(job.scene), *options,
-           "--run", run, "--seed", str(job.seed), "--quiet", "-o", str(folder), *extra]
-    # Each run claims its own ROS domain, held here for the run's life and handed to it:
-    # runs and batches side by side never share one. The run dies with the grader.
-    claim = claim_domain(use_exported=False)
-    env = claim.pass_to(dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
-    started = time.monotonic()
-    pipe = ParentPipe()
-    try:
-        proc = start_child(cmd, pipe=pipe, pass_fds=() if claim.fd is None else (claim.fd,), env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+def _packs(submissions: Sequence[Submission]) -> dict[str, bytes]:
+    """Each submission's folder packed once, for all its runs (a scenario has none; the size
+    cap was checked when the batch was planned)."""
+    packs: dict[str, bytes] = {}
+    for sub in submissions:
+        folder = getattr(sub, "folder", None)
+        packs[sub.student] = pack_folder(folder) if folder else b""
+    return packs
+
+
+def _job(index: int, sub: Submission, job: TrackJob, settings: BatchSettings, packs: dict[str, bytes],
+         batch: str) -> RunJob:
+    kind = getattr(sub, "RUN_OPTION", "--scenario").removeprefix("--")
+    return RunJob(index=index, student=sub.student, track=job.label, seed=job.seed, challenge=settings.challenge,
+                  generated=job.generated, scene_name=job.scene.name,
+                  scene_text="" if job.generated else job.scene.read_text(), kind=kind,
+                  scenario=getattr(sub, "scenario", ""), entry=getattr(sub, "entry", ""), files=packs[sub.student],
+                  run=settings.run, max_time=settings.max_time, timeout=settings.timeout, plots=settings.plots,
+                  keep_runs=settings.keep_runs, batch=batch, identity=rob1a_identity())
+
+
+def _run_on_cluster(specs: dict[int, RunJob], work_list: list[tuple[Submission, TrackJob]],
+                    rows: dict[int, GradeRow], settings: BatchSettings, progress: Progress | None) -> None:
+    """Submit ``specs`` to the batch's cluster and fill ``rows`` as they come back."""
+    from rob1a_bringup.grade.cluster import grading_cluster
+    from rob1a_bringup.grade.worker import STARTED_TOPIC, run_job
+
+    with grading_cluster(settings.scheduler, settings.workers) as cluster:
+        client = cluster.client
+        events: queue.Queue[tuple[str, Any]] = queue.Queue()
+        client.subscribe_topic(STARTED_TOPIC, lambda event: events.put(("started", event[1])))
+        futures = {}
+        for index, spec in specs.items():
+            future = client.submit(run_job, spec, key=f"rob1a-run-{spec.batch}-{index}", pure=False)
+            future.add_done_callback(lambda f, i=index: events.put(("done", i)))
+            futures[index] = future
+        tally = _Tally(len(work_list), len(rows), cluster.dashboard, len(cluster.workers), progress)
+        tally.tell(None)
         try:
-            # communicate() reads both pipes to the end: a chatty run never blocks on a full pipe
-            stdout, stderr = proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            stop_process(proc, STOP_GRACE_S)
-            return GradeRow(job.label, job.seed, "hung", f"no result within {timeout:g} s wall: stopped",
-                            wall_time=timeout, run_folder=str(folder), points=scene_points(job.scene),
-                            student=student, counted=False)
-    finally:
-        pipe.close()
-        claim.release()
-    wall = time.monotonic() - started
-    if not (folder / "summary.json").exists():
-        lines = [line for line in (stderr or stdout).splitlines() if line.strip()]
-        return GradeRow(job.label, job.seed, "crashed", f"exit code {proc.returncode}: "
-                        f"{lines[-1] if lines else 'no output'}", wall_time=wall, run_folder=str(folder),
-                        points=scene_points(job.scene), student=student, counted=False)
-    row = _row_from_summary(job, folder, wall=wall, submission=submission)
-    if proc.returncode < 0:
-        # rob1a run itself must always end with an exit code, never by a signal (an abort at exit)
-        row.reason += f"; rob1a run then died by signal {-proc.returncode}"
+            pending = set(futures)
+            while pending:
+                try:
+                    kind, item = events.get(timeout=0.5)
+                except queue.Empty:
+                    continue
+                if kind == "started" and item["index"] in pending:
+                    tally.started(item["index"], item["host"])
+                elif kind == "done" and item in pending:
+                    pending.discard(item)
+                    sub, job = work_list[item]
+                    rows[item] = _collect(futures[item], job, sub, settings)
+                    tally.ended(item, rows[item])
+        except KeyboardInterrupt:
+            client.cancel(list(futures.values()), force=True)
+            raise BatchInterrupted([rows[i] for i in sorted(rows)], len(work_list)) from None
+        finally:
+            client.unsubscribe_topic(STARTED_TOPIC)
+
+
+class _Tally:
+    """The counts :class:`BatchStatus` reports, kept as runs start and end."""
+
+    def __init__(self, total: int, done: int, dashboard: str, workers: int, progress: Progress | None) -> None:
+        self.total, self.done, self.kept, self.failed = total, done, done, 0
+        self.running: dict[int, str] = {}
+        self.hosts: Counter[str] = Counter()
+        self.dashboard, self.workers, self.progress = dashboard, workers, progress
+        self.start = time.monotonic()
+
+    def started(self, index: int, host: str) -> None:
+        self.running[index] = host
+        self.tell(None)
+
+    def ended(self, index: int, row: GradeRow) -> None:
+        self.running.pop(index, None)
+        self.done += 1
+        self.failed += not row.counted
+        self.hosts[row.host or "?"] += 1
+        self.tell(row)
+
+    def tell(self, row: GradeRow | None) -> None:
+        if self.progress is not None:
+            self.progress(BatchStatus(self.total, self.done, self.kept, len(self.running), self.failed, dict(self.hosts), row,
+                                      self.dashboard, self.workers, time.monotonic() - self.start))
+
+
+def _collect(future: Any, job: TrackJob, sub: Submission, settings: BatchSettings) -> GradeRow:
+    """The row of a finished job; its files written into its run folder here."""
+    from distributed import KilledWorker
+
+    folder = run_folder(settings.out, job, sub.student)
+    if folder.exists():
+        shutil.rmtree(folder)  # an unfinished run of an earlier batch (--resume): replaced
+    points = scene_points(job.scene)
+    try:
+        result: JobResult = future.result()
+    except KilledWorker as exc:
+        return GradeRow(job.label, job.seed, "crashed", f"the workers running it died ({_short(exc)})",
+                        points=points, student=sub.student, counted=False)
+    except Exception as exc:  # the batch goes on whatever happens to one run
+        return GradeRow(job.label, job.seed, "crashed", f"grader error: {type(exc).__name__}: {_short(exc)}",
+                        points=points, student=sub.student, counted=False)
+    unpack_folder(result.files, folder)
+    unpack_folder(result.kept, folder)
+    if result.summary is None:
+        return GradeRow(job.label, job.seed, "crashed", result.problem, wall_time=result.wall_time,
+                        run_folder=str(folder), points=points, student=sub.student, counted=False,
+                        host=result.host, where=result.where)
+    row = _row_from_summary(job, folder, wall=result.wall_time, submission=sub)
+    row.host, row.where = result.host, result.where
     return row
+
+
+def _kept_row(job: TrackJob, sub: Submission, out: Path) -> GradeRow | None:
+    """The row of a run an earlier batch finished in ``out`` (``--resume``), else None."""
+    folder = run_folder(out, job, sub.student)
+    if not (folder / "summary.json").is_file():
+        return None
+    row = _row_from_summary(job, folder, wall=0.0, submission=sub)
+    return None if row.result in UNFINISHED else row
 
 
 def _row_from_summary(job: TrackJob, folder: Path, *, wall: float, submission: Submission) -> GradeRow:
@@ -148,7 +275,7 @@ def _row_from_summary(job: TrackJob, folder: Path, *, wall: float, submission: S
                    marks=s.get("marks", {}), score=float(s.get("score") or 0.0),
                    points=float(s.get("points") or scene_points(job.scene)), sim_time=s.get("sim_time_s"),
                    wall_time=wall, run_folder=str(folder), student=submission.student,
-                   counted=submission.counts(s["result"]))
+                   counted=submission.counts(s["result"]) and s["result"] not in UNFINISHED)
     if not row.counted and row.score:
         row.reason += f" (the robot had {row.score:.2f} / {row.points:g} then: not counted)"
         row.score = 0.0
@@ -161,3 +288,9 @@ def scene_points(scene: Path) -> float:
         return float(yaml.safe_load(scene.read_text()).get("points", 0.0))
     except Exception:
         return 0.0
+
+
+def _short(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0][:200]
+

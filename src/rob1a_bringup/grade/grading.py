@@ -7,6 +7,7 @@ prints the header, the progress and the tables."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 import time
@@ -14,17 +15,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from rob1a_bringup.grade.batch import GradeRow, Progress, run_batch, scene_points
+from rob1a_bringup.grade.batch import BatchInterrupted, BatchStatus, BatchSettings, GradeRow, Progress, run_batch, scene_points
 from rob1a_bringup.grade.checks import check_grade_inputs
 from rob1a_bringup.grade.errors import GradeError
 from rob1a_bringup.grade.jobs import TrackJob, build_jobs
 from rob1a_bringup.grade.maze import MAZE_MARK_RULE, MAZE_POINTS, MazeRow, maze_rows, maze_scored, write_maze_tables
 from rob1a_bringup.grade.request import GradeRequest
 from rob1a_bringup.grade.submissions import NodeSubmission, ProgramSubmission, ScenarioSubmission, find_submissions
-from rob1a_bringup.grade.tables import StudentRow, student_rows, write_student_tables, write_tables
+from rob1a_bringup.grade.tables import StudentRow, student_rows, write_student_tables, write_tables, write_where_table
+from rob1a_bringup.grade.travel import SUBMISSION_CAP, folder_size
 from rob1a_bringup.run.output_folder import make_output_folder
 
-__all__ = ["GradePlan", "GradeResult", "check_grade_folder", "describe_grading", "grade_plan", "plan_grading"]
+__all__ = ["GradePlan", "GradeResult", "GradingInterrupted", "check_grade_folder", "describe_grading", "grade_plan",
+           "plan_grading"]
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,8 @@ class GradePlan:
 class GradeResult:
     """A batch graded: a row per run (``mazes``, their maze figures, for ``--challenge
     maze``), a row per student (none for a scenario), the Markdown tables as written (without
-    the header) and the files, and the batch's wall time."""
+    the header) and the files, where.csv (each run's wall time, host and folders: what
+    differs from one machine to the next stays out of the tables) and the batch's wall time."""
 
     rows: tuple[GradeRow, ...]
     mazes: tuple[MazeRow, ...]
@@ -60,6 +64,17 @@ class GradeResult:
     students_table: str
     tables: tuple[Path, ...]
     elapsed: float
+    where: Path | None = None
+
+
+class GradingInterrupted(Exception):
+    """Ctrl-C during a batch: ``result`` holds the runs that ended (their tables are
+    written), ``total`` the runs asked for; ``--resume`` runs the rest."""
+
+    def __init__(self, result: GradeResult, total: int) -> None:
+        super().__init__(f"interrupted: {len(result.rows)} of {total} runs done")
+        self.result = result
+        self.total = total
 
 
 def plan_grading(request: GradeRequest) -> GradePlan:
@@ -68,6 +83,7 @@ def plan_grading(request: GradeRequest) -> GradePlan:
     out = request.out
     check_grade_folder(out, resume=request.resume)
     submissions = _submissions(request)
+    _check_sizes(submissions)
     scenario = request.scenario_name
     run = request.run or ("program" if request.programs else "node" if request.nodes
                           else request.challenge if _has_run(request.challenge) else "lab")
@@ -83,24 +99,32 @@ def plan_grading(request: GradeRequest) -> GradePlan:
 
 
 def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeResult:
-    """Run every job of ``plan`` (``progress`` told after each run) and write its tables."""
-    from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
-
-    clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
-    request, out = plan.request, plan.request.out
-    extra = ["--max-time", f"{request.max_time:g}"] if request.max_time else []
+    """Run every job of ``plan`` (``progress`` told as runs start and end) and write its
+    tables; Ctrl-C: :class:`GradingInterrupted`, the tables written with the runs that ended."""
+    request = plan.request
+    settings = BatchSettings(run=plan.run, out=request.out, challenge=request.challenge,
+                             max_time=request.run_time_limit, timeout=request.timeout, workers=plan.workers,
+                             scheduler=request.scheduler, resume=request.resume, plots=request.plots,
+                             keep_runs=request.keep_runs)
     started = time.monotonic()
     if progress and request.challenge == "maze":
         progress = _maze_progress(progress, plan.jobs)
-    rows = run_batch(plan.jobs, plan.submissions or [ScenarioSubmission(plan.scenario)], run=plan.run, out=out,
-                     workers=plan.workers, timeout=request.timeout, extra=extra, resume=request.resume,
-                     progress=progress)
-    elapsed = time.monotonic() - started
+    try:
+        rows = run_batch(plan.jobs, plan.submissions or [ScenarioSubmission(plan.scenario)], settings,
+                         progress=progress)
+    except BatchInterrupted as stopped:
+        raise GradingInterrupted(_write_tables(plan, stopped.rows, time.monotonic() - started),
+                                 stopped.total) from None
+    return _write_tables(plan, rows, time.monotonic() - started)
+
+
+def _write_tables(plan: GradePlan, rows: Sequence[GradeRow], elapsed: float) -> GradeResult:
+    out = plan.request.out
     mazes: list[MazeRow] = []
-    scored, points = rows, scene_points(plan.jobs[0].scene)
-    if request.challenge == "maze":  # exit reached, time to the exit, collisions (not waypoint marks)
-        # rows come in submission then job order, each submission that ran with every job
-        mazes = maze_rows(rows, [job.scene for _ in range(len(rows) // len(plan.jobs)) for job in plan.jobs])
+    scored, points = list(rows), scene_points(plan.jobs[0].scene)
+    if plan.request.challenge == "maze":  # exit reached, time to the exit, collisions (not waypoint marks)
+        scenes = {(job.label, job.seed): job.scene for job in plan.jobs}
+        mazes = maze_rows(rows, [scenes[(row.track, row.seed)] for row in rows])
         marks_table = write_maze_tables(mazes, out, header=plan.header)
         scored, points = maze_scored(rows, mazes), MAZE_POINTS
     else:
@@ -112,16 +136,20 @@ def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeRes
         students = student_rows(scored, plan.submissions, points)
         students_table = write_student_tables(students, plan.jobs, out, header=plan.header)
         tables += [out / "students.csv", out / "students.md"]
+    where = write_where_table(rows, out)
     return GradeResult(tuple(rows), tuple(mazes), tuple(students), marks_table, students_table, tuple(tables),
-                       elapsed)
+                       elapsed, where)
 
 
 def _maze_progress(progress: Progress, jobs: Sequence[TrackJob]) -> Progress:
     """``progress`` told each maze run's mark as its score (out of :data:`MAZE_POINTS`)."""
     scenes = {(job.label, job.seed): job.scene for job in jobs}
 
-    def show(done: int, total: int, row: GradeRow) -> None:
-        progress(done, total, maze_scored([row], maze_rows([row], [scenes[(row.track, row.seed)]]))[0])
+    def show(status: BatchStatus) -> None:
+        row = status.row
+        if row is not None:
+            row = maze_scored([row], maze_rows([row], [scenes[(row.track, row.seed)]]))[0]
+        progress(dataclasses.replace(status, row=row))
     return show
 
 
@@ -154,6 +182,18 @@ def check_grade_folder(out: Path, *, resume: bool) -> None:
     if earlier and not resume:
         raise GradeError(f"grade folder {out} already holds {len(earlier)} run folder(s) of an earlier batch: "
                          f"choose another -o, remove it, or give --resume to keep its finished runs and run the rest")
+
+
+def _check_sizes(submissions: Sequence[ProgramSubmission], cap: int = SUBMISSION_CAP) -> None:
+    """Each submission travels to a worker for each run: one over ``cap`` bytes is refused."""
+    for sub in submissions:
+        if sub.missing():
+            continue
+        size = folder_size(sub.folder)
+        if size > cap:
+            raise GradeError(f"submission {sub.folder}: it holds {size / 1e6:.1f} MB of files, more than the "
+                             f"{cap / 1e6:.1f} MB a submission may hold (each run sends it to a worker): remove "
+                             "what the program does not need")
 
 
 def _submissions(request: GradeRequest) -> list[ProgramSubmission]:

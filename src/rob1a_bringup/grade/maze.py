@@ -127,14 +127,13 @@ def write_maze_tables(rows: Sequence[MazeRow], out: Path, *, header: str = "") -
     with open(out / "marks.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow([*(["student"] if students else []), "track", "seed", "exit_reached", "exit_time_s",
-                         "collisions", "sim_time_s", "wall_time_s", "result", "reason", "run_folder", "mark",
-                         "points"])
+                         "collisions", "sim_time_s", "result", "reason", "mark", "points"])
         for r in rows:
             writer.writerow([*([r.student] if students else []), r.track, r.seed, "yes" if r.exit_reached else "no",
                              "" if r.exit_time is None else f"{r.exit_time:.2f}",
                              "" if r.collisions is None else r.collisions,
-                             "" if r.sim_time is None else f"{r.sim_time:.2f}", f"{r.wall_time:.2f}", r.result,
-                             r.reason, r.run_folder, f"{r.mark:.3f}", f"{r.points:g}"])
+                             "" if r.sim_time is None else f"{r.sim_time:.2f}", r.result, r.reason,
+                             f"{r.mark:.3f}", f"{r.points:g}"])
     table = maze_markdown(rows)
     (out / "marks.md").write_text((f"{header}\n\n" if header else "") + table + "\n")
     return table

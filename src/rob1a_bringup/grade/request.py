@@ -33,7 +33,8 @@ class GradeRequest:
     ``seeds``, plus tracks generated from the ``generate`` seeds), how (the ``run``
     description, ``max_time`` sim seconds per run, ``timeout`` wall seconds before a run is
     hung, ``jobs`` runs at a time) and where (``out``; ``resume`` keeps an earlier batch's
-    finished runs there). Texts are kept as given: the tables' header and the messages
+    finished runs there; on the Dask cluster at ``scheduler``, else a local one; ``plots``
+    draws each run's plot, ``keep_runs`` brings each run's bag and plot back from its worker). Texts are kept as given: the tables' header and the messages
     quote them. Empty texts and None mean the defaults."""
 
     challenge: str
@@ -50,6 +51,9 @@ class GradeRequest:
     timeout: float = 300.0
     out: Path = Path("grades")
     resume: bool = False
+    scheduler: str = ""
+    plots: bool = False
+    keep_runs: bool = False
 
     def __post_init__(self) -> None:
         # Frozen: the normalised values are set through object.__setattr__, here only.

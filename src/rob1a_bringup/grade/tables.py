@@ -1,7 +1,11 @@
 """The tables of a batch: ``marks.csv`` / ``marks.md`` (one row per run: track, seed, marks
 per waypoint, score, time, result) and, for students' submissions, ``students.csv`` /
 ``students.md`` (one row per student: the score of each run, the mark, the problems).
-Each Markdown table starts with the ``header`` line saying what was graded."""
+Each Markdown table starts with the ``header`` line saying what was graded.
+
+The tables are the same, cell for cell, wherever the batch ran (one machine or a cluster):
+what depends on the machine or the moment (each run's wall time, the worker host that made
+it, its folders there and here) is in ``where.csv`` (:func:`write_where_table`) instead."""
 
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ from rob1a_bringup.grade.jobs import TrackJob, run_label
 from rob1a_bringup.grade.submissions import Submission
 
 __all__ = ["ENDED_WELL", "StudentRow", "markdown_table", "student_rows", "students_markdown", "write_student_tables",
-           "write_tables"]
+           "write_tables", "write_where_table"]
 
 ENDED_WELL = ("finished", "succeeded")
 """Results of a run that ended as its controller meant: a program that finished, a node
@@ -31,12 +35,12 @@ def write_tables(rows: Sequence[GradeRow], out: Path, *, header: str = "") -> st
     with open(out / "marks.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow([*(["student"] if students else []), "track", "seed", *wp_names, "score", "points",
-                         "sim_time_s", "wall_time_s", "result", "reason", "run_folder"])
+                         "sim_time_s", "result", "reason"])
         for r in rows:
             writer.writerow([*([r.student] if students else []), r.track, r.seed,
                              *[f"{r.marks[w]:.3f}" if w in r.marks else "" for w in wp_names],
                              f"{r.score:.3f}", f"{r.points:g}", "" if r.sim_time is None else f"{r.sim_time:.2f}",
-                             f"{r.wall_time:.2f}", r.result, r.reason, r.run_folder])
+                             r.result, r.reason])
     table = markdown_table(rows)
     (out / "marks.md").write_text((f"{header}\n\n" if header else "") + table + "\n")
     return table
@@ -127,3 +131,16 @@ def students_markdown(students: Sequence[StudentRow], jobs: Sequence[TrackJob]) 
     lines += ["", f"mark: the mean score over each student's {len(jobs)} run{'' if len(jobs) == 1 else 's'}, out "
               f"of {points:g}; {full} of {len(students)} students at full marks"]
     return "\n".join(lines)
+
+
+def write_where_table(rows: Sequence[GradeRow], out: Path) -> Path:
+    """where.csv: per run, its wall time, the worker host that made it, its run folder here
+    and on that host (its bag, unless the batch kept the runs); returns its path."""
+    path = out / "where.csv"
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["student", "track", "seed", "result", "wall_time_s", "host", "run_folder", "worker_folder"])
+        for r in rows:
+            writer.writerow([r.student, r.track, r.seed, r.result, f"{r.wall_time:.2f}", r.host, r.run_folder,
+                             r.where])
+    return path

@@ -36,9 +36,10 @@ def recorded_run(bag: Path):
     return run
 
 
-def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) -> list[str]:
-    """run.log, summary.json, and from the bag trajectory.csv and plot.png, when it holds a
-    trajectory (a run stopped at once may not); returns the names of the files written."""
+def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any], *, plot: bool = True) -> list[str]:
+    """run.log, summary.json, and from the bag trajectory.csv and plot.png (without ``plot``,
+    no plot: the grader draws one only when asked), when it holds a trajectory (a run stopped
+    at once may not); returns the names of the files written."""
     from rob1a_recording import BagError, plot_run, write_trajectory_csv
 
     out.mkdir(parents=True, exist_ok=True)
@@ -65,7 +66,9 @@ def write_run_folder(out: Path, outcome: RunOutcome, summary: dict[str, Any]) ->
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if run is not None and outcome.bag is not None:
         write_trajectory_csv(run, out / "trajectory.csv")
+        written.append("trajectory.csv")
+    if run is not None and outcome.bag is not None and plot:
         plot_run(run, out / "plot.png", title=f"{summary['scenario']} on {summary['scene']}, "
                  f"seed {summary['seed']}: {summary['result']}")
-        written += ["trajectory.csv", "plot.png"]
+        written.append("plot.png")
     return written

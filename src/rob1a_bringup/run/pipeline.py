@@ -96,18 +96,23 @@ def _parse_overrides(texts: tuple[str, ...]) -> dict[str, dict[str, object]]:
 def execute_prepared(prepared: PreparedRun, stop: StopRequests | None = None, *,
                      status: Callable[[str], None] | None = None,
                      notice: Callable[[str], None] | None = None,
-                     attach: Attach | None = None) -> tuple[RunOutcome, Summary]:
+                     attach: Attach | None = None, domain_id: int | None = None,
+                     max_wall: float | None = None) -> tuple[RunOutcome, Summary]:
     """Start the prepared run, watch it to its end (``stop`` notes Ctrl-C and SIGTERM; None:
     the run notes them itself) and summarize it. A node that refused its parameters is bad
     input: LabRunError. ``status`` gets the live status line, ``notice`` the lines for the
-    person at the terminal, ``attach(context, executor)`` starts e.g. the live view."""
+    person at the terminal, ``attach(context, executor)`` starts e.g. the live view.
+    ``domain_id``: a domain the caller claimed for this run (a warm grading worker claims
+    one per run; None: this process's own claim); ``max_wall``: wall seconds before the run
+    is abandoned, when shorter than the request's own."""
     from rob1a_interfaces.ros.shm_cleanup import clean_stale_shm
 
     request = prepared.request
     runtime = request.controller.runtime(prepared.inputs.plan, realtime=request.realtime, rtf=request.rtf)
     clean_stale_shm()  # what killed runs left in /dev/shm (only files whose owner is gone)
     settings = RunSettings(description=prepared.description, out_dir=prepared.out, controller=runtime,
-                           processes=request.processes, run_metadata=prepared.metadata, max_wall=request.max_wall,
+                           processes=request.processes, run_metadata=prepared.metadata, domain_id=domain_id,
+                           max_wall=request.max_wall if max_wall is None else min(max_wall, request.max_wall),
                            realtime_max_wall=wall_limit(request.max_time, request.rtf, realtime=True),
                            status=status, notice=notice, record=request.record, verbose=request.verbose,
                            realtime=request.realtime, stop=stop, attach=attach)

@@ -48,8 +48,9 @@ def test_a_folder_of_nodes_gives_a_row_per_student(tmp_path):
     assert students["carol"]["runs"] == "0" and "expected one rclpy Node class" in students["carol"]["problems"]
     runs = {r["student"]: r for r in csv.DictReader(open(out / "marks.csv"))}
     assert runs["alice"]["result"] == "succeeded" and set(runs) == {"alice", "bob"}
-    # alice's node ran from the grader's private copy of her folder
-    assert (out / "submissions" / "alice" / "lite1-seed1" / "my_controller.py").is_file()
+    # alice's node ran from the grader's private copy of her folder, on the worker beside the run (where.csv)
+    where = {w["student"]: Path(w["worker_folder"]) for w in csv.DictReader(open(out / "where.csv"))}
+    assert (where["alice"].parent / "submission" / "my_controller.py").is_file()
 
 
 @pytest.mark.parametrize("args, message", [

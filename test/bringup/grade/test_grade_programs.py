@@ -247,11 +247,13 @@ def test_a_folder_of_submissions_gives_a_row_per_student_with_marks_and_reasons(
     assert b"ROS domain: None discovery: OFF" in log
     assert b"setFloatParam: No such function: sim.setFloatParam" in log
     # bob changed only its private copy: the submission is as it was handed in
+    # (the private copy is on the worker that made the run, beside its run folder: where.csv)
+    private = {w["student"]: Path(w["worker_folder"]).parent / "submission" for w in csv.DictReader(open(out / "where.csv"))}
     assert (subs / "bob" / "lite.py").read_text() == original and not (subs / "bob" / "evil.txt").exists()
-    assert (out / "submissions" / "bob" / "lite1-seed1" / "evil.txt").is_file()
+    assert (private["bob"] / "evil.txt").is_file()
     # the students' programs ran in their own run folders, from their own copies
     alice = json.loads((out / "runs" / "alice" / "lite1-seed1" / "summary.json").read_text())
-    assert alice["program"]["path"] == str(out.resolve() / "submissions" / "alice" / "lite1-seed1" / "lite.py")
+    assert alice["program"]["path"] == str(private["alice"] / "lite.py")
     assert alice["result"] == "finished" and alice["program"]["exit_code"] == 0
     assert "4/4" not in proc.stderr and "3/3" in proc.stderr  # the progress bar: three runs
 

@@ -1,8 +1,9 @@
-"""rob1a grade: a batch of runs in parallel processes, its tables, hung runs marked 0."""
+"""rob1a grade: a batch of runs on a local Dask cluster, its tables, hung runs marked 0."""
 
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
 import pytest
 from ros_helpers import run_cli
@@ -16,7 +17,7 @@ def grade(tmp_path, *args, timeout=300):
 
 def test_grade_runs_tracks_times_seeds_and_writes_the_marks_tables(tmp_path):
     proc = grade(tmp_path, "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "0,1", "--generate", "7",
-                 "--jobs", "2")
+                 "--jobs", "2", "--plots", "--keep-runs")
     assert proc.code == 0, proc.stderr
     assert "3 of 3 runs at full marks (100 %), mean score 2.00" in proc.stdout
     rows = list(csv.DictReader(open(tmp_path / "g" / "marks.csv")))
@@ -30,9 +31,26 @@ def test_grade_runs_tracks_times_seeds_and_writes_the_marks_tables(tmp_path):
                                "| track | seed | marks per waypoint |")
     assert proc.stdout.startswith("Graded: challenge qualify1, scenario qualify1,")
     assert (tmp_path / "g" / "tracks" / "qualify1_seed7.yaml").is_file()
-    for r in rows:  # every run keeps its folder: bag, log, plot
-        assert (tmp_path / "g" / "runs" / f"{r['track']}-seed{r['seed']}" / "plot.png").is_file()
-    assert "3/3" in proc.stderr  # the progress bar
+    assert list(rows[0]) == ["track", "seed", "wp1", "score", "points", "sim_time_s", "result", "reason"]
+    where = list(csv.DictReader(open(tmp_path / "g" / "where.csv")))
+    for r, w in zip(rows, where):  # --keep-runs --plots: every run's folder came back with its bag and plot
+        folder = tmp_path / "g" / "runs" / f"{r['track']}-seed{r['seed']}"
+        assert (folder / "plot.png").is_file() and (folder / "bag" / "metadata.yaml").is_file()
+        assert (folder / "summary.json").is_file() and (folder / "trajectory.csv").is_file()
+        assert (w["track"], w["seed"], w["run_folder"]) == (r["track"], r["seed"], str(folder))
+        assert float(w["wall_time_s"]) > 0 and w["host"]
+    assert "3/3" in proc.stderr  # the progress
+
+
+def test_without_keep_runs_the_bag_stays_on_the_worker_and_no_plot_is_drawn(tmp_path):
+    proc = grade(tmp_path, "--challenge", "lite", "--generate", "3", "--max-time", "5", "--jobs", "1")
+    assert proc.code == 0, proc.stderr
+    folder = tmp_path / "g" / "runs" / "lite_seed3-seed3"
+    assert sorted(p.name for p in folder.iterdir()) == ["run.log", "summary.json", "trajectory.csv"]
+    (where,) = csv.DictReader(open(tmp_path / "g" / "where.csv"))
+    kept = Path(where["worker_folder"])   # this machine is the worker: the bag is there, no plot
+    assert (kept / "bag" / "metadata.yaml").is_file() and not (kept / "plot.png").exists()
+    assert (kept / "summary.json").read_text() == (folder / "summary.json").read_text()
 
 
 def test_a_run_that_hangs_is_marked_zero_and_the_batch_goes_on(tmp_path):
