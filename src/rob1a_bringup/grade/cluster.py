@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import signal
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -91,16 +93,33 @@ def _local_cluster(workers: int) -> Iterator[Any]:
     import dask.config
     from distributed import LocalCluster
 
-    options: dict[str, Any] = {"dashboard_address": None}   # no dashboard: no bokeh, no port taken
+    # The scheduler always serves HTTP (8787 unless told): any free port on localhost, so two
+    # batches side by side neither clash nor warn; no link is printed (no bokeh, no dashboard).
+    options: dict[str, Any] = {"dashboard_address": "127.0.0.1:0"}
     # The workers get this process's Dask config: without their statistical profiler (a stack
     # sample of every thread each 10 ms, which only the dashboard shows).
-    with dask.config.set(WORKER_CONFIG):
+    with dask.config.set(WORKER_CONFIG), _sigint_ignored():
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
                                **options)
     try:
         yield cluster
     finally:
         cluster.close()
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while the local workers are started, so they inherit that: a Ctrl-C
+    at the terminal reaches the whole process group, and only the grader should hear it (it
+    cancels the batch and closes the cluster, workers included)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def check_workers(client: Any, where: str) -> dict[str, dict[str, str]]:
