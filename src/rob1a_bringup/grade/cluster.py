@@ -34,9 +34,15 @@ CONNECT_TIMEOUT_S = 10.0
 WORKER_WAIT_S = 30.0
 """Wall seconds for a first worker to join a scheduler (a local cluster starts its own)."""
 
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
-"""Dask settings of the local cluster's workers (for ``dask worker``:
-``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``, docs/running.md)."""
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,           # a stack sample of every thread each 10 ms
+    "distributed.admin.tick.interval": "1s",               # the event loop's own health tick (20 ms)
+    "distributed.admin.system-monitor.interval": "2s",     # psutil figures for the dashboard (500 ms)
+    "distributed.worker.memory.monitor-interval": "1s",    # the nanny's look at the worker's memory (100 ms)
+}
+"""Dask settings of the local cluster's workers: fewer wake-ups of a worker's event loop,
+each of which takes the GIL from the run (for ``dask worker``: the ``DASK_...`` variables
+of docs/running.md)."""
 
 
 @dataclass(frozen=True)
@@ -96,8 +102,8 @@ def _local_cluster(workers: int) -> Iterator[Any]:
     # The scheduler always serves HTTP (8787 unless told): any free port on localhost, so two
     # batches side by side neither clash nor warn; no link is printed (no bokeh, no dashboard).
     options: dict[str, Any] = {"dashboard_address": "127.0.0.1:0"}
-    # The workers get this process's Dask config: without their statistical profiler (a stack
-    # sample of every thread each 10 ms, which only the dashboard shows).
+    # The workers get this process's Dask config (WORKER_CONFIG): what only the dashboard
+    # shows is not measured while the runs need the CPU.
     with dask.config.set(WORKER_CONFIG), _sigint_ignored():
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
                                **options)

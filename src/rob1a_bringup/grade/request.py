@@ -63,6 +63,9 @@ class GradeRequest:
             raise GradeError(f"--challenge must be one of {', '.join(CHALLENGES)}, got {self.challenge!r}")
         if self.jobs is not None and (isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1):
             raise GradeError(f"--jobs must be >= 1, got {self.jobs}")
+        if self.jobs is not None and self.scheduler:
+            raise GradeError("--jobs and --scheduler: give one (a running cluster runs as many at a time as it "
+                             "has workers)")
         if self.programs and self.nodes:
             raise GradeError("--programs and --nodes: give one kind of submission")
         if self.kind and self.scenario:

@@ -235,6 +235,38 @@ def test_a_worker_with_another_rob1a_is_one_line_and_exit_2_before_any_run(tmp_p
     assert not (tmp_path / "g" / "runs").exists()
 
 
+def test_a_worker_without_rob1a_is_one_line_and_exit_2_before_any_run(tmp_path):
+    # A real worker without rob1a: this venv's Python without its site initialisation (-S),
+    # so the .pth file that puts rob1a on the path is not read; Dask and its own dependencies
+    # come from the site-packages folder on PYTHONPATH (a machine with Dask but no rob1a).
+    import distributed
+
+    site_packages = Path(distributed.__file__).parents[1]
+    (tmp_path / "cluster").mkdir()
+    made = DaskCluster(tmp_path / "cluster", workers=0)
+    try:
+        made._start([sys.executable, "-S", "-m", "distributed.cli.dask_worker", made.address, "--nthreads", "1",
+                     "--no-nanny", "--no-dashboard"], tmp_path / "cluster" / "bare.log",
+                    env=dict(os.environ, PYTHONPATH=str(site_packages)))
+        made.wait_for_workers(1)
+        proc = run_cli("grade", "--challenge", "lite", "--generate", "1", "--scheduler", made.address,
+                       "-o", tmp_path / "g", timeout=DEADLINE_S)
+    finally:
+        made.close()
+    assert proc.code == 2
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("rob1a grade:")]
+    assert len(lines) == 1, proc.stderr
+    assert "cannot run rob1a (ModuleNotFoundError: No module named 'rob1a_bringup')" in lines[0]
+    assert lines[0].endswith("install rob1a there (this grader runs " + _identity() + ")")
+    assert not (tmp_path / "g" / "runs").exists()
+
+
+def _identity() -> str:
+    from rob1a_bringup.grade.identity import rob1a_identity
+
+    return rob1a_identity()
+
+
 def test_a_submission_over_the_size_cap_is_refused_before_any_run(tmp_path, capsys):
     from rob1a_bringup.grade.travel import SUBMISSION_CAP
 

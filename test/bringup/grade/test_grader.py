@@ -94,6 +94,7 @@ def test_a_grade_request_is_checked_when_built_and_fills_in_the_challenges_defau
                                                      "maze, got 'nope'"),
         ({"tracks": ["lite1"], "jobs": 0}, "--jobs must be >= 1, got 0"),
         ({"tracks": ["lite1"], "programs": "a", "nodes": "b"}, "--programs and --nodes: give one kind of submission"),
+        ({"tracks": ["lite1"], "jobs": 2, "scheduler": "tcp://127.0.0.1:8786"}, "--jobs and --scheduler: give one"),
         ({"tracks": ["lite1"], "nodes": "b", "scenario": "lite"}, "--scenario and --nodes: give one"),
         ({"tracks": ["lite1"], "seeds": "2-1"}, "--seeds must look like 1,2,5-9, got '2-1'"),
         ({}, "nothing to grade: give --tracks and/or --generate"),
