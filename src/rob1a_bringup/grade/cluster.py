@@ -139,8 +139,11 @@ def check_workers(client: Any, where: str) -> dict[str, dict[str, str]]:
         raise GradeError(f"{where}: no worker to run the batch")
     for address, said in sorted(found.items()):
         if isinstance(said, BaseException):
-            raise GradeError(f"worker {address} of {where} cannot run rob1a ({type(said).__name__}: "
-                             f"{_first_line(said)}): install rob1a there (this grader runs {ours})")
+            # A worker that cannot even load the check comes back as Dask's plain Exception
+            # wrapping the original's repr (ModuleNotFoundError("No module named ...")).
+            why = _first_line(said) if type(said) is Exception else f"{type(said).__name__}: {_first_line(said)}"
+            raise GradeError(f"worker {address} of {where} cannot run rob1a ({why}): install rob1a there (this "
+                             f"grader runs {ours})")
         if said["identity"] != ours:
             raise GradeError(f"worker {address} on {said['host']} runs {said['identity']} from {said['where']}, this "
                              f"grader {ours} from {rob1a_where()}: install the same rob1a on every worker")

@@ -256,7 +256,7 @@ def test_a_worker_without_rob1a_is_one_line_and_exit_2_before_any_run(tmp_path):
     assert proc.code == 2
     lines = [line for line in proc.stderr.splitlines() if line.startswith("rob1a grade:")]
     assert len(lines) == 1, proc.stderr
-    assert "cannot run rob1a (ModuleNotFoundError: No module named 'rob1a_bringup')" in lines[0]
+    assert "cannot run rob1a (ModuleNotFoundError" in lines[0] and "No module named 'rob1a_bringup'" in lines[0]
     assert lines[0].endswith("install rob1a there (this grader runs " + _identity() + ")")
     assert not (tmp_path / "g" / "runs").exists()
 
