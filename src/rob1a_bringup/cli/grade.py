@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
@@ -95,8 +96,10 @@ def grade_command(args: argparse.Namespace) -> int:
     print(result.marks_table)
     if result.students_table:
         print("\n" + result.students_table)
-    print(f"\n{len(result.rows)} runs in {result.elapsed:.1f} s wall; tables: "
-          f"{', '.join(str(t) for t in result.tables)}; wall times and hosts: {result.where}")
+    hosts = Counter(row.host for row in result.rows if row.host)
+    print(f"\n{len(result.rows)} runs in {result.elapsed:.1f} s wall"
+          + (f" (runs per worker host: {', '.join(f'{h} {n}' for h, n in sorted(hosts.items()))})" if hosts else "")
+          + f"; tables: {', '.join(str(t) for t in result.tables)}; wall times and hosts: {result.where}")
     return 0
 
 

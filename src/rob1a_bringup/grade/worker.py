@@ -12,8 +12,9 @@ Each run works in a private folder on the worker, ``<tmp>/rob1a-grade-<uid>/<bat
 [<student>/]<track>-seed<N>/``: ``track/`` (the scene, made again from its seed or written
 from its text), ``submission/`` (a private copy, unpacked from the job's bytes) and
 ``run/`` (the run folder: bag, run.log, summary.json, trajectory.csv; plot.png with
-``plots``). The small files travel back; the bag and plot come back with ``keep_runs``,
-else they stay there (the ``where`` of the result).
+``plots``: a plot costs about 0.35 s of CPU, a sixth to a third of a lite run's own). The
+small files travel back; the bag and plot come back with ``keep_runs``, else they stay
+there (the ``where`` of the result).
 
 A run that does not end within the job's ``timeout`` is stopped by the run itself and marked
 ``hung``; should the worker thread itself never come back (a node stuck in its own code), a
@@ -85,6 +86,11 @@ def run_job(job: RunJob) -> JobResult:
     path_before = list(sys.path)
     try:
         summary, problem = _make_run(job, home)
+        # The tables are the same wherever a run was made: no worker folder in a reason
+        # ("submission/my_node.py", not /tmp/rob1a-grade-0/<batch>/ann/.../my_node.py).
+        problem = problem.replace(f"{home}/", "")
+        if summary is not None and isinstance(summary.get("reason"), str):
+            summary["reason"] = summary["reason"].replace(f"{home}/", "")
     finally:
         if watchdog is not None:
             watchdog.cancel()
