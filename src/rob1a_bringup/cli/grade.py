@@ -44,7 +44,7 @@ def add_grade_arguments(sub) -> None:
     grade.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the batch on this running Dask cluster "
                        "(dask scheduler + dask worker on each machine, or a scheduler file's path); default: a "
                        "local cluster of --jobs workers (docs/running.md)")
-    grade.add_argument("--plots", action="store_true", help="draw each run's plot.png (about 0.3 s of CPU a run; "
+    grade.add_argument("--plots", action="store_true", help="draw each run's plot.png (about 0.35 s of CPU a run; "
                        "default: none, rob1a plot draws one from a kept bag)")
     grade.add_argument("--keep-runs", action="store_true", help="bring each run's bag (and plot) back from its "
                        "worker into runs/ (default: they stay on the worker, where.csv says where)")
