@@ -100,7 +100,9 @@ def plan_grading(request: GradeRequest) -> GradePlan:
 
 def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeResult:
     """Run every job of ``plan`` (``progress`` told as runs start and end) and write its
-    tables; Ctrl-C: :class:`GradingInterrupted`, the tables written with the runs that ended."""
+    tables; Ctrl-C: :class:`GradingInterrupted`, the tables written with the runs that ended.
+    Without ``scheduler`` the local cluster's workers are started with multiprocessing's
+    ``spawn``: a script that calls this needs the ``if __name__ == "__main__":`` guard."""
     request = plan.request
     settings = BatchSettings(run=plan.run, out=request.out, challenge=request.challenge,
                              max_time=request.run_time_limit, timeout=request.timeout, workers=plan.workers,
