@@ -2,34 +2,41 @@
 
 One 50 ms tick = 16 sonar reads + 2 wheel commands + 1 position read + 1 step, through:
 - the official ZMQ client (``coppeliasim-zmqremoteapi-client``) in stepping mode (20
-  requests per tick);
-- the legacy ``vrep`` module (streaming + buffer reads, paused communication for the two
-  wheels, ``simxSynchronousTrigger``);
+  requests per tick), and student-style: no stepping mode, the loop paced by ``time.sleep``
+  (20 ZMQ requests, plus the sim clock's reads and sleep over rob1a://);
+- the legacy ``vrep`` module: student-style (streamed sonars and position, one-shot wheel
+  commands, a loop paced by ``time.sleep``), and synchronous (paused communication for the
+  two wheels, ``simxSynchronousTrigger``);
 - a Lua child script (reads in ``sysCall_sensing``, commands in ``sysCall_actuation``).
 
-Over ROS (the real paths, the figures the targets are about): each front end as the
-controller of a whole ``rob1a run`` in fast lockstep (sim node, program bridge, recorder,
-monitor; ``--program`` for the ZMQ and legacy programs, a child process; ``--lua`` for the
-script), on p3dx_arena for ``--sim-time`` sim seconds. Printed: the run's running real-time
-factor (first tick to result, from summary.json; n/a for a run that ended without a result,
-as the stock scenario cut off by a short ``--sim-time`` does), for the programs also their
-own steady rate (wall clock read with ``os.times``, which the sim-time patch leaves alone,
-from their 20th tick on), the steady state's sim seconds per wall and per CPU second (a
-short run's taken off), and, measured in the same invocation, the same stack with the stock
-control node (``p3dx_wall_follow``) as the reference: the ratio of the steady wall rates
-says what the front end costs whatever the machine's load. A figure that could not be
-measured is printed n/a, never divided by.
+Over ROS (the real paths, the figures the targets are about), in ONE invocation: the Rob1A
+stack (lite1, the stock lite scenario: sim, filters, control, recording), the P3-DX stock
+stack (p3dx_arena, ``p3dx_wall_follow``), and each front end as the controller of a whole
+``rob1a run`` on p3dx_arena in fast lockstep (sim node, program bridge, recorder, monitor;
+``--program`` for the ZMQ and legacy programs, a child process; ``--lua`` for the script),
+``--rounds`` alternating rounds of each, the best round kept (the load of a shared machine
+only ever slows a run down). Printed: the run's running real-time factor (first tick to
+result, from summary.json; n/a for a run that ended without a result, as the stock scenario
+cut off by a short ``--max-time`` does), for the programs also their own steady rate (wall
+clock read with ``os.times``, which the sim-time patch leaves alone, from their 20th tick
+on), the steady state's sim seconds per wall and per CPU second (a short run's taken off),
+and that steady wall rate as a ratio to the P3-DX stock stack's, plus P3-DX stack / Rob1A
+stack: ratios measured side by side say what a front end costs whatever the machine's load.
+Targets (issue 26): ZMQ programs >= 0.3x and legacy programs >= 1x the P3-DX stack; the
+P3-DX stack >= 60 % of the Rob1A stack. A figure that could not be measured is n/a, never
+divided by.
 
 Alone (``SimulationLink``, no ROS): the server in this process, the clients in a child
-(the official client over ZMQ; the legacy module over rob1a's own transport, rob1a://, as
-``rob1a run`` and the servers' legacy port give it); the simulator core alone and the raw
-round trips between two processes, ZMQ REQ/REP and rob1a:// (the floors under every remote
-call), and the official client's own cost: a call against a server that does nothing, over
-pyzmq and against a ZMTP peer written on a plain socket (what any server could give at best).
+(the official client over ZMQ, against rob1a's ZMTP server as a run serves it and against
+a libzmq REP socket as the bridge by hand does; the legacy module over rob1a's own
+transport, rob1a://, as ``rob1a run`` and the servers' legacy port give it); the simulator
+core alone and the raw round trips between two processes, ZMQ REQ/REP and rob1a:// (the
+floors under every remote call), and the official client's own cost: a call against a
+server that does nothing, a libzmq REP socket and rob1a's ZMTP server on a plain socket.
 
 Targets (DESIGN.md): ZMQ >= 20x, legacy and Lua >= 50x.
 
-    python bench/vrep_api.py [--ticks 400] [--sim-time 60] [--no-ros]
+    python bench/vrep_api.py [--ticks 400] [--sim-time 60] [--rounds 2] [--no-ros | --no-alone]
 """
 
 from __future__ import annotations
@@ -38,8 +45,6 @@ import argparse
 import json
 import os
 import resource
-import socket
-import struct
 import subprocess
 import sys
 import tempfile
@@ -54,6 +59,7 @@ from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
 from rob1a_vrep.launch import legacy_folder
 from rob1a_vrep.lua_host import ChildScript
 from rob1a_vrep.stream_transport import StreamServer
+from rob1a_vrep.zmtp_transport import ZmtpServer
 
 TICK = 0.05
 TARGETS = {"zmq (official client)": 20.0, "legacy vrep module": 50.0, "lua child script": 50.0}
@@ -157,6 +163,70 @@ finally:
     print("steady", (ticks - 20) * 0.05 / (os.times().elapsed - t20), flush=True)
 """
 
+# Student-style programs (seed 002's fixed-period loop): read the 16 sonars and the position,
+# set both wheels, sleep what is left of the 50 ms period (time.* follow sim time in a run).
+ZMQ_STUDENT_PROGRAM = """
+import os, time
+from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+sim = RemoteAPIClient().require("sim")
+left, right = sim.getObject("/PioneerP3DX/leftMotor"), sim.getObject("/PioneerP3DX/rightMotor")
+body = sim.getObject("/PioneerP3DX")
+sonars = [sim.getObject(f"/PioneerP3DX/ultrasonicSensor[{i}]") for i in range(16)]
+ticks, t20, overruns = 0, None, 0
+try:
+    while sim.getSimulationState() != sim.simulation_stopped:
+        start = time.time()
+        dist = []
+        for h in sonars:
+            state, d, point, obj, normal = sim.readProximitySensor(h)
+            dist.append(d if state > 0 else 1.0)
+        x, y, z = sim.getObjectPosition(body, -1)
+        v = 0.0 if min(dist) < 2.0 else 0.1
+        sim.setJointTargetVelocity(left, v)
+        sim.setJointTargetVelocity(right, v)
+        elapsed = time.time() - start
+        if elapsed > 0.05:
+            overruns += 1
+        time.sleep(max(0.0, 0.05 - elapsed))
+        ticks += 1
+        if ticks == 20:
+            t20 = os.times().elapsed
+finally:
+    print("steady", (ticks - 20) * 0.05 / (os.times().elapsed - t20), flush=True)
+"""
+
+LEGACY_STUDENT_PROGRAM = """
+import os, time
+import vrep
+cid = vrep.simxStart("127.0.0.1", 19997, True, True, 5000, 5)
+_, left = vrep.simxGetObjectHandle(cid, "Pioneer_p3dx_leftMotor", vrep.simx_opmode_blocking)
+_, right = vrep.simxGetObjectHandle(cid, "Pioneer_p3dx_rightMotor", vrep.simx_opmode_blocking)
+_, body = vrep.simxGetObjectHandle(cid, "Pioneer_p3dx", vrep.simx_opmode_blocking)
+sonars = [vrep.simxGetObjectHandle(cid, f"Pioneer_p3dx_ultrasonicSensor{i}", vrep.simx_opmode_blocking)[1]
+          for i in range(1, 17)]
+for h in sonars:
+    vrep.simxReadProximitySensor(cid, h, vrep.simx_opmode_streaming)
+vrep.simxGetObjectPosition(cid, body, -1, vrep.simx_opmode_streaming)
+ticks, t20 = 0, None
+try:
+    while vrep.simxGetConnectionId(cid) != -1:
+        start = time.time()
+        dist = []
+        for h in sonars:
+            code, state, point, obj, normal = vrep.simxReadProximitySensor(cid, h, vrep.simx_opmode_buffer)
+            dist.append(point[2] if state else 1.0)
+        code, pos = vrep.simxGetObjectPosition(cid, body, -1, vrep.simx_opmode_buffer)
+        v = 0.0 if min(dist) < 2.0 else 0.1
+        vrep.simxSetJointTargetVelocity(cid, left, v, vrep.simx_opmode_oneshot)
+        vrep.simxSetJointTargetVelocity(cid, right, v, vrep.simx_opmode_oneshot)
+        time.sleep(max(0.0, 0.05 - (time.time() - start)))
+        ticks += 1
+        if ticks == 20:
+            t20 = os.times().elapsed
+finally:
+    print("steady", (ticks - 20) * 0.05 / (os.times().elapsed - t20), flush=True)
+"""
+
 LUA_SCRIPT = """
 function sysCall_init()
     s = {}
@@ -189,13 +259,17 @@ def bench_core(ticks: int) -> float:
     return ticks * TICK / (time.perf_counter() - start)
 
 
-def bench_subprocess(code: str, ticks: int, *, stream: bool = False) -> float:
-    """The client ``code`` in a child against a server here: ZMQ, or with ``stream`` rob1a's
-    own transport (rob1a://, what the legacy modules get from ``rob1a run`` and the servers'
-    legacy port)."""
+def bench_subprocess(code: str, ticks: int, *, stream: bool = False, libzmq: bool = False) -> float:
+    """The client ``code`` in a child against a server here: ZMQ (ZMTP on a plain socket, as
+    ``rob1a run`` serves it; ``libzmq``: a libzmq REP socket, as the bridge by hand), or with
+    ``stream`` rob1a's own transport (rob1a://, what the legacy modules get from ``rob1a run``
+    and the servers' legacy port)."""
     handler = RemoteApiHandler(ObjectModel(_link(ticks)))
-    server: ZmqServer | StreamServer
-    server = StreamServer(handler, "rob1a://127.0.0.1:0") if stream else ZmqServer(handler, "tcp://127.0.0.1:0")
+    server: ZmqServer | ZmtpServer | StreamServer
+    if stream:
+        server = StreamServer(handler, "rob1a://127.0.0.1:0")
+    else:
+        server = (ZmqServer if libzmq else ZmtpServer)(handler, "tcp://127.0.0.1:0")
     port = server.endpoint.rsplit(":", 1)[1]
     env = dict(os.environ, ROB1A_VREP_ENDPOINT=server.endpoint) if stream else None
     proc = subprocess.Popen([sys.executable, "-c", code, port, str(ticks), str(legacy_folder())],
@@ -265,50 +339,22 @@ def official_client_floor_us(count: int = 2000) -> float:
     return float(out)
 
 
-def _zmtp_frame(body: bytes, flags: int = 0) -> bytes:
-    if len(body) > 255:
-        return bytes([flags | 0x02]) + struct.pack(">Q", len(body)) + body
-    return bytes([flags, len(body)]) + body
+class _Canned:
+    """A handler that answers every request with :data:`_CANNED_REPLY`."""
 
-
-def _zmtp_read(conn: socket.socket, size: int) -> bytes:
-    data = b""
-    while len(data) < size:
-        chunk = conn.recv(size - len(data))
-        if not chunk:
-            raise EOFError("the client went away")
-        data += chunk
-    return data
-
-
-def _zmtp_read_frame(conn: socket.socket) -> tuple[int, bytes]:
-    flags = _zmtp_read(conn, 1)[0]
-    size = struct.unpack(">Q", _zmtp_read(conn, 8))[0] if flags & 0x02 else _zmtp_read(conn, 1)[0]
-    return flags, _zmtp_read(conn, size)
+    def handle(self, raw: bytes) -> bytes:
+        return _CANNED_REPLY
 
 
 def official_client_floor_without_libzmq_us(count: int = 2000) -> float:
-    """The same floor against a REP peer written here on a plain socket (ZMTP 3.0, NULL
-    mechanism: greeting, READY, then an empty delimiter frame and the body each way), so
-    no libzmq thread wakes on the server's side: what any server could give at best."""
-    listener = socket.create_server(("127.0.0.1", 0))
-    proc = _floor_client(listener.getsockname()[1], count)
-    conn, _ = listener.accept()
-    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-    conn.sendall(b"\xff" + bytes(8) + b"\x7f" + bytes([3, 0]) + b"NULL" + bytes(16) + b"\x01" + bytes(31))
-    _zmtp_read(conn, 64)   # the client's greeting
-    kind = b"REP"
-    conn.sendall(_zmtp_frame(bytes([5]) + b"READY" + bytes([11]) + b"Socket-Type" + struct.pack(">I", len(kind)) + kind,
-                             0x04))
-    _zmtp_read_frame(conn)   # the client's READY
-    reply = _zmtp_frame(b"", 0x01) + _zmtp_frame(_CANNED_REPLY)
-    for _ in range(count + 1):
-        while _zmtp_read_frame(conn)[0] & 0x01:   # the delimiter (more frames follow), then the body
-            pass
-        conn.sendall(reply)
+    """The same floor against rob1a's ZMTP server on a plain socket (a run's ZMQ server,
+    :class:`ZmtpServer`) with the do-nothing handler: no libzmq thread wakes on the server's
+    side, what any server could give at best."""
+    server = ZmtpServer(_Canned(), "tcp://127.0.0.1:0")
+    proc = _floor_client(int(server.endpoint.rsplit(":", 1)[1]), count)
+    server.serve(until=lambda: proc.poll() is not None, timeout_s=60, poll_ms=5)
     out, _ = proc.communicate(timeout=60)
-    conn.close()
-    listener.close()
+    server.close()
     return float(out)
 
 
@@ -366,7 +412,7 @@ def _run_once(cmd: list[str], out: Path) -> tuple[dict, float, float | None]:
     return summary, cpu, steady
 
 
-def bench_run(folder: Path, name: str, args: list[str], sim_time: float) -> RunFigures:
+def bench_run(folder: Path, name: str, args: list[str], sim_time: float, scene: str = "p3dx_arena") -> RunFigures:
     """A whole ``rob1a run`` in fast lockstep (a child process, as a user starts it), once for
     ``sim_time`` and once for :data:`SHORT_RUN_S`. The running real-time factor exists only
     for a run that ended with a result (a stock scenario cut off by ``--max-time`` has none);
@@ -374,7 +420,7 @@ def bench_run(folder: Path, name: str, args: list[str], sim_time: float) -> RunF
     runs = []
     for label, limit in ((name, sim_time), (f"{name}-short", SHORT_RUN_S)):
         out = folder / label
-        cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "--scene", "p3dx_arena", "--seed", "1",
+        cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "--scene", scene, "--seed", "1",
                "--max-time", str(limit), "-o", str(out), *args]
         runs.append(_run_once(cmd, out))
     (long, cpu_long, steady), (short, cpu_short, _) = runs
@@ -394,34 +440,65 @@ def _met(value: float | None, target: float) -> str:
     return "not measured" if value is None else "met" if value >= target else "NOT met"
 
 
-def bench_ros(sim_time: float) -> None:
-    """The front ends over ROS, with the stock control node's run as the reference."""
+def _ratio(value: float | None, reference: float | None) -> str:
+    """value / reference, or n/a when either was not measured."""
+    return f"{value / reference:5.2f}" if value is not None and reference else "  n/a"
+
+
+P3DX_STACK = "P3-DX stock stack"
+ROB1A_STACK = "Rob1A stack"
+RATIO_TARGETS = {"legacy": 1.0, "zmq": 0.3}
+"""The issue's targets, as a ratio to the P3-DX stock stack's steady wall rate (same invocation)."""
+
+
+def ros_entries(folder: Path) -> dict[str, tuple[str, list[str]]]:
+    """What runs over ROS: name -> (scene, rob1a run arguments); the programs written to ``folder``."""
+    files = {"zmq_tick.py": ZMQ_PROGRAM, "zmq_student.py": ZMQ_STUDENT_PROGRAM, "legacy_tick.py": LEGACY_PROGRAM,
+             "legacy_student.py": LEGACY_STUDENT_PROGRAM, "lua_tick.lua": LUA_SCRIPT}
+    for file, text in files.items():
+        (folder / file).write_text(text)
+    program = {name: ["--lua" if name.endswith(".lua") else "--program", str(folder / name)] for name in files}
+    return {
+        ROB1A_STACK: ("lite1", ["--scenario", "lite"]),
+        P3DX_STACK: ("p3dx_arena", ["--scenario", "p3dx_wall_follow"]),
+        "legacy, student-style (sleep)": ("p3dx_arena", program["legacy_student.py"]),
+        "legacy, synchronous trigger": ("p3dx_arena", program["legacy_tick.py"]),
+        "zmq, official client, 20/tick": ("p3dx_arena", program["zmq_tick.py"]),
+        "zmq, student-style (sleep)": ("p3dx_arena", program["zmq_student.py"]),
+        "lua child script": ("p3dx_arena", program["lua_tick.lua"]),
+    }
+
+
+def _best(figures: list[RunFigures]) -> RunFigures:
+    """The round with the highest steady wall rate (the machine's load only ever slows a run)."""
+    return max(figures, key=lambda f: f.wall if f.wall is not None else -1.0)
+
+
+def bench_ros(sim_time: float, rounds: int) -> None:
+    """The stacks and the front ends over ROS, each as a ratio to the P3-DX stock stack."""
     with tempfile.TemporaryDirectory(prefix="rob1a-bench-vrep-") as tmp:
         folder = Path(tmp)
-        (folder / "zmq_tick.py").write_text(ZMQ_PROGRAM)
-        (folder / "legacy_tick.py").write_text(LEGACY_PROGRAM)
-        (folder / "lua_tick.lua").write_text(LUA_SCRIPT)
-        print(f"over ROS: rob1a run --scene p3dx_arena --max-time {sim_time:g}, fast lockstep, one process, recorded")
-        print("  running: the run's running real-time factor (n/a: the run ended without a result); own: the")
-        print("  program's steady rate; wall, cpu: sim seconds per wall / CPU second (runner + program) of the")
-        print(f"  steady state (a {SHORT_RUN_S:g} s run's taken off); ratios: wall to the reference's wall")
-        reference = bench_run(folder, "reference", ["--scenario", "p3dx_wall_follow"], sim_time)
-        print(f"  {'reference: stock control node':30s} running {_x(reference.running)} {' ' * 13} "
-              f"wall {_x(reference.wall)} cpu {_x(reference.cpu)}")
-        runs = {
-            "zmq (official client)": bench_run(folder, "zmq", ["--program", str(folder / "zmq_tick.py")], sim_time),
-            "legacy vrep module": bench_run(folder, "legacy", ["--program", str(folder / "legacy_tick.py")],
-                                            sim_time),
-            "lua child script": bench_run(folder, "lua", ["--lua", str(folder / "lua_tick.lua")], sim_time),
-        }
-        for name, run in runs.items():
-            target = TARGETS[name]
+        entries = ros_entries(folder)
+        print(f"over ROS: rob1a run --max-time {sim_time:g}, fast lockstep, one process, recorded; the best of "
+              f"{rounds} alternating rounds")
+        print("  running: the run's running real-time factor (n/a: no result); own: the program's steady rate;")
+        print("  wall, cpu: sim seconds per wall / CPU second (runner + program) of the steady state (a")
+        print(f"  {SHORT_RUN_S:g} s run's taken off); x P3-DX: the steady wall rate over the P3-DX stock stack's")
+        measured: dict[str, list[RunFigures]] = {name: [] for name in entries}
+        for r in range(rounds):
+            for i, (name, (scene, args)) in enumerate(entries.items()):
+                measured[name].append(bench_run(folder, f"r{r}-{i}", args, sim_time, scene))
+        best = {name: _best(figures) for name, figures in measured.items()}
+        reference = best[P3DX_STACK].wall
+        for name, run in best.items():
             own = f"(own {_x(run.steady)})" if run.steady is not None else " " * 13
-            best = max((v for v in (run.running, run.steady) if v is not None), default=None)
-            ratio = (f"{run.wall / reference.wall:4.2f} x the reference's wall"
-                     if run.wall is not None and reference.wall is not None else "ratio to the reference: n/a")
-            print(f"  {name:30s} running {_x(run.running)} {own} wall {_x(run.wall)} cpu {_x(run.cpu)}; {ratio}"
-                  f"   (target >= {target:.0f}x: running/own {_met(best, target)}, cpu {_met(run.cpu, target)})")
+            kind = next((k for k in RATIO_TARGETS if name.startswith(k)), None)
+            target = f"   (target >= {RATIO_TARGETS[kind]:.1f}x P3-DX)" if kind else ""
+            scene = entries[name][0]
+            print(f"  {name:30s} {scene:10s} running {_x(run.running)} {own} wall {_x(run.wall)} "
+                  f"cpu {_x(run.cpu)}  x P3-DX {_ratio(run.wall, reference)}{target}")
+        print(f"  {P3DX_STACK} / {ROB1A_STACK}: {_ratio(reference, best[ROB1A_STACK].wall)} "
+              "(target >= 0.60, the P3-DX stack's own issue)")
     print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring)")
 
 
@@ -429,10 +506,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--ticks", type=int, default=400, help="ticks per front end alone (default 400 = 20 s)")
     parser.add_argument("--sim-time", type=float, default=60.0, help="sim seconds of each run over ROS (default 60)")
+    parser.add_argument("--rounds", type=int, default=2, help="alternating rounds over ROS, the best kept (default 2)")
     parser.add_argument("--no-ros", action="store_true", help="only the front ends alone (no rob1a run)")
+    parser.add_argument("--no-alone", action="store_true", help="only the runs over ROS")
     ns = parser.parse_args()
     if not ns.no_ros:
-        bench_ros(ns.sim_time)
+        bench_ros(ns.sim_time, max(1, ns.rounds))
+    if ns.no_alone:
+        return
     print("alone (SimulationLink, no ROS):")
     rtt = raw_round_trip_us()
     print(f"raw zmq REQ/REP round trip between processes: {rtt:.0f} us "
@@ -443,16 +524,17 @@ def main() -> None:
     print(f"official client against a server that does nothing: {floor:.0f} us a call "
           f"(20 a tick -> at most {TICK / (20 * floor * 1e-6):.1f}x with this server's libzmq)")
     floor = official_client_floor_without_libzmq_us()
-    print(f"  ... against a plain-socket ZMTP peer (no libzmq on the server's side): {floor:.0f} us a call "
+    print(f"  ... against rob1a's ZMTP server on a plain socket (no libzmq on the server's side): {floor:.0f} us a call "
           f"(at most {TICK / (20 * floor * 1e-6):.1f}x, whatever the server)")
     print(f"simulator core alone (P3-DX, 16 sonars):      {bench_core(ns.ticks):7.1f}x real time")
     results = {
         "zmq (official client)": bench_subprocess(ZMQ_CLIENT, ns.ticks),
+        "zmq, libzmq REP server": bench_subprocess(ZMQ_CLIENT, ns.ticks, libzmq=True),
         "legacy vrep module": bench_subprocess(LEGACY_CLIENT, ns.ticks, stream=True),
         "lua child script": bench_lua(ns.ticks),
     }
     for name, ratio in results.items():
-        target = TARGETS[name]
+        target = TARGETS.get(name, TARGETS["zmq (official client)"])
         print(f"{name:24s} {ratio:7.1f}x real time   (target >= {target:.0f}x: "
               f"{'met' if ratio >= target else 'NOT met'})")
 

@@ -25,9 +25,10 @@ import time
 from typing import Callable
 
 from rob1a_interfaces.errors import Rob1aError
-from rob1a_vrep.transport import RequestHandler, serve_until
+from rob1a_vrep.socket_server import SEND_TIMEOUT_S, PlainSocketServer, Peer, ProtocolError
+from rob1a_vrep.transport import RequestHandler
 
-__all__ = ["LEGACY_PORTS", "MAGIC", "MAX_FRAME", "SCHEME", "StreamConnection", "StreamServer",
+__all__ = ["LEGACY_PORTS", "MAGIC", "MAX_FRAME", "SCHEME", "SEND_TIMEOUT_S", "StreamConnection", "StreamServer",
            "is_stream_endpoint", "parse_endpoint"]
 
 SCHEME = "rob1a://"
@@ -38,9 +39,6 @@ MAX_FRAME = 64 << 20
 LEGACY_PORTS = (19997, 19999)
 """The legacy remote API ports rob1a's servers listen on by default: 19997 is V-REP's
 ``remoteApiConnections.txt`` port, 19999 the one most legacy programs pass to ``simxStart``."""
-SEND_TIMEOUT_S = 10.0
-"""A reply the client does not take within this long closes its connection."""
-
 _HEADER = struct.Struct("<I")
 _monotonic = time.monotonic  # the real clock, whatever a sim-time patch does later
 _READ_SIZE = 1 << 16
@@ -63,18 +61,7 @@ def parse_endpoint(endpoint: str) -> tuple[str, int]:
     return host, int(port)
 
 
-class _Peer:
-    __slots__ = ("sock", "buffer", "greeted", "address", "requests")
-
-    def __init__(self, sock: socket.socket, address: str) -> None:
-        self.sock = sock
-        self.buffer = bytearray()   # the start of a frame not yet complete
-        self.greeted = False
-        self.address = address
-        self.requests = 0
-
-
-class StreamServer:
+class StreamServer(PlainSocketServer):
     """A listening socket serving ``handler`` to any number of clients, one frame at a time.
 
     ``endpoint`` like ``rob1a://127.0.0.1:19997``; port 0 binds a free port, then
@@ -84,146 +71,42 @@ class StreamServer:
     with ``log_clients`` also one line per client that connects and one when it leaves (a
     learner's terminal shows that the program reached the bridge)."""
 
+    scheme = SCHEME
+
     def __init__(self, handler: RequestHandler, endpoint: str = "rob1a://127.0.0.1:0", *,
                  log: Callable[[str], None] | None = None, log_clients: bool = False) -> None:
-        self.handler = handler
         host, port = parse_endpoint(endpoint)
-        try:
-            self._listener = socket.create_server((host, port), backlog=16)
-        except OSError as exc:
-            raise Rob1aError(f"cannot serve at {endpoint}: {exc.strerror or exc}") from None
-        self._listener.setblocking(False)
-        self.endpoint = f"{SCHEME}{host}:{self._listener.getsockname()[1]}"
-        self._log = log or (lambda text: None)
-        self._log_clients = log_clients
-        self._poller = select.poll()
-        self._poller.register(self._listener.fileno(), select.POLLIN)
-        self._peers: dict[int, _Peer] = {}
-        self.requests = 0
+        super().__init__(handler, host, port, log=log, log_clients=log_clients)
 
-    def pollables(self) -> list[object]:
-        """The file descriptors to wait on (the listener and every connection), for a ``zmq.Poller``."""
-        return [self._listener.fileno(), *self._peers]
-
-    @property
-    def connections(self) -> int:
-        """Clients connected now."""
-        return len(self._peers)
-
-    def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int:
-        """Handle the requests that are ready (waiting up to ``timeout_ms`` for the first);
-        returns how many were handled."""
-        handled = 0
-        wait = timeout_ms
-        listener = self._listener.fileno()
-        while handled < max_requests:
-            events = self._poller.poll(wait)
-            if not events:
-                break
-            wait = 0
-            for fd, _ in events:
-                if fd == listener:
-                    self._accept()
-                else:
-                    handled += self._serve(fd)
-        return handled
-
-    def serve(self, until: Callable[[], bool] = lambda: False, *, timeout_s: float | None = None,
-              poll_ms: int = 50) -> None:
-        """Serve until ``until()`` is true (checked between requests) or ``timeout_s`` passed."""
-        serve_until(self, until, timeout_s=timeout_s, poll_ms=poll_ms)
-
-    def _accept(self) -> None:
-        try:
-            sock, address = self._listener.accept()
-        except (BlockingIOError, InterruptedError, ConnectionAbortedError):
-            return
-        peer = _Peer(sock, f"{address[0]}:{address[1]}")
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        # Blocking with a timeout: a recv after POLLIN never waits, and a reply the client
-        # does not take (it stopped reading) ends its connection, not the server.
-        sock.settimeout(SEND_TIMEOUT_S)
-        self._peers[sock.fileno()] = peer
-        self._poller.register(sock.fileno(), select.POLLIN)
-        if self._log_clients:
-            self._log(f"a client connected from {peer.address} to {self.endpoint}")
-
-    def _serve(self, fd: int) -> int:
-        """Read what a connection sent; answer every complete frame. Returns frames answered."""
-        peer = self._peers.get(fd)
-        if peer is None:
-            return 0
-        try:
-            data = peer.sock.recv(_READ_SIZE)
-        except OSError:
-            data = b""
-        if not data:
-            if self._log_clients:
-                self._log(f"the client from {peer.address} left {self.endpoint} after {peer.requests} requests")
-            self._close(fd)
-            return 0
-        if peer.buffer:   # the rest of a frame begun before (a bytearray: long frames grow in place)
-            peer.buffer += data
-            buffer: bytes | bytearray = peer.buffer
-        else:
-            buffer = data   # the usual case: one whole request in one read
+    def _answer(self, peer: Peer, data: bytes | bytearray) -> list[bytes]:
+        """Every complete frame of ``data`` answered (peer.stage 1: the MAGIC was read)."""
         pos = 0
-        if not peer.greeted:
-            if len(buffer) < len(MAGIC):
-                peer.buffer = bytearray(buffer)
-                return 0
-            if buffer[:len(MAGIC)] != MAGIC:
-                self._close(fd, f"a client from {peer.address} that does not speak rob1a's framing (no rob1a:// "
-                                f"client: a ZMQ client sent to the legacy port?) connected to {self.endpoint}: "
-                                "closed its connection")
-                return 0
-            peer.greeted = True
+        if not peer.stage:
+            if len(data) < len(MAGIC):
+                peer.buffer = bytearray(data)
+                return []
+            if data[:len(MAGIC)] != MAGIC:
+                raise ProtocolError(f"a client from {peer.address} that does not speak rob1a's framing (no rob1a:// "
+                                    f"client: a ZMQ client sent to the legacy port?) connected to {self.endpoint}: "
+                                    "closed its connection")
+            peer.stage = 1
             pos = len(MAGIC)
         replies = []
-        while len(buffer) - pos >= 4:
-            size = _HEADER.unpack_from(buffer, pos)[0]
+        while len(data) - pos >= 4:
+            size = _HEADER.unpack_from(data, pos)[0]
             if size > MAX_FRAME:
-                self._close(fd, f"a client from {peer.address} sent a frame of {size} bytes (at most {MAX_FRAME}) "
-                                f"to {self.endpoint}: closed its connection")
-                return 0
+                raise ProtocolError(f"a client from {peer.address} sent a frame of {size} bytes (at most {MAX_FRAME}) "
+                                    f"to {self.endpoint}: closed its connection")
             end = pos + 4 + size
-            if len(buffer) < end:
+            if len(data) < end:
                 break
-            reply = self.handler.handle(bytes(buffer[pos + 4:end]))
+            reply = self.handler.handle(bytes(data[pos + 4:end]))
             replies.append(_HEADER.pack(len(reply)))
             replies.append(reply)
             pos = end
-        peer.buffer = bytearray(buffer[pos:]) if pos < len(buffer) else bytearray()
-        answered = len(replies) // 2
-        peer.requests += answered
-        self.requests += answered   # before the replies go: a client that has its reply sees it counted
-        if replies:
-            try:
-                peer.sock.sendall(b"".join(replies))
-            except OSError:
-                self._close(fd)
-        return answered
-
-    def _close(self, fd: int, why: str = "") -> None:
-        peer = self._peers.pop(fd, None)
-        if peer is None:
-            return
-        self._poller.unregister(fd)
-        peer.sock.close()
-        if why:
-            self._log(why)
-
-    def close(self) -> None:
-        """Close every connection and the listener."""
-        for fd in list(self._peers):
-            self._close(fd)
-        self._listener.close()
-
-    def __enter__(self) -> "StreamServer":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+        peer.buffer = bytearray(data[pos:]) if pos < len(data) else bytearray()
+        peer.requests += len(replies) // 2
+        return replies
 
 
 class ConnectionLost(Rob1aError):

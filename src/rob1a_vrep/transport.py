@@ -10,6 +10,7 @@ from one such loop.
 from __future__ import annotations
 
 import os
+import select
 import socket as _socket
 import time
 from typing import Callable, Protocol
@@ -159,18 +160,39 @@ def serve_until(server: PolledServer, until: Callable[[], bool], *, timeout_s: f
 
 class ServerGroup:
     """Several servers (of one handler, say the ZMQ and the rob1a:// one) served from one loop:
-    :meth:`poll` waits on all of them at once, so none waits behind another's timeout."""
+    :meth:`poll` waits on all of them at once, so none waits behind another's timeout.
+
+    When every server is on plain sockets (it has ``serve_ready(fd)``: the rob1a:// and the
+    ZMTP servers) one ``select.poll`` waits on all their file descriptors and each ready one
+    is answered at once, without a second poll per server: a run's program makes about 20
+    requests a tick, and each pass through this method is part of its round trip."""
 
     def __init__(self, servers: list[PolledServer]) -> None:
         self.servers = list(servers)
         self._items: list[tuple[object, ...]] = []
         self._poller = zmq.Poller()
         self._owner: dict[object, PolledServer] = {}
+        self._plain = all(hasattr(server, "serve_ready") for server in self.servers)
+        self._fds: select.poll = select.poll()
 
     @property
     def requests(self) -> int:
         """Requests handled by all of them."""
         return sum(server.requests for server in self.servers)
+
+    def _watch(self, items: list[tuple[object, ...]]) -> None:
+        """Wait on ``items`` (every server's pollables) from now on."""
+        self._owner = {}
+        self._poller = zmq.Poller()
+        self._fds = select.poll()
+        for server, own in zip(self.servers, items):
+            for item in own:
+                if self._plain:
+                    self._fds.register(item, select.POLLIN)  # type: ignore[arg-type]
+                else:
+                    self._poller.register(item, zmq.POLLIN)
+                self._owner[item] = server
+        self._items = items
 
     def poll(self, timeout_ms: int = 0, *, max_requests: int = 100) -> int:
         """Handle the requests that are ready on any server (waiting up to ``timeout_ms`` for the
@@ -178,14 +200,15 @@ class ServerGroup:
         if len(self.servers) == 1:
             return self.servers[0].poll(timeout_ms, max_requests=max_requests)
         items = [tuple(server.pollables()) for server in self.servers]
-        if items != self._items:   # a rob1a:// connection opened or closed: wait on the new set
-            self._poller = zmq.Poller()
-            self._owner = {}
-            for server, own in zip(self.servers, items):
-                for item in own:
-                    self._poller.register(item, zmq.POLLIN)
-                    self._owner[item] = server
-            self._items = items
+        if items != self._items:   # a connection opened or closed: wait on the new set
+            self._watch(items)
+        if self._plain:
+            handled = 0
+            for fd, _ in self._fds.poll(timeout_ms):
+                server = self._owner.get(fd)
+                if server is not None:
+                    handled += server.serve_ready(fd)  # type: ignore[attr-defined]
+            return handled
         ready = {id(self._owner[item]): self._owner[item] for item, _ in self._poller.poll(timeout_ms)}
         return sum(server.poll(0, max_requests=max_requests) for server in ready.values())
 

@@ -1,4 +1,6 @@
-"""The ZMQ remote API server, driven by the official client over real sockets."""
+"""The ZMQ remote API server, driven by the official client over real sockets: each test
+against both servers of that protocol, libzmq's REP socket (:class:`ZmqServer`, the bridge
+by hand) and ZMTP on a plain socket (:class:`ZmtpServer`, a run's)."""
 
 from __future__ import annotations
 
@@ -11,13 +13,14 @@ import zmq
 from coppeliasim_zmqremoteapi_client import RemoteAPIClient
 
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
+from rob1a_vrep.zmtp_transport import ZmtpServer
 
 
-@pytest.fixture()
-def served() -> Iterator[tuple[ObjectModel, RemoteApiHandler, int]]:
+@pytest.fixture(params=[ZmqServer, ZmtpServer], ids=["libzmq", "zmtp"])
+def served(request: pytest.FixtureRequest) -> Iterator[tuple[ObjectModel, RemoteApiHandler, int]]:
     model = ObjectModel(SimulationLink("p3dx", "basic", seed=2))
     handler = RemoteApiHandler(model)
-    server = ZmqServer(handler, "tcp://127.0.0.1:0")
+    server = request.param(handler, "tcp://127.0.0.1:0")
     stop = threading.Event()
     thread = threading.Thread(target=server.serve, kwargs={"until": stop.is_set, "poll_ms": 10}, daemon=True)
     thread.start()

@@ -5,8 +5,9 @@ The run description ``program`` has the sim and the program bridge
 the runner's process and thread:
 
 - the remote API server over the :class:`rob1a_vrep.objects.ObjectModel` of the bridge,
-  on two free localhost ports, so parallel runs never share one: ZMQ
-  (:class:`rob1a_vrep.transport.ZmqServer`) for the official client, and rob1a's own
+  on two free localhost ports, so parallel runs never share one: ZMQ's wire
+  (:class:`rob1a_vrep.zmtp_transport.ZmtpServer`, ZMTP on a plain socket: no libzmq thread
+  between the client's bytes and this thread) for the official client, and rob1a's own
   plain-socket framing (:class:`rob1a_vrep.stream_transport.StreamServer`, ``rob1a://``)
   for the legacy modules, ``rob1a_v02`` and the sim-time patch, a faster round trip;
 - the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT --zmq-endpoint ENDPOINT
@@ -121,7 +122,8 @@ class ProgramRun:
         from rob1a_vrep.remote_api import RemoteApiHandler
         from rob1a_vrep.stall import StallWatch
         from rob1a_vrep.stream_transport import StreamServer
-        from rob1a_vrep.transport import ServerGroup, ZmqServer
+        from rob1a_vrep.transport import ServerGroup
+        from rob1a_vrep.zmtp_transport import ZmtpServer
 
         self.program = program
         self.bridge = bridge
@@ -132,7 +134,7 @@ class ProgramRun:
         self.model = ObjectModel(bridge)
         bridge.drawing_source = self.model.take_new_drawing_points   # drawn points: vrep/drawing
         self.handler = RemoteApiHandler(self.model, log=self.messages.append)
-        self.server = ZmqServer(self.handler, "tcp://127.0.0.1:0")
+        self.server = ZmtpServer(self.handler, "tcp://127.0.0.1:0", log=self.messages.append)
         self.stream_server = StreamServer(self.handler, "rob1a://127.0.0.1:0", log=self.messages.append)
         self.servers = ServerGroup([self.server, self.stream_server])
         self.log_path = out_dir / PROGRAM_LOG
@@ -145,6 +147,7 @@ class ProgramRun:
         self._run_log = log
         self._stall = StallWatch(bridge.stall_notice, bridge.stall_limit)
         self.proc: subprocess.Popen | None = None   # started with the first complete tick
+        self._gone = False   # the program's process has exited
 
     def _start(self) -> subprocess.Popen:
         """Start the program, now that the run's first tick is there: its first request is
@@ -175,10 +178,12 @@ class ProgramRun:
             return
         if self.proc is None:
             self.proc = self._start()
-        if self.proc.poll() is None:
-            self.servers.poll(POLL_MS)
-        else:
+        if self._gone:
             self._spin(0.01)
+        elif not self.servers.poll(POLL_MS):
+            # Asked only when no request came (a timeout, a connection closed): a wait for the
+            # child at every request was a system call in each of the program's round trips.
+            self._gone = self.proc.poll() is not None
 
     def check(self) -> ControllerEnd | None:
         """The end of the run, once it came: the program exited or the time limit was reached."""
