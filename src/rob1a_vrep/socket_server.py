@@ -72,6 +72,7 @@ class PlainSocketServer:
         self._poller.register(self._listener.fileno(), select.POLLIN)
         self._peers: dict[int, Peer] = {}
         self.requests = 0
+        self.generation = 0   # goes up when a connection opens or closes (pollables() changed)
 
     def pollables(self) -> list[object]:
         """The file descriptors to wait on (the listener and every connection)."""
@@ -121,6 +122,7 @@ class PlainSocketServer:
         sock.settimeout(SEND_TIMEOUT_S)
         self._peers[sock.fileno()] = peer
         self._poller.register(sock.fileno(), select.POLLIN)
+        self.generation += 1
         if self._log_clients:
             self._log(f"a client connected from {peer.address} to {self.endpoint}")
         try:
@@ -174,6 +176,7 @@ class PlainSocketServer:
         if peer is None:
             return
         self._poller.unregister(fd)
+        self.generation += 1
         peer.sock.close()
         if why:
             self._log(why)

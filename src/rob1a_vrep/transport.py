@@ -162,18 +162,20 @@ class ServerGroup:
     """Several servers (of one handler, say the ZMQ and the rob1a:// one) served from one loop:
     :meth:`poll` waits on all of them at once, so none waits behind another's timeout.
 
-    When every server is on plain sockets (it has ``serve_ready(fd)``: the rob1a:// and the
-    ZMTP servers) one ``select.poll`` waits on all their file descriptors and each ready one
-    is answered at once, without a second poll per server: a run's program makes about 20
-    requests a tick, and each pass through this method is part of its round trip."""
+    When every server is on plain sockets (it has ``serve_ready(fd)`` and ``generation``: the
+    rob1a:// and the ZMTP servers) one ``select.poll`` waits on all their file descriptors,
+    rebuilt only when a connection opened or closed, and each ready one is answered at once,
+    without a second poll per server: a run's program makes about 20 requests a tick, and
+    each pass through this method is part of its round trip."""
 
     def __init__(self, servers: list[PolledServer]) -> None:
         self.servers = list(servers)
         self._items: list[tuple[object, ...]] = []
         self._poller = zmq.Poller()
         self._owner: dict[object, PolledServer] = {}
-        self._plain = all(hasattr(server, "serve_ready") for server in self.servers)
+        self._plain = all(hasattr(server, "serve_ready") and hasattr(server, "generation") for server in self.servers)
         self._fds: select.poll = select.poll()
+        self._generation = -1   # the plain servers' connections' generation the poll waits on
 
     @property
     def requests(self) -> int:
@@ -199,16 +201,20 @@ class ServerGroup:
         first); returns how many were handled."""
         if len(self.servers) == 1:
             return self.servers[0].poll(timeout_ms, max_requests=max_requests)
-        items = [tuple(server.pollables()) for server in self.servers]
-        if items != self._items:   # a connection opened or closed: wait on the new set
-            self._watch(items)
         if self._plain:
+            generation = sum(server.generation for server in self.servers)  # type: ignore[attr-defined]
+            if generation != self._generation:   # a connection opened or closed: wait on the new set
+                self._watch([tuple(server.pollables()) for server in self.servers])
+                self._generation = generation
             handled = 0
             for fd, _ in self._fds.poll(timeout_ms):
                 server = self._owner.get(fd)
                 if server is not None:
                     handled += server.serve_ready(fd)  # type: ignore[attr-defined]
             return handled
+        items = [tuple(server.pollables()) for server in self.servers]
+        if items != self._items:   # a connection opened or closed: wait on the new set
+            self._watch(items)
         ready = {id(self._owner[item]): self._owner[item] for item, _ in self._poller.poll(timeout_ms)}
         return sum(server.poll(0, max_requests=max_requests) for server in ready.values())
 

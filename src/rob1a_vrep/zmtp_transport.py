@@ -97,6 +97,14 @@ class ZmtpServer(PlainSocketServer):
         return ProtocolError(f"the client from {peer.address} {what}: {self.endpoint} closed its connection")
 
     def _answer(self, peer: Peer, data: bytes | bytearray) -> list[bytes]:
+        if peer.stage == _STAGE_TRAFFIC and not peer.parts and data[:2] == _DELIMITER \
+                and len(data) > 4 and data[2] == 0 and data[3] == len(data) - 4:
+            # The usual case, a REQ socket's request in one read: the empty delimiter, then one
+            # short body frame that ends the data (a third of a call's cost here otherwise).
+            reply = self.handler.handle(bytes(data[4:]) if isinstance(data, bytearray) else data[4:])
+            peer.requests += 1
+            peer.buffer = bytearray()
+            return [_DELIMITER, frame(reply)]
         pos = 0
         replies: list[bytes] = []
         if peer.stage == _STAGE_GREETING:
