@@ -23,7 +23,7 @@ from rob1a_vrep.watch_wire import WatchLayout
 
 __all__ = [
     "CLIENT_POLL_BUDGET", "ENDPOINT_ENV", "Client", "RemoteError", "RunFinished", "ServerUnreachable", "Session",
-    "default_endpoint", "get_session",
+    "default_endpoint", "get_session", "note_foreign_send",
 ]
 
 ENDPOINT_ENV = "ROB1A_VREP_ENDPOINT"
@@ -145,8 +145,36 @@ class Client:
 _Key = tuple[Any, ...]
 
 foreign_sends = 0
-"""Requests sent by other clients in this process (the launcher counts the official
-client's); while it has not changed, the sim time this session last saw is still true."""
+"""Requests sent by other clients in this process that may have moved sim time (the launcher
+tells :func:`note_foreign_send` of each of the official client's); while it has not changed,
+the sim time this session last saw is still true."""
+_foreign_since_step = 0   # other clients' requests since this process's last step
+
+SERVER_POLL_BUDGET = 200
+"""The server's :data:`rob1a_vrep.remote_api.POLL_BUDGET` (not imported: it would load the
+simulator into every program): calls without a step after which the server steps a tick."""
+_TIME_MOVERS = frozenset({"sim.step", "sim.wait", "sim.startSimulation", "sim.stopSimulation"})
+
+
+def note_foreign_send(payload: object) -> None:
+    """Another client in this process sent ``payload`` (the official client's CBOR request).
+    It counts in :data:`foreign_sends` when it may have moved sim time: a step, a wait, a
+    start or stop, any ``rob1a.*`` call, a request not understood, or any call once the
+    server's poll budget may be complete (:data:`SERVER_POLL_BUDGET` requests since this
+    process last stepped). A read does not: a student's ``time.time()`` between ZMQ reads
+    needs no round trip (two of the 23 a tick of a loop paced by ``time.sleep``)."""
+    global foreign_sends, _foreign_since_step
+    _foreign_since_step += 1
+    func = None
+    if isinstance(payload, (bytes, bytearray, memoryview)):
+        try:
+            request = cbor2.loads(payload)
+            func = request.get("func") if isinstance(request, dict) else None
+        except Exception:  # noqa: BLE001 - not a request we understand: assume it moved time
+            func = None
+    if not isinstance(func, str) or func in _TIME_MOVERS or func.startswith("rob1a.") \
+            or _foreign_since_step >= SERVER_POLL_BUDGET - 1:
+        foreign_sends += 1
 
 
 class Session:
@@ -263,6 +291,8 @@ class Session:
             raise RemoteError(str(value))
         self.generation += 1
         self.polls = 0
+        global _foreign_since_step
+        _foreign_since_step = 0   # the server's poll budget starts again at each step
         self._store(values, failed)
         now, self.running = float(value[0]), bool(value[1])
         self._time, self._time_mark = now, (self.generation, foreign_sends)

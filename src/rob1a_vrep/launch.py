@@ -43,7 +43,8 @@ def legacy_folder() -> Path:
 
 def redirect_default_port(endpoint: str) -> None:
     """Make every zmq connect to the official client's default address reach ``endpoint``,
-    and count the requests other clients send (the session's sim time is stale after one)."""
+    and tell the session of each request other clients send (the session's sim time is stale
+    after one that may have moved it: :func:`rob1a_vrep.client.note_foreign_send`)."""
     original_connect = zmq.Socket.connect
     original_send = zmq.Socket.send
 
@@ -51,7 +52,7 @@ def redirect_default_port(endpoint: str) -> None:
         return original_connect(self, endpoint if addr in _DEFAULT_ADDRESSES else addr)
 
     def send(self: zmq.Socket, *args: object, **kwargs: object) -> object:
-        _client.foreign_sends += 1
+        _client.note_foreign_send(args[0] if args else kwargs.get("data"))
         return original_send(self, *args, **kwargs)  # type: ignore[arg-type]
 
     zmq.Socket.connect = connect  # type: ignore[method-assign]

@@ -122,3 +122,17 @@ def test_official_client_without_stepping_follows_the_programs_sleeps() -> None:
     assert proc.returncode == 0, proc.stderr
     assert "slept 40 ticks, sim time 2.0" in proc.stdout
     assert link.readings().wheel_speeds == (2.0, 2.0)
+
+
+def test_the_sim_clock_follows_the_official_clients_calls_that_move_time() -> None:
+    """time.time() beside ZMQ calls: unchanged by reads, moved by sim.step, sim.wait and by
+    the tick the server steps once its poll budget is spent (the clock asks the server only
+    after calls that may have moved it)."""
+    from rob1a_vrep.client import SERVER_POLL_BUDGET
+    from rob1a_vrep.remote_api import POLL_BUDGET
+
+    assert SERVER_POLL_BUDGET == POLL_BUDGET
+    proc, link, _ = run_program(PROGRAMS / "zmq_clock_rules.py", time_limit=10.0)
+    assert proc.returncode == 0, proc.stderr
+    assert "clock follows the ZMQ calls, sim time 0.25" in proc.stdout
+    assert link.readings().time == pytest.approx(0.25)
