@@ -14,8 +14,9 @@ stack (lite1, the stock lite scenario: sim, filters, control, recording), the P3
 stack (p3dx_arena, ``p3dx_wall_follow``), and each front end as the controller of a whole
 ``rob1a run`` on p3dx_arena in fast lockstep (sim node, program bridge, recorder, monitor;
 ``--program`` for the ZMQ and legacy programs, a child process; ``--lua`` for the script),
-``--rounds`` alternating rounds of each, the best round kept (the load of a shared machine
-only ever slows a run down). Printed: the run's running real-time factor (first tick to
+``--rounds`` alternating rounds of each, each figure's median kept (a steady figure is the
+difference of a long and a short run: on a loaded machine one round can be far off either
+way). Printed: the run's running real-time factor (first tick to
 result, from summary.json; n/a for a run that ended without a result, as the stock scenario
 cut off by a short ``--max-time`` does), for the programs also their own steady rate (wall
 clock read with ``os.times``, which the sim-time patch leaves alone, from their 20th tick
@@ -36,7 +37,7 @@ server that does nothing, a libzmq REP socket and rob1a's ZMTP server on a plain
 
 Targets (DESIGN.md): ZMQ >= 20x, legacy and Lua >= 50x.
 
-    python bench/vrep_api.py [--ticks 400] [--sim-time 60] [--rounds 2] [--no-ros | --no-alone]
+    python bench/vrep_api.py [--ticks 400] [--sim-time 60] [--rounds 3] [--no-ros | --no-alone]
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -469,9 +471,17 @@ def ros_entries(folder: Path) -> dict[str, tuple[str, list[str]]]:
     }
 
 
-def _best(figures: list[RunFigures]) -> RunFigures:
-    """The round with the highest steady wall rate (the machine's load only ever slows a run)."""
-    return max(figures, key=lambda f: f.wall if f.wall is not None else -1.0)
+def _median(values: list[float | None]) -> float | None:
+    measured = [v for v in values if v is not None]
+    return statistics.median(measured) if measured else None
+
+
+def _typical(figures: list[RunFigures]) -> RunFigures:
+    """Each figure's median over the rounds: the steady figures are differences of two runs
+    (a long and a short one), so on a loaded machine one round can be far off either way,
+    and the best of them would pick exactly that round."""
+    return RunFigures(running=_median([f.running for f in figures]), steady=_median([f.steady for f in figures]),
+                      wall=_median([f.wall for f in figures]), cpu=_median([f.cpu for f in figures]))
 
 
 def bench_ros(sim_time: float, rounds: int) -> None:
@@ -479,7 +489,7 @@ def bench_ros(sim_time: float, rounds: int) -> None:
     with tempfile.TemporaryDirectory(prefix="rob1a-bench-vrep-") as tmp:
         folder = Path(tmp)
         entries = ros_entries(folder)
-        print(f"over ROS: rob1a run --max-time {sim_time:g}, fast lockstep, one process, recorded; the best of "
+        print(f"over ROS: rob1a run --max-time {sim_time:g}, fast lockstep, one process, recorded; the median of "
               f"{rounds} alternating rounds")
         print("  running: the run's running real-time factor (n/a: no result); own: the program's steady rate;")
         print("  wall, cpu: sim seconds per wall / CPU second (runner + program) of the steady state (a")
@@ -488,7 +498,7 @@ def bench_ros(sim_time: float, rounds: int) -> None:
         for r in range(rounds):
             for i, (name, (scene, args)) in enumerate(entries.items()):
                 measured[name].append(bench_run(folder, f"r{r}-{i}", args, sim_time, scene))
-        best = {name: _best(figures) for name, figures in measured.items()}
+        best = {name: _typical(figures) for name, figures in measured.items()}
         reference = best[P3DX_STACK].wall
         for name, run in best.items():
             own = f"(own {_x(run.steady)})" if run.steady is not None else " " * 13
@@ -506,7 +516,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--ticks", type=int, default=400, help="ticks per front end alone (default 400 = 20 s)")
     parser.add_argument("--sim-time", type=float, default=60.0, help="sim seconds of each run over ROS (default 60)")
-    parser.add_argument("--rounds", type=int, default=2, help="alternating rounds over ROS, the best kept (default 2)")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds over ROS, the median kept (default 3)")
     parser.add_argument("--no-ros", action="store_true", help="only the front ends alone (no rob1a run)")
     parser.add_argument("--no-alone", action="store_true", help="only the runs over ROS")
     ns = parser.parse_args()

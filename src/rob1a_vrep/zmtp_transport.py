@@ -26,6 +26,7 @@ import struct
 from typing import Callable
 
 from rob1a_vrep.socket_server import PlainSocketServer, Peer, ProtocolError
+from rob1a_vrep.stream_transport import EndpointError
 from rob1a_vrep.transport import RequestHandler
 
 __all__ = ["GREETING", "MAX_FRAME", "ZmtpServer", "frame", "ready_command"]
@@ -87,7 +88,7 @@ class ZmtpServer(PlainSocketServer):
         base, _, port = endpoint.rpartition(":")
         host = base[len(self.scheme):] if base.startswith(self.scheme) else ""
         if not host or not (port.isdigit() or port == "*"):
-            raise ValueError(f"endpoint {endpoint!r}: expected tcp://HOST:PORT")
+            raise EndpointError(f"endpoint {endpoint!r}: expected tcp://HOST:PORT")
         super().__init__(handler, host, 0 if port == "*" else int(port), log=log, log_clients=log_clients)
 
     def _greet(self, peer: Peer) -> None:
