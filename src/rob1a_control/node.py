@@ -38,7 +38,7 @@ from rob1a_control.timed_loop import IterationReport, TimedLoop
 from rob1a_interfaces import topics
 from rob1a_interfaces.config import resolve_config
 from rob1a_interfaces.robot import load_robot
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.node_log import NodeLog
@@ -81,7 +81,7 @@ class ControlNode(Node):
         self.loop = TimedLoop(wall_period, clock=time.perf_counter, pace=False, on_overrun=self._on_overrun)
         self.schedule = (RealtimeSchedule(real_time_factor=p["real_time_factor"], period=self.period,
                                           offset=p["realtime_offset"]) if self.realtime and self.lockstep else None)
-        self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self._cmd_pub = local_delivery.create_publisher(self, Twist, topics.CMD_VEL, qos.COMMAND)
         self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
         self._state_pub = self.create_publisher(String, topics.CONTROL_STATE, qos.STATE)
         self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
@@ -131,7 +131,7 @@ class ControlNode(Node):
         return self.participant.core.commands_sent
 
     def _plain_subscription(self, msg_type: Any, topic: str, callback: Any, raw: bool = True) -> Any:
-        return self.create_subscription(msg_type, topic, callback, qos.SENSOR, raw=raw)
+        return local_delivery.create_subscription(self, msg_type, topic, callback, qos.SENSOR, raw=raw)
 
     # --- inputs (bytes; only the newest stamp counts) -----------------------------------
     # --- the loop ----------------------------------------------------------------------

@@ -31,7 +31,7 @@ from rob1a_filters.chain_spec import STAGE_SYNTAX, ChainSpec, parse_chain_spec
 from rob1a_filters.errors import FilterConfigError
 from rob1a_filters.sensor_filters import SensorFilter, validate_sensor_names
 from rob1a_interfaces import topics
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import RelayEndpoint
 from rob1a_interfaces.ros.node_log import NodeLog
@@ -93,13 +93,15 @@ class FilterNode(Node):
         raw_topics = [topics.sonar(n) for n in self._sonar_names] + [topics.HEADING]
         self.relay = RelayEndpoint(self, raw_topics, run_id=p["run_id"]) if p["lockstep"] else None
         for name in self._sonar_names:
-            sub = self.create_subscription(Range, topics.sonar(name), functools.partial(self._on_sonar, name),
-                                           qos.SENSOR, raw=True)
+            sub = local_delivery.create_subscription(self, Range, topics.sonar(name),
+                                                     functools.partial(self._on_sonar, name), qos.SENSOR, raw=True)
             self._sonar_raw[name] = sub.topic_name
-            self._sonar_pub[name] = self.create_publisher(Range, topics.filtered(topics.sonar(name)), qos.SENSOR)
-        heading_sub = self.create_subscription(Imu, topics.HEADING, self._on_heading, qos.SENSOR, raw=True)
+            self._sonar_pub[name] = local_delivery.create_publisher(self, Range, topics.filtered(topics.sonar(name)),
+                                                                    qos.SENSOR)
+        heading_sub = local_delivery.create_subscription(self, Imu, topics.HEADING, self._on_heading, qos.SENSOR,
+                                                         raw=True)
         self._heading_raw = heading_sub.topic_name
-        self._heading_pub = self.create_publisher(Imu, topics.filtered(topics.HEADING), qos.SENSOR)
+        self._heading_pub = local_delivery.create_publisher(self, Imu, topics.filtered(topics.HEADING), qos.SENSOR)
         self._rebuild_sonar_filters()
         self._heading_filter = SensorFilter.for_heading(self._heading_spec)
         self.get_logger().info(

@@ -13,7 +13,7 @@ import os
 
 __all__ = ["DISABLED", "LAYERS", "enabled"]
 
-LAYERS = ("fast_writer",)
+LAYERS = ("fast_writer", "local_delivery")
 """fast_writer: the MCAP writer's batched message path (``rob1a_recording.fast_mcap``).
 
 Measured this session (issue 11): 60 us a tick for 15 messages against 250 us with the

@@ -47,7 +47,7 @@ from rob1a_recording.recorder_tap import RecordingTap
 from rob1a_recording.sim_time_inbox import SimTimeInbox
 from rob1a_recording.start_gate import START_REPORT_AFTER, start_blockers
 from rob1a_interfaces import topics as topic_names
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.lockstep import LockstepParticipant, RunIdentity, TickEvent, parse_manifest
 from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParameterError, declare_parameters
@@ -288,8 +288,10 @@ class RecorderNode(Node):
         else:
             assert channel is not None  # not the clock: recorded
             callback = self._callback(channel)
-        self._subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, callback, subscription_qos(offered), raw=True)
+        # A topic published in this process is received from its queue (speed_layers: local_delivery),
+        # through the same callback: the bag and the taps get the same bytes at the same times.
+        self._subscriptions_by_topic[topic] = local_delivery.create_subscription(
+            self, cls, topic, callback, subscription_qos(offered), raw=True)
         # A lockstep recorder waits SETTLE_TIME after the last new subscription, whoever made it.
         self._last_new_topic = time.monotonic()
         if record:
@@ -371,7 +373,7 @@ class RecorderNode(Node):
         for timer in (self._discovery_timer, self._flush_timer):
             timer.cancel()
         for sub in self._subscriptions_by_topic.values():
-            self.destroy_subscription(sub)
+            local_delivery.destroy_subscription(self, sub)
         self._subscriptions_by_topic.clear()
         self._inbox.release(self._inbox.clock_ns or 0)
         return self._bag.close()

@@ -22,7 +22,7 @@ from std_msgs.msg import String
 
 from rob1a_interfaces import topics
 from rob1a_interfaces.lockstep import LockstepServer, new_run_id
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.lockstep import ServerEndpoint
 from rob1a_interfaces.ros.node_log import NodeLog
@@ -118,7 +118,7 @@ class SimNode(Node):
         self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
         # The end of a run (the controller's result) freezes the marks.
         qos.subscribe_any_publisher(self, String, topics.CONTROL_RESULT, self._on_control_result)  # any QoS
-        self.create_subscription(Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)
+        local_delivery.create_subscription(self, Twist, topics.CMD_VEL, self._on_cmd_vel, qos.COMMAND, raw=True)
         self._twist, self._odometry = MessageTemplate(Twist(), ["linear.x", "angular.z"]), TickOdometry(robot.wheels)
         self._last_messages: list[tuple[Any, bytes]] = []
         self._marks_published = False

@@ -8,6 +8,7 @@ ordinary ones (docs/topics.md).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -20,7 +21,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 from rob1a_interfaces import topics
 from rob1a_interfaces.heading import compass_to_yaw, yaw_to_quaternion
 from rob1a_interfaces.robot import SonarSpec
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_sim.engine import NS_PER_S, Simulation, TickReadings
 from rob1a_sim.odometry import TickOdometry
@@ -48,12 +49,13 @@ class SimTemplates:
 
     def __init__(self, node: Any, sim: Simulation, *, ground_truth: bool = True) -> None:
         robot = sim.robot
-        self.clock_pub = node.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-        self.sonar_pubs = {s.name: node.create_publisher(Range, topics.sonar(s.name), qos.SENSOR) for s in sim.sonars}
-        self.heading_pub = node.create_publisher(Imu, topics.HEADING, qos.SENSOR) if robot.compass else None
-        self.ticks_pub = node.create_publisher(JointState, topics.WHEEL_TICKS, qos.SENSOR)
-        self.odom_pub = node.create_publisher(Odometry, topics.ODOM, qos.SENSOR)
-        self.truth_pub = node.create_publisher(PoseStamped, topics.GROUND_TRUTH, qos.SENSOR) if ground_truth else None
+        publisher = functools.partial(local_delivery.create_publisher, node)  # DDS, and in-process (speed_layers)
+        self.clock_pub = publisher(Clock, topics.CLOCK, qos.CLOCK)
+        self.sonar_pubs = {s.name: publisher(Range, topics.sonar(s.name), qos.SENSOR) for s in sim.sonars}
+        self.heading_pub = publisher(Imu, topics.HEADING, qos.SENSOR) if robot.compass else None
+        self.ticks_pub = publisher(JointState, topics.WHEEL_TICKS, qos.SENSOR)
+        self.odom_pub = publisher(Odometry, topics.ODOM, qos.SENSOR)
+        self.truth_pub = publisher(PoseStamped, topics.GROUND_TRUTH, qos.SENSOR) if ground_truth else None
         self._sonars = {s.name: MessageTemplate(range_message(s), STAMP + ["range"]) for s in sim.sonars}
         heading_variance = math.radians(robot.compass.sigma_deg) ** 2 if robot.compass else 0.0
         imu = Imu()

@@ -169,6 +169,7 @@ class RunStack:
         from rclpy.context import Context
         from rclpy.signals import SignalHandlerOptions
 
+        from rob1a_interfaces.ros import local_delivery
         from rob1a_interfaces.ros.entry import events_executor
 
         settings = self.settings
@@ -185,6 +186,9 @@ class RunStack:
         rclpy.init(args=ros_args, context=self.context, domain_id=self.claim.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self._closing("rclpy", lambda: rclpy.try_shutdown(context=self.context))
+        if not settings.processes:  # one process, one executor: our nodes hand messages over in-process
+            local_delivery.install(self.context)
+            self._closing("local delivery", lambda: local_delivery.uninstall(self.context))
         self.executor = events_executor(context=self.context)
         self._closing("the executor", self.executor.shutdown)
         self._closing("the nodes", self._destroy_nodes)
@@ -361,7 +365,11 @@ class RunStack:
                 and not self.stop.requested:
             self.executor.spin_once(timeout_sec=0.02)
         _spin_for(self.executor, 0.1)
-        self.subscribers = {topic: monitor.count_subscribers(topic) for topic, _ in monitor.get_topic_names_and_types()}
+        from rob1a_interfaces.ros.local_delivery import local_subscriber_counts
+
+        local = local_subscriber_counts(self.context)  # subscribers with no DDS reader (speed_layers)
+        self.subscribers = {topic: monitor.count_subscribers(topic) + local.get(topic, 0)
+                            for topic, _ in monitor.get_topic_names_and_types()}
 
     def outcome(self, end: RunEnd) -> RunOutcome:
         """What the run came to, once closed."""

@@ -30,7 +30,7 @@ from rob1a_interfaces.lockstep import (
     RunIdentity,
     TickEvent,
 )
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.serialized import decode_header, encode_header, header_stamp_ns
 
@@ -65,8 +65,8 @@ class ServerEndpoint:
         self.core = core
         self._on_ack_accepted = on_ack
         self._warnings = _Warnings(node)
-        self.publisher = node.create_publisher(Header, topics.LOCKSTEP_TICK, qos.LOCKSTEP)
-        node.create_subscription(Header, topics.LOCKSTEP_ACK, self._on_ack, qos.LOCKSTEP, raw=True)
+        self.publisher = local_delivery.create_publisher(node, Header, topics.LOCKSTEP_TICK, qos.LOCKSTEP)
+        local_delivery.create_subscription(node, Header, topics.LOCKSTEP_ACK, self._on_ack, qos.LOCKSTEP, raw=True)
 
     def tick_message(self, stamp_ns: int, index: int, topic_text: str) -> bytes:
         """The serialized tick of ``stamp_ns`` (``topic_text`` as for LockstepServer.manifest)."""
@@ -96,9 +96,9 @@ class RelayEndpoint:
         source = node.resolve_topic_name(topics.LOCKSTEP_TICK)
         self.core: LockstepRelay[tuple[Publisher, bytes]] = LockstepRelay(
             source=source, inputs=[node.resolve_topic_name(t) for t in inputs], run=RunIdentity(run_id))
-        self._tick_pub = node.create_publisher(Header, tick_topic, qos.LOCKSTEP)
+        self._tick_pub = local_delivery.create_publisher(node, Header, tick_topic, qos.LOCKSTEP)
         self._topic_names: dict[Publisher, str] = {}
-        node.create_subscription(Header, topics.LOCKSTEP_TICK, self._on_tick, qos.LOCKSTEP, raw=True)
+        local_delivery.create_subscription(node, Header, topics.LOCKSTEP_TICK, self._on_tick, qos.LOCKSTEP, raw=True)
 
     def output(self, input_topic: str, stamp_ns: int, publisher: Publisher, data: bytes) -> None:
         """``data`` (for ``publisher``) was made from the input of tick ``stamp_ns`` on the
@@ -162,7 +162,7 @@ class ParticipantEndpoint:
         self.core = LockstepParticipant(participant=participant, sources=self._sources, inputs=(),
                                         run=RunIdentity(run_id), period_ns=period_ns)
         self._paused = False
-        self._ack_pub = node.create_publisher(Header, topics.LOCKSTEP_ACK, qos.LOCKSTEP)
+        self._ack_pub = local_delivery.create_publisher(node, Header, topics.LOCKSTEP_ACK, qos.LOCKSTEP)
         self._command_pub = command_publisher
         self._started = False
 
@@ -186,7 +186,7 @@ class ParticipantEndpoint:
             if self.core.take_input(holder[0], stamp_ns):
                 self._run()
 
-        sub = self._node.create_subscription(msg_type, topic, on_message, qos_profile, raw=raw)
+        sub = local_delivery.create_subscription(self._node, msg_type, topic, on_message, qos_profile, raw=raw)
         holder.append(sub.topic_name)
         self._inputs.append(sub.topic_name)
         return sub
@@ -200,8 +200,8 @@ class ParticipantEndpoint:
         self.core = LockstepParticipant(participant=self.core.participant, sources=self._sources,
                                         inputs=self._inputs, run=run, period_ns=self.core.period_ns)
         for given, resolved in zip(self._sources_given, self._sources):
-            self._node.create_subscription(Header, given, functools.partial(self._on_tick, resolved),
-                                           qos.LOCKSTEP, raw=True)
+            local_delivery.create_subscription(self._node, Header, given, functools.partial(self._on_tick, resolved),
+                                               qos.LOCKSTEP, raw=True)
 
     @property
     def inputs(self) -> tuple[str, ...]:

@@ -1,0 +1,82 @@
+"""Speed layer ``local_delivery``: a run is the same run with it on, off, and across processes.
+
+With the layer on, the in-process nodes hand their per-tick messages to each other (and to
+the recorder) through in-process queues; the same seed must still give the same
+trajectory bit for bit and a bag with the same messages, in one process with the layer on
+or off and with every node in its own process. Bags are read back with the independent
+mcap reader and each message decoded by rclpy: the CDR padding bytes are not part of a
+message (rclpy's serializer leaves whatever was in memory there, so they differ from one
+process to another with or without the layer)."""
+
+from __future__ import annotations
+
+import collections
+import importlib
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
+
+from rob1a_bringup.cli import main as rob1a
+from rob1a_interfaces import speed_layers
+
+pytestmark = pytest.mark.ros
+
+GRAPH = {"/rosout", "/parameter_events"}
+LOCKSTEP = ("/lockstep/tick", "/lockstep/ack", "/filters/tick")
+
+
+def message_class(name: str):
+    package, _, type_name = name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), type_name)
+
+
+def bag_messages(bag: Path) -> dict[str, list]:
+    """Per topic, its decoded messages in the bag's order; each run's random run id replaced
+    by the same word; a tick re-sent before the recorder started kept once."""
+    per_topic: dict[str, list] = collections.defaultdict(list)
+    with open(next(bag.glob("*.mcap")), "rb") as handle:
+        for schema, channel, message in make_reader(handle).iter_messages(log_time_order=False):
+            if channel.topic not in GRAPH:
+                assert schema is not None
+                per_topic[channel.topic].append(deserialize_message(message.data, message_class(schema.name)))
+    run_id = per_topic["/lockstep/tick"][0].frame_id.split()[0]
+    for topic in LOCKSTEP:
+        for msg in per_topic[topic]:
+            msg.frame_id = msg.frame_id.replace(run_id, "RUN")
+    return {topic: [m for i, m in enumerate(msgs) if i == 0 or m != msgs[i - 1]]
+            for topic, msgs in per_topic.items()}
+
+
+def run(out: Path, scene: str, scenario: str, *extra: str, without: set[str] = frozenset()) -> Path:
+    speed_layers.DISABLED.clear()
+    speed_layers.DISABLED.update(without)
+    try:
+        rob1a(["run", "--quiet", "-o", str(out), "--scene", scene, "--scenario", scenario, "--seed", "2",
+               "--max-time", "8", *extra])
+    finally:
+        speed_layers.DISABLED.clear()
+    return out
+
+
+@pytest.mark.parametrize("scene, scenario", [("p3dx_arena", "p3dx_wall_follow"), ("lite1", "lite")])
+def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, scene, scenario):
+    on = run(tmp_path / "on", scene, scenario)
+    off = run(tmp_path / "off", scene, scenario, without={"local_delivery"})
+    processes = run(tmp_path / "processes", scene, scenario, "--processes")
+    trajectory = (on / "trajectory.csv").read_bytes()
+    assert trajectory.count(b"\n") > 150
+    assert (off / "trajectory.csv").read_bytes() == trajectory
+    assert (processes / "trajectory.csv").read_bytes() == trajectory
+    a, b, c = bag_messages(on / "bag"), bag_messages(off / "bag"), bag_messages(processes / "bag")
+    assert sorted(a) == sorted(b)
+    for topic in a:
+        assert a[topic] == b[topic], topic
+    # Across processes the recorder may join a latched state topic after its first value;
+    # every per-tick topic (the ticks' manifests name them) holds the same messages.
+    per_tick = {name for tick in a["/lockstep/tick"] + a["/filters/tick"] for name in tick.frame_id.split()[2:]}
+    per_tick |= {"/clock", "/cmd_vel", *LOCKSTEP}
+    assert len(per_tick) > 8
+    for topic in per_tick:
+        assert a[topic] == c[topic], topic
