@@ -1,0 +1,135 @@
+"""Speed layer ``local_delivery``: subscribers in the publisher's context get its messages from
+an in-process queue, from the executor, in publication order; DDS still gets every one."""
+
+from __future__ import annotations
+
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import JointState, Range
+from std_msgs.msg import Header
+
+from rob1a_interfaces import speed_layers
+from rob1a_interfaces.ros import local_delivery, qos
+from rob1a_interfaces.ros.entry import events_executor
+from ros_helpers import spin_until
+
+
+def _range(stamp_s: int) -> bytes:
+    msg = Range()
+    msg.header.stamp.sec = stamp_s
+    msg.header.frame_id = "front"
+    msg.range = float(stamp_s)
+    return serialize_message(msg)
+
+
+def _pair(context):
+    local_delivery.install(context)
+    a, b = Node("ld_pub", context=context), Node("ld_sub", context=context)
+    executor = events_executor(context=context)
+    executor.add_node(a)
+    executor.add_node(b)
+    return a, b, executor
+
+
+def test_a_local_callback_runs_from_the_executor_never_inside_a_publish(ros_context):
+    a, b, executor = _pair(ros_context)
+    try:
+        sonar = local_delivery.create_publisher(a, Range, "ld/sonar", qos.SENSOR)
+        echo = local_delivery.create_publisher(b, Header, "ld/echo", qos.LOCKSTEP)
+        publishing = [False]
+        running = [0]
+        seen: list[tuple[str, bytes, bool, int]] = []
+
+        def on_sonar(data: bytes) -> None:
+            running[0] += 1
+            seen.append(("sonar", data, publishing[0], running[0]))
+            publishing[0] = True
+            echo.publish(Header(frame_id=str(len(seen))))  # a callback that publishes: no nested call
+            publishing[0] = False
+            running[0] -= 1
+
+        def on_echo(msg: Header) -> None:
+            seen.append(("echo", msg.frame_id.encode(), publishing[0], running[0]))
+
+        sub = local_delivery.create_subscription(b, Range, "ld/sonar", on_sonar, qos.SENSOR, raw=True)
+        local_delivery.create_subscription(a, Header, "ld/echo", on_echo, qos.LOCKSTEP)
+        assert not isinstance(sub, Subscription) and sub.topic_name == "/ld/sonar"
+        sent = [_range(i) for i in range(5)]
+        publishing[0] = True
+        for data in sent:
+            sonar.publish(data)
+        publishing[0] = False
+        assert seen == []  # nothing delivered by the publishes themselves
+        assert spin_until(executor, lambda: len(seen) == 10)
+        assert [data for kind, data, _, _ in seen if kind == "sonar"] == sent  # same bytes, in order
+        assert sorted(data for kind, data, _, _ in seen if kind == "echo") == [b"1", b"2", b"3", b"4", b"5"]
+        assert not any(inside for _, _, inside, _ in seen)
+        assert all(depth in (0, 1) for _, _, _, depth in seen)
+    finally:
+        local_delivery.uninstall(ros_context)
+
+
+def test_a_typed_local_subscription_gets_a_message_of_its_own(ros_context):
+    a, b, executor = _pair(ros_context)
+    try:
+        pub = local_delivery.create_publisher(a, JointState, "ld/ticks", qos.SENSOR)
+        got: list[JointState] = []
+        local_delivery.create_subscription(b, JointState, "ld/ticks", got.append, qos.SENSOR)
+        pub.publish(serialize_message(JointState(name=["left_wheel"], position=[3.5])))
+        assert spin_until(executor, lambda: len(got) == 1)
+        assert got[0].name == ["left_wheel"] and list(got[0].position) == [3.5]
+    finally:
+        local_delivery.uninstall(ros_context)
+
+
+def test_a_late_subscriber_in_another_context_still_gets_the_messages(ros_context):
+    a, b, executor = _pair(ros_context)
+    other = Context()
+    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
+    try:
+        pub = local_delivery.create_publisher(a, Range, "ld/late", qos.SENSOR)
+        local_got: list[bytes] = []
+        local_delivery.create_subscription(b, Range, "ld/late", local_got.append, qos.SENSOR, raw=True)
+        for i in range(3):
+            pub.publish(_range(i))
+        assert spin_until(executor, lambda: len(local_got) == 3)
+        # The local subscription has no DDS reader (docs/lockstep.md): nobody matched yet.
+        assert pub.get_subscription_count() == 0
+        outside = Node("ld_outside", context=other)
+        far_got: list[bytes] = []
+        outside.create_subscription(Range, "ld/late", far_got.append, qos.SENSOR, raw=True)
+        far = events_executor(context=other)
+        far.add_node(outside)
+        assert spin_until(executor, lambda: pub.get_subscription_count() == 1)
+        for i in range(3, 6):
+            pub.publish(_range(i))
+        assert spin_until(far, lambda: len(far_got) == 3)
+        assert spin_until(executor, lambda: len(local_got) == 6)
+        assert far_got == local_got[3:] == [_range(i) for i in range(3, 6)]
+    finally:
+        local_delivery.uninstall(ros_context)
+        rclpy.try_shutdown(context=other)
+
+
+def test_switched_off_or_latched_the_subscription_is_a_dds_one(ros_context):
+    speed_layers.DISABLED.add(local_delivery.LAYER)
+    try:
+        local_delivery.install(ros_context)
+        node = Node("ld_off", context=ros_context)
+        local_delivery.create_publisher(node, Range, "ld/off", qos.SENSOR)
+        sub = local_delivery.create_subscription(node, Range, "ld/off", lambda data: None, qos.SENSOR, raw=True)
+        assert isinstance(sub, Subscription)
+    finally:
+        speed_layers.DISABLED.discard(local_delivery.LAYER)
+        local_delivery.uninstall(ros_context)
+    local_delivery.install(ros_context)
+    try:
+        node = Node("ld_latched", context=ros_context)
+        local_delivery.create_publisher(node, Range, "ld/latched", qos.STATE)
+        latched = local_delivery.create_subscription(node, Range, "ld/latched", lambda data: None, qos.STATUS)
+        assert isinstance(latched, Subscription)  # transient local: left to DDS
+    finally:
+        local_delivery.uninstall(ros_context)
