@@ -20,7 +20,20 @@ Measured this session (issue 11): 60 us a tick for 15 messages against 250 us wi
 stock writer's public ``add_message``, about 40 % of a whole-stack tick; the three other
 layers of that time (``/clock`` as bytes through rclpy's private TimeSource members,
 ``wheel_ticks`` read from learnt byte layouts, Chipmunk's step called through pymunk's
-private cffi module) each measured 2-4 % of a tick and were removed for the public APIs."""
+private cffi module) each measured 2-4 % of a tick and were removed for the public APIs.
+
+local_delivery: in the in-process layout, subscriptions of our nodes to topics published in
+the same process get the bytes from an in-process queue, not a DDS reader
+(``rob1a_interfaces.ros.local_delivery``, docs/lockstep.md; every message still goes to DDS).
+
+Measured this session (issue 26; 2-core machine shared with other sessions, so best of the
+interleaved rounds): ``bench/stack.py --ab --rounds 5`` on the P3-DX stock stack
+(p3dx_wall_follow on p3dx_arena) 43.8x with every layer on, 27.8x without local_delivery
+(+57 %); on the Rob1A stack (lite on lite1) +15 % (66.6x against 58.0x, 3 rounds) and +33 %
+(35.2x against 26.4x, 5 rounds, a slower minute). ``bench/p3dx_stack.py --rounds 3``, two
+invocations each way: P3-DX / Rob1A best 73 % and 60 % with it, 48 % and 44 % without. One
+delivery of a 16-message batch: 5.5 us locally (the DDS publish without readers included)
+against 19.4 us through a DDS reader and the EventsExecutor."""
 
 DISABLED: set[str] = {name.strip() for name in os.environ.get("ROB1A_WITHOUT", "").split(",") if name.strip()}
 
