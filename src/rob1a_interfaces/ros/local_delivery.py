@@ -17,7 +17,9 @@ Callbacks never run inside a publish: a publish only appends (callback, message)
 receiving node's queue and triggers that node's guard condition; the executor serves the
 guard condition like any other ready entity, and its callback runs the entries queued
 when it started, in publication order, one at a time (what was queued meanwhile waits for
-the next turn, so timers and DDS messages are served in between, as before).
+the next turn, so timers and DDS messages are served in between, as before). A message
+that comes to the node over DDS is taken after what was queued for it before: a node sees
+the messages of one process in the order they were published, local or not.
 
 What changes: a local subscription has no DDS reader, so ``rob1a topic info`` lists one
 subscriber fewer (the run's summary adds them back from :func:`local_subscriber_counts`),
@@ -29,6 +31,7 @@ the oldest after falling 50 behind, which lockstep never lets happen). docs/lock
 from __future__ import annotations
 
 import collections
+import weakref
 from typing import Any, Callable
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -40,7 +43,7 @@ __all__ = ["LocalPublisher", "LocalSubscription", "create_publisher", "create_su
            "local_subscriber_counts", "uninstall"]
 
 LAYER = "local_delivery"
-_BUSES: dict[int, "_Bus"] = {}
+_BUSES: weakref.WeakKeyDictionary[Any, "_Bus"] = weakref.WeakKeyDictionary()  # by rclpy context
 
 
 class _Inbox:
@@ -88,17 +91,17 @@ class _Bus:
 def install(context: Any) -> None:
     """Let the nodes of ``context`` (one process, one executor) deliver to each other locally."""
     if speed_layers.enabled(LAYER):
-        _BUSES.setdefault(id(context), _Bus())
+        _BUSES.setdefault(context, _Bus())
 
 
 def uninstall(context: Any) -> None:
     """Forget ``context``'s local publishers and subscriptions (the run is over)."""
-    _BUSES.pop(id(context), None)
+    _BUSES.pop(context, None)
 
 
 def local_subscriber_counts(context: Any) -> dict[str, int]:
     """Local subscriptions per resolved topic (those ``count_subscribers`` does not see)."""
-    bus = _BUSES.get(id(context))
+    bus = _BUSES.get(context)
     return {} if bus is None else {t: len(s) for t, s in bus.subscribers.items() if s}
 
 
@@ -161,7 +164,7 @@ class LocalSubscription:
 def create_publisher(node: Any, msg_type: Any, topic: str, qos_profile: QoSProfile) -> Any:
     """``node.create_publisher``, delivering locally too when the context has the layer."""
     publisher = node.create_publisher(msg_type, topic, qos_profile)
-    bus = _BUSES.get(id(node.context))
+    bus = _BUSES.get(node.context)
     if bus is None or not _plain(qos_profile):
         return publisher
     name = publisher.topic_name
@@ -173,14 +176,31 @@ def create_subscription(node: Any, msg_type: Any, topic: str, callback: Callable
                         qos_profile: QoSProfile, *, raw: bool = False) -> Any:
     """``node.create_subscription``, or a :class:`LocalSubscription` when a local publisher
     of the topic exists in the context and both sides are volatile and reliable."""
-    bus = _BUSES.get(id(node.context))
+    bus = _BUSES.get(node.context)
     if bus is not None and _plain(qos_profile):
         name = node.resolve_topic_name(topic)
         if bus.published.get(name):
             sub = LocalSubscription(bus, node, msg_type, name, callback, raw)
             bus.subscribers.setdefault(name, []).append(sub)
             return sub
+        callback = _after_local(bus, node, callback)
     return node.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
+
+
+def _after_local(bus: _Bus, node: Any, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+    """``callback`` for a DDS subscription of a node that may also receive locally: what was
+    queued for the node before this message came is run first. A publish queues locally at
+    once, so a node sees its messages in the order they were published whichever way they
+    came (the recorder stamps ``sim/status``, latched and so over DDS, with the ``/clock``
+    published before it, as without the layer)."""
+    key = id(node)
+
+    def on_message(message: Any) -> None:
+        inbox = bus.inboxes.get(key)
+        if inbox is not None and inbox.queue:
+            inbox.drain()
+        callback(message)
+    return on_message
 
 
 def destroy_subscription(node: Any, subscription: Any) -> None:

@@ -32,21 +32,24 @@ def message_class(name: str):
     return getattr(importlib.import_module(f"{package}.msg"), type_name)
 
 
-def bag_messages(bag: Path) -> dict[str, list]:
-    """Per topic, its decoded messages in the bag's order; each run's random run id replaced
-    by the same word; a tick re-sent before the recorder started kept once."""
+def bag_messages(bag: Path) -> tuple[dict[str, list], dict[str, list[int]]]:
+    """Per topic, its decoded messages in the bag's order (each run's random run id replaced
+    by the same word; a tick re-sent before the recorder started kept once) and the log
+    times its messages were written at."""
     per_topic: dict[str, list] = collections.defaultdict(list)
+    log_times: dict[str, set[int]] = collections.defaultdict(set)
     with open(next(bag.glob("*.mcap")), "rb") as handle:
         for schema, channel, message in make_reader(handle).iter_messages(log_time_order=False):
             if channel.topic not in GRAPH:
                 assert schema is not None
                 per_topic[channel.topic].append(deserialize_message(message.data, message_class(schema.name)))
+                log_times[channel.topic].add(message.log_time)
     run_id = per_topic["/lockstep/tick"][0].frame_id.split()[0]
     for topic in LOCKSTEP:
         for msg in per_topic[topic]:
             msg.frame_id = msg.frame_id.replace(run_id, "RUN")
-    return {topic: [m for i, m in enumerate(msgs) if i == 0 or m != msgs[i - 1]]
-            for topic, msgs in per_topic.items()}
+    return ({topic: [m for i, m in enumerate(msgs) if i == 0 or m != msgs[i - 1]] for topic, msgs in per_topic.items()},
+            {topic: sorted(times) for topic, times in log_times.items()})
 
 
 def run(out: Path, scene: str, scenario: str, *extra: str, without: set[str] = frozenset()) -> Path:
@@ -69,10 +72,14 @@ def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, 
     assert trajectory.count(b"\n") > 150
     assert (off / "trajectory.csv").read_bytes() == trajectory
     assert (processes / "trajectory.csv").read_bytes() == trajectory
-    a, b, c = bag_messages(on / "bag"), bag_messages(off / "bag"), bag_messages(processes / "bag")
+    (a, a_times), (b, b_times), (c, _) = bag_messages(on / "bag"), bag_messages(off / "bag"), bag_messages(
+        processes / "bag")
     assert sorted(a) == sorted(b)
     for topic in a:
         assert a[topic] == b[topic], topic
+        # The recorder (and so its taps) stamps every message with the same sim time, whether
+        # it came from the in-process queue or over DDS (sim/status, latched, always does).
+        assert a_times[topic] == b_times[topic], topic
     # Across processes the recorder may join a latched state topic after its first value;
     # every per-tick topic (the ticks' manifests name them) holds the same messages.
     per_tick = {name for tick in a["/lockstep/tick"] + a["/filters/tick"] for name in tick.frame_id.split()[2:]}
