@@ -11,15 +11,18 @@ tick is 85 such deliveries). With this layer, in a context the layout marked wit
   before), and also hands the same bytes to the local subscribers of its topic;
 - a subscription made by :func:`create_subscription` for a topic that already has such a
   publisher in the context, both sides volatile and reliable, is local: no DDS reader, its
-  callback is given the bytes from the node's in-process queue.
+  callback is given the bytes from the context's in-process queue.
 
 Callbacks never run inside a publish: a publish only appends (callback, message) to the
-receiving node's queue and triggers that node's guard condition; the executor serves the
-guard condition like any other ready entity, and its callback runs the entries queued
-when it started, in publication order, one at a time (what was queued meanwhile waits for
-the next turn, so timers and DDS messages are served in between, as before). A message
-that comes to the node over DDS is taken after what was queued for it before: a node sees
-the messages of one process in the order they were published, local or not.
+context's queue and starts its zero-period timer (rclpy's EventsExecutor serves no guard
+conditions); the executor serves the timer like any other ready entity, and its callback
+runs the entries queued when it started, in publication order, one at a time (what was
+queued meanwhile waits for the next turn, so timers and DDS messages are served in
+between, as before). One queue for the whole context, not one per node: one wake serves
+every node a batch went to (measured: 5-10 % of a whole-stack tick against a queue per
+node). A message that comes over DDS to a subscription made here is taken after what was
+queued before it: a node sees the messages of one process in the order they were
+published, local or not.
 
 What changes: a local subscription has no DDS reader, so ``rob1a topic info`` lists one
 subscriber fewer (the run's summary adds them back from :func:`local_subscriber_counts`),
@@ -47,7 +50,7 @@ _BUSES: weakref.WeakKeyDictionary[Any, "_Bus"] = weakref.WeakKeyDictionary()  # 
 
 
 class _Inbox:
-    """One node's queue of local deliveries, drained by its guard condition's callback."""
+    """The queue of local deliveries, drained by its timer's callback."""
 
     def __init__(self, node: Any) -> None:
         self.queue: collections.deque[tuple[Callable[[Any], None], Any]] = collections.deque()
@@ -79,13 +82,14 @@ class _Bus:
     def __init__(self) -> None:
         self.published: dict[str, int] = {}
         self.subscribers: dict[str, list[LocalSubscription]] = {}
-        self.inboxes: dict[int, _Inbox] = {}
+        self.shared: _Inbox | None = None
 
     def inbox(self, node: Any) -> _Inbox:
-        inbox = self.inboxes.get(id(node))
-        if inbox is None:
-            inbox = self.inboxes[id(node)] = _Inbox(node)
-        return inbox
+        """The context's one queue (its timer on the first node that receives locally): one
+        wake of the executor serves every node a batch of messages went to."""
+        if self.shared is None:
+            self.shared = _Inbox(node)
+        return self.shared
 
 
 def install(context: Any) -> None:
@@ -193,10 +197,8 @@ def _after_local(bus: _Bus, node: Any, callback: Callable[[Any], None]) -> Calla
     once, so a node sees its messages in the order they were published whichever way they
     came (the recorder stamps ``sim/status``, latched and so over DDS, with the ``/clock``
     published before it, as without the layer)."""
-    key = id(node)
-
     def on_message(message: Any) -> None:
-        inbox = bus.inboxes.get(key)
+        inbox = bus.shared
         if inbox is not None and inbox.queue:
             inbox.drain()
         callback(message)
