@@ -26,14 +26,18 @@ local_delivery: in the in-process layout, subscriptions of our nodes to topics p
 the same process get the bytes from an in-process queue, not a DDS reader
 (``rob1a_interfaces.ros.local_delivery``, docs/lockstep.md; every message still goes to DDS).
 
-Measured this session (issue 26; 2-core machine shared with other sessions, so best of the
-interleaved rounds): ``bench/stack.py --ab --rounds 5`` on the P3-DX stock stack
-(p3dx_wall_follow on p3dx_arena) 43.8x with every layer on, 27.8x without local_delivery
-(+57 %); on the Rob1A stack (lite on lite1) +15 % (66.6x against 58.0x, 3 rounds) and +33 %
-(35.2x against 26.4x, 5 rounds, a slower minute). ``bench/p3dx_stack.py --rounds 3``, two
-invocations each way: P3-DX / Rob1A best 73 % and 60 % with it, 48 % and 44 % without. One
-delivery of a 16-message batch: 5.5 us locally (the DDS publish without readers included)
-against 19.4 us through a DDS reader and the EventsExecutor."""
+Measured this session (issue 26; a 2-core machine shared with other sessions, so bests of
+interleaved rounds, final code): ``bench/stack.py --ab --rounds 5`` on the P3-DX stock stack
+(p3dx_wall_follow on p3dx_arena): every layer on 37.9x, without local_delivery 29.4x (+29 %;
++52 % and +57 % with its first version, a queue per node). On the Rob1A stack (lite on lite1) it buys little:
++5 % (55.2x against 52.8x; +2 % to +33 % over four sittings), so it is kept for the P3-DX
+stack, whose 16 sonars a tick it was made for. ``bench/p3dx_stack.py --rounds 3``, two
+invocations each way, alternating: P3-DX / Rob1A best 71 % and 61 % of the running
+real-time factor with it (70 % and 61 % in sim seconds per CPU second), 43 % and 46 %
+without (48 % and 54 %). One delivery in a 16-message batch: 5.5 us locally (the DDS
+publish without readers included) against 19.4 us through a DDS reader and the
+EventsExecutor; a single message gains nothing (20.8 against 22.0 us: the wake costs
+what the reader did)."""
 
 DISABLED: set[str] = {name.strip() for name in os.environ.get("ROB1A_WITHOUT", "").split(",") if name.strip()}
 
