@@ -48,18 +48,38 @@ def bag_messages(bag: Path) -> tuple[dict[str, list], dict[str, list[int]]]:
     for topic in LOCKSTEP:
         for msg in per_topic[topic]:
             msg.frame_id = msg.frame_id.replace(run_id, "RUN")
-    return ({topic: [m for i, m in enumerate(msgs) if i == 0 or m != msgs[i - 1]] for topic, msgs in per_topic.items()},
+    return ({topic: _without_resends(msgs) for topic, msgs in per_topic.items()},
             {topic: sorted(times) for topic, times in log_times.items()})
+
+
+def _without_resends(messages: list) -> list:
+    """A stamped message (a tick's data, tick, ack, clock) equal to an earlier one is that
+    one re-sent (lockstep_resend: how many, and where among the others, depends on how soon
+    the nodes answered, with or without the layer); any other repeats only right after
+    itself (a latched state heard again)."""
+    kept: list = []
+    seen: set[str] = set()
+    for msg in messages:
+        if hasattr(msg, "header") or hasattr(msg, "clock") or hasattr(msg, "frame_id"):
+            key = repr(msg)
+            if key in seen:
+                continue
+            seen.add(key)
+        elif kept and kept[-1] == msg:
+            continue
+        kept.append(msg)
+    return kept
 
 
 def run(out: Path, scene: str, scenario: str, *extra: str, without: set[str] = frozenset()) -> Path:
     speed_layers.DISABLED.clear()
     speed_layers.DISABLED.update(without)
     try:
-        rob1a(["run", "--quiet", "-o", str(out), "--scene", scene, "--scenario", scenario, "--seed", "2",
-               "--max-time", "8", *extra])
+        code = rob1a(["run", "--quiet", "-o", str(out), "--scene", scene, "--scenario", scenario, "--seed", "2",
+                      "--max-time", "8", *extra])
     finally:
         speed_layers.DISABLED.clear()
+    assert (out / "trajectory.csv").is_file(), f"rob1a run {' '.join(extra)} exited {code}: {(out / 'run.log').read_text()[-600:] if (out / 'run.log').is_file() else ''}"
     return out
 
 
