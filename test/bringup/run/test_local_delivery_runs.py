@@ -71,7 +71,7 @@ def _without_resends(messages: list) -> list:
     return kept
 
 
-def run(out: Path, scene: str, scenario: str, *extra: str, without: set[str] = frozenset()) -> Path:
+def run(out: Path, scene: str, scenario: str, *extra: str, without: tuple[str, ...] = ()) -> Path:
     speed_layers.DISABLED.clear()
     speed_layers.DISABLED.update(without)
     try:
@@ -86,7 +86,7 @@ def run(out: Path, scene: str, scenario: str, *extra: str, without: set[str] = f
 @pytest.mark.parametrize("scene, scenario", [("p3dx_arena", "p3dx_wall_follow"), ("lite1", "lite")])
 def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, scene, scenario):
     on = run(tmp_path / "on", scene, scenario)
-    off = run(tmp_path / "off", scene, scenario, without={"local_delivery"})
+    off = run(tmp_path / "off", scene, scenario, without=("local_delivery",))
     processes = run(tmp_path / "processes", scene, scenario, "--processes")
     trajectory = (on / "trajectory.csv").read_bytes()
     assert trajectory.count(b"\n") > 150
@@ -94,16 +94,18 @@ def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, 
     assert (processes / "trajectory.csv").read_bytes() == trajectory
     (a, a_times), (b, b_times), (c, _) = bag_messages(on / "bag"), bag_messages(off / "bag"), bag_messages(
         processes / "bag")
-    assert sorted(a) == sorted(b)
-    for topic in a:
-        assert a[topic] == b[topic], topic
-        # The recorder (and so its taps) stamps every message with the same sim time, whether
-        # it came from the in-process queue or over DDS (sim/status, latched, always does).
-        assert a_times[topic] == b_times[topic], topic
-    # Across processes the recorder may join a latched state topic after its first value;
-    # every per-tick topic (the ticks' manifests name them) holds the same messages.
     per_tick = {name for tick in a["/lockstep/tick"] + a["/filters/tick"] for name in tick.frame_id.split()[2:]}
     per_tick |= {"/clock", "/cmd_vel", *LOCKSTEP}
-    assert len(per_tick) > 8
-    for topic in per_tick:
+    assert len(per_tick) > 8 and per_tick <= set(a)
+    assert sorted(a) == sorted(b)
+    for topic in a:
+        # The recorder joins a latched state topic (control/state) when it discovers it, in
+        # any layout: it may have missed a first value there, so those compare by their ends.
+        n = len(a[topic]) if topic in per_tick else min(len(a[topic]), len(b[topic]))
+        assert n > 0 and a[topic][-n:] == b[topic][-n:], topic
+        # The recorder (and so its taps) stamps every message with the same sim time, whether
+        # it came from the in-process queue or over DDS (sim/status, latched, always does).
+        n = len(a_times[topic]) if topic in per_tick else min(len(a_times[topic]), len(b_times[topic]))
+        assert a_times[topic][-n:] == b_times[topic][-n:], topic
+    for topic in per_tick:  # across processes: the same messages on every per-tick topic
         assert a[topic] == c[topic], topic
