@@ -48,6 +48,9 @@ def bag_messages(bag: Path) -> tuple[dict[str, list], dict[str, list[int]]]:
     for topic in LOCKSTEP:
         for msg in per_topic[topic]:
             msg.frame_id = msg.frame_id.replace(run_id, "RUN")
+    # Two participants ack (control, and the recorder the first tick): DDS orders one
+    # publisher's messages only, so the acks compare in the order of their stamps.
+    per_topic["/lockstep/ack"].sort(key=lambda h: (h.stamp.sec, h.stamp.nanosec, h.frame_id))
     return ({topic: _without_resends(msgs) for topic, msgs in per_topic.items()},
             {topic: sorted(times) for topic, times in log_times.items()})
 
@@ -71,7 +74,7 @@ def _without_resends(messages: list) -> list:
     return kept
 
 
-def run(out: Path, scene: str, scenario: str, *extra: str, without: tuple[str, ...] = ()) -> Path:
+def run(capsys, out: Path, scene: str, scenario: str, *extra: str, without: tuple[str, ...] = ()) -> Path:
     speed_layers.DISABLED.clear()
     speed_layers.DISABLED.update(without)
     try:
@@ -79,15 +82,16 @@ def run(out: Path, scene: str, scenario: str, *extra: str, without: tuple[str, .
                       "--max-time", "8", *extra])
     finally:
         speed_layers.DISABLED.clear()
-    assert (out / "trajectory.csv").is_file(), f"rob1a run {' '.join(extra)} exited {code}: {(out / 'run.log').read_text()[-600:] if (out / 'run.log').is_file() else ''}"
+    printed = capsys.readouterr()
+    assert (out / "trajectory.csv").is_file(), f"rob1a run {' '.join(extra)} exited {code}: {printed.out[-600:]} {printed.err[-600:]}"
     return out
 
 
 @pytest.mark.parametrize("scene, scenario", [("p3dx_arena", "p3dx_wall_follow"), ("lite1", "lite")])
-def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, scene, scenario):
-    on = run(tmp_path / "on", scene, scenario)
-    off = run(tmp_path / "off", scene, scenario, without=("local_delivery",))
-    processes = run(tmp_path / "processes", scene, scenario, "--processes")
+def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, capsys, scene, scenario):
+    on = run(capsys, tmp_path / "on", scene, scenario)
+    off = run(capsys, tmp_path / "off", scene, scenario, without=("local_delivery",))
+    processes = run(capsys, tmp_path / "processes", scene, scenario, "--processes")
     trajectory = (on / "trajectory.csv").read_bytes()
     assert trajectory.count(b"\n") > 150
     assert (off / "trajectory.csv").read_bytes() == trajectory
