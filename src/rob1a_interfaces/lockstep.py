@@ -40,6 +40,7 @@ are in :mod:`rob1a_interfaces.ros.lockstep`.
 from __future__ import annotations
 
 import enum
+import re
 import secrets
 from typing import Generic, Iterable, NamedTuple, TypeVar
 
@@ -86,9 +87,17 @@ class LockstepAck(NamedTuple):
     commands_sent: int
 
 
+_NUMBER_LIKE = re.compile(r"[0-9]+e[0-9]+")
+
+
 def new_run_id() -> str:
-    """A fresh run identity: 8 random hex digits (a word that no other run shares)."""
-    return secrets.token_hex(4)
+    """A fresh run identity: 8 random hex digits (a word that no other run shares), never
+    all decimal digits nor ``<digits>e<digits>``: given on a command line (``-p run_id:=``,
+    each node in its own process) such a word would be read as a number and refused."""
+    while True:
+        run_id = secrets.token_hex(4)
+        if not run_id.isdigit() and not _NUMBER_LIKE.fullmatch(run_id):
+            return run_id
 
 
 def _word(what: str, value: str) -> str:

@@ -37,6 +37,16 @@ def test_manifest_and_ack_texts_round_trip():
     assert len(new_run_id()) == 8 and new_run_id() != new_run_id()
 
 
+def test_a_run_id_is_never_read_as_a_number_on_a_command_line():
+    # "30066400" given as -p run_id:=30066400 to a node in its own process is a number, and
+    # refused: one run id in about 40 (all decimal digits) made `rob1a run --processes` fail.
+    import yaml
+
+    for _ in range(3000):
+        run_id = new_run_id()
+        assert isinstance(yaml.safe_load(run_id), str), run_id
+
+
 @pytest.mark.parametrize("text, message", [
     ("", "must be '<run> <index> <topic> ...'"),
     ("r1", "must be '<run> <index> <topic> ...'"),
