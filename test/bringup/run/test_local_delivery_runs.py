@@ -1,0 +1,115 @@
+"""Speed layer ``local_delivery``: a run is the same run with it on, off, and across processes.
+
+With the layer on, the in-process nodes hand their per-tick messages to each other (and to
+the recorder) through in-process queues; the same seed must still give the same
+trajectory bit for bit and a bag with the same messages, in one process with the layer on
+or off and with every node in its own process. Bags are read back with the independent
+mcap reader and each message decoded by rclpy: the CDR padding bytes are not part of a
+message (rclpy's serializer leaves whatever was in memory there, so they differ from one
+process to another with or without the layer)."""
+
+from __future__ import annotations
+
+import collections
+import importlib
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
+
+from rob1a_bringup.cli import main as rob1a
+from rob1a_interfaces import speed_layers
+
+pytestmark = pytest.mark.ros
+
+GRAPH = {"/rosout", "/parameter_events"}
+LOCKSTEP = ("/lockstep/tick", "/lockstep/ack", "/filters/tick")
+
+
+def message_class(name: str):
+    package, _, type_name = name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), type_name)
+
+
+def bag_messages(bag: Path) -> tuple[dict[str, list], dict[str, list[int]]]:
+    """Per topic, its decoded messages in the bag's order (each run's random run id replaced
+    by the same word; a tick re-sent before the recorder started kept once) and the log
+    times its messages were written at."""
+    per_topic: dict[str, list] = collections.defaultdict(list)
+    log_times: dict[str, set[int]] = collections.defaultdict(set)
+    with open(next(bag.glob("*.mcap")), "rb") as handle:
+        for schema, channel, message in make_reader(handle).iter_messages(log_time_order=False):
+            if channel.topic not in GRAPH:
+                assert schema is not None
+                per_topic[channel.topic].append(deserialize_message(message.data, message_class(schema.name)))
+                log_times[channel.topic].add(message.log_time)
+    run_id = per_topic["/lockstep/tick"][0].frame_id.split()[0]
+    for topic in LOCKSTEP:
+        for msg in per_topic[topic]:
+            msg.frame_id = msg.frame_id.replace(run_id, "RUN")
+    # Two participants ack (control, and the recorder the first tick): DDS orders one
+    # publisher's messages only, so the acks compare in the order of their stamps.
+    per_topic["/lockstep/ack"].sort(key=lambda h: (h.stamp.sec, h.stamp.nanosec, h.frame_id))
+    return ({topic: _without_resends(msgs) for topic, msgs in per_topic.items()},
+            {topic: sorted(times) for topic, times in log_times.items()})
+
+
+def _without_resends(messages: list) -> list:
+    """A stamped message (a tick's data, tick, ack, clock) equal to an earlier one is that
+    one re-sent (lockstep_resend: how many, and where among the others, depends on how soon
+    the nodes answered, with or without the layer); any other repeats only right after
+    itself (a latched state heard again)."""
+    kept: list = []
+    seen: set[str] = set()
+    for msg in messages:
+        if hasattr(msg, "header") or hasattr(msg, "clock") or hasattr(msg, "frame_id"):
+            key = repr(msg)
+            if key in seen:
+                continue
+            seen.add(key)
+        elif kept and kept[-1] == msg:
+            continue
+        kept.append(msg)
+    return kept
+
+
+def run(capsys, out: Path, scene: str, scenario: str, *extra: str, without: tuple[str, ...] = ()) -> Path:
+    speed_layers.DISABLED.clear()
+    speed_layers.DISABLED.update(without)
+    try:
+        code = rob1a(["run", "--quiet", "-o", str(out), "--scene", scene, "--scenario", scenario, "--seed", "2",
+                      "--max-time", "8", *extra])
+    finally:
+        speed_layers.DISABLED.clear()
+    printed = capsys.readouterr()
+    assert (out / "trajectory.csv").is_file(), f"rob1a run {' '.join(extra)} exited {code}: {printed.out[-600:]} {printed.err[-600:]}"
+    return out
+
+
+@pytest.mark.parametrize("scene, scenario", [("p3dx_arena", "p3dx_wall_follow"), ("lite1", "lite")])
+def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, capsys, scene, scenario):
+    on = run(capsys, tmp_path / "on", scene, scenario)
+    off = run(capsys, tmp_path / "off", scene, scenario, without=("local_delivery",))
+    processes = run(capsys, tmp_path / "processes", scene, scenario, "--processes")
+    trajectory = (on / "trajectory.csv").read_bytes()
+    assert trajectory.count(b"\n") > 150
+    assert (off / "trajectory.csv").read_bytes() == trajectory
+    assert (processes / "trajectory.csv").read_bytes() == trajectory
+    (a, a_times), (b, b_times), (c, _) = bag_messages(on / "bag"), bag_messages(off / "bag"), bag_messages(
+        processes / "bag")
+    per_tick = {name for tick in a["/lockstep/tick"] + a["/filters/tick"] for name in tick.frame_id.split()[2:]}
+    per_tick |= {"/clock", "/cmd_vel", *LOCKSTEP}
+    assert len(per_tick) > 8 and per_tick <= set(a)
+    assert sorted(a) == sorted(b)
+    for topic in a:
+        # The recorder joins a latched state topic (control/state) when it discovers it, in
+        # any layout: it may have missed a first value there, so those compare by their ends.
+        n = len(a[topic]) if topic in per_tick else min(len(a[topic]), len(b[topic]))
+        assert n > 0 and a[topic][-n:] == b[topic][-n:], topic
+        # The recorder (and so its taps) stamps every message with the same sim time, whether
+        # it came from the in-process queue or over DDS (sim/status, latched, always does).
+        n = len(a_times[topic]) if topic in per_tick else min(len(a_times[topic]), len(b_times[topic]))
+        assert a_times[topic][-n:] == b_times[topic][-n:], topic
+    for topic in per_tick:  # across processes: the same messages on every per-tick topic
+        assert a[topic] == c[topic], topic
