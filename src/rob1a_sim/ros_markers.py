@@ -19,7 +19,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from rob1a_interfaces import topics
 from rob1a_interfaces.heading import yaw_to_quaternion
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.serialized import MessageTemplate
 from rob1a_sim.engine import NS_PER_S, Simulation, TickReadings
 from rob1a_sim.markers import (BODY, ECHO, HEADING, MARK_COLOURED, NO_ECHO, MarkerSpec, RobotMarkers, drawn_marks,
@@ -118,7 +118,9 @@ class SimMarkers:
     def __init__(self, node: Any, sim: Simulation, *, rate: float) -> None:
         self.sim = sim
         self.world_pub = node.create_publisher(MarkerArray, topics.MARKERS_WORLD, qos.STATE)
-        self.robot_pub = node.create_publisher(MarkerArray, topics.MARKERS_ROBOT, qos.SENSOR)
+        # A per-tick topic as the sensors: in-process to the recorder as they are (speed_layers'
+        # local_delivery), so it is logged at the same sim time in every layout.
+        self.robot_pub = local_delivery.create_publisher(node, MarkerArray, topics.MARKERS_ROBOT, qos.SENSOR)
         self.manifest_text = " " + self.robot_pub.topic_name
         # Every n-th tick, n from the rate in sim time (at least every tick).
         self.every = max(1, round(1.0 / (rate * sim.tick_period)))
