@@ -52,7 +52,11 @@ def record(ros_context, folder, taps):
         executor.add_node(node)
     try:
         assert spin_until(executor, lambda: sim.finished, timeout=60.0)
-        spin_until(executor, lambda: recorder.counts().get("/clock", 0) >= 40, timeout=60.0)
+        # No start gate here (a run's recorder is subscribed before the sim starts): wait until
+        # the recorder has found the topics the tests look for, the latched scene among them.
+        spin_until(executor, lambda: recorder.counts().get("/clock", 0) >= 40
+                   and all(recorder.counts().get(t) for t in ("/ground_truth", "/sim/scene", "/wheel_ticks")),
+                   timeout=60.0)
         recorder.close()
     finally:
         executor.shutdown()
