@@ -50,7 +50,13 @@ def foxglove_command(args: argparse.Namespace) -> int:
         print(f"rob1a foxglove: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        return 0
+        # Stopped by Ctrl-C or SIGTERM, the server already closed (nothing here records):
+        # leave at once. Through the interpreter's shutdown, the SDK's native threads turned
+        # about one such exit in three into a death by SIGINT (exit -2, measured with the
+        # port test), as main() also sees for a Ctrl-C during rclpy's import.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
     finally:
         signal.signal(signal.SIGTERM, previous)
 
