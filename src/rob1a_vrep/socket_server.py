@@ -177,9 +177,9 @@ class PlainSocketServer:
             return
         self._poller.unregister(fd)
         self.generation += 1
-        peer.sock.close()
         if why:
-            self._log(why)
+            self._log(why)   # before the close: a peer that sees its connection closed finds the line
+        peer.sock.close()
 
     def close(self) -> None:
         """Close every connection and the listener."""
