@@ -11,6 +11,7 @@ from typing import Iterator
 import cbor2
 import pytest
 import zmq
+from served_server import ServedInThread
 
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
 from rob1a_vrep.client import Client, ServerUnreachable
@@ -18,26 +19,15 @@ from rob1a_vrep.stream_transport import MAGIC, MAX_FRAME, EndpointError, StreamS
 from rob1a_vrep.transport import ServerGroup
 
 
-class Served:
+class Served(ServedInThread):
     """A stream server over a P3-DX model, served from a thread until the test ends."""
 
     def __init__(self) -> None:
-        self.model = ObjectModel(SimulationLink("p3dx", "basic", seed=3))
-        self.log: list[str] = []
-        self.server = StreamServer(RemoteApiHandler(self.model), "rob1a://127.0.0.1:0", log=self.log.append)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self.server.serve, kwargs={"until": self._stop.is_set, "poll_ms": 10},
-                                        daemon=True)
-        self._thread.start()
+        super().__init__(lambda handler, log: StreamServer(handler, "rob1a://127.0.0.1:0", log=log), seed=3)
 
     @property
     def address(self) -> tuple[str, int]:
         return parse_endpoint(self.server.endpoint)
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5)
-        self.server.close()
 
 
 @pytest.fixture()

@@ -5,13 +5,13 @@ from __future__ import annotations
 import socket
 import struct
 import threading
-import time
 from typing import Iterator
 
 import cbor2
 import pytest
 import zmq
 from coppeliasim_zmqremoteapi_client import RemoteAPIClient
+from served_server import ServedInThread
 
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
 from rob1a_vrep.stream_transport import ConnectionLost, StreamConnection, StreamServer
@@ -19,30 +19,13 @@ from rob1a_vrep.transport import ServerGroup
 from rob1a_vrep.zmtp_transport import GREETING, ZmtpServer, frame, ready_command
 
 
-class Served:
+class Served(ServedInThread):
     """A ZMTP server over a P3-DX model, served from a thread until the test ends."""
 
     def __init__(self) -> None:
-        self.model = ObjectModel(SimulationLink("p3dx", "basic", seed=2))
-        self.log: list[str] = []
-        self.server = ZmtpServer(RemoteApiHandler(self.model), "tcp://127.0.0.1:0", log=self.log.append,
-                                 log_clients=True)
+        super().__init__(lambda handler, log: ZmtpServer(handler, "tcp://127.0.0.1:0", log=log, log_clients=True),
+                         seed=2)
         self.port = int(self.server.endpoint.rsplit(":", 1)[1])
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self.server.serve, kwargs={"until": self._stop.is_set, "poll_ms": 10},
-                                        daemon=True)
-        self._thread.start()
-
-    def wait_for_line(self, text: str) -> None:
-        deadline = time.monotonic() + 30
-        while not any(text in line for line in self.log):
-            assert time.monotonic() < deadline, self.log
-            time.sleep(0.01)
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(5)
-        self.server.close()
 
 
 @pytest.fixture()
