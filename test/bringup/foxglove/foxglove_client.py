@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import signal
 import struct
 from dataclasses import dataclass, field
 from typing import Any
@@ -200,3 +201,14 @@ class StalledClient:
 
     def close(self) -> None:
         self.sock.close()
+
+
+def stop(proc) -> int:
+    """Ctrl-C to a ``rob1a`` process still running (killed if it has not ended 60 s later); its exit code."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            return proc.wait(timeout=60)
+        except Exception:
+            proc.kill()
+    return proc.wait()

@@ -11,10 +11,9 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import signal
 
 import pytest
-from foxglove_client import FoxgloveClient, LineReader, StalledClient, address_in
+from foxglove_client import FoxgloveClient, LineReader, StalledClient, address_in, stop
 from ros_helpers import start_cli
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -42,15 +41,6 @@ def independent_log_times(bag, topic: str) -> dict[bytes, int]:
     (mcap,) = bag.glob("*.mcap")
     with open(mcap, "rb") as f:
         return {m.data: m.log_time for _, _, m in make_reader(f).iter_messages(topics=[topic])}
-
-
-def stop(proc) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=60)
-        except Exception:
-            proc.kill()
 
 
 def test_a_live_run_is_served_with_every_topic_as_on_the_wire(tmp_path):

@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import asyncio
 import json
-import signal
 import socket
 import time
 
 import pytest
-from foxglove_client import FoxgloveClient, LineReader, address_in
+from foxglove_client import FoxgloveClient, LineReader, address_in, stop
 from ros_helpers import cli_main, run_cli, running_sim, start_cli
 
 TOPICS = ("/ground_truth", "/sim/scene", "/clock")
@@ -33,16 +32,6 @@ def bag_messages(bag, topics) -> list[tuple[str, int, bytes]]:
     with open(mcap, "rb") as f:
         return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages(
             topics=None if topics is None else list(topics), log_time_order=False)]
-
-
-def stop(proc) -> int:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            return proc.wait(timeout=60)
-        except Exception:
-            proc.kill()
-    return proc.wait()
 
 
 def replay(bag, *options: str, topics=TOPICS):
