@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import yaml
 
 from rob1a_bringup.grade.identity import rob1a_identity
-from rob1a_bringup.grade.jobs import TrackJob
+from rob1a_bringup.grade.jobs import TrackJob, longest_first
 from rob1a_bringup.grade.submissions import Submission
 from rob1a_bringup.grade.travel import JobResult, RunJob, pack_folder, unpack_folder
 
@@ -179,8 +179,13 @@ def _run_on_cluster(specs: dict[int, RunJob], work_list: list[tuple[Submission, 
         events: queue.Queue[tuple[str, Any]] = queue.Queue()
         client.subscribe_topic(STARTED_TOPIC, lambda event: events.put(("started", event[1])))
         futures = {}
-        for index, spec in specs.items():
-            future = client.submit(run_job, spec, key=f"rob1a-run-{spec.batch}-{index}", pure=False)
+        order = longest_first({index: work_list[index][1].route_m for index in specs})
+        for rank, index in enumerate(order):
+            spec = specs[index]
+            # The longest runs first (Dask starts the highest priority first), so the
+            # workers run out of work close together, not one waiting on a long last run.
+            future = client.submit(run_job, spec, key=f"rob1a-run-{spec.batch}-{index}", pure=False,
+                                   priority=len(order) - rank)
             future.add_done_callback(lambda f, i=index: events.put(("done", i)))
             futures[index] = future
         tally = _Tally(len(work_list), len(rows), cluster.dashboard, len(cluster.workers), progress)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import tempfile
 import time
 from dataclasses import dataclass
@@ -89,13 +90,25 @@ def plan_grading(request: GradeRequest) -> GradePlan:
                           else request.challenge if _has_run(request.challenge) else "lab")
     with tempfile.TemporaryDirectory(prefix="rob1a-grade-check-") as scratch:
         # checked with generated tracks in a scratch folder: nothing is written on bad input
-        check_grade_inputs(request.challenge, build_jobs(request, Path(scratch)), submissions,
-                           entry=request.entry_name, scenario=scenario, run=run)
-    make_output_folder(out, "grade folder", may_hold_files=True)
-    jobs = build_jobs(request, out)
+        checked = build_jobs(request, Path(scratch))
+        check_grade_inputs(request.challenge, checked, submissions, entry=request.entry_name, scenario=scenario,
+                           run=run)
+        make_output_folder(out, "grade folder", may_hold_files=True)
+        jobs = [_moved_track(job, out / "tracks") for job in checked]
     return GradePlan(request, tuple(jobs), tuple(submissions), scenario, run,
                      workers=request.jobs or max(1, os.cpu_count() or 1),
                      header=describe_grading(request, scenario=scenario, run=run, submissions=submissions))
+
+
+def _moved_track(job: TrackJob, folder: Path) -> TrackJob:
+    """``job``, its generated track copied from the scratch folder to ``folder`` (the grade
+    folder's ``tracks/``): made once, not again."""
+    if not job.generated:
+        return job
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / job.scene.name
+    shutil.copyfile(job.scene, target)
+    return dataclasses.replace(job, scene=target)
 
 
 def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeResult:

@@ -46,6 +46,8 @@ one slice for the whole run (6 alternating rounds, one process); at 50 ms no dif
 shows."""
 END_WAIT_S = 2.0
 """Wall seconds the run waits, after its end, for the final marks and the last messages in flight."""
+QUIET_S = 0.01
+"""Wall seconds with nothing to serve after which a one-process run's messages are all in."""
 
 
 @dataclass
@@ -284,7 +286,7 @@ class RunStack:
 
     def _close_recorder(self) -> None:
         with contextlib.suppress(Exception):   # the last messages in flight, if the executor still turns
-            _spin_for(self.executor, 0.05)
+            self._drain(0.05)
         self.recorder.close()
 
     def _start_processes(self) -> None:
@@ -364,12 +366,23 @@ class RunStack:
         while time.monotonic() < deadline and not (monitor.marks.final or not monitor.marks.values) \
                 and not self.stop.requested:
             self.executor.spin_once(timeout_sec=0.02)
-        _spin_for(self.executor, 0.1)
+        self._drain(0.1)
         from rob1a_interfaces.ros.local_delivery import local_subscriber_counts
 
         local = local_subscriber_counts(self.context)  # subscribers with no DDS reader (speed_layers)
         self.subscribers = {topic: monitor.count_subscribers(topic) + local.get(topic, 0)
                             for topic, _ in monitor.get_topic_names_and_types()}
+
+    def _drain(self, seconds: float) -> None:
+        """Serve the messages still in flight, for at most ``seconds``. With every node in
+        this executor, in flight means already queued here, so the wait ends as soon as the
+        executor has had nothing to do for :data:`QUIET_S` (a spin that timed out): a graded
+        lite run waited 0.15 s at its end for nothing. Across processes, a message may still
+        be on its way from another one: the whole ``seconds``."""
+        if self.settings.processes:
+            _spin_for(self.executor, seconds)
+        else:
+            _spin_until_quiet(self.executor, seconds)
 
     def outcome(self, end: RunEnd) -> RunOutcome:
         """What the run came to, once closed."""
@@ -388,6 +401,19 @@ class RunStack:
             running_real_time_factor=monitor.running_real_time_factor if monitor else None,
             exit_problem=end.reason if end.result == "refused" else "",
             domain_id=self.claim.domain_id if self.claim else None)
+
+
+def _spin_until_quiet(executor: Any, seconds: float) -> None:
+    """Spin until one ``spin_once`` finds nothing within :data:`QUIET_S` (it returns as soon
+    as it has served one event), or ``seconds`` have passed."""
+    deadline = time.monotonic() + seconds
+    while True:
+        before = time.monotonic()
+        if before >= deadline:
+            return
+        executor.spin_once(timeout_sec=QUIET_S)
+        if time.monotonic() - before >= QUIET_S:
+            return
 
 
 def _spin_for(executor: Any, seconds: float) -> None:
