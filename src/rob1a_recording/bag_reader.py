@@ -17,6 +17,7 @@ from typing import Any, Iterable, Iterator
 
 import yaml
 from mcap.data_stream import ReadDataStream
+from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
@@ -314,25 +315,27 @@ def _topic(ch: Channel, schema: Schema | None, count: int) -> TopicInfo:
 
 
 def read_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = None, *,
-                  decode: bool = True) -> Iterator[BagMessage]:
+                  decode: bool = True, decoders: Iterable[McapDecoderFactory] = ()) -> Iterator[BagMessage]:
     """The bag's messages in recorded order, decoded unless ``decode=False``.
 
-    ``topics`` selects topic names (with or without the leading ``/``)."""
+    ``topics`` selects topic names (with or without the leading ``/``); ``decoders``: ``mcap``
+    decoder factories asked before ``mcap_ros2``'s (the first with a decoder for a schema
+    decodes its messages)."""
     loc = locate_bag(path)
     wanted = None if topics is None else {t if t.startswith("/") else "/" + t for t in topics}
+    factories: list[McapDecoderFactory] = [*decoders, DecoderFactory()] if decode else []
     if _is_complete(loc.mcap):
         with open(loc.mcap, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()] if decode else ())
+            reader = make_reader(f, decoder_factories=factories)
             it = (reader.iter_decoded_messages(topics=wanted, log_time_order=False) if decode
                   else ((s, c, m, None) for s, c, m in reader.iter_messages(topics=wanted, log_time_order=False)))
             for schema, channel, msg, decoded in it:
                 yield BagMessage(channel.topic, schema.name if schema else "", msg.log_time, msg.publish_time,
                                  msg.data, decoded)
         return
-    factory = DecoderFactory()
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    decoders: dict[int, Any] = {}
+    by_channel: dict[int, Any] = {}
     for rec in scan_records(loc.mcap, ScanState()):
         if isinstance(rec, Schema):
             schemas[rec.id] = rec
@@ -345,13 +348,14 @@ def read_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = N
             schema = schemas.get(channel.schema_id)
             decoded = None
             if decode:
-                decoder = decoders.get(channel.id)
+                decoder = by_channel.get(channel.id)
                 if decoder is None:
-                    decoder = factory.decoder_for(channel.message_encoding, schema)
+                    decoder = next((d for d in (fa.decoder_for(channel.message_encoding, schema) for fa in factories)
+                                    if d is not None), None)
                     if decoder is None:
                         raise BagError(f"{loc.mcap}: no decoder for topic {channel.topic} "
                                        f"({channel.message_encoding}, schema {schema.name if schema else None})")
-                    decoders[channel.id] = decoder
+                    by_channel[channel.id] = decoder
                 decoded = decoder(rec.data)
             yield BagMessage(channel.topic, schema.name if schema else "", rec.log_time, rec.publish_time,
                              rec.data, decoded)

@@ -18,6 +18,7 @@ from typing import Any
 
 from rob1a_recording.bag_reader import read_bag_info, read_messages
 from rob1a_recording.errors import BagError
+from rob1a_recording.pose_decoding import Pose, SummaryDecoders
 from rob1a_interfaces import topics as T
 
 __all__ = [
@@ -26,14 +27,6 @@ __all__ = [
 ]
 
 CSV_COLUMNS = ("t", "x", "y", "yaw", "odom_x", "odom_y", "odom_yaw", "task_index", "task", "state")
-
-
-@dataclass(frozen=True)
-class Pose:
-    t: float  # sim seconds (header stamp)
-    x: float
-    y: float
-    yaw: float  # rad, ROS convention (0 = +x East, counter-clockwise)
 
 
 @dataclass(frozen=True)
@@ -91,14 +84,6 @@ class RunData:
         return self.states[i] if i >= 0 else None
 
 
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def _stamp(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
-
-
 def _topic(namespace: str, name: str) -> str:
     ns = namespace.strip("/")
     return f"/{ns}/{name}" if ns else f"/{name}"
@@ -112,9 +97,10 @@ def parse_state(text: str, t: float) -> ControlState:
     return ControlState(t, None, text.strip(), "")
 
 
-def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
+def load_run(bag: str | os.PathLike[str], *, namespace: str = "", fixed_layout: bool = True) -> RunData:
     """Decode the run topics of ``bag`` (ground truth, odom, control state/result, sim
-    status/marks/events/scene). Raises BagError for a missing or unreadable bag."""
+    status/marks/events/scene). Raises BagError for a missing or unreadable bag.
+    ``fixed_layout=False``: every message through ``mcap_ros2`` (same result, slower)."""
     info = read_bag_info(bag)
     names = {key: _topic(namespace, name) for key, name in {
         "truth": T.GROUND_TRUTH, "odom": T.ODOM, "state": T.CONTROL_STATE, "result": T.CONTROL_RESULT,
@@ -127,16 +113,15 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
     wanted = [n for n in names.values() if n in present]
     by_topic = {v: k for k, v in names.items()}
     try:
-        for m in read_messages(bag, wanted):
+        # Ground truth and odometry come decoded as Pose, /clock as seconds (SummaryDecoders).
+        for m in read_messages(bag, wanted, decoders=[SummaryDecoders(fixed=fixed_layout)]):
             kind = by_topic[m.topic]
             msg = m.message
             t_log = m.log_time * 1e-9
             if kind == "truth":
-                run.truth.append(Pose(_stamp(msg.header), msg.pose.position.x, msg.pose.position.y,
-                                      _yaw(msg.pose.orientation)))
+                run.truth.append(msg)
             elif kind == "odom":
-                p = msg.pose.pose
-                run.odom.append(Pose(_stamp(msg.header), p.position.x, p.position.y, _yaw(p.orientation)))
+                run.odom.append(msg)
             elif kind == "state":
                 run.states.append(parse_state(msg.data, t_log))
             elif kind == "result":
@@ -156,7 +141,7 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "") -> RunData:
             elif kind == "drawing":
                 run.drawing += _cloud_xy(msg)
             elif kind == "clock":
-                run.clock_end = msg.clock.sec + msg.clock.nanosec * 1e-9
+                run.clock_end = msg
             elif kind == "scene" and run.scene_description is None:
                 try:
                     described = json.loads(msg.data)
