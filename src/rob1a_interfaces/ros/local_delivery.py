@@ -7,8 +7,10 @@ tick is 85 such deliveries). With this layer, in a context the layout marked wit
 :func:`install`:
 
 - a publisher made by :func:`create_publisher` still publishes every message to DDS
-  (``rob1a topic echo``, the view, Foxglove's relay, other processes see everything as
-  before), and also hands the same bytes to the local subscribers of its topic;
+  while a DDS reader is matched (``rob1a topic echo``, the view, Foxglove's relay, other
+  processes see everything as before; with none matched, DDS would send the message
+  nowhere and the publish is skipped), and also hands the same bytes to the local
+  subscribers of its topic;
 - a subscription made by :func:`create_subscription` for a topic that already has such a
   publisher in the context, both sides volatile and reliable, is local: no DDS reader, its
   callback is given the bytes from the context's in-process queue.
@@ -124,8 +126,16 @@ class LocalPublisher:
         self._subscribers = subscribers  # the bus's live list for this topic
 
     def publish(self, message: Any) -> None:
-        """Publish ``message`` (a message or its CDR bytes) to DDS and queue it locally."""
-        self.publisher.publish(message)
+        """Publish ``message`` (a message or its CDR bytes) to DDS and queue it locally.
+
+        No DDS reader matched (every reader of the topic is local, or there is none): no
+        DDS publish, as DDS itself would send a volatile sample to nobody; the count is
+        asked each time (~2 us against ~5 us for a publish of bytes, ~12 us of a message),
+        so a reader that matched (``rob1a topic echo``, the view, another process) gets
+        every message from then on."""
+        publisher = self.publisher
+        if publisher.get_subscription_count():
+            publisher.publish(message)
         if self._subscribers:
             data = message if isinstance(message, bytes) else None
             for sub in self._subscribers:
