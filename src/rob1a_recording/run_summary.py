@@ -114,7 +114,8 @@ def load_run(bag: str | os.PathLike[str], *, namespace: str = "", fixed_layout: 
     by_topic = {v: k for k, v in names.items()}
     try:
         # Ground truth and odometry come decoded as Pose, /clock as seconds (SummaryDecoders).
-        for m in read_messages(bag, wanted, decoders=[SummaryDecoders(fixed=fixed_layout)]):
+        # The .mcap found above: its metadata.yaml is not parsed a second time.
+        for m in read_messages(info.location.mcap, wanted, decoders=[SummaryDecoders(fixed=fixed_layout)]):
             kind = by_topic[m.topic]
             msg = m.message
             t_log = m.log_time * 1e-9
