@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import shutil
+import time
 
 import pytest
 from geometry_msgs.msg import PoseStamped
@@ -50,13 +51,17 @@ def record_arc(ros_context, folder, ticks: int = 300):
                                                             Parameter("lockstep", value=True),
                                                             Parameter("seed", value=3)])
     driver = LockstepDriver(ros_context, lambda i: (0.2, 0.9))
-    recorder = RecorderNode(RecorderOptions(output=folder, run_metadata={"scene": "basic", "seed": 3}),
-                            context=ros_context)
+    # Chunks flushed every 10 ms: many of them, so a cut inside one leaves the ones before.
+    recorder = RecorderNode(RecorderOptions(output=folder, run_metadata={"scene": "basic", "seed": 3},
+                                            flush_period=0.01), context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (sim, driver.node, recorder):
         executor.add_node(node)
     try:
-        assert spin_until(executor, lambda: sim.sim.readings.tick >= ticks, timeout=60.0)
+        started = time.monotonic()
+        # At least 0.1 wall s of recording, whatever the machine's speed: several chunks.
+        assert spin_until(executor, lambda: sim.sim.readings.tick >= ticks and time.monotonic() - started > 0.1,
+                          timeout=60.0)
         recorder.close()
     finally:
         executor.shutdown()
@@ -88,7 +93,13 @@ def test_a_recorded_bag_decodes_as_mcap_ros2_decodes_it_complete_and_cut_short(r
     cut = tmp_path / "cut"
     cut.mkdir()
     mcap = locate_bag(bag).mcap
-    (cut / mcap.name).write_bytes(mcap.read_bytes()[: mcap.stat().st_size * 2 // 3])
+    with open(mcap, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 2
+    middle = chunks[len(chunks) // 2]
+    (cut / mcap.name).write_bytes(mcap.read_bytes()[: middle.chunk_start_offset + middle.chunk_length // 2])
     short, short_ref = load_run(cut / mcap.name), load_run(cut / mcap.name, fixed_layout=False)
     assert 0 < len(short.truth) < len(run.truth)
     assert short.truth == short_ref.truth and short.odom == short_ref.odom
