@@ -13,7 +13,7 @@ import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
 import yaml
 from mcap.data_stream import ReadDataStream
@@ -21,8 +21,9 @@ from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.records import Channel, Chunk, Header, Message, MessageIndex, Metadata, Schema
+from mcap.stream_reader import breakup_chunk, get_chunk_data_stream
+from mcap.summary import Summary
 from mcap_ros2.decoder import DecoderFactory
 
 from rob1a_recording.errors import BagError
@@ -327,6 +328,10 @@ def read_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = N
     if _is_complete(loc.mcap):
         with open(loc.mcap, "rb") as f:
             reader = make_reader(f, decoder_factories=factories)
+            summary = reader.get_summary()
+            if wanted is not None and summary is not None and _indexed(summary):
+                yield from _read_indexed(f, loc.mcap, summary, wanted, factories if decode else None)
+                return
             it = (reader.iter_decoded_messages(topics=wanted, log_time_order=False) if decode
                   else ((s, c, m, None) for s, c, m in reader.iter_messages(topics=wanted, log_time_order=False)))
             for schema, channel, msg, decoded in it:
@@ -350,12 +355,68 @@ def read_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = N
             if decode:
                 decoder = by_channel.get(channel.id)
                 if decoder is None:
-                    decoder = next((d for d in (fa.decoder_for(channel.message_encoding, schema) for fa in factories)
-                                    if d is not None), None)
-                    if decoder is None:
-                        raise BagError(f"{loc.mcap}: no decoder for topic {channel.topic} "
-                                       f"({channel.message_encoding}, schema {schema.name if schema else None})")
-                    by_channel[channel.id] = decoder
+                    decoder = by_channel[channel.id] = _decoder(loc.mcap, channel, schema, factories)
                 decoded = decoder(rec.data)
             yield BagMessage(channel.topic, schema.name if schema else "", rec.log_time, rec.publish_time,
                              rec.data, decoded)
+
+
+def _indexed(summary: Summary) -> bool:
+    """Every chunk of the file has its message indexes (rosbag2's and our writer's do)."""
+    return bool(summary.chunk_indexes) and all(c.message_index_offsets for c in summary.chunk_indexes)
+
+
+def _read_indexed(f: io.BufferedReader, mcap: Path, summary: Summary, wanted: set[str],
+                  factories: list[McapDecoderFactory] | None) -> Iterator[BagMessage]:
+    """The ``wanted`` topics' messages, in file order, each chunk's found through its message
+    indexes: only their Message records are read (with ``mcap``'s record classes), not the
+    chunk's every record as ``mcap``'s reader does. A run summary wants 3 of ~5 messages of
+    a tick (ground truth, odometry, /clock): the reading is ~1/4 of it."""
+    ids = {cid for cid, ch in summary.channels.items() if ch.topic in wanted}
+    decoders: dict[int, Any] = {}
+    for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        offsets: list[int] = []
+        for cid, at in index.message_index_offsets.items():
+            if cid in ids:
+                offsets += [offset for _, offset in _read_record(f, at, Opcode.MESSAGE_INDEX, MessageIndex.read).records]
+        if not offsets:
+            continue
+        chunk = _read_record(f, index.chunk_start_offset, Opcode.CHUNK, Chunk.read)
+        stream, size = get_chunk_data_stream(chunk)
+        data = stream.read(size)
+        for offset in sorted(offsets):
+            opcode, length = _RECORD_HEAD.unpack_from(data, offset)
+            if opcode != Opcode.MESSAGE:
+                raise BagError(f"{mcap}: a message index points at a {_opcode_name(opcode)} record")
+            msg = Message.read(ReadDataStream(io.BytesIO(data[offset + 9:offset + 9 + length])), length)
+            channel = summary.channels[msg.channel_id]
+            schema = summary.schemas.get(channel.schema_id)
+            decoded = None
+            if factories is not None:
+                decoder = decoders.get(channel.id)
+                if decoder is None:
+                    decoder = decoders[channel.id] = _decoder(mcap, channel, schema, factories)
+                decoded = decoder(msg.data)
+            yield BagMessage(channel.topic, schema.name if schema else "", msg.log_time, msg.publish_time,
+                             msg.data, decoded)
+
+
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, length
+
+
+def _read_record(f: io.BufferedReader, at: int, opcode: int, read: Callable[[ReadDataStream], Any]) -> Any:
+    f.seek(at)
+    head = f.read(9)
+    if len(head) < 9 or head[0] != opcode:
+        raise BagError(f"{f.name}: no {_opcode_name(opcode)} record at byte {at}, where the summary points")
+    return read(ReadDataStream(f))
+
+
+def _decoder(mcap: Path, channel: Channel, schema: Schema | None,
+             factories: list[McapDecoderFactory]) -> Callable[[bytes], Any]:
+    for factory in factories:
+        decoder = factory.decoder_for(channel.message_encoding, schema)
+        if decoder is not None:
+            return decoder
+    raise BagError(f"{mcap}: no decoder for topic {channel.topic} "
+                   f"({channel.message_encoding}, schema {schema.name if schema else None})")

@@ -106,6 +106,26 @@ def test_round_trip_is_a_rosbag2_mcap_bag_readable_by_mcap_ros2_and_rosbags(tmp_
     assert len(msgs) == len(written) and msgs[-2][2].data == "hello 199"
 
 
+def test_some_topics_read_through_the_message_indexes_come_as_mcaps_reader_gives_them(tmp_path):
+    """read_messages with topics reads only their records (found by each chunk's message
+    indexes): the same messages, bytes, times, order and decoding as mcap's own reader."""
+    writer, written = write_run(tmp_path / "run", n=300)
+    writer.close()
+    assert read_bag_info(tmp_path / "run").chunk_count >= 3
+    mcap = locate_bag(tmp_path / "run").mcap
+    for topics in (["/clock"], ["chatter"], ["/chatter", "/clock"], ["/nothing"]):
+        names = {t if t.startswith("/") else "/" + t for t in topics}
+        with open(mcap, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            expected = [(c.topic, m.log_time, m.publish_time, m.data, str(d))
+                        for _, c, m, d in reader.iter_decoded_messages(topics=names, log_time_order=False)]
+        got = [(m.topic, m.log_time, m.publish_time, m.data, str(m.message)) for m in read_messages(mcap, topics)]
+        assert got == expected
+        assert [(topic, log_time, data) for topic, log_time, _, data, _ in got] == [w for w in written if w[0] in names]
+        raw = [(m.topic, m.log_time, m.data, m.message) for m in read_messages(mcap, topics, decode=False)]
+        assert raw == [(t, ns, data, None) for t, ns, data in written if t in names]
+
+
 def test_a_killed_writer_leaves_every_flushed_chunk_readable_and_repair_completes_it(tmp_path):
     clock = FakeClock()
     writer, written = write_run(tmp_path / "run", n=250, wall_step=0.01, clock=clock)  # 2.49 s of wall time
