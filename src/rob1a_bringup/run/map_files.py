@@ -29,13 +29,15 @@ HIT_PERIOD = 0.2
 def write_map_files(out: Path, bag: Path | None, scene, robot) -> dict[str, Any] | None:
     """Write grid.png, hits.csv and hits.png from ``bag`` into ``out``; the figures, or None
     when the bag holds no map (a run without a mapper)."""
-    from rob1a_recording import BagError, load_run, read_bag_info, read_messages
+    from rob1a_bringup.run.folder import recorded_run
+    from rob1a_recording import BagError, read_messages
 
     if bag is None or not bag.exists():
         return None
     map_topic = "/" + topics.MAP
     try:
-        if map_topic not in {t.name for t in read_bag_info(bag).topics}:
+        run = recorded_run(bag)  # decoded once for the summary, the trajectory and this
+        if map_topic not in run.counts:
             return None
         last = None
         for m in read_messages(bag, [map_topic]):
@@ -46,7 +48,6 @@ def write_map_files(out: Path, bag: Path | None, scene, robot) -> dict[str, Any]
         spec = GridSpec(float(info.origin.position.x), float(info.origin.position.y), int(info.width),
                         int(info.height), float(info.resolution))
         grid = OccupancyGrid.from_values(spec, list(last.data))
-        run = load_run(bag)
         times = [p.t for p in run.truth]
         hits = []
         last_hit: dict[str, float] = {}
