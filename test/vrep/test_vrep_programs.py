@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
 from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink, ZmqServer
+from rob1a_vrep.stream_transport import StreamServer
+from rob1a_vrep.transport import ServerGroup
+from rob1a_vrep.zmtp_transport import ZmtpServer
 
 PROGRAMS = Path(__file__).resolve().parents[1] / "vrep_programs"
 
@@ -26,21 +30,33 @@ class TracedLink(SimulationLink):
 
 
 def run_program(program: Path, *, robot: str = "p3dx", seed: int = 4, time_limit: float = 60.0,
-                wall_timeout: float = 240.0) -> tuple[subprocess.CompletedProcess[str], TracedLink, ObjectModel]:
-    """Serve a fresh run and launch ``program`` against it; returns (process, link, model)."""
+                wall_timeout: float = 240.0, over_stream: bool = False
+                ) -> tuple[subprocess.CompletedProcess[str], TracedLink, ObjectModel]:
+    """Serve a fresh run and launch ``program`` against it; returns (process, link, model).
+    ``over_stream``: served as ``rob1a run`` serves a program, a ``rob1a://`` and a ZMQ
+    server on one handler, the official client's requests over ``rob1a://``
+    (``--zmq-over-stream``); the ZMQ server must then answer none."""
     link = TracedLink(robot, "basic", seed, time_limit=time_limit)
     model = ObjectModel(link)
-    server = ZmqServer(RemoteApiHandler(model), "tcp://127.0.0.1:0")
+    handler = RemoteApiHandler(model)
+    zmq_server = ZmtpServer(handler) if over_stream else ZmqServer(handler, "tcp://127.0.0.1:0")
+    servers = [zmq_server, StreamServer(handler, "rob1a://127.0.0.1:0")] if over_stream else [zmq_server]
+    group = ServerGroup(servers)
+    endpoints = ["--endpoint", servers[-1].endpoint, "--zmq-endpoint", zmq_server.endpoint, "--zmq-over-stream"] \
+        if over_stream else ["--endpoint", zmq_server.endpoint]
     try:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", server.endpoint, str(program)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        server.serve(until=lambda: proc.poll() is not None, timeout_s=wall_timeout, poll_ms=20)
+        proc = subprocess.Popen([sys.executable, "-m", "rob1a_vrep.launch", *endpoints, str(program)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + wall_timeout
+        while proc.poll() is None and time.monotonic() < deadline:
+            group.poll(20)
         if proc.poll() is None:
             proc.kill()
         out, err = proc.communicate(timeout=30)
     finally:
-        server.close()
+        group.close()
+    if over_stream:
+        assert zmq_server.requests == 0
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err), link, model
 
 
@@ -136,3 +152,26 @@ def test_the_sim_clock_follows_the_official_clients_calls_that_move_time() -> No
     assert proc.returncode == 0, proc.stderr
     assert "clock follows the ZMQ calls, sim time 0.25" in proc.stdout
     assert link.readings().time == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize(("name", "time_limit"), [("zmq_wall_follow.py", 20.0), ("zmq_clock_rules.py", 10.0),
+                                                  ("zmq_sleep_loop.py", 10.0)])
+def test_the_official_client_over_rob1a_wire_runs_exactly_as_over_zmq(name: str, time_limit: float) -> None:
+    """``rob1a run``'s layout (the official client's requests over rob1a://, the ZMQ server
+    unused) and the plain ZMQ one: the same program and seed give the same run, tick by tick,
+    the same output, and the sim-time rules (reads leave the clock alone, steps and the
+    server's poll budget move it) hold over both."""
+    runs = [run_program(PROGRAMS / name, time_limit=time_limit, over_stream=over) for over in (False, True)]
+    (zmq_proc, zmq_link, _), (stream_proc, stream_link, _) = runs
+    assert zmq_proc.returncode == 0 and stream_proc.returncode == 0, (zmq_proc.stderr, stream_proc.stderr)
+    assert stream_proc.stdout == zmq_proc.stdout and stream_proc.stdout.strip()
+    assert len(stream_link.trace) >= 5 and stream_link.trace == zmq_link.trace
+
+
+def test_zmq_over_stream_needs_a_rob1a_endpoint(tmp_path: Path) -> None:
+    program = tmp_path / "nothing.py"
+    program.write_text("print('ran')\n")
+    proc = subprocess.run([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", "tcp://127.0.0.1:23000",
+                           "--zmq-over-stream", str(program)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and not proc.stdout
+    assert proc.stderr == "rob1a_vrep.launch: error: --zmq-over-stream needs a rob1a:// --endpoint\n"

@@ -11,8 +11,10 @@ the runner's process and thread:
   plain-socket framing (:class:`rob1a_vrep.stream_transport.StreamServer`, ``rob1a://``)
   for the legacy modules, ``rob1a_v02`` and the sim-time patch, a faster round trip;
 - the program, ``python -m rob1a_vrep.launch --endpoint ENDPOINT --zmq-endpoint ENDPOINT
-  PROGRAM``, a child that
-  dies with the runner, in the run folder, its stdout and stderr in ``program.log``
+  --zmq-over-stream PROGRAM``, a child that dies with the runner (the official client's
+  requests reach the same handler over ``rob1a://`` there, :mod:`rob1a_vrep.req_wire`:
+  two thread wake-ups fewer a call than over ZMQ), in the run folder, its stdout and
+  stderr in ``program.log``
   (capped: :mod:`rob1a_bringup.controllers.program_log`), started once the run's first tick is
   complete (the sim waits for it from there). It reaches the run through the endpoint
   only: its environment names no ROS domain and turns ROS discovery off, so it cannot
@@ -155,7 +157,8 @@ class ProgramRun:
         read_fd, write_fd = os.pipe()
         try:
             proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.stream_server.endpoint,
-                                "--zmq-endpoint", self.server.endpoint, str(self.program), *self._args],
+                                "--zmq-endpoint", self.server.endpoint, "--zmq-over-stream", str(self.program),
+                                *self._args],
                                env=program_environment(), cwd=str(self._out_dir), stdout=write_fd,
                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
         except BaseException:

@@ -397,9 +397,10 @@ def test_an_official_zmq_client_program_runs_unchanged(tmp_path):
     assert summary["lab"]["ended"] == "time limit" and summary["program"]["exit_code"] == 0
     assert "stopped at 10.0" in (out / "program.log").read_text()
     assert summary["distance_m"] > 1.0 and (out / "plot.png").is_file()
-    # the official client's default address reached the run's ZMQ server (the sim-time patch
-    # of its sleeps goes over rob1a://)
-    assert summary["program"]["requests_by_transport"]["zmq"] >= 10 / 0.05
+    # the official client's default address reached the run: over rob1a://, as the sim-time
+    # patch of its sleeps does (--zmq-over-stream), the ZMQ server unused
+    assert summary["program"]["requests_by_transport"] == {"zmq": 0, "rob1a": summary["program"]["requests"]}
+    assert summary["program"]["requests"] >= 10 / 0.05
 
 
 @pytest.mark.parametrize("name", ["missing.py", "notes.txt", "."])
