@@ -14,17 +14,20 @@ stack (lite1, the stock lite scenario: sim, filters, control, recording), the P3
 stack (p3dx_arena, ``p3dx_wall_follow``), and each front end as the controller of a whole
 ``rob1a run`` on p3dx_arena in fast lockstep (sim node, program bridge, recorder, monitor;
 ``--program`` for the ZMQ and legacy programs, a child process; ``--lua`` for the script),
-``--rounds`` rounds of each, alternating the order, each figure's median kept. Compared:
+``--rounds`` rounds of each, alternating the order, each figure's median kept. Printed:
 each run's running real-time factor (first tick to result, summary.json: start-up and
-shutdown left out), the stacks run to their own result, the programs to ``--sim-time``
-(their result comes there), as ``bench/p3dx_stack.py`` compares the stacks. Printed beside
-it: for the programs their own steady rate (wall clock read with ``os.times``, which the
-sim-time patch leaves alone, from their 20th tick on), and the steady state's sim seconds
-per CPU second (runner and program; a short run's CPU taken off), and the running figure
-as a ratio to the P3-DX stock stack's, plus P3-DX stack / Rob1A stack: ratios measured side
-by side say what a front end costs whatever the machine's load. Targets (issue 26): ZMQ
-programs >= 0.3x and legacy programs >= 1x the P3-DX stack; the P3-DX stack >= 60 % of the
-Rob1A stack. A figure that could not be measured is n/a, never divided by.
+shutdown left out; the stacks run to their own result, the programs to ``--sim-time``,
+where their result comes); for the programs also their own steady rate (wall clock read
+with ``os.times``, which the sim-time patch leaves alone, from their 20th tick on) and the
+steady state's sim seconds per wall second (a short run's taken off, so start-up cancels
+out: both runs of a program end the same way, a stack's do not, see :func:`bench_run`);
+for all, sim seconds per CPU second (runner and program) of the steady state. Compared,
+as a ratio to the P3-DX stock stack's running figure: each program's steady wall rate, each
+stack's running figure (as ``bench/p3dx_stack.py`` compares the stacks), and P3-DX stack /
+Rob1A stack: ratios measured side by side say what a front end costs whatever the
+machine's load. Targets (issue 26): ZMQ programs >= 0.3x and legacy programs >= 1x the
+P3-DX stack; the P3-DX stack >= 60 % of the Rob1A stack. A figure that could not be
+measured is n/a, never divided by.
 
 Alone (``SimulationLink``, no ROS): the server in this process, the clients in a child
 (the official client over ZMQ, against rob1a's ZMTP server and against a libzmq REP socket
@@ -352,8 +355,15 @@ class RunFigures:
     """What one front end's pair of runs measured; None where a figure was not measured."""
 
     running: float | None   # the long run's running real-time factor (summary.json; None: no result)
-    steady: float | None    # the program's own steady rate (program.log), programs only
+    own: float | None       # the program's own steady rate (program.log), programs only
+    wall: float | None      # sim seconds per wall second of the long run minus the short one (same end only)
     cpu: float | None       # sim seconds per CPU second of the long run minus the short one
+
+    @property
+    def compared(self) -> float | None:
+        """What x P3-DX divides: the steady wall rate where it can be measured, else the
+        running real-time factor."""
+        return self.wall if self.wall is not None else self.running
 
 
 def _run_once(cmd: list[str], out: Path) -> tuple[dict, float, float | None]:
@@ -383,27 +393,30 @@ def bench_run(folder: Path, name: str, entry: Entry) -> RunFigures:
     """A whole ``rob1a run`` in fast lockstep (a child process, as a user starts it), once for
     ``entry.limit`` and once for :data:`SHORT_RUN_S`.
 
-    The figure compared is the long run's running real-time factor, first tick to result
-    (summary.json), start-up and shutdown left out, for the stacks (run to their own result)
-    as for the programs (whose result comes at the time limit; the program's own start-up,
-    after the first tick, counts against it). It is not the difference of the two runs' wall
-    times: a run that ends without a result (the short one) waits a wall second after the sim
-    stopped before it says so (rob1a_bringup.run.watch), one that ends with its result (a
-    stack's long run) does not, so that difference put the P3-DX stack at 132x beside a
-    running 24x (and "P3-DX / Rob1A" at 1.45-2.87), and on runs of 2-3 wall seconds it is
-    noise besides. The CPU figure is that difference (an idle wall second costs no CPU)."""
+    The steady wall rate (the long run's sim and wall time minus the short one's: start-up,
+    shutdown and the program's own start-up cancel out) is kept only when both runs ended the
+    same way, as a program's two runs do (its result comes at the time limit). A stack's do
+    not: its long run ends with its result, its short one without, and a run without a
+    result waits a wall second after the sim stopped before it says so
+    (rob1a_bringup.run.watch); that difference put the P3-DX stack at 132x beside a running
+    24x ("P3-DX / Rob1A" 1.45-2.87). A stack is compared by its running real-time factor
+    instead, first tick to result (summary.json; start-up and shutdown left out), as
+    bench/p3dx_stack.py compares the stacks. The CPU figure is always the difference (an
+    idle wall second costs next to no CPU)."""
     runs = []
     for label, limit in ((name, entry.limit), (f"{name}-short", SHORT_RUN_S)):
         out = folder / label
         cmd = [sys.executable, "-m", "rob1a_bringup.cli", "run", "--quiet", "--scene", entry.scene, "--seed", "1",
                "--max-time", str(limit), "-o", str(out), *entry.args]
         runs.append(_run_once(cmd, out))
-    (long, cpu_long, steady), (short, cpu_short, _) = runs
+    (long, cpu_long, own), (short, cpu_short, _) = runs
     sim = float(long["run_sim_time_s"]) - float(short["run_sim_time_s"])
     running = long.get("real_time_factor")
+    wall = float(long["wall_time_s"]) - float(short["wall_time_s"])
+    same_end = bool(long.get("real_time_factor")) == bool(short.get("real_time_factor"))
     cpu = cpu_long - cpu_short
-    return RunFigures(running=float(running) if running else None, steady=steady,
-                      cpu=sim / cpu if cpu > 0 else None)
+    return RunFigures(running=float(running) if running else None, own=own,
+                      wall=sim / wall if same_end and wall > 0 else None, cpu=sim / cpu if cpu > 0 else None)
 
 
 def _x(value: float | None, width: int = 6) -> str:
@@ -451,8 +464,8 @@ def _median(values: list[float | None]) -> float | None:
 def _typical(figures: list[RunFigures]) -> RunFigures:
     """Each figure's median over the rounds: on a shared machine one round can be far off
     either way, and the best of them would pick exactly that round."""
-    return RunFigures(running=_median([f.running for f in figures]), steady=_median([f.steady for f in figures]),
-                      cpu=_median([f.cpu for f in figures]))
+    return RunFigures(running=_median([f.running for f in figures]), own=_median([f.own for f in figures]),
+                      wall=_median([f.wall for f in figures]), cpu=_median([f.cpu for f in figures]))
 
 
 def bench_ros(sim_time: float, rounds: int) -> None:
@@ -462,9 +475,10 @@ def bench_ros(sim_time: float, rounds: int) -> None:
         entries = ros_entries(folder, sim_time)
         print(f"over ROS: rob1a run, fast lockstep, one process, recorded; programs --max-time {sim_time:g}, the "
               f"stacks to their result; the median of {rounds} alternating rounds")
-        print("  running: the run's running real-time factor, first tick to result (what x P3-DX divides);")
-        print("  own: the program's own steady rate from its 20th tick; cpu: sim seconds per CPU second")
-        print(f"  (runner + program) of the steady state (a {SHORT_RUN_S:g} s run's taken off)")
+        print("  running: the run's running real-time factor, first tick to result; own: the program's own")
+        print("  steady rate from its 20th tick; wall, cpu: sim seconds per wall / CPU second (runner + program)")
+        print(f"  of the steady state (a {SHORT_RUN_S:g} s run's taken off; wall only where both runs end the same")
+        print("  way: not the stacks'); x P3-DX: wall (else running) over the P3-DX stack's running")
         measured: dict[str, list[RunFigures]] = {name: [] for name in entries}
         for r in range(rounds):
             # Alternate the order, so no entry always meets the same moment of a round.
@@ -473,11 +487,11 @@ def bench_ros(sim_time: float, rounds: int) -> None:
         typical = {name: _typical(figures) for name, figures in measured.items()}
         reference = typical[P3DX_STACK].running
         for name, run in typical.items():
-            own = f"(own {_x(run.steady)})" if run.steady is not None else " " * 13
+            own = f"(own {_x(run.own)})" if run.own is not None else " " * 13
             kind = next((k for k in RATIO_TARGETS if name.startswith(k)), None)
             target = f"   (target >= {RATIO_TARGETS[kind]:.1f}x P3-DX)" if kind else ""
-            print(f"  {name:30s} {entries[name].scene:10s} running {_x(run.running)} {own} "
-                  f"cpu {_x(run.cpu)}  x P3-DX {_ratio(run.running, reference)}{target}")
+            print(f"  {name:30s} {entries[name].scene:10s} running {_x(run.running)} {own} wall {_x(run.wall)} "
+                  f"cpu {_x(run.cpu)}  x P3-DX {_ratio(run.compared, reference)}{target}")
         print(f"  {P3DX_STACK} / {ROB1A_STACK}: {_ratio(reference, typical[ROB1A_STACK].running)} "
               "(target >= 0.60, the P3-DX stack's own issue; bench/p3dx_stack.py measures it the same way)")
     print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring)")
