@@ -246,3 +246,31 @@ def test_a_port_in_use_says_so() -> None:
         port = taken.getsockname()[1]
         with pytest.raises(Exception, match=f"cannot serve at rob1a://127.0.0.1:{port}"):
             StreamServer(RemoteApiHandler(ObjectModel(SimulationLink("p3dx", "basic"))), f"rob1a://127.0.0.1:{port}")
+
+
+def test_a_req_wire_keeps_a_req_sockets_order_and_says_when_the_server_is_gone(served):
+    """What the official client's socket becomes under rob1a run: one reply per request, in
+    order; a second send before the reply was taken, or a receive with nothing sent, is
+    ZMQ's EFSM; a server that went away is ServerUnreachable, not a hang."""
+    import cbor2
+    import zmq
+
+    from rob1a_vrep.req_wire import ReqWire
+
+    wire = ReqWire(served.server.endpoint)
+    with pytest.raises(zmq.ZMQError) as refused:
+        wire.recv()
+    assert refused.value.errno == zmq.EFSM
+    assert wire.poll(zmq.POLLIN | zmq.POLLOUT) == zmq.POLLOUT
+    wire.send(cbor2.dumps({"func": "sim.getSimulationTime", "args": [], "uuid": "u"}))
+    assert wire.poll(zmq.POLLIN) == zmq.POLLIN
+    with pytest.raises(zmq.ZMQError):
+        wire.send(b"too soon")
+    assert cbor2.loads(wire.recv()) == {"ret": [0.0]}
+    wire.send(cbor2.dumps({"func": "sim.getObject", "args": ["/PioneerP3DX"], "uuid": "u"}))
+    frame = wire.recv(False)   # copy=False: a zmq.Frame, as pyzmq gives
+    assert isinstance(frame, zmq.Frame) and isinstance(cbor2.loads(frame.bytes)["ret"][0], int)
+    served.close()
+    with pytest.raises(ServerUnreachable):
+        wire.send(cbor2.dumps({"func": "sim.getSimulationTime", "args": [], "uuid": "u"}))
+    wire.close()
