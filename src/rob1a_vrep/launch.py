@@ -33,6 +33,7 @@ import zmq
 
 from rob1a_vrep import client as _client
 from rob1a_vrep.client import ENDPOINT_ENV, get_session
+from rob1a_vrep.req_wire import ReqWire
 from rob1a_vrep.stream_transport import is_stream_endpoint
 from rob1a_vrep.transport import DEFAULT_PORT
 
@@ -56,8 +57,8 @@ def redirect_default_port(endpoint: str, *, over: str | None = None) -> None:
     ``endpoint`` opens no ZMQ connection; its requests and replies travel over ``over``
     instead (:class:`rob1a_vrep.req_wire.ReqWire`), the same bytes with fewer thread
     wake-ups a call."""
-    from rob1a_vrep.req_wire import ReqWire
-
+    # The official client (2.0.4) only connects, sends, receives and closes its socket; poll
+    # is there for a program that polls a socket of its own to that address.
     original_connect, original_send = zmq.Socket.connect, zmq.Socket.send
     original_recv, original_poll, original_close = zmq.Socket.recv, zmq.Socket.poll, zmq.Socket.close
     wires: weakref.WeakKeyDictionary[zmq.Socket, ReqWire] = weakref.WeakKeyDictionary()
