@@ -13,7 +13,7 @@ import os
 
 __all__ = ["DISABLED", "LAYERS", "enabled"]
 
-LAYERS = ("fast_writer", "local_delivery")
+LAYERS = ("fast_writer", "local_delivery", "zmq_over_stream")
 """fast_writer: the MCAP writer's batched message path (``rob1a_recording.fast_mcap``).
 
 Measured this session (issue 11): 60 us a tick for 15 messages against 250 us with the
@@ -24,7 +24,8 @@ private cffi module) each measured 2-4 % of a tick and were removed for the publ
 
 local_delivery: in the in-process layout, subscriptions of our nodes to topics published in
 the same process get the bytes from an in-process queue, not a DDS reader
-(``rob1a_interfaces.ros.local_delivery``, docs/lockstep.md; every message still goes to DDS).
+(``rob1a_interfaces.ros.local_delivery``, docs/lockstep.md; a message still goes to DDS whenever
+a DDS reader is matched: ``rob1a topic echo``, the view, another process).
 
 Measured this session (issue 26; a 2-core machine shared with other sessions, so bests of
 interleaved rounds, final code): ``bench/stack.py --ab --rounds 5`` on the P3-DX stock stack
@@ -37,7 +38,18 @@ real-time factor with it (70 % and 61 % in sim seconds per CPU second), 43 % and
 without (48 % and 54 %). One delivery in a 16-message batch: 5.5 us locally (the DDS
 publish without readers included) against 19.4 us through a DDS reader and the
 EventsExecutor; a single message gains nothing (20.8 against 22.0 us: the wake costs
-what the reader did)."""
+what the reader did).
+
+zmq_over_stream: under ``rob1a run`` a student's program gets ``rob1a_vrep.launch
+--zmq-over-stream``: the official ZMQ client's REQ socket sends its requests over the run's
+``rob1a://`` server (``rob1a_vrep.req_wire``), which answers with the same remote API
+handler as the run's ZMQ server; without the layer they go over ZMQ to that server.
+
+Measured this session (issue 26, py-spy on both processes): over ZMQ a call woke libzmq's
+I/O thread twice in the program, which spent 88 % of its time in the client's ``recv``.
+``bench/vrep_api.py --rounds 3``, four invocations alternating without/with: the official
+client's 20-call tick over ROS 0.27 and 0.19 of the P3-DX stock stack without, 0.36 and 0.32
+with; alone, a call 104-105 us without, 73-89 us with."""
 
 DISABLED: set[str] = {name.strip() for name in os.environ.get("ROB1A_WITHOUT", "").split(",") if name.strip()}
 

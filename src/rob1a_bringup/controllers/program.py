@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 from rob1a_bringup.controllers.program_log import CappedLog
 from rob1a_bringup.run.controller import ControllerEnd, ControllerPlan, ControllerStart, Overrides, RunContext, Summary, Turn
 from rob1a_bringup.run.processes import stop_process
+from rob1a_interfaces import speed_layers
 from rob1a_interfaces.children import PARENT_FD_ENV, start_child
 from rob1a_interfaces.errors import Rob1aError
 
@@ -156,9 +157,9 @@ class ProgramRun:
         answered at once (a legacy ``simxStart`` with a short timeout connects)."""
         read_fd, write_fd = os.pipe()
         try:
+            over = ["--zmq-over-stream"] if speed_layers.enabled("zmq_over_stream") else []
             proc = start_child([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", self.stream_server.endpoint,
-                                "--zmq-endpoint", self.server.endpoint, "--zmq-over-stream", str(self.program),
-                                *self._args],
+                                "--zmq-endpoint", self.server.endpoint, *over, str(self.program), *self._args],
                                env=program_environment(), cwd=str(self._out_dir), stdout=write_fd,
                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
         except BaseException:

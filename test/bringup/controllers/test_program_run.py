@@ -403,6 +403,22 @@ def test_an_official_zmq_client_program_runs_unchanged(tmp_path):
     assert summary["program"]["requests"] >= 10 / 0.05
 
 
+def test_without_the_zmq_over_stream_layer_the_official_client_speaks_zmq_and_makes_the_same_run(tmp_path,
+                                                                                               monkeypatch):
+    from rob1a_interfaces import speed_layers
+
+    program = Path(shutil.copy(PROGRAMS / "zmq_wall_follow.py", tmp_path / "zmq_wall_follow.py"))
+    args = ("--scene", "p3dx_arena", "--seed", "4", "--max-time", "5")
+    _, over_stream, with_layer = run_program(tmp_path, program, *args, name="over_stream")
+    monkeypatch.setattr(speed_layers, "DISABLED", {"zmq_over_stream"})
+    _, over_zmq, without_layer = run_program(tmp_path, program, *args, name="over_zmq")
+    for summary in (with_layer, without_layer):
+        assert summary["lab"]["ended"] == "time limit" and summary["program"]["exit_code"] == 0
+    by_transport = without_layer["program"]["requests_by_transport"]
+    assert by_transport["zmq"] >= 5 / 0.05 and with_layer["program"]["requests_by_transport"]["zmq"] == 0
+    assert (over_zmq / "trajectory.csv").read_text() == (over_stream / "trajectory.csv").read_text()
+
+
 @pytest.mark.parametrize("name", ["missing.py", "notes.txt", "."])
 def test_a_program_that_cannot_be_run_is_one_line_and_exit_2(tmp_path, capsys, name):
     (tmp_path / "notes.txt").write_text("not a program")
