@@ -48,6 +48,9 @@ def add_grade_arguments(sub) -> None:
                        "default: none, rob1a plot draws one from a kept bag)")
     grade.add_argument("--keep-runs", action="store_true", help="bring each run's bag (and plot) back from its "
                        "worker into runs/ (default: they stay on the worker, where.csv says where)")
+    grade.add_argument("--markers", action="store_true", help="the sim publishes markers/world and markers/robot "
+                       "for ROS viewers in each run (default: not, no mark depends on them; about 4 %% of a lite "
+                       "run's CPU)")
     grade.add_argument("--timeout", type=float, default=300.0, help="wall seconds before a run counts as hung")
     grade.add_argument("-o", "--out", default="grades", help="folder for marks.csv, marks.md and the runs")
     grade.add_argument("--resume", action="store_true", help="the -o folder holds an earlier batch: keep its "
@@ -63,7 +66,8 @@ def grade_request_from_args(args: argparse.Namespace) -> GradeRequest:
                         generate=args.generate or "", scenario=args.scenario or "", programs=args.programs or "",
                         nodes=args.nodes or "", entry=args.entry or "", run=args.run or "", max_time=args.max_time,
                         jobs=args.jobs, timeout=args.timeout, out=Path(args.out), resume=args.resume,
-                        scheduler=args.scheduler or "", plots=args.plots, keep_runs=args.keep_runs)
+                        scheduler=args.scheduler or "", plots=args.plots, keep_runs=args.keep_runs,
+                        markers=args.markers)
 
 
 def grade_command(args: argparse.Namespace) -> int:

@@ -66,7 +66,8 @@ class BatchSettings:
     """How a batch runs: the ``run`` description, ``max_time`` sim seconds and ``timeout``
     wall seconds per run, into ``out``; on the cluster at ``scheduler`` (""; a local one of
     ``workers`` processes); ``resume`` keeps finished runs in ``out``; ``plots`` draws each
-    run's plot; ``keep_runs`` brings each run's bag and plot back."""
+    run's plot; ``keep_runs`` brings each run's bag and plot back; ``markers``: the sim's
+    marker topics in each run."""
 
     run: str
     out: Path
@@ -78,6 +79,7 @@ class BatchSettings:
     resume: bool = False
     plots: bool = False
     keep_runs: bool = False
+    markers: bool = False
 
 
 @dataclass(frozen=True)
@@ -165,7 +167,7 @@ def _job(index: int, sub: Submission, job: TrackJob, settings: BatchSettings, pa
                   scene_text="" if job.generated else job.scene.read_text(), kind=kind,
                   scenario=getattr(sub, "scenario", ""), entry=getattr(sub, "entry", ""), files=packs[sub.student],
                   run=settings.run, max_time=settings.max_time, timeout=settings.timeout, plots=settings.plots,
-                  keep_runs=settings.keep_runs, batch=batch, identity=rob1a_identity())
+                  keep_runs=settings.keep_runs, markers=settings.markers, batch=batch, identity=rob1a_identity())
 
 
 def _run_on_cluster(specs: dict[int, RunJob], work_list: list[tuple[Submission, TrackJob]],

@@ -120,7 +120,7 @@ def grade_plan(plan: GradePlan, *, progress: Progress | None = None) -> GradeRes
     settings = BatchSettings(run=plan.run, out=request.out, challenge=request.challenge,
                              max_time=request.run_time_limit, timeout=request.timeout, workers=plan.workers,
                              scheduler=request.scheduler, resume=request.resume, plots=request.plots,
-                             keep_runs=request.keep_runs)
+                             keep_runs=request.keep_runs, markers=request.markers)
     started = time.monotonic()
     if progress and request.challenge == "maze":
         progress = _maze_progress(progress, plan.jobs)

@@ -34,7 +34,9 @@ class GradeRequest:
     description, ``max_time`` sim seconds per run, ``timeout`` wall seconds before a run is
     hung, ``jobs`` runs at a time) and where (``out``; ``resume`` keeps an earlier batch's
     finished runs there; on the Dask cluster at ``scheduler``, else a local one; ``plots``
-    draws each run's plot, ``keep_runs`` brings each run's bag and plot back from its worker). Texts are kept as given: the tables' header and the messages
+    draws each run's plot, ``keep_runs`` brings each run's bag and plot back from its worker,
+    ``markers`` has the sim publish its marker topics for ROS viewers, off by default: no
+    grade reads them). Texts are kept as given: the tables' header and the messages
     quote them. Empty texts and None mean the defaults."""
 
     challenge: str
@@ -54,6 +56,7 @@ class GradeRequest:
     scheduler: str = ""
     plots: bool = False
     keep_runs: bool = False
+    markers: bool = False
 
     def __post_init__(self) -> None:
         # Frozen: the normalised values are set through object.__setattr__, here only.

@@ -34,7 +34,8 @@ class RunJob:
     ``scene_text`` is the scene file (``scene_name`` its file name). ``kind`` is
     ``scenario`` (``scenario`` names it), ``program`` or ``node`` (``files`` the packed
     submission, ``entry`` its main file). ``timeout`` wall seconds before the run is hung;
-    ``plots`` draws plot.png; ``keep_runs`` brings the bag and plot back; ``batch`` names the
+    ``plots`` draws plot.png; ``keep_runs`` brings the bag and plot back; ``markers``: the
+    sim publishes its marker topics; ``batch`` names the
     batch's folder on the worker; ``identity`` the grader's rob1a (the worker refuses
     another)."""
 
@@ -55,6 +56,7 @@ class RunJob:
     timeout: float
     plots: bool
     keep_runs: bool
+    markers: bool
     batch: str
     identity: str
 

@@ -120,7 +120,8 @@ def _make_run(job: RunJob, home: Path) -> tuple[dict | None, str]:
     claim = claim_domain(use_exported=False)   # this run's own domain, held here for its life
     try:
         request = RunRequest(scene=str(scene), controller=_controller(job, home / "submission"), seed=job.seed,
-                             max_time=job.max_time, run_description=job.run, out=home / "run")
+                             max_time=job.max_time, run_description=job.run, out=home / "run",
+                             markers=job.markers)
         prepared = pipeline.prepare_run(request)
         # Not entered: signals are the worker's (a worker thread cannot take them over).
         outcome, summary = pipeline.execute_prepared(prepared, StopRequests(), domain_id=claim.domain_id,

@@ -299,7 +299,7 @@ def test_a_warm_worker_makes_run_after_run_without_leaking(tmp_path):
             job = RunJob(index=seed, student="", track=f"lite_seed{seed}", seed=seed, challenge="lite",
                          generated=True, scene_name=f"lite_seed{seed}.yaml", scene_text="", kind="scenario",
                          scenario="lite", entry="", files=b"", run="lab", max_time=3.0, timeout=120.0, plots=False,
-                         keep_runs=False, batch=f"leak-{os.getpid()}", identity=rob1a_identity())
+                         keep_runs=False, markers=False, batch=f"leak-{os.getpid()}", identity=rob1a_identity())
             result = run_job(job)
             assert result.summary is not None, result.problem
             seen.append((threading.active_count(), len(os.listdir("/proc/self/fd")), result.summary))

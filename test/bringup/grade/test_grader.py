@@ -53,6 +53,22 @@ def test_without_keep_runs_the_bag_stays_on_the_worker_and_no_plot_is_drawn(tmp_
     assert (kept / "summary.json").read_text() == (folder / "summary.json").read_text()
 
 
+def test_graded_runs_publish_the_sims_markers_only_with_markers_and_mark_the_same(tmp_path):
+    from rob1a_recording import read_bag_info
+
+    topics, marks = {}, {}
+    for name, extra in (("plain", ()), ("markers", ("--markers",))):
+        proc = run_cli("grade", "-o", tmp_path / name, "--challenge", "lite", "--generate", "3", "--max-time", "5",
+                       "--jobs", "1", *extra, timeout=300)
+        assert proc.code == 0, proc.stderr
+        (where,) = csv.DictReader(open(tmp_path / name / "where.csv"))
+        topics[name] = {t.name for t in read_bag_info(Path(where["worker_folder"]) / "bag").topics}
+        marks[name] = (tmp_path / name / "marks.csv").read_text()
+    assert {"/markers/world", "/markers/robot"} <= topics["markers"]
+    assert topics["plain"] == topics["markers"] - {"/markers/world", "/markers/robot"}
+    assert marks["plain"] == marks["markers"]
+
+
 def test_a_run_that_hangs_is_marked_zero_and_the_batch_goes_on(tmp_path):
     proc = grade(tmp_path, "--challenge", "qualify1", "--tracks", "qualify1", "--seeds", "0,1", "--timeout", "1")
     assert proc.code == 0
