@@ -82,7 +82,9 @@ class LuaRun:
 
     def turn(self) -> None:
         """One turn of the run loop: load and init, or one tick of the script; else spin."""
-        if self._end is not None or self.bridge.holding is None:
+        if self._end is not None:
+            return   # the run's next check ends the run: no 10 ms spin a turn until then
+        if self.bridge.holding is None:
             self._spin(0.01)
             return
         from rob1a_vrep.lua_host import ChildScript, LuaScriptError

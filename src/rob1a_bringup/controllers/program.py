@@ -183,7 +183,10 @@ class ProgramRun:
         if self.proc is None:
             self.proc = self._start()
         if self._gone:
-            self._spin(0.01)
+            # Nothing to wait for: the run's next check ends the run (check() reads the exit
+            # code). A spin here waited up to 10 ms a turn for nothing, up to SPIN_BATCH turns
+            # before that check: a program's run ended 150-280 ms after its last tick.
+            return
         elif not self.servers.poll(POLL_MS):
             # Asked only when no request came (a timeout, a connection closed): a wait for the
             # child at every request was a system call in each of the program's round trips.
