@@ -76,21 +76,21 @@ class DaskCluster:
         self.file = folder / "scheduler.json"
         self.procs: list[subprocess.Popen] = []
         self.workers: list[subprocess.Popen] = []
-        self._start([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+        self.start([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                      "--scheduler-file", str(self.file)], folder / "scheduler.log")
         _wait_for(lambda: self.file.is_file() and "address" in self.file.read_text(), "the scheduler file")
         self.address = json.loads(self.file.read_text())["address"]
         for i in range(workers):
             self.add_worker(folder / f"worker{i}.log", env)
 
-    def _start(self, argv: list[str], log: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
+    def start(self, argv: list[str], log: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
         proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=open(log, "wb"), stdin=subprocess.DEVNULL,
                                 env=env, cwd=log.parent)
         self.procs.append(proc)
         return proc
 
     def add_worker(self, log: Path, env: dict[str, str] | None = None) -> subprocess.Popen:
-        proc = self._start([str(BIN / "dask"), "worker", self.address, "--nthreads", "1", "--no-nanny",
+        proc = self.start([str(BIN / "dask"), "worker", self.address, "--nthreads", "1", "--no-nanny",
                             "--no-dashboard", "--name", log.stem], log, env)
         self.workers.append(proc)
         return proc
@@ -211,17 +211,13 @@ def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / "g" / "runs").exists()
 
 
-def test_a_worker_with_another_rob1a_is_one_line_and_exit_2_before_any_run(tmp_path):
-    # A real other rob1a: a copy of this checkout's sources with one change, first on the
-    # worker's PYTHONPATH (as a worker machine with another checkout installed would have).
-    other = tmp_path / "other" / "src"
-    shutil.copytree(ROOT / "src", other, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    with open(other / "rob1a_sim" / "__init__.py", "a") as handle:
-        handle.write("\n# another version of the simulator\n")
+def _refused_by_one_worker(tmp_path: Path, start_worker) -> str:
+    """``rob1a grade`` against a scheduler whose one worker ``start_worker(cluster)`` starts:
+    exit 2 with one line and no run made; that line."""
     (tmp_path / "cluster").mkdir()
     made = DaskCluster(tmp_path / "cluster", workers=0)
     try:
-        made.add_worker(tmp_path / "cluster" / "other.log", env=dict(os.environ, PYTHONPATH=str(other)))
+        start_worker(made)
         made.wait_for_workers(1)
         proc = run_cli("grade", "--challenge", "lite", "--generate", "1", "--scheduler", made.address,
                        "-o", tmp_path / "g", timeout=DEADLINE_S)
@@ -230,9 +226,21 @@ def test_a_worker_with_another_rob1a_is_one_line_and_exit_2_before_any_run(tmp_p
     assert proc.code == 2
     lines = [line for line in proc.stderr.splitlines() if line.startswith("rob1a grade:")]
     assert len(lines) == 1, proc.stderr
-    assert "runs rob1a 0.1.0 " in lines[0] and f"from {other}" in lines[0]
-    assert "install the same rob1a on every worker" in lines[0]
     assert not (tmp_path / "g" / "runs").exists()
+    return lines[0]
+
+
+def test_a_worker_with_another_rob1a_is_one_line_and_exit_2_before_any_run(tmp_path):
+    # A real other rob1a: a copy of this checkout's sources with one change, first on the
+    # worker's PYTHONPATH (as a worker machine with another checkout installed would have).
+    other = tmp_path / "other" / "src"
+    shutil.copytree(ROOT / "src", other, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    with open(other / "rob1a_sim" / "__init__.py", "a") as handle:
+        handle.write("\n# another version of the simulator\n")
+    line = _refused_by_one_worker(tmp_path, lambda made: made.add_worker(
+        tmp_path / "cluster" / "other.log", env=dict(os.environ, PYTHONPATH=str(other))))
+    assert "runs rob1a 0.1.0 " in line and f"from {other}" in line
+    assert "install the same rob1a on every worker" in line
 
 
 def test_a_worker_without_rob1a_is_one_line_and_exit_2_before_any_run(tmp_path):
@@ -242,22 +250,11 @@ def test_a_worker_without_rob1a_is_one_line_and_exit_2_before_any_run(tmp_path):
     import distributed
 
     site_packages = Path(distributed.__file__).parents[1]
-    (tmp_path / "cluster").mkdir()
-    made = DaskCluster(tmp_path / "cluster", workers=0)
-    try:
-        made._start([sys.executable, "-S", "-m", "distributed.cli.dask_worker", made.address, "--nthreads", "1",
-                     "--no-nanny", "--no-dashboard"], tmp_path / "cluster" / "bare.log",
-                    env=dict(os.environ, PYTHONPATH=str(site_packages)))
-        made.wait_for_workers(1)
-        proc = run_cli("grade", "--challenge", "lite", "--generate", "1", "--scheduler", made.address,
-                       "-o", tmp_path / "g", timeout=DEADLINE_S)
-    finally:
-        made.close()
-    assert proc.code == 2
-    lines = [line for line in proc.stderr.splitlines() if line.startswith("rob1a grade:")]
-    assert len(lines) == 1, proc.stderr
-    assert "cannot run rob1a (ModuleNotFoundError" in lines[0] and "No module named 'rob1a_bringup'" in lines[0]
-    assert lines[0].endswith("install rob1a there (this grader runs " + _identity() + ")")
+    line = _refused_by_one_worker(tmp_path, lambda made: made.start(
+        [sys.executable, "-S", "-m", "distributed.cli.dask_worker", made.address, "--nthreads", "1", "--no-nanny",
+         "--no-dashboard"], tmp_path / "cluster" / "bare.log", env=dict(os.environ, PYTHONPATH=str(site_packages))))
+    assert "cannot run rob1a (ModuleNotFoundError" in line and "No module named 'rob1a_bringup'" in line
+    assert line.endswith("install rob1a there (this grader runs " + _identity() + ")")
     assert not (tmp_path / "g" / "runs").exists()
 
 
