@@ -374,11 +374,13 @@ class RunStack:
                             for topic, _ in monitor.get_topic_names_and_types()}
 
     def _drain(self, seconds: float) -> None:
-        """Serve the messages still in flight, for at most ``seconds``. With every node in
+        """Serve the messages still in flight, for at most ``seconds``. With the run's nodes in
         this executor, in flight means already queued here, so the wait ends as soon as the
         executor has had nothing to do for :data:`QUIET_S` (a spin that timed out): a graded
-        lite run waited 0.15 s at its end for nothing. Across processes, a message may still
-        be on its way from another one: the whole ``seconds``."""
+        lite run waited 0.15 s at its end for nothing. (A learner's ``--node-cmd`` process is
+        not waited for: what it sends after the run's result counts for nothing.) With the
+        nodes in processes of their own, a message may still be on its way from one: the
+        whole ``seconds``."""
         if self.settings.processes:
             _spin_for(self.executor, seconds)
         else:
