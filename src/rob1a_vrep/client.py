@@ -12,7 +12,7 @@ import atexit
 import os
 import time as _time
 import uuid
-from typing import Any
+from typing import Any, Callable
 
 import cbor2
 import zmq
@@ -183,7 +183,8 @@ class Session:
 
     ``generation`` goes up whenever this session made the simulation step. Streamed reads
     (:attr:`streams`) are fetched in the same round trip as the step, so a legacy program's
-    tick costs one round trip; :attr:`values` holds them with their :meth:`mark`. :meth:`poll`
+    tick costs one round trip; :meth:`stored` gives them with their :meth:`mark` (and
+    :meth:`latest`, a legacy buffered read's usual case, in one call). :meth:`poll`
     counts polls towards :data:`CLIENT_POLL_BUDGET`.
 
     :attr:`sim_time` is true when the program lives in sim time (:mod:`rob1a_vrep.sim_time`
@@ -205,7 +206,15 @@ class Session:
         self.poll_budget = CLIENT_POLL_BUDGET
         self.running = True
         self.streams: dict[_Key, list[Any]] = {}
-        self.values: dict[_Key, tuple[int, bool, Any]] = {}
+        self.values: dict[_Key, tuple[int, bool, Any]] = {}   # read them with stored(): see _store
+        # The usual answer's streamed values stay its packed numbers, each rebuilt when it is
+        # read (a legacy tick reads each once): with latest() and the legacy module's short
+        # way, a student-style P3-DX tick's own Python went from 57 to 42 us alone (replayed
+        # answers), and in a run from 125 to 85 us at best (issue 26).
+        self._numbers: list[float] | None = None
+        self._numbers_mark = -1
+        self._places: dict[_Key, tuple[Callable[[list[float], int], Any], int]] = {}
+        self._forgotten: set[_Key] = set()   # removed (forget) since the numbers came
         self._time: float | None = None
         self._time_mark = (-1, -1)
         self.sim_time = False
@@ -225,11 +234,11 @@ class Session:
         return self.generation if self.stepped else int(_monotonic() / STREAM_PERIOD_S)
 
     def _batch(self, calls: list[list[Any]], *, watched: bool = False
-               ) -> tuple[list[list[Any]], list[Any] | None, list[int]]:
+               ) -> tuple[list[list[Any]], list[Any] | None]:
         """Queued sets (unless paused), then ``calls``, in one round trip; with ``watched``
         the streamed reads too (as the server's watch set: sent once, then by its id).
-        Returns the calls' results, the streamed values (None without ``watched``) and the
-        indices of the streamed reads that failed."""
+        Returns the calls' results and the watch set's answer (packed numbers, other
+        values, indices of the reads that failed; None without ``watched``)."""
         skip = 0
         if self.pending and not self.paused:
             calls = self.pending + calls
@@ -239,7 +248,7 @@ class Session:
         if not keys:
             ret = self.client.call_raw("rob1a.fetch", [calls])
             self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
-            return list(ret[1])[skip:], None, []
+            return list(ret[1])[skip:], None
         known = self._watch_id is not None and keys == self._watch_keys
         try:
             ret = self.client.call_raw("rob1a.fetch", [calls, self._watch_id if known else self._reads(keys)])
@@ -250,10 +259,13 @@ class Session:
             ret = self.client.call_raw("rob1a.fetch", [calls, self._reads(keys)])
         self._time, self._time_mark = float(ret[0]), (self.generation, foreign_sends)
         if not known:
-            self._watch_keys, self._watch_layout = keys, WatchLayout([k[0] for k in keys])
+            self._keep_numbers()   # what the old layout's numbers hold, before they mean nothing
+            layout = WatchLayout([k[0] for k in keys])
+            self._watch_keys, self._watch_layout = keys, layout
+            places = layout.places
+            self._places = dict(zip(keys, places)) if places is not None else {}
         self._watch_id = int(ret[5])
-        failed = list(ret[4])
-        return list(ret[1])[skip:], self._watch_layout.rebuild(ret[2], ret[3], failed), failed
+        return list(ret[1])[skip:], [ret[2], ret[3], list(ret[4])]
 
     def _reads(self, keys: list[_Key]) -> list[list[Any]]:
         return [self.streams[k] for k in keys]
@@ -270,22 +282,72 @@ class Session:
     def refresh_streams(self) -> None:
         """Fetch every streamed read now."""
         if self.streams:
-            _, values, failed = self._batch([], watched=True)
-            self._store(values, failed)
+            self._store(self._batch([], watched=True)[1])
 
-    def _store(self, values: list[Any] | None, failed: list[int]) -> None:
-        """The streamed values of the last round trip, with the freshness they have now."""
-        if values is None:
+    def _store(self, answer: list[Any] | None) -> None:
+        """The streamed values of the last round trip, with the freshness they have now:
+        kept as the answer's numbers when every read is packed and none failed (the usual
+        tick), else rebuilt into :attr:`values` at once."""
+        if answer is None:
             return
+        packed, others, failed = answer
         mark = self.mark()
+        self._forgotten.clear()
+        if self._places and not failed:
+            self._numbers, self._numbers_mark = WatchLayout.numbers(packed), mark
+            return
+        self._numbers = None
+        values = self._watch_layout.rebuild(packed, others, failed)
         store = self.values
         for key, value in zip(self._watch_keys, values):
             store[key] = (mark, True, value)
         for k in failed:
             store[self._watch_keys[k]] = (mark, False, values[k])
 
+    def _keep_numbers(self) -> None:
+        """The values still held as numbers, into :attr:`values` (the watch set changes)."""
+        numbers = self._numbers
+        if numbers is None:
+            return
+        for key, (rebuild, at) in self._places.items():
+            if key not in self._forgotten:
+                self.values[key] = (self._numbers_mark, True, rebuild(numbers, at))
+        self._numbers = None
+
+    def stored(self, key: _Key) -> tuple[int, bool, Any] | None:
+        """A streamed read's last value as (its freshness, :meth:`mark`; True unless the read
+        failed; the value), or None when none came since the read began or was forgotten."""
+        numbers = self._numbers
+        if numbers is not None:
+            place = self._places.get(key)
+            if place is not None and key not in self._forgotten:
+                return self._numbers_mark, True, place[0](numbers, place[1])
+        return self.values.get(key)
+
+    def latest(self, key: _Key) -> Any:
+        """A legacy buffered read's common case in one call: one :meth:`poll`, then the
+        read's value if this step's answer brought it (fresh, not failed); else None, and the
+        caller goes the long way (without polling again)."""
+        self.polls += 1
+        if self.polls >= self.poll_budget and self.sim_time:
+            self.step()
+        numbers = self._numbers
+        if numbers is None:
+            return None
+        mark = self.generation if self.sim_time or self.synchronous else int(_monotonic() / STREAM_PERIOD_S)
+        place = self._places.get(key)
+        if place is None or mark != self._numbers_mark or key in self._forgotten:
+            return None
+        return place[0](numbers, place[1])
+
+    def forget(self, key: _Key) -> None:
+        """Drop a read's stored value (the next :meth:`stored` is None until a new one comes)."""
+        self.values.pop(key, None)
+        if key in self._places:
+            self._forgotten.add(key)
+
     def _advance(self, call: list[Any]) -> float:
-        results, values, failed = self._batch([call], watched=True)
+        results, answer = self._batch([call], watched=True)
         failed_step, value = results[0]
         if failed_step:
             raise RemoteError(str(value))
@@ -293,7 +355,7 @@ class Session:
         self.polls = 0
         global _foreign_since_step
         _foreign_since_step = 0   # the server's poll budget starts again at each step
-        self._store(values, failed)
+        self._store(answer)
         now, self.running = float(value[0]), bool(value[1])
         self._time, self._time_mark = now, (self.generation, foreign_sends)
         if not self.running:

@@ -43,10 +43,12 @@ class Rob1A:
     def _now(self) -> dict[str, Any]:
         session = self._session
         session.poll()
-        cached = session.values.get(_READINGS)
+        cached = session.stored(_READINGS)
         if cached is None or cached[0] != session.generation:
             session.refresh_streams()
-            cached = session.values[_READINGS]
+            cached = session.stored(_READINGS)
+            if cached is None:
+                raise Rob1AError("the run's answer to a step had no readings")
         return cached[2]
 
     @staticmethod

@@ -43,6 +43,7 @@ _perf = _time.perf_counter  # the real clock, even under a sim-time patch
 _STREAMED = (C.simx_opmode_streaming, C.simx_opmode_oneshot, C.simx_opmode_streaming_split,
              C.simx_opmode_oneshot_split)
 _Key = tuple[Any, ...]
+_BUFFER = C.simx_opmode_buffer
 
 
 @dataclass
@@ -155,42 +156,46 @@ def _read(client_id: int, func: str, args: list[Any], opmode: int) -> tuple[int,
     mode = opmode & 0xFF0000
     key: _Key = (func, *args)
     if mode == C.simx_opmode_buffer:
-        # The common case (a streamed value, read every tick) first, in as few steps as it takes.
         session.poll()
-        cached = session.values.get(key)
-        if cached is None or (cached[0] != session.mark() and key in session.streams):
-            if key in session.streams:
-                session.refresh_streams()
-                cached = session.values.get(key)
-            if cached is None:
-                return C.simx_return_novalue_flag, None
-        return (C.simx_return_ok, cached[2]) if cached[1] else (C.simx_return_remote_error_flag, None)
+        return _buffered(session, key)
     if mode == C.simx_opmode_blocking:
         session.poll()  # a loop of blocking reads that never sleeps still advances
         rc, value = _blocking(conn, func, args)
-        session.values.pop(key, None)
+        session.forget(key)
         return rc, value
     if mode in _STREAMED:
         known = key in session.streams
         session.streams[key] = [func, args]
-        if not known and key not in session.values:
+        if not known and session.stored(key) is None:
             return C.simx_return_novalue_flag, None
     elif mode == C.simx_opmode_discontinue:
         session.streams.pop(key, None)
     elif mode == C.simx_opmode_remove:
-        session.values.pop(key, None)
+        session.forget(key)
         return C.simx_return_ok, None
     else:
         return C.simx_return_illegal_opmode_flag, None
     session.poll()
-    cached = session.values.get(key)
+    cached = session.stored(key)
     if key in session.streams and (cached is None or cached[0] != session.mark()):
         session.refresh_streams()
-        cached = session.values.get(key)
+        cached = session.stored(key)
     if cached is None:
         return C.simx_return_novalue_flag, None
     if mode == C.simx_opmode_discontinue:
-        session.values.pop(key, None)
+        session.forget(key)
+    return (C.simx_return_ok, cached[2]) if cached[1] else (C.simx_return_remote_error_flag, None)
+
+
+def _buffered(session: Session, key: _Key) -> tuple[int, Any]:
+    """``simx_opmode_buffer`` after its poll: the latest value of a streamed read."""
+    cached = session.stored(key)
+    if cached is None or (cached[0] != session.mark() and key in session.streams):
+        if key in session.streams:
+            session.refresh_streams()
+            cached = session.stored(key)
+        if cached is None:
+            return C.simx_return_novalue_flag, None
     return (C.simx_return_ok, cached[2]) if cached[1] else (C.simx_return_remote_error_flag, None)
 
 
@@ -296,7 +301,17 @@ def simxReadProximitySensor(clientID: int, sensorHandle: int,
                             operationMode: int) -> tuple[int, bool, list[float], int, list[float]]:
     """(returnCode, detectionState, detectedPoint, detectedObjectHandle, detectedSurfaceNormalVector);
     the point is in the sensor frame, on its axis: its norm is the distance."""
-    rc, value = _read(clientID, "readProximitySensor", [sensorHandle], operationMode)
+    conn = _connections.get(clientID)
+    if operationMode == _BUFFER and conn is not None and conn.open:
+        # A streamed sonar read every tick (16 a P3-DX tick): the shortest way, when it is fresh.
+        session = conn.session
+        key = ("readProximitySensor", sensorHandle)
+        value = session.latest(key)
+        if value is not None:   # its point and normal are new lists (rebuilt at each read)
+            return C.simx_return_ok, bool(value[0]), value[2], value[3], value[4]
+        rc, value = _buffered(session, key)
+    else:
+        rc, value = _read(clientID, "readProximitySensor", [sensorHandle], operationMode)
     if value is None:
         return rc, False, [0.0, 0.0, 0.0], 0, [0.0, 0.0, 0.0]
     result, _, point, obj, normal = value
@@ -318,7 +333,16 @@ def simxGetJointForce(clientID: int, jointHandle: int, operationMode: int) -> tu
 def simxGetObjectPosition(clientID: int, objectHandle: int, relativeToObjectHandle: int,
                           operationMode: int) -> tuple[int, list[float]]:
     """(returnCode, [x, y, z]) in metres, world frame (-1) or relative to an object."""
-    rc, value = _read(clientID, "getObjectPosition", [objectHandle, relativeToObjectHandle], operationMode)
+    conn = _connections.get(clientID)
+    if operationMode == _BUFFER and conn is not None and conn.open:
+        session = conn.session
+        key = ("getObjectPosition", objectHandle, relativeToObjectHandle)
+        value = session.latest(key)
+        if value is not None:   # a new list (rebuilt at each read)
+            return C.simx_return_ok, value
+        rc, value = _buffered(session, key)
+    else:
+        rc, value = _read(clientID, "getObjectPosition", [objectHandle, relativeToObjectHandle], operationMode)
     return rc, [0.0, 0.0, 0.0] if value is None else list(value)
 
 

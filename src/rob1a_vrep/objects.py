@@ -283,20 +283,21 @@ class ObjectModel:
             value = self.link.robot.sonar(obj.sonar).min_range
         return 1, float(value), [0.0, 0.0, float(value)], self.walls.handle, [0.0, 0.0, -1.0]
 
-    def proximity_reader(self, handle: Any) -> Callable[[], tuple[float, ...]] | None:
-        """For a watched read: a function giving :meth:`read_proximity_sensor`'s value of
-        ``handle`` as its 9 numbers (result, distance, point, object, normal), or None when
-        ``handle`` is not a proximity sensor. The sensor is looked up once, not at every
-        tick: 16 sonars' answer took 18-29 us against 44-55 us through 16 calls (measured here)."""
+    def proximity_reader(self, handle: Any) -> Callable[[LinkReadings], tuple[float, ...]] | None:
+        """For a watched read: a function of the tick's readings (:meth:`snapshot`) giving
+        :meth:`read_proximity_sensor`'s value of ``handle`` as its 9 numbers (result,
+        distance, point, object, normal), or None when ``handle`` is not a proximity sensor.
+        The sensor is looked up once, not at every tick: 16 sonars' answer took 18-29 us
+        against 44-55 us through 16 calls (measured here)."""
         obj = self._by_handle.get(handle) if isinstance(handle, int) and not isinstance(handle, bool) else None
         if obj is None or obj.role != "sonar" or obj.sonar is None:
             return None
-        name, walls, link = obj.sonar, float(self.walls.handle), self.link
-        closest = float(link.robot.sonar(name).min_range)
+        name, walls = obj.sonar, float(self.walls.handle)
+        closest = float(self.link.robot.sonar(name).min_range)
         inf = math.inf
 
-        def read() -> tuple[float, ...]:
-            value = link.readings().sonars[name]
+        def read(r: LinkReadings) -> tuple[float, ...]:
+            value = r.sonars[name]
             if value == inf or value != value:   # nothing in range (or NaN)
                 return (0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
             if value == -inf:
@@ -305,6 +306,25 @@ class ObjectModel:
             return (1.0, value, 0.0, 0.0, value, walls, 0.0, 0.0, -1.0)
 
         return read
+
+    def position_reader(self, handle: Any, relative_to: Any) -> Callable[[LinkReadings], tuple[float, ...]] | None:
+        """For a watched read: :meth:`position` of the robot's body in the world frame as a
+        function of the tick's readings (:meth:`snapshot`); None for any other read."""
+        obj = self._by_handle.get(handle) if isinstance(handle, int) and not isinstance(handle, bool) else None
+        if obj is None or obj.role != "body" or relative_to != HANDLE_WORLD:
+            return None
+
+        def read(r: LinkReadings) -> tuple[float, ...]:
+            pose = r.pose
+            return (pose[0] + 0.0, pose[1] + 0.0, _BODY_Z + 0.0)
+
+        return read
+
+    def snapshot(self) -> LinkReadings:
+        """The tick's readings, what the watched reads' functions read: one look-up for all
+        of them (with the position read among them, the server's answer to a student-style
+        P3-DX tick, its sets and 17 watched reads, went from 24 to 18.5 us: issue 26)."""
+        return self.link.readings()
 
     def _wheel_index(self, handle: int) -> int:
         role = self.get(handle).role

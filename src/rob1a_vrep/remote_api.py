@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import cbor2
 
@@ -228,14 +228,22 @@ class RemoteApiHandler:
             if fn is None:
                 raise Rob1aError(f"No such function: {call[0]}")
             reads.append((call[0], fn, call[1]))
-            proximity = fn is self.sim_functions.get("readProximitySensor") and len(call[1]) == 1
-            readers.append(self.model.proximity_reader(call[1][0]) if proximity else None)
+            readers.append(self._reader(fn, call[1]))
         self._next_watch += 1
         watch_id = self._next_watch
-        self._watches[watch_id] = WatchSet(reads, _CALL_ERRORS, readers)
+        self._watches[watch_id] = WatchSet(reads, _CALL_ERRORS, readers, self.model.snapshot)
         if len(self._watches) > MAX_WATCH_SETS:   # a client that changes its reads all the time
             del self._watches[next(iter(self._watches))]
         return watch_id, self._watches[watch_id]
+
+    def _reader(self, fn: Callable[..., Any], args: list[Any]) -> Callable[[Any], Sequence[float]] | None:
+        """A watched read's numbers straight from the tick's readings, when the model has
+        such a reader for it (a proximity sensor, the robot's position), else None."""
+        if fn is self.sim_functions.get("readProximitySensor") and len(args) == 1:
+            return self.model.proximity_reader(args[0])
+        if fn is self.sim_functions.get("getObjectPosition") and len(args) == 2:
+            return self.model.position_reader(args[0], args[1])
+        return None
 
     def _lookup(self, func: str) -> Callable[..., Any] | None:
         if func == "zmqRemoteApi.info":

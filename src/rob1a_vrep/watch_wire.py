@@ -51,29 +51,40 @@ class WatchSet:
     answered together as (packed doubles, the other values in order, indices of the reads
     that failed). ``errors``: the exceptions that make a read fail (its text is its value).
 
-    ``readers`` (optional, one per read or None): a function without arguments that gives a
-    packed read's numbers directly, the same numbers as packing ``fn(*args)``, looked up
-    once when the set is made (e.g. :meth:`rob1a_vrep.objects.ObjectModel.proximity_reader`)."""
+    ``readers`` (optional, one per read or None): a function of ``snapshot()`` (taken once
+    per answer: the tick's readings, say) that gives a packed read's numbers directly, the
+    same numbers as packing ``fn(*args)``, looked up once when the set is made (e.g.
+    :meth:`rob1a_vrep.objects.ObjectModel.proximity_reader`). Without ``snapshot`` they are
+    given None."""
 
     def __init__(self, reads: Sequence[tuple[str, Callable[..., Any], Sequence[Any]]],
                  errors: tuple[type[BaseException], ...] = _ERRORS,
-                 readers: Sequence[Callable[[], Sequence[float]] | None] | None = None) -> None:
+                 readers: Sequence[Callable[[Any], Sequence[float]] | None] | None = None,
+                 snapshot: Callable[[], Any] | None = None) -> None:
         self.names = [name for name, _, _ in reads]
         self._reads = [(fn, list(args), (_shape(name) or (None,))[0]) for name, fn, args in reads]
         self._readers = list(readers) if readers is not None else [None] * len(self._reads)
         if len(self._readers) != len(self._reads):
             raise ValueError(f"{len(self._readers)} readers for {len(self._reads)} reads")
         self._errors = errors
+        self._snapshot = snapshot if any(r is not None for r in self._readers) else None
+        self._all_read = all(r is not None for r in self._readers)   # a legacy tick's usual set
 
     def answer(self) -> tuple[bytes, list[Any], list[int]]:
         numbers: list[float] = []
         others: list[Any] = []
         failed: list[int] = []
         readers = self._readers
+        snapshot = self._snapshot() if self._snapshot is not None else None
+        if self._all_read:
+            extend = numbers.extend
+            for reader in readers:
+                extend(reader(snapshot))  # type: ignore[misc]
+            return array("d", numbers).tobytes(), others, failed
         for k, (fn, args, pack) in enumerate(self._reads):
             reader = readers[k]
             if reader is not None:
-                numbers.extend(reader())
+                numbers.extend(reader(snapshot))
                 continue
             try:
                 value = fn(*args)
@@ -101,11 +112,20 @@ class WatchLayout:
                 self._plan.append((back, at))
                 at += count
 
+    @property
+    def places(self) -> list[tuple[Callable[[list[float], int], Any], int]] | None:
+        """When every read is packed: each read's (rebuild, start) in :meth:`numbers` of an
+        answer where none failed; ``rebuild(numbers, start)`` is its value. None otherwise."""
+        return self._plan
+
+    @staticmethod
+    def numbers(packed: bytes) -> list[float]:
+        """An answer's packed doubles as a list (one list, then slices: cheaper than indexing the array)."""
+        return array("d", packed).tolist()
+
     def rebuild(self, packed: bytes, others: Sequence[Any], failed: Sequence[int]) -> list[Any]:
         """The values, in the reads' order, as the functions return them (a failed read's: its error text)."""
-        doubles = array("d")
-        doubles.frombytes(packed)
-        numbers = doubles.tolist()   # one list, then slices: cheaper than indexing the array
+        numbers = self.numbers(packed)
         if self._plan is not None and not failed:
             return [back(numbers, at) for back, at in self._plan]
         values: list[Any] = []

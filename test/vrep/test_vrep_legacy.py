@@ -231,3 +231,35 @@ def test_vrep_files_copies_the_modules(tmp_path: pytest.TempPathFactory, capsys:
     import site
     for root in site.getsitepackages():
         assert not (Path(root) / "vrep.py").exists() and not (Path(root) / "sim.py").exists()
+
+
+def test_a_removed_read_has_no_value_until_the_next_step_and_a_discontinued_one_none_after(
+        vrep: tuple[ModuleType, ObjectModel, int]) -> None:
+    """``simx_opmode_remove`` empties a read's buffer, but it is still streamed (the next
+    buffer read fetches it again); ``simx_opmode_discontinue`` gives the last value once and
+    stops the stream (later buffer reads: novalue); the other streamed reads go on."""
+    v, model, cid = vrep
+    _, body = v.simxGetObjectHandle(cid, "Pioneer_p3dx", v.simx_opmode_blocking)
+    _, a = v.simxGetObjectHandle(cid, "Pioneer_p3dx_ultrasonicSensor4", v.simx_opmode_blocking)
+    _, b = v.simxGetObjectHandle(cid, "Pioneer_p3dx_ultrasonicSensor5", v.simx_opmode_blocking)
+    for h in (a, b):
+        v.simxReadProximitySensor(cid, h, v.simx_opmode_streaming)
+    v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_streaming)
+    v.simxSynchronous(cid, True)
+    v.simxSynchronousTrigger(cid)
+    assert v.simxReadProximitySensor(cid, a, v.simx_opmode_buffer)[0] == v.simx_return_ok
+    assert v.simxReadProximitySensor(cid, a, v.simx_opmode_remove)[0] == v.simx_return_ok
+    assert v.simxReadProximitySensor(cid, a, v.simx_opmode_buffer)[0] == v.simx_return_ok
+    assert v.simxReadProximitySensor(cid, b, v.simx_opmode_buffer)[0] == v.simx_return_ok
+    v.simxSynchronousTrigger(cid)
+    rc, _, point, _, _ = v.simxReadProximitySensor(cid, a, v.simx_opmode_buffer)
+    assert rc == v.simx_return_ok and point == model.read_proximity_sensor(a)[2]
+    last = v.simxReadProximitySensor(cid, b, v.simx_opmode_buffer)
+    assert v.simxReadProximitySensor(cid, b, v.simx_opmode_discontinue) == last
+    assert v.simxReadProximitySensor(cid, b, v.simx_opmode_buffer)[0] == v.simx_return_novalue_flag
+    for _ in range(2):
+        v.simxSynchronousTrigger(cid)
+        assert v.simxReadProximitySensor(cid, b, v.simx_opmode_buffer)[0] == v.simx_return_novalue_flag
+        assert v.simxReadProximitySensor(cid, a, v.simx_opmode_buffer)[0] == v.simx_return_ok
+        assert v.simxGetObjectPosition(cid, body, -1, v.simx_opmode_buffer) == (v.simx_return_ok,
+                                                                                model.position(body))
