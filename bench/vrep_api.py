@@ -25,7 +25,9 @@ for all, sim seconds per CPU second (runner and program) of the steady state. Co
 as a ratio to the P3-DX stock stack's running figure: each program's steady wall rate, each
 stack's running figure (as ``bench/p3dx_stack.py`` compares the stacks), and P3-DX stack /
 Rob1A stack: ratios measured side by side say what a front end costs whatever the
-machine's load. Targets (issue 26): ZMQ programs >= 0.3x and legacy programs >= 1x the
+machine's load. Beneath, each ratio round by round (a round's figure over the same round's
+P3-DX stack) and their median: the spread says how far one invocation's ratio can be
+trusted on a shared machine (one afternoon here: 0.91-1.45 for one program in three rounds). Targets (issue 26): ZMQ programs >= 0.3x and legacy programs >= 1x the
 P3-DX stack; the P3-DX stack >= 60 % of the Rob1A stack. A figure that could not be
 measured is n/a, never divided by.
 
@@ -468,6 +470,12 @@ def _typical(figures: list[RunFigures]) -> RunFigures:
                       wall=_median([f.wall for f in figures]), cpu=_median([f.cpu for f in figures]))
 
 
+def _round_ratios(figures: list[RunFigures], reference: list[RunFigures]) -> list[float]:
+    """Each round's compared figure over the same round's P3-DX stack (running), where both were measured."""
+    return [f.compared / ref.running for f, ref in zip(figures, reference)
+            if f.compared is not None and ref.running]
+
+
 def bench_ros(sim_time: float, rounds: int) -> None:
     """The stacks and the front ends over ROS, each as a ratio to the P3-DX stock stack."""
     with tempfile.TemporaryDirectory(prefix="rob1a-bench-vrep-") as tmp:
@@ -492,6 +500,15 @@ def bench_ros(sim_time: float, rounds: int) -> None:
             target = f"   (target >= {RATIO_TARGETS[kind]:.1f}x P3-DX)" if kind else ""
             print(f"  {name:30s} {entries[name].scene:10s} running {_x(run.running)} {own} wall {_x(run.wall)} "
                   f"cpu {_x(run.cpu)}  x P3-DX {_ratio(run.compared, reference)}{target}")
+        print("  x P3-DX round by round (each round's figure over the same round's P3-DX stack; the machine's")
+        print("  speed drifts between rounds, less within one):")
+        for name, figures in measured.items():
+            if name == P3DX_STACK:
+                continue
+            ratios = _round_ratios(figures, measured[P3DX_STACK])
+            shown = " ".join(f"{r:.2f}" for r in ratios) or "n/a"
+            median = f"median {statistics.median(ratios):.2f}" if ratios else ""
+            print(f"    {name:30s} {shown:24s} {median}")
         print(f"  {P3DX_STACK} / {ROB1A_STACK}: {_ratio(reference, typical[ROB1A_STACK].running)} "
               "(target >= 0.60, the P3-DX stack's own issue; bench/p3dx_stack.py measures it the same way)")
     print(f"  (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring)")
