@@ -228,10 +228,15 @@ class ObjectModel:
 
     # -- geometry -----------------------------------------------------------------------
 
+    @staticmethod
+    def _body_position(r: LinkReadings) -> tuple[float, float, float]:
+        """Where the robot's body frame is in the world."""
+        x, y, _ = r.pose
+        return (x, y, _BODY_Z)
+
     def _world(self, obj: SceneObject, r: LinkReadings) -> tuple[tuple[float, float, float], list[list[float]]]:
-        x, y, yaw = r.pose
-        body_pos = (x, y, _BODY_Z)
-        body_rot = _matrix(yaw)
+        body_pos = self._body_position(r)
+        body_rot = _matrix(r.pose[2])
         if obj.role == "body":
             return body_pos, body_rot
         if obj.role == "walls":
@@ -289,7 +294,7 @@ class ObjectModel:
         distance, point, object, normal), or None when ``handle`` is not a proximity sensor.
         The sensor is looked up once, not at every tick: 16 sonars' answer took 18-29 us
         against 44-55 us through 16 calls (measured here)."""
-        obj = self._by_handle.get(handle) if isinstance(handle, int) and not isinstance(handle, bool) else None
+        obj = self._watched_object(handle)
         if obj is None or obj.role != "sonar" or obj.sonar is None:
             return None
         name, walls = obj.sonar, float(self.walls.handle)
@@ -310,15 +315,21 @@ class ObjectModel:
     def position_reader(self, handle: Any, relative_to: Any) -> Callable[[LinkReadings], tuple[float, ...]] | None:
         """For a watched read: :meth:`position` of the robot's body in the world frame as a
         function of the tick's readings (:meth:`snapshot`); None for any other read."""
-        obj = self._by_handle.get(handle) if isinstance(handle, int) and not isinstance(handle, bool) else None
+        obj = self._watched_object(handle)
         if obj is None or obj.role != "body" or relative_to != HANDLE_WORLD:
             return None
 
+        body_position = self._body_position
+
         def read(r: LinkReadings) -> tuple[float, ...]:
-            pose = r.pose
-            return (pose[0] + 0.0, pose[1] + 0.0, _BODY_Z + 0.0)
+            x, y, z = body_position(r)
+            return (x + 0.0, y + 0.0, z + 0.0)   # as position() gives it
 
         return read
+
+    def _watched_object(self, handle: Any) -> SceneObject | None:
+        """The object a watched read names by ``handle``, None for anything else (a bool too)."""
+        return self._by_handle.get(handle) if isinstance(handle, int) and not isinstance(handle, bool) else None
 
     def snapshot(self) -> LinkReadings:
         """The tick's readings, what the watched reads' functions read: one look-up for all
