@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_helpers import LockstepDriver, MessageCounter, spin_until, spin_until_matched
+from ros_helpers import LockstepDriver, MessageCounter, spin_until, spin_until_matched, unmatched
 from rob1a_recording.bag_reader import locate_bag
 from rob1a_recording.recorder_node import LockstepOptions, RecorderNode, RecorderOptions, subscription_qos
 from rob1a_recording.run_summary import load_run, summarize_run, write_trajectory_csv
@@ -31,13 +31,19 @@ def params(**values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def wait_matched(recorder: RecorderNode, timeout: float = 60.0) -> None:
-    """Block (without spinning, so the sim does not step) until every subscription matched."""
+def wait_matched(recorder: RecorderNode, timeout: float = 60.0, others=()) -> None:
+    """Block (without spinning, so the sim does not step) until every subscription matched,
+    and with ``others`` (the sim, probes) until all their endpoints matched both ways."""
     deadline = time.monotonic() + timeout
     subs = list(recorder._subscriptions_by_topic.values())
-    while time.monotonic() < deadline and any(s.get_publisher_count() == 0 for s in subs):
+    nodes = [recorder, *others]
+
+    def pending() -> list[str]:
+        return [s.topic_name for s in subs if s.get_publisher_count() == 0] + (unmatched(nodes) if others else [])
+
+    while time.monotonic() < deadline and pending():
         time.sleep(0.005)
-    assert all(s.get_publisher_count() for s in subs), f"recorder subscriptions not matched after {timeout:g} s"
+    assert not pending(), f"not matched after {timeout:g} s: {pending()}"
 
 
 class RawProbe:
@@ -77,11 +83,16 @@ def test_round_trip_every_published_message_is_in_the_bag_as_published(ros_conte
              "/heading": Imu, "/lockstep/tick": Header, "/sonar/front": Range, "/sonar/left": Range}
     probe = RawProbe(ros_context, kinds.items(),
                      lambda t: subscription_qos([p.qos_profile for p in sim.get_publishers_info_by_topic(t)]))
-    wait_matched(recorder)
+    wait_matched(recorder, others=(sim, probe.node))
     executor = SingleThreadedExecutor(context=ros_context)
-    for node in (sim, recorder, probe.node):
-        executor.add_node(node)
     try:
+        # Matched is not delivered: DDS hands a transient-local writer's history to a late reader on
+        # its own threads, so spin the recorder alone until tick 0's status is in; a sim stepping
+        # meanwhile could replace it in its one-deep history first (seen in CI: tick 20 came).
+        executor.add_node(recorder)
+        assert spin_until(executor, lambda: recorder.counts().get("/sim/status", 0) >= 1, timeout=30.0)
+        for node in (sim, probe.node):
+            executor.add_node(node)
         assert spin_until(executor, lambda: sim.finished, timeout=30.0)
         spin_until(executor, lambda: all(recorder.counts()[t] >= 100 for t in PER_TICK)
                    and all(len(probe.got[t]) >= recorder.counts()[t] for t in kinds), timeout=60.0)
