@@ -83,8 +83,8 @@ class ControlNode(Node):
                                           offset=p["realtime_offset"]) if self.realtime and self.lockstep else None)
         self._cmd_pub = local_delivery.create_publisher(self, Twist, topics.CMD_VEL, qos.COMMAND)
         self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
-        self._state_pub = self.create_publisher(String, topics.CONTROL_STATE, qos.STATE)
-        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
+        self._state_pub = local_delivery.create_publisher(self, String, topics.CONTROL_STATE, qos.STATE)
+        self._result_pub = local_delivery.create_publisher(self, String, topics.CONTROL_RESULT, qos.STATE)
         self.participant = ParticipantEndpoint(
             self, participant=p["participant"], on_complete=self._on_complete, run_id=p["run_id"],
             sources=[topics.LOCKSTEP_TICK] + ([topics.FILTERS_TICK] if self.use_filtered else []),

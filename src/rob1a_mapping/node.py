@@ -27,7 +27,7 @@ from sensor_msgs.msg import Range
 from rob1a_interfaces import topics
 from rob1a_interfaces.heading import compass_to_yaw, quaternion_to_yaw
 from rob1a_interfaces.robot import load_robot
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.entry import run_node
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters
 from rob1a_mapping.grid import GridSpec, OccupancyGrid
@@ -73,7 +73,7 @@ class MapperNode(Node):
         self.pose: tuple[float, float, float] | None = None
         self._count = 0
         self._last_update: dict[str, float] = {}   # sim time of each sonar's last grid update
-        self.map_pub = self.create_publisher(GridMsg, "map", qos.STATE)
+        self.map_pub = local_delivery.create_publisher(self, GridMsg, "map", qos.STATE)
         if self.params["pose_source"] == "ground_truth":
             self.create_subscription(PoseStamped, topics.GROUND_TRUTH, self._on_pose_stamped, qos.SENSOR)
         else:

@@ -173,9 +173,11 @@ class RecorderNode(Node):
         self._tick_topic = self.resolve_topic_name(topic_names.LOCKSTEP_TICK)
         self._lockstep = LockstepParticipant(participant=self._participant, sources=[self._tick_topic],
                                              inputs=(), run=RunIdentity(p["run_id"]))
-        self._ack_pub = self.create_publisher(Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP)
-        self._tick_sub = self.create_subscription(Header, topic_names.LOCKSTEP_TICK, self._on_lockstep_tick,
-                                                  qos.LOCKSTEP, raw=True)
+        # Made before the sim: its acks are in-process only where no learner's node acks too.
+        self._ack_pub = local_delivery.create_publisher(self, Header, topic_names.LOCKSTEP_ACK, qos.LOCKSTEP,
+                                                        shared=True)
+        self._tick_sub = local_delivery.create_subscription(self, Header, topic_names.LOCKSTEP_TICK,
+                                                            self._on_lockstep_tick, qos.LOCKSTEP, raw=True)
 
     # -- discovery ------------------------------------------------------------------------
 

@@ -10,6 +10,7 @@ convert field by field.
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from typing import Any
@@ -115,11 +116,14 @@ class SimNode(Node):
         self._endpoint = ServerEndpoint(self, self.lockstep,
                                         on_ack=self._advance_if_acked if self._fast else None)
         self._messages = SimTemplates(self, self.sim, ground_truth=p["publish_ground_truth"])
-        self._status_pub = self.create_publisher(DiagnosticStatus, topics.SIM_STATUS, qos.STATE)
-        self._marks_pub = self.create_publisher(DiagnosticStatus, topics.SIM_MARKS, qos.STATE)
-        self._events_pub = self.create_publisher(String, topics.SIM_EVENTS, qos.EVENTS)
+        # Latched, in-process too (speed_layers' local_delivery): the recorder stamps them with
+        # the tick's /clock, published before them, in every layout.
+        latched = functools.partial(local_delivery.create_publisher, self)
+        self._status_pub = latched(DiagnosticStatus, topics.SIM_STATUS, qos.STATE)
+        self._marks_pub = latched(DiagnosticStatus, topics.SIM_MARKS, qos.STATE)
+        self._events_pub = latched(String, topics.SIM_EVENTS, qos.EVENTS)
         # The scene and robot geometry, once and latched, for viewers (rob1a view).
-        self._scene_pub = self.create_publisher(String, topics.SIM_SCENE, qos.STATE)
+        self._scene_pub = latched(String, topics.SIM_SCENE, qos.STATE)
         self._scene_pub.publish(String(data=json.dumps(describe_scene(scene, robot))))
         # The same world as markers any ROS viewer draws, and the robot at markers_rate.
         self._markers = SimMarkers(self, self.sim, rate=p["markers_rate"]) if p["markers"] else None

@@ -117,7 +117,7 @@ class SimMarkers:
 
     def __init__(self, node: Any, sim: Simulation, *, rate: float) -> None:
         self.sim = sim
-        self.world_pub = node.create_publisher(MarkerArray, topics.MARKERS_WORLD, qos.STATE)
+        self.world_pub = local_delivery.create_publisher(node, MarkerArray, topics.MARKERS_WORLD, qos.STATE)
         # A per-tick topic as the sensors: in-process to the recorder as they are (speed_layers'
         # local_delivery), so it is logged at the same sim time in every layout.
         self.robot_pub = local_delivery.create_publisher(node, MarkerArray, topics.MARKERS_ROBOT, qos.SENSOR)

@@ -23,6 +23,7 @@ stepping mode): then it holds each tick until :meth:`step`, and a sim in lockste
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from typing import Any, Callable
@@ -37,7 +38,7 @@ from rob1a_interfaces import topics
 from rob1a_interfaces.errors import Rob1aError
 from rob1a_interfaces.heading import quaternion_to_compass, quaternion_to_yaw
 from rob1a_interfaces.robot import RobotSpec, load_robot
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.node_log import NodeLog
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
@@ -119,9 +120,10 @@ class ProgramBridge(Node):
         self._ticks = (0, 0)
         self._speeds = (0.0, 0.0)
         self._pose = (0.0, 0.0, 0.0)
-        self._cmd_pub = self.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
-        self._result_pub = self.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
-        self._drawing_pub = self.create_publisher(PointCloud2, topics.VREP_DRAWING, qos.EVENTS)
+        publisher = functools.partial(local_delivery.create_publisher, self)   # in-process too (speed_layers)
+        self._cmd_pub = publisher(Twist, topics.CMD_VEL, qos.COMMAND)
+        self._result_pub = publisher(String, topics.CONTROL_RESULT, qos.STATE)
+        self._drawing_pub = publisher(PointCloud2, topics.VREP_DRAWING, qos.EVENTS)
         self._twist = MessageTemplate(Twist(), ["linear.x", "angular.z"])
         self.participant = ParticipantEndpoint(self, participant=p["participant"], on_complete=self._on_complete,
                                                run_id=p["run_id"], command_publisher=self._cmd_pub)

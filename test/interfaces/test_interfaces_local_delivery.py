@@ -9,7 +9,7 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState, Range
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 
 from rob1a_interfaces import speed_layers
 from rob1a_interfaces.ros import local_delivery, qos
@@ -114,7 +114,7 @@ def test_a_late_subscriber_in_another_context_still_gets_the_messages(ros_contex
         rclpy.try_shutdown(context=other)
 
 
-def test_switched_off_or_latched_the_subscription_is_a_dds_one(ros_context):
+def test_switched_off_or_best_effort_the_subscription_is_a_dds_one(ros_context):
     speed_layers.DISABLED.add(local_delivery.LAYER)
     try:
         local_delivery.install(ros_context)
@@ -125,11 +125,84 @@ def test_switched_off_or_latched_the_subscription_is_a_dds_one(ros_context):
     finally:
         speed_layers.DISABLED.discard(local_delivery.LAYER)
         local_delivery.uninstall(ros_context)
-    local_delivery.install(ros_context)
+    local_delivery.install(ros_context, closed=True)
     try:
-        node = Node("ld_latched", context=ros_context)
-        local_delivery.create_publisher(node, Range, "ld/latched", qos.STATE)
-        latched = local_delivery.create_subscription(node, Range, "ld/latched", lambda data: None, qos.STATUS)
-        assert isinstance(latched, Subscription)  # transient local: left to DDS
+        node = Node("ld_best_effort", context=ros_context)
+        local_delivery.create_publisher(node, String, "ld/result", qos.STATE)
+        sub = local_delivery.create_subscription(node, String, "ld/result", lambda msg: None, qos.RESULT_BEST_EFFORT)
+        assert isinstance(sub, Subscription)  # a queue delivers every message: only reliable ones are local
     finally:
         local_delivery.uninstall(ros_context)
+
+
+def test_a_latched_subscriber_gets_what_its_publisher_keeps_then_the_new_ones_and_dds_keeps_it_too(ros_context):
+    a, b, executor = _pair(ros_context)
+    other = Context()
+    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
+    try:
+        pub = local_delivery.create_publisher(a, String, "ld/state", qos.STATE)   # depth 1: the latest
+        for text in ("turn", "move"):
+            pub.publish(String(data=text))
+        got: list[str] = []
+        sub = local_delivery.create_subscription(b, String, "ld/state", lambda m: got.append(m.data), qos.STATUS)
+        volatile: list[str] = []
+        local_delivery.create_subscription(b, String, "ld/state", lambda m: volatile.append(m.data),
+                                           qos.RESULT_RELIABLE)
+        assert not isinstance(sub, Subscription) and got == []   # queued, from the executor
+        assert spin_until(executor, lambda: got == ["move"])     # only what a depth-1 writer keeps
+        pub.publish(String(data="stop"))
+        assert spin_until(executor, lambda: got == ["move", "stop"])
+        assert volatile == ["stop"]                              # a volatile reader gets no history
+        # Latched messages also go to DDS each time: a reader that comes later, elsewhere,
+        # gets the state now from DDS's own history.
+        outside = Node("ld_outside_state", context=other)
+        far: list[str] = []
+        outside.create_subscription(String, "ld/state", lambda m: far.append(m.data), qos.STATUS)
+        far_executor = events_executor(context=other)
+        far_executor.add_node(outside)
+        assert spin_until(far_executor, lambda: far == ["stop"])
+    finally:
+        local_delivery.uninstall(ros_context)
+        rclpy.try_shutdown(context=other)
+
+
+def test_closed_a_subscription_before_any_publisher_is_local_open_or_published_elsewhere_it_is_dds(ros_context):
+    other = Context()
+    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
+    try:
+        local_delivery.install(ros_context, closed=True)
+        a, b = Node("ld_sim", context=ros_context), Node("ld_control", context=ros_context)
+        executor = events_executor(context=ros_context)
+        executor.add_node(a)
+        executor.add_node(b)
+        got: list[bytes] = []
+        early = local_delivery.create_subscription(a, Header, "ld/ack", got.append, qos.LOCKSTEP, raw=True)
+        assert not isinstance(early, Subscription) and early.get_publisher_count() == 0
+        ack = local_delivery.create_publisher(b, Header, "ld/ack", qos.LOCKSTEP)   # comes later, from here
+        assert early.get_publisher_count() == 1
+        sent = [serialize_message(Header(frame_id=str(i))) for i in range(3)]
+        for data in sent:
+            ack.publish(data)
+        assert spin_until(executor, lambda: got == sent)
+        recorder_ack = local_delivery.create_publisher(b, Header, "ld/ack", qos.LOCKSTEP, shared=True)
+        assert isinstance(recorder_ack, local_delivery.LocalPublisher)   # closed: nobody else can ack
+        # Something publishes the topic from elsewhere already: it must be heard, over DDS.
+        outside = Node("ld_outside_pub", context=other)
+        outside.create_publisher(Header, "ld/cmd", qos.LOCKSTEP)
+        assert spin_until(executor, lambda: a.count_publishers("/ld/cmd") == 1)
+        heard = local_delivery.create_subscription(a, Header, "ld/cmd", lambda data: None, qos.LOCKSTEP, raw=True)
+        assert isinstance(heard, Subscription)
+        local_delivery.uninstall(ros_context)
+        # Not closed (a learner's node may publish from its own code): left to DDS.
+        local_delivery.install(ros_context)
+        open_sub = local_delivery.create_subscription(a, Header, "ld/ack2", lambda data: None, qos.LOCKSTEP, raw=True)
+        assert isinstance(open_sub, Subscription)
+        # A publisher of a topic a learner's node publishes too stays a DDS one there, so a
+        # subscription made after it still hears them all.
+        shared = local_delivery.create_publisher(b, Header, "ld/ack3", qos.LOCKSTEP, shared=True)
+        assert not isinstance(shared, local_delivery.LocalPublisher)
+        later = local_delivery.create_subscription(a, Header, "ld/ack3", lambda data: None, qos.LOCKSTEP, raw=True)
+        assert isinstance(later, Subscription)
+    finally:
+        local_delivery.uninstall(ros_context)
+        rclpy.try_shutdown(context=other)

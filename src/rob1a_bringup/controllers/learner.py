@@ -54,6 +54,7 @@ class LearnerNode:
         self.lockstep = True
         self.participant = "control"
         self.names: list[str] = []
+        self.closed = False   # the learner's node publishes from its own code
         self.realtime = settings.realtime
         self.decision = ""
         self._monitor: Any = None

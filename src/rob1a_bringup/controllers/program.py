@@ -340,6 +340,7 @@ class ProgramRuntime:
 
     def __init__(self, make: Callable[..., Any]) -> None:
         self.names: list[str] = []
+        self.closed = True   # the program reaches the run through the bridge only, never over ROS
         self._make = make
         self._context: RunContext | None = None
         self.program: Any = None

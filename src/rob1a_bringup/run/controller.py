@@ -127,6 +127,12 @@ class ControllerRuntime(Protocol):
     names: list[str]
     """The ROS nodes it adds to the run's graph (the run waits for them and calls them its own)."""
 
+    closed: bool
+    """No learner's code publishes to the run (a scenario's nodes, a program's bridge, a Lua
+    script's are all rob1a's): with rob1a's own nodes in one process the run is closed, and
+    its nodes may hand over in-process even what they subscribe before anything publishes
+    it (rob1a_interfaces.ros.local_delivery)."""
+
     def start(self, context: RunContext, /) -> ControllerStart:
         """Before the run's nodes are built."""
         ...
@@ -193,6 +199,7 @@ class PassiveRuntime:
 
     def __init__(self) -> None:
         self.names: list[str] = []
+        self.closed = True
 
     def start(self, context: RunContext) -> ControllerStart:
         return ControllerStart(context.description)

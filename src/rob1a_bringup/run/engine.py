@@ -189,7 +189,7 @@ class RunStack:
                    signal_handler_options=SignalHandlerOptions.NO)
         self._closing("rclpy", lambda: rclpy.try_shutdown(context=self.context))
         if not settings.processes:  # one process, one executor: our nodes hand messages over in-process
-            local_delivery.install(self.context)
+            local_delivery.install(self.context, closed=self._closed())
             self._closing("local delivery", lambda: local_delivery.uninstall(self.context))
         self.executor = events_executor(context=self.context)
         self._closing("the executor", self.executor.shutdown)
@@ -199,6 +199,14 @@ class RunStack:
     def __exit__(self, *exc_info: object) -> None:
         self._stack.close()
         self.wall = time.monotonic() - self.started
+
+    def _closed(self) -> bool:
+        """Whether nothing but rob1a's own nodes of this process publishes to the run: the
+        controller brings no learner's code and every node of the run description is one of
+        rob1a's (a description may name any class)."""
+        settings = self.settings
+        return settings.controller.closed and all(node.module.split(".")[0].startswith("rob1a_")
+                                                  for node in settings.description.nodes)
 
     def _closing(self, what: str, close: Callable[[], object]) -> None:
         """Close ``what`` with ``close()`` when the run ends; a failure is noted, not raised."""

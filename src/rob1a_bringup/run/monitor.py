@@ -3,6 +3,7 @@ simulator status, marks and events) for the live status line, the run log and th
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from dataclasses import dataclass, field
@@ -14,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from rob1a_interfaces import topics
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.serialized import header_stamp_ns
 
 __all__ = ["LogLine", "RunMonitorNode"]
@@ -54,12 +55,14 @@ class RunMonitorNode(Node):
         self.on_result: Callable[[], None] | None = None
         """Called once the result came (the run loop's wake-up)."""
         # /clock comes every tick: read raw, its time straight out of the bytes.
-        self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK, raw=True)
-        self.create_subscription(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
+        # In-process where the run's nodes publish them (speed_layers' local_delivery).
+        subscribe = functools.partial(local_delivery.create_subscription, self)
+        subscribe(Clock, topics.CLOCK, self._on_clock, qos.CLOCK, raw=True)
+        subscribe(String, topics.CONTROL_STATE, self._on_state, qos.STATUS)
         qos.subscribe_any_publisher(self, String, topics.CONTROL_RESULT, self._on_result)  # any publisher QoS
-        self.create_subscription(DiagnosticStatus, topics.SIM_STATUS, self._on_status, qos.STATUS)
-        self.create_subscription(DiagnosticStatus, topics.SIM_MARKS, self._on_marks, qos.STATUS)
-        self.create_subscription(String, topics.SIM_EVENTS, self._on_event, qos.EVENTS)
+        subscribe(DiagnosticStatus, topics.SIM_STATUS, self._on_status, qos.STATUS)
+        subscribe(DiagnosticStatus, topics.SIM_MARKS, self._on_marks, qos.STATUS)
+        subscribe(String, topics.SIM_EVENTS, self._on_event, qos.EVENTS)
 
     def _on_clock(self, data: bytes) -> None:
         self.sim_time = header_stamp_ns(data) * 1e-9

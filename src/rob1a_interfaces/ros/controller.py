@@ -39,7 +39,7 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 
 from rob1a_interfaces import topics
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.lockstep import ParticipantEndpoint
 from rob1a_interfaces.ros.params import ParamSpec, declare_parameters, one_word
 
@@ -71,8 +71,8 @@ class LockstepController:
         p = declare_parameters(node, CONTROLLER_PARAMETERS)
         self.period = p["period"]
         self.lockstep = p["lockstep"]
-        self._cmd_pub = node.create_publisher(Twist, topics.CMD_VEL, qos.COMMAND)
-        self._result_pub = node.create_publisher(String, topics.CONTROL_RESULT, qos.STATE)
+        self._cmd_pub = local_delivery.create_publisher(node, Twist, topics.CMD_VEL, qos.COMMAND)
+        self._result_pub = local_delivery.create_publisher(node, String, topics.CONTROL_RESULT, qos.STATE)
         self.result: dict[str, Any] | None = None
         self._endpoint = ParticipantEndpoint(
             node, participant=p["participant"], on_complete=self._on_tick, run_id=p["run_id"],

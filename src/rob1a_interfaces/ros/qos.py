@@ -7,6 +7,8 @@ may fall behind by a few ticks while the executor is busy.
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from rob1a_interfaces.ros import local_delivery
+
 SENSOR = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=50,
@@ -90,6 +92,7 @@ def subscribe_any_publisher(node, msg_type, topic: str, callback) -> list:
     """Subscribe ``topic`` so that a publisher of any QoS is heard: a reliable volatile
     subscription (reliable delivery from reliable publishers, latched or not) and a
     best-effort one (best-effort publishers). A reliable publisher reaches both: the
-    callback must take a repeated message (the result's first copy counts)."""
-    return [node.create_subscription(msg_type, topic, callback, profile)
-            for profile in (RESULT_RELIABLE, RESULT_BEST_EFFORT)]
+    callback must take a repeated message (the result's first copy counts). The reliable
+    one is in-process where the run's nodes publish the topic (speed_layers' local_delivery)."""
+    return [local_delivery.create_subscription(node, msg_type, topic, callback, RESULT_RELIABLE),
+            node.create_subscription(msg_type, topic, callback, RESULT_BEST_EFFORT)]

@@ -46,7 +46,7 @@ def bag_messages(bag: Path) -> tuple[dict[str, list], dict[str, list[int]]]:
                 log_times[channel.topic].add(message.log_time)
     run_id = per_topic["/lockstep/tick"][0].frame_id.split()[0]
     for topic in LOCKSTEP:
-        for msg in per_topic[topic]:
+        for msg in per_topic.get(topic, ()):   # a program run has no filters/tick
             msg.frame_id = msg.frame_id.replace(run_id, "RUN")
     # Two participants ack (control, and the recorder the first tick): DDS orders one
     # publisher's messages only, so the acks compare in the order of their stamps.
@@ -74,11 +74,16 @@ def _without_resends(messages: list) -> list:
     return kept
 
 
+PROGRAMS = Path(__file__).resolve().parents[2] / "vrep_programs"
+
+
 def run(capsys, out: Path, scene: str, scenario: str, *extra: str, without: tuple[str, ...] = ()) -> Path:
+    """``rob1a run`` for 8 sim seconds; ``scenario`` may be ``--program FILE`` instead."""
     speed_layers.DISABLED.clear()
     speed_layers.DISABLED.update(without)
+    controller = scenario.split(" ", 1) if scenario.startswith("--") else ["--scenario", scenario]
     try:
-        code = rob1a(["run", "--quiet", "-o", str(out), "--scene", scene, "--scenario", scenario, "--seed", "2",
+        code = rob1a(["run", "--quiet", "-o", str(out), "--scene", scene, *controller, "--seed", "2",
                       "--max-time", "8", *extra])
     finally:
         speed_layers.DISABLED.clear()
@@ -113,3 +118,22 @@ def test_the_same_run_with_local_delivery_on_off_and_across_processes(tmp_path, 
         assert a_times[topic][-n:] == b_times[topic][-n:], topic
     for topic in per_tick:  # across processes: the same messages on every per-tick topic
         assert a[topic] == c[topic], topic
+
+
+def test_a_program_run_is_the_same_run_with_local_delivery_on_and_off(tmp_path, capsys):
+    # A program run is closed (the program reaches the run through the bridge only): every
+    # message of a tick goes round in-process, the sim's cmd_vel and acks and the latched
+    # sim/status too, which the recorder must still stamp with the /clock of its tick.
+    program = f"--program {PROGRAMS / 'legacy_wall_follow.py'}"
+    on = run(capsys, tmp_path / "on", "p3dx_arena", program)
+    off = run(capsys, tmp_path / "off", "p3dx_arena", program, without=("local_delivery",))
+    trajectory = (on / "trajectory.csv").read_bytes()
+    assert trajectory.count(b"\n") > 150
+    assert (off / "trajectory.csv").read_bytes() == trajectory
+    (a, a_times), (b, b_times) = bag_messages(on / "bag"), bag_messages(off / "bag")
+    assert sorted(a) == sorted(b) and {"/cmd_vel", "/sim/status", "/lockstep/ack"} <= set(a)
+    for topic in a:
+        assert a[topic] == b[topic], topic
+        assert a_times[topic] == b_times[topic], topic
+    # sim/status comes every sim second, logged at the tick it was published with.
+    assert a_times["/sim/status"][:4] == [0, 1_000_000_000, 2_000_000_000, 3_000_000_000]
