@@ -206,3 +206,42 @@ def test_closed_a_subscription_before_any_publisher_is_local_open_or_published_e
     finally:
         local_delivery.uninstall(ros_context)
         rclpy.try_shutdown(context=other)
+
+
+def test_a_dds_reader_in_the_process_keeps_up_with_a_chain_of_local_deliveries(ros_context):
+    # A tick that goes round in-process never waits for DDS: without the queue's bell a DDS
+    # reader beside it (rclpy's own /clock reader, the live view) fell 20-49 turns behind and
+    # lost messages; with it each message is taken by the turn after the one that sent it.
+    local_delivery.install(ros_context, closed=True)
+    try:
+        a, b = Node("ld_chain_a", context=ros_context), Node("ld_chain_b", context=ros_context)
+        executor = events_executor(context=ros_context)
+        executor.add_node(a)
+        executor.add_node(b)
+        hop = local_delivery.create_publisher(a, Header, "ld/hop", qos.LOCKSTEP)
+        clock = local_delivery.create_publisher(a, Header, "ld/clock", qos.LOCKSTEP)
+        turns: list[int] = []
+        heard: list[int] = []
+        behind: list[int] = []
+
+        def on_hop(msg: Header) -> None:   # each turn sends the next one, and a message to DDS
+            n = msg.stamp.sec
+            behind.append(n - (heard[-1] if heard else 0))
+            turns.append(n)
+            if n < 300:
+                out = Header()
+                out.stamp.sec = n + 1
+                clock.publish(out)
+                hop.publish(out)
+
+        local_delivery.create_subscription(b, Header, "ld/hop", on_hop, qos.LOCKSTEP)
+        dds = b.create_subscription(Header, "ld/clock", lambda m: heard.append(m.stamp.sec), qos.LOCKSTEP)
+        assert spin_until(executor, lambda: clock.get_subscription_count() == 1 and dds.get_publisher_count() == 1)
+        first = Header()
+        first.stamp.sec = 1
+        hop.publish(first)
+        assert spin_until(executor, lambda: len(turns) == 300 and len(heard) == 299)
+        assert heard == list(range(2, 301))   # none lost, in order
+        assert max(behind) <= 2, max(behind)
+    finally:
+        local_delivery.uninstall(ros_context)

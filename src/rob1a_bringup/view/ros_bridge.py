@@ -1,7 +1,8 @@
 """ViewBridgeNode: subscribes what a running stack publishes and folds it into a ViewState.
 
-Thin: it only subscribes (with the QoS the publishers use, latched topics latched) and
-hands the messages to :class:`~rob1a_bringup.view.live_feed.LiveFeed`: the frequent ones
+Thin: it only subscribes (with the QoS the publishers use, latched topics latched;
+in-process where it runs in the run's own process, ``rob1a run --view``: a DDS reader there
+fell behind a run whose ticks go round in-process, local_delivery) and hands the messages to :class:`~rob1a_bringup.view.live_feed.LiveFeed`: the frequent ones
 raw, into its inboxes, the rare ones as messages. Sonar topics are
 found in the scene description (``sim/scene``) and, for a sim that does not publish one,
 in the ROS graph once a second.
@@ -25,7 +26,7 @@ from std_msgs.msg import String
 
 from rob1a_bringup.view.live_feed import LiveFeed
 from rob1a_interfaces import topics
-from rob1a_interfaces.ros import qos
+from rob1a_interfaces.ros import local_delivery, qos
 from rob1a_interfaces.ros.node_log import NodeLog
 
 __all__ = ["ViewBridgeNode"]
@@ -52,7 +53,7 @@ class ViewBridgeNode(Node):
             (String, topics.SIM_SCENE, qos.STATUS), (OccupancyGrid, topics.MAP, MAP_QOS),
         ]
         for msg_type, topic, profile in plan:
-            self.create_subscription(msg_type, topic, self._receiver(topic), profile)
+            local_delivery.create_subscription(self, msg_type, topic, self._receiver(topic), profile)
         self.create_timer(1.0, self._discover_sonars)
         # Without a tab open nothing reads frames: drain anyway, so the inboxes stay short.
         self.create_timer(0.2, feed.drain)
@@ -60,7 +61,7 @@ class ViewBridgeNode(Node):
     def _raw(self, msg_type: type, topic: str, profile: QoSProfile, *, keep_all: bool = False) -> None:
         inbox = self._feed.inbox(topic, functools.partial(deserialize_message, message_type=msg_type),
                                  keep_all=keep_all)
-        self.create_subscription(msg_type, topic, inbox.append, profile, raw=True)
+        local_delivery.create_subscription(self, msg_type, topic, inbox.append, profile, raw=True)
 
     def _receiver(self, topic: str) -> Callable[[Any], None]:
         feed = self._feed

@@ -25,11 +25,12 @@ tick is 85 such deliveries). With this layer, in a context the layout marked wit
   tick goes round without DDS.
 
 Callbacks never run inside a publish: a publish only appends (callback, message) to the
-context's queue and starts its zero-period timer (rclpy's EventsExecutor serves no guard
-conditions); the executor serves the timer like any other ready entity, and its callback
-runs the entries queued when it started, in publication order, one at a time (what was
-queued meanwhile waits for the next turn, so timers and DDS messages are served in
-between, as before). One queue for the whole context, not one per node: one wake serves
+context's queue and has it turned, by a zero-period timer (rclpy's EventsExecutor serves
+no guard conditions) or, the turn after anything went to DDS from here, by a DDS message
+of its own (see :class:`_Inbox`: without it the DDS readers of the process fell behind a
+tick that never waits for DDS); each turn runs the entries queued when it started, in
+publication order, one at a time (what was queued meanwhile waits for the next turn, so
+timers and DDS messages are served in between, as before). One queue for the whole context, not one per node: one wake serves
 every node a batch went to (measured: 5-10 % of a whole-stack tick against a queue per
 node). A message that comes over DDS to a subscription made here is taken after what was
 queued before it: a node sees the messages of one process in the order they were
@@ -52,6 +53,8 @@ oldest after falling 50 behind, which lockstep never lets happen). docs/lockstep
 from __future__ import annotations
 
 import collections
+import itertools
+import os
 import weakref
 from typing import Any, Callable
 
@@ -67,31 +70,78 @@ LAYER = "local_delivery"
 _BUSES: weakref.WeakKeyDictionary[Any, "_Bus"] = weakref.WeakKeyDictionary()  # by rclpy context
 
 
-class _Inbox:
-    """The queue of local deliveries, drained by its timer's callback."""
+BELL_EVERY = 16
+"""Turns of the queue between two wakes by its DDS bell at the latest (see :class:`_Inbox`)."""
+_BELL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+_bells = itertools.count()
 
-    def __init__(self, node: Any) -> None:
+
+class _Inbox:
+    """The queue of local deliveries, drained turn by turn from the executor.
+
+    Mostly woken by a timer of period zero, started by the first message and stopped once
+    the queue is empty (rclpy's EventsExecutor serves no guard conditions: "Guard conditions
+    not supported", rclpy 7.1.6). But turn after turn of that timer, with nothing else to
+    wait for, leaves what comes over DDS waiting: in a run whose ticks go round in-process a
+    node's ``/clock`` from rclpy's own DDS reader (its ROS time) fell 2.5 sim s behind, up to
+    11 s, and a DDS reader in the process missed a third of the messages. So the turn after
+    anything went to DDS from here (``dds_sent``), and at least every :data:`BELL_EVERY`
+    turns, the queue is woken by a DDS message of its own (the bell, an empty message on a
+    hidden topic of this process): served after what DDS brought before it, as any reader's."""
+
+    def __init__(self, node: Any, bus: _Bus) -> None:
+        from std_msgs.msg import Empty   # the bell's type, once a queue exists
+
         self.queue: collections.deque[tuple[Callable[[Any], None], Any]] = collections.deque()
-        # A timer of period zero, started by the first message and stopped once the queue is
-        # empty: rclpy's EventsExecutor serves no guard conditions ("Guard conditions not
-        # supported", rclpy 7.1.6), and a timer is the ready entity it serves.
         self.guard = node.create_timer(0.0, self.drain, autostart=False)
+        self._bus = bus
+        self._waking = ""   # what will turn the queue next: "timer" (armed), "bell" (rung), "" nothing
+        self._turns = 0     # since the last bell
+        topic = f"/_rob1a/local_delivery_bell_{os.getpid()}_{next(_bells)}"
+        self._bell = node.create_publisher(Empty, topic, _BELL_QOS)
+        self._ring = serialize_message(Empty())
+        node.create_subscription(Empty, topic, self._on_bell, _BELL_QOS, raw=True)
 
     def put(self, callback: Callable[[Any], None], message: Any) -> None:
-        if not self.queue:
+        if not self._waking:
             try:
-                self.guard.reset()
+                self._wake()
             except Exception:  # the node is gone (destroyed at the end of a run): nobody to tell
                 return
         self.queue.append((callback, message))
 
+    def _wake(self) -> None:
+        """Have the queue turned: by the bell when it is due (and heard: matched), else by
+        the timer (left armed: a zero-period timer turns again and again)."""
+        if (self._bus.dds_sent or self._turns >= BELL_EVERY) and self._bell.get_subscription_count():
+            if self._waking == "timer":
+                self.guard.cancel()
+            self._bus.dds_sent = False
+            self._turns = 0
+            self._waking = "bell"
+            self._bell.publish(self._ring)
+        elif self._waking != "timer":
+            self.guard.reset()
+            self._waking = "timer"
+
+    def _on_bell(self, _data: bytes) -> None:
+        if self._waking == "bell":
+            self._waking = ""
+        self.drain()
+
     def drain(self) -> None:
         queue = self.queue
+        self._turns += 1
         for _ in range(len(queue)):  # what came meanwhile waits for the next turn
             callback, message = queue.popleft()
             callback(message)
-        if not queue:
+        if queue:
+            if self._waking != "bell":
+                self._wake()   # the timer turns again, or the bell is due
+        elif self._waking == "timer":
             self.guard.cancel()
+            self._waking = ""
 
 
 class _Bus:
@@ -100,6 +150,7 @@ class _Bus:
 
     def __init__(self, closed: bool) -> None:
         self.closed = closed
+        self.dds_sent = False   # a publisher of ours sent to DDS since the queue's last bell
         self.published: dict[str, int] = {}
         self.latched: dict[str, list[LocalPublisher]] = {}
         self.subscribers: dict[str, list[LocalSubscription]] = {}
@@ -109,7 +160,7 @@ class _Bus:
         """The context's one queue (its timer on the first node that receives locally): one
         wake of the executor serves every node a batch of messages went to."""
         if self.shared is None:
-            self.shared = _Inbox(node)
+            self.shared = _Inbox(node, self)
         return self.shared
 
 
@@ -155,9 +206,10 @@ class LocalPublisher:
     subscriptions that come later. Anything else is the wrapped publisher's
     (``topic_name``, counts...)."""
 
-    def __init__(self, publisher: Any, subscribers: list[LocalSubscription],
+    def __init__(self, publisher: Any, bus: _Bus, subscribers: list[LocalSubscription],
                  history: collections.deque[bytes] | None = None) -> None:
         self.publisher = publisher
+        self._bus = bus
         self._subscribers = subscribers  # the bus's live list for this topic
         self.history = history
 
@@ -174,6 +226,7 @@ class LocalPublisher:
         history = self.history
         if history is not None or publisher.get_subscription_count():
             publisher.publish(message)
+            self._bus.dds_sent = True
         if self._subscribers or history is not None:
             data = message if isinstance(message, bytes) else serialize_message(message)
             if history is not None:
@@ -227,7 +280,7 @@ def create_publisher(node: Any, msg_type: Any, topic: str, qos_profile: QoSProfi
     name = publisher.topic_name
     bus.published[name] = bus.published.get(name, 0) + 1
     history = collections.deque(maxlen=_history_depth(qos_profile)) if _latched(qos_profile) else None
-    local = LocalPublisher(publisher, bus.subscribers.setdefault(name, []), history)
+    local = LocalPublisher(publisher, bus, bus.subscribers.setdefault(name, []), history)
     if history is not None:
         bus.latched.setdefault(name, []).append(local)
     return local
