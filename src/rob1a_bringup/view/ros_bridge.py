@@ -1,8 +1,9 @@
 """ViewBridgeNode: subscribes what a running stack publishes and folds it into a ViewState.
 
-Thin: it only subscribes (with the QoS the publishers use, latched topics latched;
-in-process where it runs in the run's own process, ``rob1a run --view``: a DDS reader there
-fell behind a run whose ticks go round in-process, local_delivery) and hands the messages to :class:`~rob1a_bringup.view.live_feed.LiveFeed`: the frequent ones
+Thin: it only subscribes (with the QoS the publishers use, latched topics latched; from
+the run's in-process queue when it runs in the run's own process, ``rob1a run --view``: a
+DDS reader there fell behind a run whose ticks go round in-process, local_delivery) and
+hands the messages to :class:`~rob1a_bringup.view.live_feed.LiveFeed`: the frequent ones
 raw, into its inboxes, the rare ones as messages. Sonar topics are
 found in the scene description (``sim/scene``) and, for a sim that does not publish one,
 in the ROS graph once a second.
