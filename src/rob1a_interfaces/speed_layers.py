@@ -13,7 +13,7 @@ import os
 
 __all__ = ["DISABLED", "LAYERS", "enabled"]
 
-LAYERS = ("fast_writer", "local_delivery", "zmq_over_stream")
+LAYERS = ("fast_writer", "local_delivery", "zmq_over_stream", "zmq_read_ahead")
 """fast_writer: the MCAP writer's batched message path (``rob1a_recording.fast_mcap``).
 
 Measured this session (issue 11): 60 us a tick for 15 messages against 250 us with the
@@ -38,7 +38,10 @@ real-time factor with it (70 % and 61 % in sim seconds per CPU second), 43 % and
 without (48 % and 54 %). One delivery in a 16-message batch: 5.5 us locally (the DDS
 publish without readers included) against 19.4 us through a DDS reader and the
 EventsExecutor; a single message gains nothing (20.8 against 22.0 us: the wake costs
-what the reader did).
+what the reader did). A later session made a closed run's whole tick in-process (the sim's
+``cmd_vel`` and acks, the latched topics, the run monitor; a bell keeps the DDS readers left
+in step): a student-style legacy program's own steady rate +12-14 % against the commit
+before (medians of six and eight alternating runs).
 
 zmq_over_stream: under ``rob1a run`` a student's program gets ``rob1a_vrep.launch
 --zmq-over-stream``: the official ZMQ client's REQ socket sends its requests over the run's
@@ -49,7 +52,15 @@ Measured this session (issue 26, py-spy on both processes): over ZMQ a call woke
 I/O thread twice in the program, which spent 88 % of its time in the client's ``recv``.
 ``bench/vrep_api.py --rounds 3``, four invocations alternating without/with: the official
 client's 20-call tick over ROS 0.27 and 0.19 of the P3-DX stock stack without, 0.36 and 0.32
-with; alone, a call 104-105 us without, 73-89 us with."""
+with; alone, a call 104-105 us without, 73-89 us with.
+
+zmq_read_ahead: under ``rob1a run`` the official client's sensor, position and orientation
+reads between two steps are answered in the program's process from the values its steps
+brought back (``rob1a_vrep.req_wire``; the server still counts them in its poll budget).
+
+Measured (issue 26): a student-style ZMQ program's P3-DX tick 21 round trips -> 3 (a 20 s
+run: 8 422 requests without, 1 639 with); its own steady rate, four alternating pairs on a
+busy machine, 3.4-5.0x without against 9.1-20.5x with (2.5-4.2x in each pair)."""
 
 DISABLED: set[str] = {name.strip() for name in os.environ.get("ROB1A_WITHOUT", "").split(",") if name.strip()}
 

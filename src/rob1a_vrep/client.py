@@ -149,6 +149,10 @@ foreign_sends = 0
 tells :func:`note_foreign_send` of each of the official client's); while it has not changed,
 the sim time this session last saw is still true."""
 _foreign_since_step = 0   # other clients' requests since this process's last step
+answered_locally = 0
+"""The official client's reads answered in this process (rob1a_vrep.req_wire) since its last
+request that went to the server (or this process's last step, which starts the server's poll
+budget again): the next one it sends tells the server (watch_wire.LOCAL_CALLS_KEY)."""
 
 SERVER_POLL_BUDGET = 200
 """The server's :data:`rob1a_vrep.remote_api.POLL_BUDGET` (not imported: it would load the
@@ -156,25 +160,29 @@ simulator into every program): calls without a step after which the server steps
 _TIME_MOVERS = frozenset({"sim.step", "sim.wait", "sim.startSimulation", "sim.stopSimulation"})
 
 
-def note_foreign_send(payload: object) -> None:
+def note_foreign_send(payload: object) -> dict[str, Any] | None:
     """Another client in this process sent ``payload`` (the official client's CBOR request).
     It counts in :data:`foreign_sends` when it may have moved sim time: a step, a wait, a
     start or stop, any ``rob1a.*`` call, a request not understood, or any call once the
     server's poll budget may be complete (:data:`SERVER_POLL_BUDGET` requests since this
     process last stepped). A read does not: a student's ``time.time()`` between ZMQ reads
-    needs no round trip (two of the 23 a tick of a loop paced by ``time.sleep``)."""
+    needs no round trip (two of the 23 a tick of a loop paced by ``time.sleep``).
+    Returns the request decoded (None when it is not one)."""
     global foreign_sends, _foreign_since_step
     _foreign_since_step += 1
-    func = None
+    func = request = None
     if isinstance(payload, (bytes, bytearray, memoryview)):
         try:
             request = cbor2.loads(payload)
             func = request.get("func") if isinstance(request, dict) else None
         except Exception:  # noqa: BLE001 - not a request we understand: assume it moved time
-            func = None
+            func = request = None
     if not isinstance(func, str) or func in _TIME_MOVERS or func.startswith("rob1a.") \
             or _foreign_since_step >= SERVER_POLL_BUDGET - 1:
         foreign_sends += 1
+    if func in ("sim.step", "sim.wait"):
+        _foreign_since_step = 0   # the server's poll budget starts again at its steps too
+    return request if isinstance(request, dict) else None
 
 
 class Session:
@@ -222,6 +230,7 @@ class Session:
         self._watch_id: int | None = None      # the server's id of the streamed reads' watch set
         self._watch_keys: list[_Key] = []      # the reads that set holds, in its order
         self._watch_layout = WatchLayout([])
+        self._stored_at = (-1, -1)   # (generation, foreign_sends) when the streamed values came
 
     @property
     def stepped(self) -> bool:
@@ -290,6 +299,7 @@ class Session:
         tick), else rebuilt into :attr:`values` at once."""
         if answer is None:
             return
+        self._stored_at = (self.generation, foreign_sends)
         packed, others, failed = answer
         mark = self.mark()
         self._forgotten.clear()
@@ -340,6 +350,25 @@ class Session:
             return None
         return place[0](numbers, place[1])
 
+    def foreign_read(self, key: _Key) -> Any:
+        """An official client's read in this process (``key``: the function without
+        ``sim.``, then its arguments) answered from the streamed reads when they hold its
+        value of this tick: after a step of this session, or fetched once for all of them
+        after a step of the other client's (one round trip, not one per read). None: let
+        the server answer it, when the clock is not sim time, when this read was not
+        streamed yet (it is from now on: the next step brings it), when it failed, and
+        once the server's poll budget may be complete (:func:`note_foreign_send`): the
+        server must see the call at which it steps."""
+        if not self.sim_time or _foreign_since_step >= SERVER_POLL_BUDGET - 1:
+            return None
+        if key not in self.streams:
+            self.streams[key] = [key[0], list(key[1:])]
+            return None
+        if self._stored_at != (self.generation, foreign_sends):
+            self.refresh_streams()
+        stored = self.stored(key)
+        return stored[2] if stored is not None and stored[1] else None
+
     def forget(self, key: _Key) -> None:
         """Drop a read's stored value (the next :meth:`stored` is None until a new one comes)."""
         self.values.pop(key, None)
@@ -353,8 +382,8 @@ class Session:
             raise RemoteError(str(value))
         self.generation += 1
         self.polls = 0
-        global _foreign_since_step
-        _foreign_since_step = 0   # the server's poll budget starts again at each step
+        global _foreign_since_step, answered_locally
+        _foreign_since_step = answered_locally = 0   # the server's poll budget starts again at each step
         self._store(answer)
         now, self.running = float(value[0]), bool(value[1])
         self._time, self._time_mark = now, (self.generation, foreign_sends)

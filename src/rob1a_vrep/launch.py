@@ -66,17 +66,17 @@ def redirect_default_port(endpoint: str, *, over: str | None = None) -> None:
 
     def connect(self: zmq.Socket, addr: str) -> object:
         if over is not None and addr in routed and self.type == zmq.REQ:
-            wires[self] = ReqWire(over)
+            wires[self] = ReqWire(over, session=_client.get_session(over))
             return None
         return original_connect(self, endpoint if addr in _DEFAULT_ADDRESSES else addr)
 
     def send(self: zmq.Socket, *args: Any, **kwargs: Any) -> object:
         data = args[0] if args else kwargs.get("data")
-        _client.note_foreign_send(data)
+        request = _client.note_foreign_send(data)
         wire = wires.get(self)
         if wire is None:
             return original_send(self, *args, **kwargs)
-        wire.send(data)
+        wire.send(data, request)
         return None
 
     def recv(self: zmq.Socket, flags: int = 0, copy: bool = True, track: bool = False) -> Any:

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping, Sequence
 import cbor2
 
 from rob1a_interfaces.errors import Rob1aError
-from rob1a_vrep.watch_wire import WatchSet
+from rob1a_vrep.watch_wire import LOCAL_CALLS_KEY, WatchSet
 from rob1a_vrep.objects import (
     HANDLE_PARENT, HANDLE_WORLD, OBJECT_DUMMY, OBJECT_JOINT, OBJECT_PROXIMITY_SENSOR, OBJECT_SHAPE,
     ObjectModel, UnknownObject,
@@ -191,6 +191,9 @@ class RemoteApiHandler:
         target = self._lookup(func)
         if target is None:
             return {"err": f"No such function: {func}"}
+        local = request.get(LOCAL_CALLS_KEY)
+        if type(local) is int and local > 0:
+            self._count_local_calls(local)
         if not func.startswith("rob1a.") and func not in ("sim.step", "sim.wait"):
             self._count_call()
         try:
@@ -280,6 +283,14 @@ class RemoteApiHandler:
         self._calls_since_step += 1
         if self._calls_since_step >= self.poll_budget:
             self._step()
+
+    def _count_local_calls(self, count: int) -> None:
+        """Reads the client's process answered itself (rob1a_vrep.req_wire): counted as
+        :meth:`_count_call` counts a call. That process sends on the call at which the budget
+        is complete, so these never complete it."""
+        if self.poll_budget is None or self._stepping.get(self._current_uuid, 0) > 0:
+            return
+        self._calls_since_step = min(self._calls_since_step + count, self.poll_budget - 1)
 
     def _step(self) -> bool:
         self._calls_since_step = 0

@@ -14,7 +14,12 @@ from __future__ import annotations
 from array import array
 from typing import Any, Callable, Sequence
 
-__all__ = ["WatchLayout", "WatchSet"]
+__all__ = ["LOCAL_CALLS_KEY", "WatchLayout", "WatchSet"]
+
+LOCAL_CALLS_KEY = "rob1aLocalCalls"
+"""A field the program's process adds to an official client's request it sends on: how many
+of that client's reads it answered itself since (rob1a_vrep.req_wire), which the server
+counts in its poll budget as if it had answered them."""
 
 
 def _proximity(v: Any) -> tuple[float, ...]:

@@ -172,6 +172,11 @@ def test_ctrl_c_during_imports_and_right_after_start_gives_no_traceback(tmp_path
     time.sleep(delay)   # where in the start-up the signal lands: any moment must do
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
+    frames = [line for line in err.splitlines() if line.strip().startswith("File ")]
+    if "KeyboardInterrupt" in err and frames and all("<frozen " in line for line in frames):
+        # The signal came while Python looked the module up (runpy, every frame Python's
+        # own), before any rob1a code ran: out of rob1a's reach (seen in CI on a busy machine).
+        return
     if proc.returncode == -signal.SIGINT:
         # The signal came before Python had started: its default action ended the process.
         assert err == ""

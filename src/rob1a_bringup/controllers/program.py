@@ -105,9 +105,12 @@ its endpoint only."""
 
 def program_environment(base: dict[str, str] | None = None) -> dict[str, str]:
     """The program's environment: the runner's without the run's ROS domain, with ROS
-    discovery off and unbuffered output."""
+    discovery off and unbuffered output; the speed layers the runner has off are off in the
+    program too (a bench switches them in the runner's process: speed_layers.DISABLED)."""
     env = {k: v for k, v in (os.environ if base is None else base).items() if k not in PROGRAM_ENV_DROPPED}
     env.update(PYTHONUNBUFFERED="1", ROS_AUTOMATIC_DISCOVERY_RANGE="OFF")
+    if speed_layers.DISABLED:
+        env["ROB1A_WITHOUT"] = ",".join(sorted(speed_layers.DISABLED))
     return env
 
 

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import collections
 import importlib
+import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mcap.reader import make_reader
@@ -36,41 +38,43 @@ def bag_messages(bag: Path) -> tuple[dict[str, list], dict[str, list[int]]]:
     """Per topic, its decoded messages in the bag's order (each run's random run id replaced
     by the same word; a tick re-sent before the recorder started kept once) and the log
     times its messages were written at."""
-    per_topic: dict[str, list] = collections.defaultdict(list)
-    log_times: dict[str, set[int]] = collections.defaultdict(set)
+    pairs: dict[str, list[tuple[Any, int]]] = collections.defaultdict(list)   # (message, log time)
     with open(next(bag.glob("*.mcap")), "rb") as handle:
         for schema, channel, message in make_reader(handle).iter_messages(log_time_order=False):
             if channel.topic not in GRAPH:
                 assert schema is not None
-                per_topic[channel.topic].append(deserialize_message(message.data, message_class(schema.name)))
-                log_times[channel.topic].add(message.log_time)
-    run_id = per_topic["/lockstep/tick"][0].frame_id.split()[0]
+                pairs[channel.topic].append((deserialize_message(message.data, message_class(schema.name)),
+                                             message.log_time))
+    run_id = pairs["/lockstep/tick"][0][0].frame_id.split()[0]
     for topic in LOCKSTEP:
-        for msg in per_topic.get(topic, ()):   # a program run has no filters/tick
+        for msg, _ in pairs.get(topic, ()):   # a program run has no filters/tick
             msg.frame_id = msg.frame_id.replace(run_id, "RUN")
     # Two participants ack (control, and the recorder the first tick): DDS orders one
     # publisher's messages only, so the acks compare in the order of their stamps.
-    per_topic["/lockstep/ack"].sort(key=lambda h: (h.stamp.sec, h.stamp.nanosec, h.frame_id))
-    return ({topic: _without_resends(msgs) for topic, msgs in per_topic.items()},
-            {topic: sorted(times) for topic, times in log_times.items()})
+    pairs["/lockstep/ack"].sort(key=lambda p: (p[0].stamp.sec, p[0].stamp.nanosec, p[0].frame_id))
+    kept = {topic: _without_resends(found) for topic, found in pairs.items()}
+    return ({topic: [msg for msg, _ in found] for topic, found in kept.items()},
+            {topic: sorted({at for _, at in found}) for topic, found in kept.items()})
 
 
-def _without_resends(messages: list) -> list:
+def _without_resends(found: list[tuple[Any, int]]) -> list[tuple[Any, int]]:
     """A stamped message (a tick's data, tick, ack, clock) equal to an earlier one is that
     one re-sent (lockstep_resend: how many, and where among the others, depends on how soon
     the nodes answered, with or without the layer); any other repeats only right after
-    itself (a latched state heard again)."""
-    kept: list = []
+    itself (a latched state heard again, a tick's markers/robot re-sent). A re-sent copy's
+    log time goes with it (the recorder stamps it with the /clock then, and when a re-send
+    comes depends on the wall clock: a program run on a busy machine)."""
+    kept: list[tuple[Any, int]] = []
     seen: set[str] = set()
-    for msg in messages:
+    for msg, at in found:
         if hasattr(msg, "header") or hasattr(msg, "clock") or hasattr(msg, "frame_id"):
             key = repr(msg)
             if key in seen:
                 continue
             seen.add(key)
-        elif kept and kept[-1] == msg:
+        elif kept and kept[-1][0] == msg:
             continue
-        kept.append(msg)
+        kept.append((msg, at))
     return kept
 
 
@@ -137,3 +141,19 @@ def test_a_program_run_is_the_same_run_with_local_delivery_on_and_off(tmp_path, 
         assert a_times[topic] == b_times[topic], topic
     # sim/status comes every sim second, logged at the tick it was published with.
     assert a_times["/sim/status"][:4] == [0, 1_000_000_000, 2_000_000_000, 3_000_000_000]
+
+
+def test_a_zmq_program_run_is_the_same_run_with_its_reads_answered_in_its_process_or_by_the_server(tmp_path, capsys):
+    # zmq_read_ahead (rob1a_vrep.req_wire): the official client's reads from the values its
+    # steps brought back; the same trajectory and bag as every read a round trip.
+    program = f"--program {PROGRAMS / 'zmq_wall_follow.py'}"
+    ahead = run(capsys, tmp_path / "ahead", "p3dx_arena", program)
+    served = run(capsys, tmp_path / "served", "p3dx_arena", program, without=("zmq_read_ahead",))
+    trajectory = (ahead / "trajectory.csv").read_bytes()
+    assert trajectory.count(b"\n") > 150 and (served / "trajectory.csv").read_bytes() == trajectory
+    (a, a_times), (b, b_times) = bag_messages(ahead / "bag"), bag_messages(served / "bag")
+    assert sorted(a) == sorted(b)
+    for topic in a:
+        assert a[topic] == b[topic] and a_times[topic] == b_times[topic], topic
+    requests = [json.loads((folder / "summary.json").read_text())["program"]["requests"] for folder in (ahead, served)]
+    assert requests[0] * 3 < requests[1]   # its 16 sonar and position reads a tick stayed in its process
