@@ -3,6 +3,8 @@ an in-process queue, from the executor, in publication order; DDS still gets eve
 
 from __future__ import annotations
 
+import contextlib
+
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
@@ -23,6 +25,17 @@ def _range(stamp_s: int) -> bytes:
     msg.header.frame_id = "front"
     msg.range = float(stamp_s)
     return serialize_message(msg)
+
+
+@contextlib.contextmanager
+def _elsewhere(ros_context):
+    """A second rclpy context on the test's domain: to DDS, another process."""
+    other = Context()
+    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
+    try:
+        yield other
+    finally:
+        rclpy.try_shutdown(context=other)
 
 
 def _pair(context):
@@ -87,31 +100,29 @@ def test_a_typed_local_subscription_gets_a_message_of_its_own(ros_context):
 
 def test_a_late_subscriber_in_another_context_still_gets_the_messages(ros_context):
     a, b, executor = _pair(ros_context)
-    other = Context()
-    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
-    try:
-        pub = local_delivery.create_publisher(a, Range, "ld/late", qos.SENSOR)
-        local_got: list[bytes] = []
-        local_delivery.create_subscription(b, Range, "ld/late", local_got.append, qos.SENSOR, raw=True)
-        for i in range(3):
-            pub.publish(_range(i))
-        assert spin_until(executor, lambda: len(local_got) == 3)
-        # The local subscription has no DDS reader (docs/lockstep.md): nobody matched yet.
-        assert pub.get_subscription_count() == 0
-        outside = Node("ld_outside", context=other)
-        far_got: list[bytes] = []
-        outside.create_subscription(Range, "ld/late", far_got.append, qos.SENSOR, raw=True)
-        far = events_executor(context=other)
-        far.add_node(outside)
-        assert spin_until(executor, lambda: pub.get_subscription_count() == 1)
-        for i in range(3, 6):
-            pub.publish(_range(i))
-        assert spin_until(far, lambda: len(far_got) == 3)
-        assert spin_until(executor, lambda: len(local_got) == 6)
-        assert far_got == local_got[3:] == [_range(i) for i in range(3, 6)]
-    finally:
-        local_delivery.uninstall(ros_context)
-        rclpy.try_shutdown(context=other)
+    with _elsewhere(ros_context) as other:
+        try:
+            pub = local_delivery.create_publisher(a, Range, "ld/late", qos.SENSOR)
+            local_got: list[bytes] = []
+            local_delivery.create_subscription(b, Range, "ld/late", local_got.append, qos.SENSOR, raw=True)
+            for i in range(3):
+                pub.publish(_range(i))
+            assert spin_until(executor, lambda: len(local_got) == 3)
+            # The local subscription has no DDS reader (docs/lockstep.md): nobody matched yet.
+            assert pub.get_subscription_count() == 0
+            outside = Node("ld_outside", context=other)
+            far_got: list[bytes] = []
+            outside.create_subscription(Range, "ld/late", far_got.append, qos.SENSOR, raw=True)
+            far = events_executor(context=other)
+            far.add_node(outside)
+            assert spin_until(executor, lambda: pub.get_subscription_count() == 1)
+            for i in range(3, 6):
+                pub.publish(_range(i))
+            assert spin_until(far, lambda: len(far_got) == 3)
+            assert spin_until(executor, lambda: len(local_got) == 6)
+            assert far_got == local_got[3:] == [_range(i) for i in range(3, 6)]
+        finally:
+            local_delivery.uninstall(ros_context)
 
 
 def test_switched_off_or_best_effort_the_subscription_is_a_dds_one(ros_context):
@@ -137,75 +148,71 @@ def test_switched_off_or_best_effort_the_subscription_is_a_dds_one(ros_context):
 
 def test_a_latched_subscriber_gets_what_its_publisher_keeps_then_the_new_ones_and_dds_keeps_it_too(ros_context):
     a, b, executor = _pair(ros_context)
-    other = Context()
-    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
-    try:
-        pub = local_delivery.create_publisher(a, String, "ld/state", qos.STATE)   # depth 1: the latest
-        for text in ("turn", "move"):
-            pub.publish(String(data=text))
-        got: list[str] = []
-        sub = local_delivery.create_subscription(b, String, "ld/state", lambda m: got.append(m.data), qos.STATUS)
-        volatile: list[str] = []
-        local_delivery.create_subscription(b, String, "ld/state", lambda m: volatile.append(m.data),
-                                           qos.RESULT_RELIABLE)
-        assert not isinstance(sub, Subscription) and got == []   # queued, from the executor
-        assert spin_until(executor, lambda: got == ["move"])     # only what a depth-1 writer keeps
-        pub.publish(String(data="stop"))
-        assert spin_until(executor, lambda: got == ["move", "stop"])
-        assert volatile == ["stop"]                              # a volatile reader gets no history
-        # Latched messages also go to DDS each time: a reader that comes later, elsewhere,
-        # gets the state now from DDS's own history.
-        outside = Node("ld_outside_state", context=other)
-        far: list[str] = []
-        outside.create_subscription(String, "ld/state", lambda m: far.append(m.data), qos.STATUS)
-        far_executor = events_executor(context=other)
-        far_executor.add_node(outside)
-        assert spin_until(far_executor, lambda: far == ["stop"])
-    finally:
-        local_delivery.uninstall(ros_context)
-        rclpy.try_shutdown(context=other)
+    with _elsewhere(ros_context) as other:
+        try:
+            pub = local_delivery.create_publisher(a, String, "ld/state", qos.STATE)   # depth 1: the latest
+            for text in ("turn", "move"):
+                pub.publish(String(data=text))
+            got: list[str] = []
+            sub = local_delivery.create_subscription(b, String, "ld/state", lambda m: got.append(m.data), qos.STATUS)
+            volatile: list[str] = []
+            local_delivery.create_subscription(b, String, "ld/state", lambda m: volatile.append(m.data),
+                                               qos.RESULT_RELIABLE)
+            assert not isinstance(sub, Subscription) and got == []   # queued, from the executor
+            assert spin_until(executor, lambda: got == ["move"])     # only what a depth-1 writer keeps
+            pub.publish(String(data="stop"))
+            assert spin_until(executor, lambda: got == ["move", "stop"])
+            assert volatile == ["stop"]                              # a volatile reader gets no history
+            # Latched messages also go to DDS each time: a reader that comes later, elsewhere,
+            # gets the state now from DDS's own history.
+            outside = Node("ld_outside_state", context=other)
+            far: list[str] = []
+            outside.create_subscription(String, "ld/state", lambda m: far.append(m.data), qos.STATUS)
+            far_executor = events_executor(context=other)
+            far_executor.add_node(outside)
+            assert spin_until(far_executor, lambda: far == ["stop"])
+        finally:
+            local_delivery.uninstall(ros_context)
 
 
 def test_closed_a_subscription_before_any_publisher_is_local_open_or_published_elsewhere_it_is_dds(ros_context):
-    other = Context()
-    rclpy.init(context=other, domain_id=ros_context.get_domain_id())
-    try:
-        local_delivery.install(ros_context, closed=True)
-        a, b = Node("ld_sim", context=ros_context), Node("ld_control", context=ros_context)
-        executor = events_executor(context=ros_context)
-        executor.add_node(a)
-        executor.add_node(b)
-        got: list[bytes] = []
-        early = local_delivery.create_subscription(a, Header, "ld/ack", got.append, qos.LOCKSTEP, raw=True)
-        assert not isinstance(early, Subscription) and early.get_publisher_count() == 0
-        ack = local_delivery.create_publisher(b, Header, "ld/ack", qos.LOCKSTEP)   # comes later, from here
-        assert early.get_publisher_count() == 1
-        sent = [serialize_message(Header(frame_id=str(i))) for i in range(3)]
-        for data in sent:
-            ack.publish(data)
-        assert spin_until(executor, lambda: got == sent)
-        recorder_ack = local_delivery.create_publisher(b, Header, "ld/ack", qos.LOCKSTEP, shared=True)
-        assert isinstance(recorder_ack, local_delivery.LocalPublisher)   # closed: nobody else can ack
-        # Something publishes the topic from elsewhere already: it must be heard, over DDS.
-        outside = Node("ld_outside_pub", context=other)
-        outside.create_publisher(Header, "ld/cmd", qos.LOCKSTEP)
-        assert spin_until(executor, lambda: a.count_publishers("/ld/cmd") == 1)
-        heard = local_delivery.create_subscription(a, Header, "ld/cmd", lambda data: None, qos.LOCKSTEP, raw=True)
-        assert isinstance(heard, Subscription)
-        local_delivery.uninstall(ros_context)
-        # Not closed (a learner's node may publish from its own code): left to DDS.
-        local_delivery.install(ros_context)
-        open_sub = local_delivery.create_subscription(a, Header, "ld/ack2", lambda data: None, qos.LOCKSTEP, raw=True)
-        assert isinstance(open_sub, Subscription)
-        # A publisher of a topic a learner's node publishes too stays a DDS one there, so a
-        # subscription made after it still hears them all.
-        shared = local_delivery.create_publisher(b, Header, "ld/ack3", qos.LOCKSTEP, shared=True)
-        assert not isinstance(shared, local_delivery.LocalPublisher)
-        later = local_delivery.create_subscription(a, Header, "ld/ack3", lambda data: None, qos.LOCKSTEP, raw=True)
-        assert isinstance(later, Subscription)
-    finally:
-        local_delivery.uninstall(ros_context)
-        rclpy.try_shutdown(context=other)
+    with _elsewhere(ros_context) as other:
+        try:
+            local_delivery.install(ros_context, closed=True)
+            a, b = Node("ld_sim", context=ros_context), Node("ld_control", context=ros_context)
+            executor = events_executor(context=ros_context)
+            executor.add_node(a)
+            executor.add_node(b)
+            got: list[bytes] = []
+            early = local_delivery.create_subscription(a, Header, "ld/ack", got.append, qos.LOCKSTEP, raw=True)
+            assert not isinstance(early, Subscription) and early.get_publisher_count() == 0
+            ack = local_delivery.create_publisher(b, Header, "ld/ack", qos.LOCKSTEP)   # comes later, from here
+            assert early.get_publisher_count() == 1
+            sent = [serialize_message(Header(frame_id=str(i))) for i in range(3)]
+            for data in sent:
+                ack.publish(data)
+            assert spin_until(executor, lambda: got == sent)
+            recorder_ack = local_delivery.create_publisher(b, Header, "ld/ack", qos.LOCKSTEP, shared=True)
+            assert isinstance(recorder_ack, local_delivery.LocalPublisher)   # closed: nobody else can ack
+            # Something publishes the topic from elsewhere already: it must be heard, over DDS.
+            outside = Node("ld_outside_pub", context=other)
+            outside.create_publisher(Header, "ld/cmd", qos.LOCKSTEP)
+            assert spin_until(executor, lambda: a.count_publishers("/ld/cmd") == 1)
+            heard = local_delivery.create_subscription(a, Header, "ld/cmd", lambda data: None, qos.LOCKSTEP, raw=True)
+            assert isinstance(heard, Subscription)
+            local_delivery.uninstall(ros_context)
+            # Not closed (a learner's node may publish from its own code): left to DDS.
+            local_delivery.install(ros_context)
+            open_sub = local_delivery.create_subscription(a, Header, "ld/ack2", lambda data: None, qos.LOCKSTEP, raw=True)
+            assert isinstance(open_sub, Subscription)
+            # A publisher of a topic a learner's node publishes too stays a DDS one there, so a
+            # subscription made after it still hears them all.
+            shared = local_delivery.create_publisher(b, Header, "ld/ack3", qos.LOCKSTEP, shared=True)
+            assert not isinstance(shared, local_delivery.LocalPublisher)
+            later = local_delivery.create_subscription(a, Header, "ld/ack3", lambda data: None, qos.LOCKSTEP, raw=True)
+            assert isinstance(later, Subscription)
+        finally:
+            local_delivery.uninstall(ros_context)
 
 
 def test_a_dds_reader_in_the_process_keeps_up_with_a_chain_of_local_deliveries(ros_context):

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable, Mapping, Sequence
 
 import pytest
 
@@ -30,23 +31,27 @@ class TracedLink(SimulationLink):
 
 
 def run_program(program: Path, *, robot: str = "p3dx", seed: int = 4, time_limit: float = 60.0,
-                wall_timeout: float = 240.0, over_stream: bool = False
+                wall_timeout: float = 240.0, over_stream: bool = False, args: Sequence[str] = (),
+                env: Mapping[str, str] | None = None,
+                make_handler: Callable[[ObjectModel], RemoteApiHandler] = RemoteApiHandler,
                 ) -> tuple[subprocess.CompletedProcess[str], TracedLink, ObjectModel]:
-    """Serve a fresh run and launch ``program`` against it; returns (process, link, model).
-    ``over_stream``: served as ``rob1a run`` serves a program, a ``rob1a://`` and a ZMQ
-    server on one handler, the official client's requests over ``rob1a://``
-    (``--zmq-over-stream``); the ZMQ server must then answer none."""
+    """Serve a fresh run and launch ``program`` (with ``args``, in ``env``) against it;
+    returns (process, link, model). ``over_stream``: served as ``rob1a run`` serves a
+    program, a ``rob1a://`` and a ZMQ server on one handler (``make_handler(model)``), the
+    official client's requests over ``rob1a://`` (``--zmq-over-stream``); the ZMQ server
+    must then answer none."""
     link = TracedLink(robot, "basic", seed, time_limit=time_limit)
     model = ObjectModel(link)
-    handler = RemoteApiHandler(model)
+    handler = make_handler(model)
     zmq_server = ZmtpServer(handler) if over_stream else ZmqServer(handler, "tcp://127.0.0.1:0")
     servers = [zmq_server, StreamServer(handler, "rob1a://127.0.0.1:0")] if over_stream else [zmq_server]
     group = ServerGroup(servers)
     endpoints = ["--endpoint", servers[-1].endpoint, "--zmq-endpoint", zmq_server.endpoint, "--zmq-over-stream"] \
         if over_stream else ["--endpoint", zmq_server.endpoint]
     try:
-        proc = subprocess.Popen([sys.executable, "-m", "rob1a_vrep.launch", *endpoints, str(program)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen([sys.executable, "-m", "rob1a_vrep.launch", *endpoints, str(program), *args],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                env=None if env is None else dict(env))
         deadline = time.monotonic() + wall_timeout
         while proc.poll() is None and time.monotonic() < deadline:
             group.poll(20)

@@ -4,18 +4,14 @@ same sim times (a loop that never sleeps too), with a fraction of the round trip
 
 from __future__ import annotations
 
-import subprocess
-import sys
-import time
+import os
 from pathlib import Path
 
 import cbor2
 import pytest
 
-from rob1a_vrep import ObjectModel, RemoteApiHandler, SimulationLink
-from rob1a_vrep.stream_transport import StreamServer
-from rob1a_vrep.transport import ServerGroup
-from rob1a_vrep.zmtp_transport import ZmtpServer
+from rob1a_vrep import ObjectModel, RemoteApiHandler
+from test_vrep_programs import run_program
 
 PROBE = Path(__file__).resolve().parents[1] / "vrep_programs" / "zmq_read_ahead_probe.py"
 
@@ -38,27 +34,16 @@ def serve(out: Path, without: str, *args: str) -> tuple[str, CountingHandler, fl
     """The probe launched as ``rob1a run`` launches a program (the official client over
     ``rob1a://``, sim time), with ``ROB1A_WITHOUT=without``: (what it wrote to ``out``, the
     handler, the sim time at its end)."""
-    import os
+    handlers: list[CountingHandler] = []
 
-    link = SimulationLink("p3dx", "basic", 3, time_limit=120.0)
-    handler = CountingHandler(ObjectModel(link))
-    zmq_server, stream = ZmtpServer(handler), StreamServer(handler, "rob1a://127.0.0.1:0")
-    group = ServerGroup([zmq_server, stream])
-    try:
-        proc = subprocess.Popen([sys.executable, "-m", "rob1a_vrep.launch", "--endpoint", stream.endpoint,
-                                 "--zmq-endpoint", zmq_server.endpoint, "--zmq-over-stream", str(PROBE), str(out), *args],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                env=dict(os.environ, ROB1A_WITHOUT=without))
-        deadline = time.monotonic() + 240.0
-        while proc.poll() is None and time.monotonic() < deadline:
-            group.poll(20)
-        if proc.poll() is None:
-            proc.kill()
-        _, err = proc.communicate(timeout=30)
-    finally:
-        group.close()
-    assert proc.returncode == 0, err[-2000:]
-    return out.read_text(), handler, link.readings().time
+    def make_handler(model: ObjectModel) -> CountingHandler:
+        handlers.append(CountingHandler(model))
+        return handlers[-1]
+
+    proc, link, _ = run_program(PROBE, seed=3, time_limit=120.0, over_stream=True, args=(str(out), *args),
+                                env=dict(os.environ, ROB1A_WITHOUT=without), make_handler=make_handler)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return out.read_text(), handlers[0], link.readings().time
 
 
 def test_reads_answered_in_the_programs_process_are_the_servers_at_the_same_sim_times(tmp_path):
